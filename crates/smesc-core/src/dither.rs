@@ -115,15 +115,70 @@ pub(crate) fn default_frequencies<const N: usize>(base: f64) -> [f64; N] {
     w
 }
 
+/// `2 pi` as an unevaluated sum `TWO_PI_HI + TWO_PI_LO`, good to about `2^-106` relative.
+const TWO_PI_HI: f64 = core::f64::consts::TAU;
+const TWO_PI_LO: f64 = 2.449_293_598_294_706_4e-16;
+
+/// `a + b` exactly, as the rounded sum and its error (Knuth's two-sum).
+#[inline]
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// `a * b` exactly, as the rounded product and its error (Dekker's product, without a fused
+/// multiply-add), for finite operands whose product neither overflows nor underflows.
+#[inline]
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    #[inline]
+    fn split(x: f64) -> (f64, f64) {
+        let c = 134_217_729.0 * x; // 2^27 + 1
+        let hi = c - (c - x);
+        (hi, x - hi)
+    }
+    let p = a * b;
+    let ((ah, al), (bh, bl)) = (split(a), split(b));
+    (p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+}
+
+/// `sin` and `cos` of every input's dither phase `w_i k dt` at one step `k`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Phase<const N: usize> {
+    pub(crate) sin: [f64; N],
+    pub(crate) cos: [f64; N],
+}
+
 /// The sinusoidal dither `S_i = a_i sin(w_i t)`, with its checked parameters.
+///
+/// The sines come from an oscillator rather than from a `sin` per input and step: from step
+/// `k` to `k + 1` the pair `(sin, cos)` of `w_i k dt` turns by the fixed rotation
+/// `(cos(w_i dt), sin(w_i dt))`, four products and two sums, and every [`Dither::RESYNC`] steps
+/// it is set afresh from the phase `w_i k dt` reduced modulo `2 pi` in double-length
+/// arithmetic ([`Dither::phase_at`]). Between resyncs the rounding of the rotation adds at
+/// most a few units in the last place per step, so the sines stay within `1e-12` of the exact
+/// `sin(w_i k dt)` at every step (tested over `1e8` steps: `5.7e-14` at most), and a closed
+/// loop on it stays within `1e-11` of the same loop on the exact sine over `1e7` steps (tested:
+/// `4.9e-14` for the gradient, `7.7e-12` for the Newton controller on the ch. 2.8 map); and since the phase is reduced
+/// exactly, they do not lose accuracy as `t` grows, as `sin(w_i * (k * dt))` in `f64` does (its
+/// argument is rounded to `ulp(w_i t)`: `4e-13` at `w t = 2600`, `2e-9` at `w t = 1.3e7`). The
+/// value at step `k` depends on `k` alone (the last resync, then the rotations since), so a
+/// restored snapshot continues bit for bit.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Dither<const N: usize> {
     amplitude: [f64; N],
-    frequency: [f64; N],
     dt: f64,
+    /// `cos(w_i dt)` and `sin(w_i dt)`: one step's rotation.
+    turn_cos: [f64; N],
+    turn_sin: [f64; N],
+    /// `w_i dt / (2 pi)`, the turns per step, as an unevaluated sum `[hi, lo]`.
+    turns: [[f64; 2]; N],
 }
 
 impl<const N: usize> Dither<N> {
+    /// Steps from one resync of the oscillator to the next (a power of two).
+    pub(crate) const RESYNC: u64 = 1024;
+
     /// Checks `dt`, the amplitudes and frequencies (positive, finite, below the Nyquist
     /// frequency `pi / dt`), the coincidences, and that the high-pass cut-off lies below every
     /// dither frequency.
@@ -178,11 +233,28 @@ impl<const N: usize> Dither<N> {
                 allowed: "must lie below every dither frequency",
             });
         }
-        Ok(Self {
+        let mut dither = Self {
             amplitude,
-            frequency,
             dt,
-        })
+            turn_cos: [1.0; N],
+            turn_sin: [0.0; N],
+            turns: [[0.0; 2]; N],
+        };
+        for i in 0..N {
+            // The step's angle `w dt = d_hi + d_lo` exactly, then its turns `q + q_lo` by one
+            // step of long division by `2 pi`; `d_hi - p` is exact (Sterbenz), `p ~ d_hi`.
+            let (d_hi, d_lo) = two_prod(frequency[i], dt);
+            let q = d_hi / TWO_PI_HI;
+            let (p, p_err) = two_prod(q, TWO_PI_HI);
+            let rest = (((d_hi - p) - p_err) + d_lo) - q * TWO_PI_LO;
+            let (hi, lo) = two_sum(q, rest / TWO_PI_HI);
+            dither.turns[i] = [hi, lo];
+            // cos and sin of `d_hi + d_lo`, to first order in `d_lo` (`d_lo^2 < 1e-32`).
+            let (s, c) = libm::sincos(d_hi);
+            dither.turn_sin[i] = s + c * d_lo;
+            dither.turn_cos[i] = c - s * d_lo;
+        }
+        Ok(dither)
     }
 
     #[inline(always)]
@@ -195,30 +267,78 @@ impl<const N: usize> Dither<N> {
         &self.amplitude
     }
 
-    /// `sin(w_i k dt)`.
-    #[inline(always)]
-    pub(crate) fn sines(&self, k: u64) -> [f64; N] {
-        let t = k as f64 * self.dt;
-        let mut s = [0.0; N];
-        for (si, &w) in s.iter_mut().zip(&self.frequency) {
-            *si = libm::sin(w * t);
+    /// `sin` and `cos` of `w_i k dt`, from the phase reduced modulo `2 pi`: the turns
+    /// `k (w_i dt) / (2 pi)` in double length, their fractional part centred on zero, times
+    /// `2 pi`. Exact up to the rounding of that last product and of `sincos` (a few `1e-16`)
+    /// for `k < 2^53`.
+    #[cold]
+    #[inline(never)]
+    pub(crate) fn phase_at(&self, k: u64) -> Phase<N> {
+        let kf = k as f64;
+        let mut phase = Phase {
+            sin: [0.0; N],
+            cos: [1.0; N],
+        };
+        for i in 0..N {
+            let [hi, lo] = self.turns[i];
+            let (p, p_err) = two_prod(kf, hi);
+            // `p >= 0` lies below 2^63 (fewer than half a turn per step, `k < 2^64`); its
+            // integer part is dropped exactly.
+            let whole = p as u64 as f64;
+            let mut f = (p - whole) + (p_err + kf * lo);
+            if f >= 0.5 {
+                f -= 1.0;
+            } else if f < -0.5 {
+                f += 1.0;
+            }
+            let angle = TWO_PI_HI * f + TWO_PI_LO * f;
+            let (s, c) = libm::sincos(angle);
+            phase.sin[i] = s;
+            phase.cos[i] = c;
         }
-        s
+        phase
     }
 
-    /// Writes the plant input `theta_i = theta_hat_i + a_i sin(w_i k dt)`, through the
-    /// limiter (clipped to the box and rate-limited from the previous `theta_i`).
+    /// Moves `phase` from step `k - 1` to step `k`: the rotation, or a resync when `k` is a
+    /// multiple of [`Dither::RESYNC`].
+    #[inline(always)]
+    pub(crate) fn advance(&self, phase: &mut Phase<N>, k: u64) {
+        if k % Self::RESYNC == 0 {
+            *phase = self.phase_at(k);
+            return;
+        }
+        for i in 0..N {
+            let (s, c) = (phase.sin[i], phase.cos[i]);
+            let (ts, tc) = (self.turn_sin[i], self.turn_cos[i]);
+            phase.sin[i] = s * tc + c * ts;
+            phase.cos[i] = c * tc - s * ts;
+        }
+    }
+
+    /// The oscillator at step `k` as a run from step 0 reaches it: the last resync at or
+    /// before `k`, then a rotation per step (at most [`Dither::RESYNC`] - 1 of them).
+    pub(crate) fn phase_replayed(&self, k: u64) -> Phase<N> {
+        let start = k - k % Self::RESYNC;
+        let mut phase = self.phase_at(start);
+        for j in start + 1..=k {
+            self.advance(&mut phase, j);
+        }
+        phase
+    }
+
+    /// Writes the plant input `theta_i = theta_hat_i + a_i sin(w_i k dt)`, with `phase` at
+    /// step `k`, through the limiter (clipped to the box and rate-limited from the previous
+    /// `theta_i`).
     #[inline(always)]
     pub(crate) fn apply<L: Limiter>(
         &self,
-        k: u64,
+        phase: &Phase<N>,
         theta_hat: &[f64; N],
         theta: &mut [f64; N],
         lim: L,
     ) {
-        let s = self.sines(k);
         for i in 0..N {
-            let target = theta_hat[i] + self.amplitude[i] * s[i];
+            let target = theta_hat[i] + self.amplitude[i] * phase.sin[i];
             theta[i] = lim.input(i, theta[i], target, self.dt);
         }
     }
@@ -332,6 +452,11 @@ pub(crate) struct DitherFront<const N: usize> {
     gradient_pole: Option<f64>,
     sense: f64,
     k: u64,
+    /// The dither's oscillator at step `k`.
+    phase: Phase<N>,
+    /// Tests only: take the exactly reduced phase at every step instead of the oscillator.
+    #[cfg(test)]
+    exact: bool,
     started: bool,
     theta_hat: [f64; N],
     gradient: [f64; N],
@@ -375,6 +500,9 @@ impl<const N: usize> DitherFront<N> {
         };
         Ok(Self {
             highpass: HighPass::new(highpass, dither.dt()),
+            phase: dither.phase_at(0),
+            #[cfg(test)]
+            exact: false,
             dither,
             gradient_pole,
             sense: goal.sense(),
@@ -451,7 +579,7 @@ impl<const N: usize> DitherFront<N> {
             measured: Some(Measured {
                 y_hp,
                 low,
-                sines: self.dither.sines(self.k),
+                sines: self.phase.sin,
             }),
         }
     }
@@ -460,7 +588,7 @@ impl<const N: usize> DitherFront<N> {
     /// held (`u = 0`), only time moves on, so the dither resumes in phase with the clock.
     #[inline]
     pub(crate) fn held(&mut self, tick: &Tick<N>, rho: f64) -> Step {
-        self.k = self.k.wrapping_add(1);
+        self.tick();
         Step {
             t_s: tick.t_s,
             reference: self.sense * self.highpass.low(),
@@ -511,8 +639,8 @@ impl<const N: usize> DitherFront<N> {
             self.theta_hat[i] = th;
             u[i] = ui;
         }
-        self.k = self.k.wrapping_add(1);
-        self.dither.apply(self.k, &self.theta_hat, theta, lim);
+        self.tick();
+        self.dither.apply(&self.phase, &self.theta_hat, theta, lim);
         Step {
             t_s: tick.t_s,
             reference: self.sense * measured.low,
@@ -526,6 +654,26 @@ impl<const N: usize> DitherFront<N> {
             direction_changed: tick.first,
             fault,
         }
+    }
+
+    /// Moves the clock and the oscillator on by one step.
+    #[inline(always)]
+    fn tick(&mut self) {
+        self.k = self.k.wrapping_add(1);
+        #[cfg(test)]
+        if self.exact {
+            self.phase = self.dither.phase_at(self.k);
+            return;
+        }
+        self.dither.advance(&mut self.phase, self.k);
+    }
+
+    /// Tests only: from now on the dither is the exactly reduced `sin(w_i k dt)` of
+    /// [`Dither::phase_at`] at every step, the reference the oscillator is measured against.
+    #[cfg(test)]
+    pub(crate) fn use_exact_phase(&mut self) {
+        self.exact = true;
+        self.phase = self.dither.phase_at(self.k);
     }
 
     /// The report of a step refused because `theta` or `u` is shorter than `N`.
@@ -559,6 +707,7 @@ impl<const N: usize> DitherFront<N> {
 
     pub(crate) fn restore(&mut self, r: &mut Reader<'_>) -> Result<(), StateError> {
         self.k = r.u64();
+        self.phase = self.dither.phase_replayed(self.k);
         self.started = r.bool("started")?;
         self.highpass.low = r.f64();
         r.f64s(&mut self.theta_hat);
@@ -569,6 +718,7 @@ impl<const N: usize> DitherFront<N> {
     /// Returns to the state before the first step.
     pub(crate) fn reset(&mut self) {
         self.k = 0;
+        self.phase = self.dither.phase_at(0);
         self.started = false;
         self.theta_hat = [0.0; N];
         self.gradient = [0.0; N];
@@ -599,6 +749,158 @@ mod tests {
         // 1.0 + 1.6 = 2 * 1.3 only matters to the Hessian estimate.
         assert!(check_coincidences(&[1.0, 1.3, 1.6], 0.01, true).is_err());
         assert!(check_coincidences(&[1.0, 1.3, 3.3], 0.01, true).is_err());
+    }
+
+    #[test]
+    fn two_sum_and_two_prod_are_exact() {
+        // 1 + 2^-60 and (1 + 2^-30)^2 = 1 + 2^-29 + 2^-60 do not fit in one f64.
+        let tiny = 1.0 / (1u64 << 60) as f64;
+        assert_eq!(two_sum(1.0, tiny), (1.0, tiny));
+        let a = 1.0 + 1.0 / (1u64 << 30) as f64;
+        assert_eq!(two_prod(a, a), (1.0 + 2.0 / (1u64 << 30) as f64, tiny));
+        // The f64 nearest 0.1 times 3 is 0.30000000000000001665..., which rounds up to 0.30000000000000004440...; the error
+        // is exactly -2^-55.
+        let (p, e) = two_prod(0.1, 3.0);
+        assert_eq!(p, 0.300_000_000_000_000_04);
+        assert_eq!(e, -(2f64.powi(-55)));
+    }
+
+    /// `f64` as `(m, e)` with `m` odd (or 0): `x = m 2^e` exactly.
+    fn parts(x: f64) -> (u128, i32) {
+        let bits = x.to_bits();
+        let exp = ((bits >> 52) & 0x7ff) as i32;
+        let mut m = bits & ((1 << 52) - 1);
+        let mut e = if exp == 0 { -1074 } else { exp - 1075 };
+        if exp != 0 {
+            m |= 1 << 52;
+        }
+        let tz = m.trailing_zeros().min(63);
+        m >>= tz;
+        e += tz as i32;
+        (u128::from(m), e)
+    }
+
+    /// `sin(k w dt)` of the exact real product of the three numbers, by another route than
+    /// the oscillator's: the product as an integer times a power of two, reduced modulo `2 pi`
+    /// once, in double length.
+    fn exact_sin(k: u64, w: f64, dt: f64) -> f64 {
+        let ((mw, ew), (md, ed)) = (parts(w), parts(dt));
+        let n = u128::from(k) * mw * md;
+        assert!(
+            n < 1 << 106,
+            "the test's reference needs k w dt in 106 bits"
+        );
+        let e = ew + ed;
+        let a = (n >> 53) as f64 * 2f64.powi(53 + e);
+        let b = (n & ((1 << 53) - 1)) as f64 * 2f64.powi(e);
+        let (t_hi, t_lo) = two_sum(a, b);
+        let q = libm::floor(t_hi / TWO_PI_HI);
+        let (p, p_err) = two_prod(q, TWO_PI_HI);
+        let r = (((t_hi - p) - p_err) + t_lo) - q * TWO_PI_LO;
+        libm::sin(r)
+    }
+
+    #[test]
+    fn the_reference_sine_agrees_with_libm_where_the_argument_is_exact() {
+        // w dt = 1300 * 2^-13 is exact, and so is k w dt: libm's sin of it is the reference.
+        let dt = 1.0 / 8192.0;
+        for k in [0u64, 1, 7, 1023, 1024, 99_999, 12_345_678, 100_000_000] {
+            let x = k as f64 * (1300.0 * dt);
+            assert!(
+                (exact_sin(k, 1300.0, dt) - libm::sin(x)).abs() < 1e-15,
+                "k = {k}"
+            );
+        }
+    }
+
+    /// Runs the oscillator for `steps` steps and returns the largest `|sin - exact|` over every
+    /// `every`-th step and every step of the last resync interval.
+    fn oscillator_error(w: [f64; 2], dt: f64, steps: u64, every: u64) -> f64 {
+        let d = Dither::new(dt, [1.0; 2], w, 0.1, 0.01, false).unwrap();
+        let mut phase = d.phase_at(0);
+        let mut worst: f64 = 0.0;
+        for k in 1..=steps {
+            d.advance(&mut phase, k);
+            if k % every == 0 || k + Dither::<2>::RESYNC > steps {
+                for i in 0..2 {
+                    worst = worst.max((phase.sin[i] - exact_sin(k, w[i], dt)).abs());
+                }
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn the_dither_stays_within_1e_12_of_the_sine_over_1e8_steps() {
+        // The thesis' dt with the gradient's and the Newton controller's default frequencies,
+        // and a dt for which w dt is exact.
+        let a = oscillator_error([100.0, 1300.0], 1e-4, 100_000_000, 997);
+        assert!(a < 1e-12, "dt = 1e-4: {a:e}");
+        let b = oscillator_error([130.0, 1000.0], 1.0 / 8192.0, 100_000_000, 1009);
+        assert!(b < 1e-12, "dt = 2^-13: {b:e}");
+    }
+
+    /// Runs `c` and a copy of it whose dither is the exact reference ([`Dither::phase_at`] at
+    /// every step) for `steps` steps on the ch. 2.8 map from (-1.5, -1.5); returns the largest
+    /// difference of the plant inputs over the run and the final estimate of the exact run.
+    fn closed_loop_drift<C: crate::Controller + Clone>(
+        c: &C,
+        front: fn(&mut C) -> &mut DitherFront<2>,
+        steps: u64,
+    ) -> (f64, [f64; 2]) {
+        let map = |x: &[f64; 2]| {
+            let a = x[1] - x[0] * x[0];
+            -(x[0] * x[0] + a * a)
+        };
+        let (mut fast, mut exact) = (c.clone(), c.clone());
+        front(&mut exact).use_exact_phase();
+        let (mut x, mut xe, mut u) = ([-1.5; 2], [-1.5; 2], [0.0; 2]);
+        let mut worst: f64 = 0.0;
+        for _ in 0..steps {
+            fast.step(map(&x), &mut x, &mut u);
+            exact.step(map(&xe), &mut xe, &mut u);
+            for i in 0..2 {
+                worst = worst.max((x[i] - xe[i]).abs());
+            }
+        }
+        (worst, *front(&mut exact).estimate())
+    }
+
+    #[test]
+    fn closed_loops_on_the_oscillator_stay_within_1e_11_of_the_exact_sine_over_1e7_steps() {
+        // 1e7 steps of dt = 1e-4 (1000 s): each loop converges to the maximum at the origin
+        // and stays there, so a sine error below 1e-12 (the test above) perturbs a contracting
+        // loop and cannot accumulate; both inputs stay within 1e-11 of the exact-sine run at
+        // every step.
+        let steps = 10_000_000;
+        let g = crate::GradientEsc::<2>::new(crate::GradientConfig::default()).unwrap();
+        let (drift, end) = closed_loop_drift(&g, crate::GradientEsc::front_mut, steps);
+        assert!(drift < 1e-11, "gradient: {drift:e}");
+        assert!(
+            end.iter().all(|v| v.abs() < 0.05),
+            "gradient ends at {end:?}"
+        );
+        let n = crate::NewtonEsc::<2>::new(crate::NewtonConfig::default()).unwrap();
+        let (drift, end) = closed_loop_drift(&n, crate::NewtonEsc::front_mut, steps);
+        assert!(drift < 1e-11, "Newton: {drift:e}");
+        assert!(end.iter().all(|v| v.abs() < 0.05), "Newton ends at {end:?}");
+    }
+
+    #[test]
+    fn a_replayed_phase_is_the_one_a_run_reaches() {
+        let d = Dither::new(1e-4, [0.05; 3], [100.0, 130.0, 171.0], 10.0, 0.01, false).unwrap();
+        let mut phase = d.phase_at(0);
+        for k in 1..=5000u64 {
+            d.advance(&mut phase, k);
+            if k % 311 == 0 || k % 1024 <= 1 || k % 1024 == 1023 {
+                assert_eq!(d.phase_replayed(k), phase, "k = {k}");
+            }
+        }
+        // Far out, and at the end of the clock, the replay stays bounded and finite.
+        for k in [u64::MAX, u64::MAX - 1024, 1 << 53] {
+            let p = d.phase_replayed(k);
+            assert!(p.sin.iter().chain(&p.cos).all(|v| v.abs() <= 1.0 + 1e-12));
+        }
     }
 
     #[test]

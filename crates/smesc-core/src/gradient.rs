@@ -106,6 +106,8 @@ impl<const N: usize> Default for GradientConfig<N> {
 pub struct GradientEsc<const N: usize> {
     config: GradientConfig<N>,
     front: DitherFront<N>,
+    /// `2 / a_i`, the demodulation's gain, divided once rather than every step.
+    demod: [f64; N],
 }
 
 impl<const N: usize> GradientEsc<N> {
@@ -130,7 +132,15 @@ impl<const N: usize> GradientEsc<N> {
             config.goal,
         )?;
         nonnegative_gain(config.gain)?;
-        Ok(Self { config, front })
+        let mut demod = [0.0; N];
+        for (d, &a) in demod.iter_mut().zip(&config.amplitude) {
+            *d = 2.0 / a;
+        }
+        Ok(Self {
+            config,
+            front,
+            demod,
+        })
     }
 
     /// The parameters this controller was built with.
@@ -172,10 +182,9 @@ impl<const N: usize> GradientEsc<N> {
         let Some(measured) = tick.measured else {
             return self.front.held(&tick, gain);
         };
-        let a = self.front.amplitude();
         let mut m = [0.0; N];
         for i in 0..N {
-            m[i] = 2.0 / a[i] * measured.sines[i];
+            m[i] = self.demod[i] * measured.sines[i];
         }
         self.front.demodulate_gradient(&m, measured.y_hp);
         for (ui, &g) in u.iter_mut().zip(self.front.internal_gradient()) {
@@ -183,6 +192,14 @@ impl<const N: usize> GradientEsc<N> {
         }
         self.front
             .finish(&tick, &measured, u, theta, gain, None, lim)
+    }
+}
+
+impl<const N: usize> GradientEsc<N> {
+    /// Tests only: the shared front end, to switch its dither to the exact reference.
+    #[cfg(test)]
+    pub(crate) fn front_mut(&mut self) -> &mut DitherFront<N> {
+        &mut self.front
     }
 }
 

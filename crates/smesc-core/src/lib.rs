@@ -2,17 +2,21 @@
 #![warn(missing_docs)]
 #![doc = include_str!("../README.md")]
 
+mod bounded_es;
 mod dither;
 mod error;
 mod gradient;
 mod limits;
 mod math;
 mod monitoring;
+mod monitoring_observer;
 mod newton;
 mod schedule;
 mod state;
 mod switching;
+mod unit_vector;
 
+pub use bounded_es::{BoundedEsConfig, BoundedEsc};
 pub use error::{ConfigError, Fault, Slice};
 pub use gradient::{GradientConfig, GradientEsc};
 pub use limits::Limits;
@@ -20,10 +24,14 @@ pub use monitoring::{
     MonitoringConfig, MonitoringEsc, MonitoringModulation, Restart, SignMemory,
     MAX_PER_DIRECTION_INPUTS,
 };
+pub use monitoring_observer::{MonitoringObserverConfig, MonitoringObserverEsc};
 pub use newton::{NewtonConfig, NewtonEsc};
 pub use schedule::{Goal, PeriodRule};
 pub use state::StateError;
 pub use switching::{SwitchingConfig, SwitchingEsc, SwitchingLaw, SwitchingModulation};
+pub use unit_vector::{
+    GradientUnitVectorEsc, NewtonUnitVectorEsc, DEFAULT_GRADIENT_LOWPASS, DEFAULT_SPEED,
+};
 
 /// What one controller step did, in the user's sense of the objective.
 ///

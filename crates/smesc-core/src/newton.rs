@@ -366,6 +366,14 @@ impl<const N: usize> NewtonEsc<N> {
     }
 }
 
+impl<const N: usize> NewtonEsc<N> {
+    /// Tests only: the shared front end, to switch its dither to the exact reference.
+    #[cfg(test)]
+    pub(crate) fn front_mut(&mut self) -> &mut DitherFront<N> {
+        &mut self.front
+    }
+}
+
 impl<const N: usize> Controller for NewtonEsc<N> {
     fn inputs(&self) -> usize {
         N

@@ -31,6 +31,10 @@ pub(crate) enum Kind {
     Switching = 2,
     Gradient = 3,
     Newton = 4,
+    BoundedEs = 5,
+    GradientUnitVector = 6,
+    NewtonUnitVector = 7,
+    MonitoringObserver = 8,
 }
 
 impl Kind {
@@ -40,6 +44,10 @@ impl Kind {
             2 => "periodic-switching",
             3 => "gradient",
             4 => "newton",
+            5 => "bounded-es",
+            6 => "gradient-unit-vector",
+            7 => "newton-unit-vector",
+            8 => "monitoring-observer",
             _ => "unknown",
         }
     }

@@ -1,9 +1,19 @@
 //! Bit-exact golden traces of every controller: every step's report, rate and plant input,
 //! folded into a 64-bit FNV-1a hash, and the final state compared bit for bit. The expected
-//! values of the dither baselines were recorded from the gradient and Newton controllers before
-//! their shared front end moved into `dither.rs`; those of the sliding-mode controllers before
-//! the monitoring options, snapshots and input limits were added. A refactoring that changes any
-//! rounding anywhere fails here.
+//! values of the sliding-mode controllers were recorded before the monitoring options,
+//! snapshots and input limits were added; a refactoring that changes any rounding anywhere
+//! fails here.
+//!
+//! The dither baselines' values were recorded when their dither moved from a `sin` per input
+//! and step to an oscillator (`dither.rs`: a rotation per step, resynchronized from the exactly
+//! reduced phase every 1024 steps), which changed the last bits of every sine and so of the
+//! trajectory. [`close_to_previous`] says by how much: each final state, after 20 000 steps,
+//! lies within `1e-11` (relative to the value, or absolute below 1) of the one recorded with
+//! the per-step `sin`; the largest change was `8.6e-12` on an entry of `Gamma` near `-100`,
+//! and `2.4e-14` on a plant input. The oscillator is the more accurate of the two: it stays
+//! within `6e-14` of the exact `sin(w k dt)` (tested over `1e8` steps), while `sin(w * (k *
+//! dt))` in `f64` carries the rounding of its argument, `ulp(w t) / 2 = 2.3e-13` at the end of
+//! these runs.
 //!
 //! `libm` is pure Rust and Rust does not contract `a * b + c` into fused multiply-adds, so the
 //! bits do not depend on the platform.
@@ -165,6 +175,23 @@ fn check(name: &str, got: &Trace, want: &Golden) {
     );
 }
 
+/// The change from the per-step `sin` to the oscillator: every final value within `tol` of the
+/// previous one, relative to its size (absolute below 1).
+fn close_to_previous(name: &str, got: &Trace, previous: &[u64], tol: f64) {
+    assert_eq!(got.state.len(), previous.len(), "{name}");
+    for (i, (&g, &p)) in got.state.iter().zip(previous).enumerate() {
+        let (g, p) = (f64::from_bits(g), f64::from_bits(p));
+        let change = (g - p).abs() / p.abs().max(1.0);
+        assert!(
+            change <= tol,
+            "{name}: final value {i} is {g:e}, was {p:e} with a sin per step: {change:e} > {tol:e}"
+        );
+    }
+}
+
+/// See the module's doc.
+const SINE_TO_OSCILLATOR: f64 = 1e-11;
+
 #[test]
 fn gradient_defaults_on_the_ch_2_8_map() {
     let mut c = GradientEsc::<2>::new(GradientConfig::default()).unwrap();
@@ -176,6 +203,12 @@ fn gradient_defaults_on_the_ch_2_8_map() {
         None,
         0,
         gradient_state,
+    );
+    close_to_previous(
+        "gradient ch. 2.8",
+        &got,
+        PREVIOUS_GRADIENT_CH_2_8,
+        SINE_TO_OSCILLATOR,
     );
     check("gradient ch. 2.8", &got, &GOLDEN_GRADIENT_CH_2_8);
 }
@@ -198,6 +231,12 @@ fn gradient_unfiltered_minimizing_with_held_steps_and_a_reset() {
         1_500,
         gradient_state,
     );
+    close_to_previous(
+        "gradient variant",
+        &got,
+        PREVIOUS_GRADIENT_VARIANT,
+        SINE_TO_OSCILLATOR,
+    );
     check("gradient variant", &got, &GOLDEN_GRADIENT_VARIANT);
 }
 
@@ -213,6 +252,12 @@ fn newton_defaults_on_the_ch_2_8_map() {
         0,
         newton_state,
     );
+    close_to_previous(
+        "Newton ch. 2.8",
+        &got,
+        PREVIOUS_NEWTON_CH_2_8,
+        SINE_TO_OSCILLATOR,
+    );
     check("Newton ch. 2.8", &got, &GOLDEN_NEWTON_CH_2_8);
 }
 
@@ -221,6 +266,12 @@ fn newton_defaults_on_the_stiff_quadratic_where_the_guard_acts() {
     let mut c = NewtonEsc::<2>::new(NewtonConfig::default()).unwrap();
     let got = trace(&mut c, stiff, [-1.5, -1.5], 20_000, None, 0, newton_state);
     assert!(got.guards >= 1, "{got:?}");
+    close_to_previous(
+        "Newton stiff",
+        &got,
+        PREVIOUS_NEWTON_STIFF,
+        SINE_TO_OSCILLATOR,
+    );
     check("Newton stiff", &got, &GOLDEN_NEWTON_STIFF);
 }
 
@@ -241,6 +292,12 @@ fn newton_filtered_minimizing_with_held_steps_and_a_reset() {
         Some(997),
         1_500,
         newton_state,
+    );
+    close_to_previous(
+        "Newton variant",
+        &got,
+        PREVIOUS_NEWTON_VARIANT,
+        SINE_TO_OSCILLATOR,
     );
     check("Newton variant", &got, &GOLDEN_NEWTON_VARIANT);
 }
@@ -343,108 +400,108 @@ fn switching_bounded_and_salamah_ozguner_minimizing_with_held_steps_and_a_reset(
 }
 
 const GOLDEN_GRADIENT_CH_2_8: Golden = Golden {
-    hash: 0x3b2fd24b573ce2a8,
+    hash: 0x6afa6e83420f418d,
     guards: 0,
     held: 0,
     state: &[
-        0xbfb98a778ed5ec4f,
-        0xbfaeef727056191c,
-        0xbfacb9b1608ca1d2,
-        0xbfb8369039543ca9,
-        0x3fbdba9342a078e6,
-        0x3fcc05e9691bb2d8,
+        0xbfb98a778ed5eaf1,
+        0xbfaeef727056267e,
+        0xbfacb9b1608c9f6f,
+        0xbfb83690395442f7,
+        0x3fbdba9342a07395,
+        0x3fcc05e9691bb910,
     ],
 };
 const GOLDEN_GRADIENT_VARIANT: Golden = Golden {
-    hash: 0x5a066baa38549479,
+    hash: 0x8ea015ee74e0492a,
     guards: 0,
     held: 23,
     state: &[
-        0x3fd7ba02f0f29fa8,
-        0xbfe0adeb46c99c70,
-        0x3fd22403b481aa63,
-        0x3fda856aa8968682,
-        0xbfe1c5c626eec273,
-        0x3fd443a516ba239c,
-        0x40097c4777ff587e,
-        0xc0041a6adec6cfc0,
-        0x40039c6c7e432abb,
+        0x3fd7ba02f0f29ff2,
+        0xbfe0adeb46c99d04,
+        0x3fd22403b481a9de,
+        0x3fda856aa89686c0,
+        0xbfe1c5c626eec2fb,
+        0x3fd443a516ba231f,
+        0x40097c4777ff58ef,
+        0xc0041a6adec6cff4,
+        0x40039c6c7e432b8d,
     ],
 };
 const GOLDEN_NEWTON_CH_2_8: Golden = Golden {
-    hash: 0x6b4a8bde6d30c062,
+    hash: 0x4e01c1faf3d38aa1,
     guards: 0,
     held: 0,
     state: &[
-        0x3fa7bd92b245c30e,
-        0xbfa77a97aba747c9,
-        0xbf2188ab45e52b78,
-        0x3f571ec777453ad5,
-        0xbfb66342b2b9f9d0,
-        0x3fb6cbf2dcc2cc09,
-        0xc00016faa627c025,
-        0x3f7cf7f0fc045e73,
-        0x3f7cf7f0fc045e73,
-        0xc000135d67546f38,
-        0xbfdff23043ee9d83,
-        0x3f3d9192812e6636,
-        0x3f3d9192812e6636,
-        0xbfdfec6ae1dd2072,
+        0x3fa7bd92b245c2e4,
+        0xbfa77a97aba74764,
+        0xbf2188ab45e5261c,
+        0x3f571ec777453c71,
+        0xbfb66342b2b9f9e9,
+        0x3fb6cbf2dcc2caf0,
+        0xc00016faa627c1f8,
+        0x3f7cf7f0fc04700c,
+        0x3f7cf7f0fc04700c,
+        0xc000135d6754709b,
+        0xbfdff23043ee99ca,
+        0x3f3d9192812d81f5,
+        0x3f3d9192812d81f5,
+        0xbfdfec6ae1dd1d16,
     ],
 };
 const GOLDEN_NEWTON_STIFF: Golden = Golden {
-    hash: 0xdd6216592a74b23a,
+    hash: 0x4c5381ff60769336,
     guards: 1,
     held: 0,
     state: &[
-        0x3fa5724736a7cbf4,
-        0xbfa82c782b836e4a,
-        0xbf72e6a1371ee224,
-        0x3f0c56ef780d589a,
-        0xc001a58d87caf032,
-        0x4001f8123aef7225,
-        0xbff1d0fb8204c0c6,
-        0x3fc4a32029de2a6f,
-        0x3fc4a32029de2a6f,
-        0xc0591c22df715d41,
-        0xbff00164338dc6e4,
-        0x3f32ce825fbd3ee3,
-        0x3f32ce825fbd3ee3,
-        0xbf846d0b7db124ee,
+        0x3fa5724736a7c582,
+        0xbfa82c782b836df8,
+        0xbf72e6a1371f1441,
+        0x3f0c56ef780d3e49,
+        0xc001a58d87caee44,
+        0x4001f8123aef6f3d,
+        0xbff1d0fb8204b9e4,
+        0x3fc4a32029de1d54,
+        0x3fc4a32029de1d54,
+        0xc0591c22df715fa1,
+        0xbff00164338dc7ef,
+        0x3f32ce825fbd69cc,
+        0x3f32ce825fbd69cc,
+        0xbf846d0b7db122af,
     ],
 };
 const GOLDEN_NEWTON_VARIANT: Golden = Golden {
-    hash: 0x637358eb13cc522f,
+    hash: 0x7d753decf852f500,
     guards: 0,
     held: 23,
     state: &[
-        0x3fcf8d3ad9928f98,
-        0xbfc2da220757e9ca,
-        0x3fd08d79927d540f,
-        0x3fc99974022fa58a,
-        0xbfb99a7d1aff1ac4,
-        0x3fd332b01b4a346c,
-        0x3f48c60eb7c35918,
-        0xbf5391515f11150c,
-        0xbf50c87b4d26b7ca,
-        0x401015830b992165,
-        0x3fe07ea5ffe03c56,
-        0xbfbb129dfdd86bad,
-        0x3fe07ea5ffe03c56,
-        0x40002ff0bd9f7957,
-        0xbfd416d2ad71c4d7,
-        0xbfbb129dfdd86bad,
-        0xbfd416d2ad71c4d7,
-        0x4008367a1af61e4a,
-        0x3fd07ca52c4c0c17,
-        0xbfb06b5b66c18077,
-        0xbf815a38d1e9e621,
-        0xbfb06b5b66c18077,
-        0x3fe0b9a866689029,
-        0x3fa985e30b4c2fb2,
-        0xbf815a38d1e9e621,
-        0x3fa985e30b4c2fb2,
-        0x3fd59d700d2c4b8f,
+        0x3fcf8d3ad9928f8a,
+        0xbfc2da220757e9b2,
+        0x3fd08d79927d5448,
+        0x3fc99974022fa587,
+        0xbfb99a7d1aff1ac1,
+        0x3fd332b01b4a346a,
+        0x3f48c60eb7c34b90,
+        0xbf5391515f10ff16,
+        0xbf50c87b4d26cef8,
+        0x401015830b992339,
+        0x3fe07ea5ffe03e1f,
+        0xbfbb129dfdd87c9f,
+        0x3fe07ea5ffe03e1f,
+        0x40002ff0bd9f7ad7,
+        0xbfd416d2ad71c7d1,
+        0xbfbb129dfdd87c9f,
+        0xbfd416d2ad71c7d1,
+        0x4008367a1af620cc,
+        0x3fd07ca52c4c0a13,
+        0xbfb06b5b66c17e63,
+        0xbf815a38d1e9d97d,
+        0xbfb06b5b66c17e63,
+        0x3fe0b9a866688e56,
+        0x3fa985e30b4c2cb3,
+        0xbf815a38d1e9d97d,
+        0x3fa985e30b4c2cb3,
+        0x3fd59d700d2c496d,
     ],
 };
 const GOLDEN_MONITORING_CH_2_8: Golden = Golden {
@@ -477,3 +534,86 @@ const GOLDEN_SALAMAH_OZGUNER: Golden = Golden {
     held: 63,
     state: &[0x3fe0ac710cb29629, 0xbfd0624dd2f1aac0, 0x3fc9ab4b72c51a18],
 };
+
+/// The final states of the dither baselines' traces when the dither came from `libm::sin(w_i *
+/// (k * dt))` at every step (hashes recorded before the oscillator): see [`close_to_previous`].
+const PREVIOUS_GRADIENT_CH_2_8: &[u64] = &[
+    0xbfb98a778ed5ec4f,
+    0xbfaeef727056191c,
+    0xbfacb9b1608ca1d2,
+    0xbfb8369039543ca9,
+    0x3fbdba9342a078e6,
+    0x3fcc05e9691bb2d8,
+];
+const PREVIOUS_GRADIENT_VARIANT: &[u64] = &[
+    0x3fd7ba02f0f29fa8,
+    0xbfe0adeb46c99c70,
+    0x3fd22403b481aa63,
+    0x3fda856aa8968682,
+    0xbfe1c5c626eec273,
+    0x3fd443a516ba239c,
+    0x40097c4777ff587e,
+    0xc0041a6adec6cfc0,
+    0x40039c6c7e432abb,
+];
+const PREVIOUS_NEWTON_CH_2_8: &[u64] = &[
+    0x3fa7bd92b245c30e,
+    0xbfa77a97aba747c9,
+    0xbf2188ab45e52b78,
+    0x3f571ec777453ad5,
+    0xbfb66342b2b9f9d0,
+    0x3fb6cbf2dcc2cc09,
+    0xc00016faa627c025,
+    0x3f7cf7f0fc045e73,
+    0x3f7cf7f0fc045e73,
+    0xc000135d67546f38,
+    0xbfdff23043ee9d83,
+    0x3f3d9192812e6636,
+    0x3f3d9192812e6636,
+    0xbfdfec6ae1dd2072,
+];
+const PREVIOUS_NEWTON_STIFF: &[u64] = &[
+    0x3fa5724736a7cbf4,
+    0xbfa82c782b836e4a,
+    0xbf72e6a1371ee224,
+    0x3f0c56ef780d589a,
+    0xc001a58d87caf032,
+    0x4001f8123aef7225,
+    0xbff1d0fb8204c0c6,
+    0x3fc4a32029de2a6f,
+    0x3fc4a32029de2a6f,
+    0xc0591c22df715d41,
+    0xbff00164338dc6e4,
+    0x3f32ce825fbd3ee3,
+    0x3f32ce825fbd3ee3,
+    0xbf846d0b7db124ee,
+];
+const PREVIOUS_NEWTON_VARIANT: &[u64] = &[
+    0x3fcf8d3ad9928f98,
+    0xbfc2da220757e9ca,
+    0x3fd08d79927d540f,
+    0x3fc99974022fa58a,
+    0xbfb99a7d1aff1ac4,
+    0x3fd332b01b4a346c,
+    0x3f48c60eb7c35918,
+    0xbf5391515f11150c,
+    0xbf50c87b4d26b7ca,
+    0x401015830b992165,
+    0x3fe07ea5ffe03c56,
+    0xbfbb129dfdd86bad,
+    0x3fe07ea5ffe03c56,
+    0x40002ff0bd9f7957,
+    0xbfd416d2ad71c4d7,
+    0xbfbb129dfdd86bad,
+    0xbfd416d2ad71c4d7,
+    0x4008367a1af61e4a,
+    0x3fd07ca52c4c0c17,
+    0xbfb06b5b66c18077,
+    0xbf815a38d1e9e621,
+    0xbfb06b5b66c18077,
+    0x3fe0b9a866689029,
+    0x3fa985e30b4c2fb2,
+    0xbf815a38d1e9e621,
+    0x3fa985e30b4c2fb2,
+    0x3fd59d700d2c4b8f,
+];

@@ -1,13 +1,16 @@
-//! A step allocates nothing: this test binary counts every allocation through a global
-//! allocator. The count is per thread, so the test harness's own threads (which allocate for
-//! their bookkeeping, more so on a loaded machine) cannot add to it.
+//! A step allocates nothing, for the thesis' controllers and the methods beyond it: this test
+//! binary counts every allocation through a global allocator. The count is per thread, so the
+//! test harness's own threads (which allocate for their bookkeeping, more so on a loaded
+//! machine) cannot add to it.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use smesc_core::{
-    Controller, GradientConfig, GradientEsc, Limits, MonitoringConfig, MonitoringEsc,
-    MonitoringModulation, NewtonConfig, NewtonEsc, SwitchingConfig, SwitchingEsc, SwitchingLaw,
+    BoundedEsConfig, BoundedEsc, Controller, Goal, GradientConfig, GradientEsc,
+    GradientUnitVectorEsc, Limits, MonitoringConfig, MonitoringEsc, MonitoringModulation,
+    MonitoringObserverConfig, MonitoringObserverEsc, NewtonConfig, NewtonEsc, NewtonUnitVectorEsc,
+    SwitchingConfig, SwitchingEsc, SwitchingLaw,
 };
 
 struct Counting;
@@ -107,4 +110,39 @@ fn no_controller_step_allocates() {
     let mut newton = NewtonEsc::new(NewtonConfig::<2>::default()).unwrap();
     assert_eq!(steps_allocate(&mut gradient, 50_000), 0);
     assert_eq!(steps_allocate(&mut newton, 50_000), 0);
+}
+
+/// The methods beyond the thesis (`docs/methods.md`).
+#[test]
+fn the_new_controllers_step_save_and_restore_without_allocating() {
+    let h = |x: &[f64; 2]| -(x[0] * x[0] + (x[1] - x[0] * x[0]).powi(2));
+    let (lo, hi) = ([-2.0, -2.0], [2.0, 2.0]);
+    let mut observer =
+        MonitoringObserverEsc::new(MonitoringObserverConfig::thesis_ch2_8(2)).unwrap();
+    let mut gradient =
+        GradientUnitVectorEsc::new(GradientUnitVectorEsc::<2>::default_config()).unwrap();
+    let mut newton = NewtonUnitVectorEsc::new(NewtonUnitVectorEsc::<2>::default_config()).unwrap();
+    let mut bounded = BoundedEsc::new(BoundedEsConfig {
+        goal: Goal::Max,
+        ..BoundedEsConfig::at_dt(2, 1e-4)
+    })
+    .unwrap();
+    let controllers: [&mut dyn Controller; 4] =
+        [&mut observer, &mut gradient, &mut newton, &mut bounded];
+    for c in controllers {
+        let (mut th, mut u) = ([-1.5, -1.5], [0.0; 2]);
+        let mut words = [0u64; 64];
+        let before = allocations();
+        let limits = Limits::new(&lo, &hi, None).unwrap();
+        for k in 0..20_000 {
+            if k % 2 == 0 {
+                c.step(h(&th), &mut th, &mut u);
+            } else {
+                c.step_limited(h(&th), &mut th, &mut u, &limits);
+            }
+        }
+        let len = c.save_state(&mut words).unwrap();
+        c.restore_state(&words[..len]).unwrap();
+        assert_eq!(allocations(), before);
+    }
 }

@@ -27,8 +27,8 @@
 #[cfg(feature = "check")]
 use no_panic::no_panic;
 use smesc_core::{
-    ConfigError, Controller, GradientEsc, Limits, MonitoringEsc, NewtonEsc, StateError, Step,
-    SwitchingEsc,
+    BoundedEsc, ConfigError, Controller, GradientEsc, GradientUnitVectorEsc, Limits, MonitoringEsc,
+    MonitoringObserverEsc, NewtonEsc, NewtonUnitVectorEsc, StateError, Step, SwitchingEsc,
 };
 
 /// Wrappers for one concrete controller type.
@@ -66,6 +66,34 @@ macro_rules! wrappers {
     };
 }
 
+wrappers!(
+    MonitoringObserverEsc,
+    observer_step,
+    observer_step_limited,
+    observer_save,
+    observer_restore
+);
+wrappers!(
+    BoundedEsc,
+    bounded_step,
+    bounded_step_limited,
+    bounded_save,
+    bounded_restore
+);
+wrappers!(
+    GradientUnitVectorEsc<2>,
+    gradient_uv2_step,
+    gradient_uv2_step_limited,
+    gradient_uv2_save,
+    gradient_uv2_restore
+);
+wrappers!(
+    NewtonUnitVectorEsc<2>,
+    newton_uv2_step,
+    newton_uv2_step_limited,
+    newton_uv2_save,
+    newton_uv2_restore
+);
 wrappers!(
     MonitoringEsc,
     monitoring_step,

@@ -65,7 +65,7 @@ pub fn build_all(
 }
 
 /// Words a firmware checkpoint buffer holds: enough for every controller of this crate's loops
-/// (the largest, `NewtonEsc<2>`, needs 19).
+/// (the largest, `NewtonUnitVectorEsc<2>`, needs 26).
 pub const CHECKPOINT_WORDS: usize = 32;
 
 /// Writes a checkpoint of any controller into a fixed buffer, as firmware would before
@@ -96,4 +96,68 @@ pub fn firmware_step_limited(
     limits: &Limits<'_>,
 ) -> Step {
     esc.step_limited(y, theta, u, limits)
+}
+
+/// The same for the monitoring function with a norm observer (arXiv 2405.15879).
+pub fn firmware_step_monitoring_observer(
+    esc: &mut MonitoringObserverEsc,
+    y: f64,
+    theta: &mut [f64; 2],
+    u: &mut [f64; 2],
+) -> Step {
+    esc.step(y, theta, u)
+}
+
+/// The same for the gradient unit-vector law (arXiv 2508.08485).
+pub fn firmware_step_gradient_unit_vector(
+    esc: &mut GradientUnitVectorEsc<2>,
+    y: f64,
+    theta: &mut [f64; 2],
+    u: &mut [f64; 2],
+) -> Step {
+    esc.step(y, theta, u)
+}
+
+/// The same for the Newton unit-vector law (arXiv 2508.08485).
+pub fn firmware_step_newton_unit_vector(
+    esc: &mut NewtonUnitVectorEsc<2>,
+    y: f64,
+    theta: &mut [f64; 2],
+    u: &mut [f64; 2],
+) -> Step {
+    esc.step(y, theta, u)
+}
+
+/// The same for bounded extremum seeking (Scheinker, in Xopt's form).
+pub fn firmware_step_bounded(
+    esc: &mut BoundedEsc,
+    y: f64,
+    theta: &mut [f64; 2],
+    u: &mut [f64; 2],
+) -> Step {
+    esc.step(y, theta, u)
+}
+
+/// The controllers beyond the thesis, built from their defaults with the options a firmware
+/// build would set (time scaling for a plant with dynamics, a decaying bounded-ES dither).
+pub fn build_successors() -> Result<
+    (
+        MonitoringObserverEsc,
+        GradientUnitVectorEsc<2>,
+        NewtonUnitVectorEsc<2>,
+        BoundedEsc,
+    ),
+    ConfigError,
+> {
+    let observer = MonitoringObserverEsc::new(
+        MonitoringObserverConfig::thesis_ch2_8(2).time_scaled(0.5, PeriodRule::Divide),
+    )?;
+    let gradient = GradientUnitVectorEsc::new(GradientUnitVectorEsc::<2>::default_config())?;
+    let newton = NewtonUnitVectorEsc::new(NewtonUnitVectorEsc::<2>::default_config())?;
+    let bounded = BoundedEsc::new(BoundedEsConfig {
+        goal: Goal::Max,
+        decay: 0.99999,
+        ..BoundedEsConfig::at_dt(2, 1e-4)
+    })?;
+    Ok((observer, gradient, newton, bounded))
 }

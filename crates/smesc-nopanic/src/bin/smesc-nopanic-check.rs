@@ -6,8 +6,9 @@
 use std::hint::black_box;
 
 use smesc_core::{
-    GradientConfig, GradientEsc, MonitoringConfig, MonitoringEsc, NewtonConfig, NewtonEsc,
-    SwitchingConfig, SwitchingEsc,
+    BoundedEsConfig, BoundedEsc, GradientConfig, GradientEsc, GradientUnitVectorEsc,
+    MonitoringConfig, MonitoringEsc, MonitoringObserverConfig, MonitoringObserverEsc, NewtonConfig,
+    NewtonEsc, NewtonUnitVectorEsc, SwitchingConfig, SwitchingEsc,
 };
 use smesc_nopanic as np;
 
@@ -117,5 +118,41 @@ fn main() {
         np::newton3_step_limited,
         np::newton3_save,
         np::newton3_restore
+    );
+    exercise!(
+        "monitoring with a norm observer",
+        MonitoringObserverEsc::new(MonitoringObserverConfig::thesis_ch2_8(2)).unwrap(),
+        2,
+        np::observer_step,
+        np::observer_step_limited,
+        np::observer_save,
+        np::observer_restore
+    );
+    exercise!(
+        "bounded ES",
+        BoundedEsc::new(BoundedEsConfig::at_dt(2, 1e-4)).unwrap(),
+        2,
+        np::bounded_step,
+        np::bounded_step_limited,
+        np::bounded_save,
+        np::bounded_restore
+    );
+    exercise!(
+        "gradient unit vector, N = 2",
+        GradientUnitVectorEsc::<2>::new(GradientUnitVectorEsc::<2>::default_config()).unwrap(),
+        2,
+        np::gradient_uv2_step,
+        np::gradient_uv2_step_limited,
+        np::gradient_uv2_save,
+        np::gradient_uv2_restore
+    );
+    exercise!(
+        "Newton unit vector, N = 2",
+        NewtonUnitVectorEsc::<2>::new(NewtonUnitVectorEsc::<2>::default_config()).unwrap(),
+        2,
+        np::newton_uv2_step,
+        np::newton_uv2_step_limited,
+        np::newton_uv2_save,
+        np::newton_uv2_restore
     );
 }

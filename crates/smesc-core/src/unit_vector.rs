@@ -1,0 +1,477 @@
+//! Gradient- and Newton-based unit-vector extremum seeking (R. Luo, V. H. P. Rodrigues,
+//! T. R. Oliveira, M. Krstic, "Gradient- and Newton-based unit vector extremum seeking
+//! control", arXiv 2508.08485, 2025).
+//!
+//! The classic dither laws move the estimate proportionally to the estimated gradient,
+//! `theta_hat' = k G_hat` (gradient) or `theta_hat' = -k Gamma G_hat` (Newton, `Gamma ~ H^-1`),
+//! so their average systems converge exponentially and slow down near the optimum. The
+//! unit-vector laws keep the direction and drop the magnitude, a relay in the sense of sliding
+//! modes:
+//!
+//! - gradient: `theta_hat' = k G_hat / |G_hat|`;
+//! - Newton: `theta_hat' = -k Gamma G_hat / |Gamma G_hat|`;
+//!
+//! so `theta_hat` moves at the constant speed `k` along the estimated ascent (or Newton)
+//! direction, and the average system reaches the optimum of a quadratic map in finite time
+//! (`|theta_hat(0) - theta*| / k` for the Newton law, whose average direction points straight
+//! at the optimum). The price is a residual: near the optimum the estimate's direction is set
+//! by the ripple of the demodulated gradient and `theta_hat` keeps moving at speed `k`, so it
+//! dithers in a ball whose size grows with `k` and with the estimate's lag.
+//!
+//! The gradient, Hessian and inverse-Hessian estimates are exactly those of [`GradientEsc`] and
+//! [`NewtonEsc`]: each unit-vector controller runs one of them with its gain at zero (an
+//! estimator whose own `theta_hat` stays at the origin, so its output is the dither alone) and
+//! moves its own `theta_hat` with the unit-vector law.
+
+use crate::dither::fingerprint_dither;
+use crate::error::ConfigError;
+use crate::limits::{Free, Limiter, Limits};
+use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
+use crate::{Controller, Fault, GradientConfig, GradientEsc, NewtonConfig, NewtonEsc, Slice, Step};
+
+/// The estimator under a unit-vector law: a dither baseline run with gain zero.
+trait Estimator<const N: usize>: Controller + Clone {
+    type Config: Copy;
+    const KIND: Kind;
+    fn build(config: &Self::Config) -> Result<Self, ConfigError>;
+    fn relay_gain(config: &Self::Config) -> f64;
+    fn amplitude(config: &Self::Config) -> [f64; N];
+    fn fingerprint(config: &Self::Config) -> u64;
+    /// The direction the law moves `theta_hat` along, in the maximized sense, over the inputs
+    /// marked free (the others get zero).
+    fn direction(&self, free: &[bool; N]) -> [f64; N];
+    /// Words of the estimator's own snapshot.
+    const INNER_LEN: usize;
+    /// The unit-vector defaults (see the controllers' `default_config`).
+    fn default_config() -> Self::Config;
+}
+
+impl<const N: usize> Estimator<N> for GradientEsc<N> {
+    type Config = GradientConfig<N>;
+    const KIND: Kind = Kind::GradientUnitVector;
+    const INNER_LEN: usize = GradientEsc::<N>::STATE_LEN;
+
+    fn default_config() -> Self::Config {
+        GradientConfig {
+            gain: DEFAULT_SPEED,
+            ..GradientConfig::default()
+        }
+    }
+
+    fn build(config: &Self::Config) -> Result<Self, ConfigError> {
+        relay_gain(config.gain)?;
+        GradientEsc::new(GradientConfig {
+            gain: 0.0,
+            ..*config
+        })
+    }
+
+    fn relay_gain(config: &Self::Config) -> f64 {
+        config.gain
+    }
+
+    fn amplitude(config: &Self::Config) -> [f64; N] {
+        config.amplitude
+    }
+
+    fn fingerprint(c: &Self::Config) -> u64 {
+        let mut h = Fnv::new();
+        fingerprint_dither(
+            &mut h,
+            c.dt_s,
+            &c.amplitude,
+            &c.frequency,
+            c.highpass,
+            c.goal,
+            c.coincidence_tol,
+        );
+        h.opt(c.lowpass).f64(c.gain);
+        h.finish()
+    }
+
+    fn direction(&self, free: &[bool; N]) -> [f64; N] {
+        // `gradient()` is in the user's units; the ascent direction of the maximized quantity
+        // is `sense * dy/dtheta`.
+        let sense = self.config().goal.sense();
+        let mut d = self.gradient();
+        for (di, &f) in d.iter_mut().zip(free) {
+            *di = if f { *di * sense } else { 0.0 };
+        }
+        d
+    }
+}
+
+impl<const N: usize> Estimator<N> for NewtonEsc<N> {
+    type Config = NewtonConfig<N>;
+    const KIND: Kind = Kind::NewtonUnitVector;
+    const INNER_LEN: usize = NewtonEsc::<N>::STATE_LEN;
+
+    fn default_config() -> Self::Config {
+        NewtonConfig {
+            gain: DEFAULT_SPEED,
+            gradient_lowpass: Some(DEFAULT_GRADIENT_LOWPASS),
+            ..NewtonConfig::default()
+        }
+    }
+
+    fn build(config: &Self::Config) -> Result<Self, ConfigError> {
+        relay_gain(config.gain)?;
+        NewtonEsc::new(NewtonConfig {
+            gain: 0.0,
+            ..*config
+        })
+    }
+
+    fn relay_gain(config: &Self::Config) -> f64 {
+        config.gain
+    }
+
+    fn amplitude(config: &Self::Config) -> [f64; N] {
+        config.amplitude
+    }
+
+    fn fingerprint(c: &Self::Config) -> u64 {
+        let mut h = Fnv::new();
+        fingerprint_dither(
+            &mut h,
+            c.dt_s,
+            &c.amplitude,
+            &c.frequency,
+            c.highpass,
+            c.goal,
+            c.coincidence_tol,
+        );
+        h.opt(c.gradient_lowpass)
+            .f64(c.hessian_lowpass)
+            .f64(c.riccati)
+            .f64(c.initial_gamma)
+            .f64(c.gamma_limit)
+            .f64(c.gain);
+        h.finish()
+    }
+
+    fn direction(&self, free: &[bool; N]) -> [f64; N] {
+        // Internal estimates are the user's times the sense, so `Gamma G` is the same product
+        // in either units: `-Gamma G` is the Newton step of the maximized quantity. With inputs
+        // held, the free ones move with their own block of `Gamma` on their own gradient, as
+        // the classic Newton law does at a bound: the coupling through a held input's gradient
+        // would push the free ones off the constrained optimum.
+        let g = self.gradient();
+        let gamma = self.inverse_hessian();
+        let mut d = [0.0; N];
+        for ((di, row), &fi) in d.iter_mut().zip(&gamma).zip(free) {
+            if fi {
+                let mut acc = 0.0;
+                for ((a, b), &fj) in row.iter().zip(&g).zip(free) {
+                    if fj {
+                        acc += a * b;
+                    }
+                }
+                *di = -acc;
+            }
+        }
+        d
+    }
+}
+
+/// The relay gain `k` of the defaults: `theta_hat` moves at 0.5 units per second.
+pub const DEFAULT_SPEED: f64 = 0.5;
+
+/// The gradient low-pass (rad/s) of the Newton unit-vector default. The classic Newton law
+/// integrates the raw demodulated gradient and its integrator averages the dither harmonics out;
+/// the unit vector of the raw product is a relay on a signal those harmonics dominate, whose
+/// average is not the direction of the average gradient (with it, the default run of the tests
+/// does not reach the optimum of a quadratic in 15 s; with this low-pass it does in 4.9 s).
+pub const DEFAULT_GRADIENT_LOWPASS: f64 = 10.0;
+
+/// The relay gain must be finite and >= 0 (zero holds `theta_hat` still).
+fn relay_gain(gain: f64) -> Result<f64, ConfigError> {
+    crate::dither::nonnegative_gain(gain)
+}
+
+/// The state both unit-vector controllers share.
+#[derive(Clone, Debug)]
+struct UnitVector<E, C, const N: usize> {
+    config: C,
+    estimator: E,
+    gain: f64,
+    amplitude: [f64; N],
+    theta_hat: [f64; N],
+    started: bool,
+}
+
+impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
+    fn new(config: C) -> Result<Self, ConfigError> {
+        Ok(Self {
+            estimator: E::build(&config)?,
+            gain: E::relay_gain(&config),
+            amplitude: E::amplitude(&config),
+            config,
+            theta_hat: [0.0; N],
+            started: false,
+        })
+    }
+
+    const STATE_LEN: usize = FRAME_WORDS + 1 + N + E::INNER_LEN;
+    const OWN_LEN: usize = FRAME_WORDS + 1 + N;
+
+    #[inline(always)]
+    fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
+        let theta_len = theta.len();
+        let (Some(theta), Some(u)) = (theta.first_chunk_mut::<N>(), u.first_chunk_mut::<N>())
+        else {
+            let slice = if theta_len < N {
+                Slice::Theta
+            } else {
+                Slice::U
+            };
+            return self.refused(Fault::WrongLength { slice, expected: N });
+        };
+        u.fill(0.0);
+        if y.is_finite() && !self.started {
+            self.theta_hat = *theta;
+            self.started = true;
+        }
+        // The estimator's `theta_hat` stays at zero, so what it writes is the dither S(t + dt).
+        let mut dither = [0.0; N];
+        let mut unused = [0.0; N];
+        let mut report = self.estimator.step(y, &mut dither, &mut unused);
+        if report.fault == Some(Fault::NonFiniteMeasurement) {
+            report.rho = self.gain;
+            return report;
+        }
+        let mut free = [true; N];
+        let dt = self.estimator.dt_s();
+        let mut rates = unit(&self.estimator.direction(&free), self.gain);
+        // At a bound the held inputs drop out and the free ones keep the full speed along
+        // their own direction.
+        let mut held = false;
+        for (i, fi) in free.iter_mut().enumerate() {
+            if lim.holds(i, self.theta_hat[i], rates[i], self.amplitude[i]) {
+                *fi = false;
+                held = true;
+            }
+        }
+        if held {
+            rates = unit(&self.estimator.direction(&free), self.gain);
+        }
+        for i in 0..N {
+            let (th, ui) = lim.estimate(i, self.theta_hat[i], rates[i], dt, self.amplitude[i]);
+            self.theta_hat[i] = th;
+            u[i] = ui;
+            theta[i] = lim.input(i, theta[i], th + dither[i], dt);
+        }
+        report.u = u.first().copied().unwrap_or(0.0);
+        report.rho = self.gain;
+        report
+    }
+
+    /// The report of a step not taken, with the time it would have had: the estimator's own
+    /// refusal of empty slices (which moves nothing), with `fault` in place of its own.
+    #[cold]
+    fn refused(&mut self, fault: Fault) -> Step {
+        let mut s = self.estimator.step(f64::NAN, &mut [], &mut []);
+        s.fault = Some(fault);
+        s
+    }
+
+    fn save(&self, out: &mut [u64], fingerprint: u64) -> Result<usize, StateError> {
+        if out.len() < Self::STATE_LEN {
+            return Err(StateError::BufferTooShort {
+                needed: Self::STATE_LEN,
+                got: out.len(),
+            });
+        }
+        let (own, inner) = out.split_at_mut(Self::OWN_LEN);
+        let mut w = Writer::begin(own, Self::OWN_LEN, E::KIND, N, fingerprint)?;
+        w.bool(self.started);
+        w.f64s(&self.theta_hat);
+        let own_len = w.finish();
+        let inner_len = self.estimator.save_state(inner)?;
+        Ok(own_len + inner_len)
+    }
+
+    fn restore(&mut self, words: &[u64], fingerprint: u64) -> Result<(), StateError> {
+        let total = Self::STATE_LEN;
+        let head = words.get(..Self::OWN_LEN).unwrap_or(words);
+        let mut r =
+            Reader::begin(head, Self::OWN_LEN, E::KIND, N, fingerprint).map_err(|e| match e {
+                StateError::WrongLength { .. } => StateError::WrongLength {
+                    expected: total,
+                    got: words.len(),
+                },
+                e => e,
+            })?;
+        if words.len() != total {
+            return Err(StateError::WrongLength {
+                expected: total,
+                got: words.len(),
+            });
+        }
+        let started = r.bool("started")?;
+        let mut theta_hat = [0.0; N];
+        r.f64s(&mut theta_hat);
+        let mut estimator = self.estimator.clone();
+        estimator.restore_state(words.get(Self::OWN_LEN..).unwrap_or(&[]))?;
+        self.estimator = estimator;
+        self.started = started;
+        self.theta_hat = theta_hat;
+        Ok(())
+    }
+
+    fn reset(&mut self) {
+        self.estimator.reset();
+        self.theta_hat = [0.0; N];
+        self.started = false;
+    }
+}
+
+/// `gain * d / |d|`, or zero when `d` is zero or not finite.
+#[inline]
+fn unit<const N: usize>(d: &[f64; N], gain: f64) -> [f64; N] {
+    let norm = libm::sqrt(d.iter().map(|x| x * x).sum());
+    let mut out = [0.0; N];
+    if norm > 0.0 && norm.is_finite() {
+        for (o, &di) in out.iter_mut().zip(d) {
+            *o = gain * di / norm;
+        }
+    }
+    out
+}
+
+macro_rules! unit_vector_controller {
+    (
+        $(#[$meta:meta])*
+        $name:ident, $estimator:ident, $config:ident
+    ) => {
+        $(#[$meta])*
+        #[derive(Clone, Debug)]
+        pub struct $name<const N: usize>(UnitVector<$estimator<N>, $config<N>, N>);
+
+        impl<const N: usize> $name<N> {
+            /// Builds the controller from the parameters of the classic law, whose `gain` is
+            /// here the relay gain `k` (the speed of `theta_hat`, in units of `theta` per
+            /// second). Refuses what the classic controller's constructor refuses.
+            pub fn new(config: $config<N>) -> Result<Self, ConfigError> {
+                UnitVector::new(config).map(Self)
+            }
+
+            /// The defaults of the unit-vector law: the classic controller's [`Default`] with the
+            /// relay gain [`DEFAULT_SPEED`](crate::unit_vector::DEFAULT_SPEED) and a gradient
+            /// low-pass of [`DEFAULT_GRADIENT_LOWPASS`](crate::unit_vector::DEFAULT_GRADIENT_LOWPASS)
+            /// rad/s where the classic one has none.
+            #[must_use]
+            pub fn default_config() -> $config<N> {
+                <$estimator<N> as Estimator<N>>::default_config()
+            }
+
+            /// The parameters this controller was built with.
+            #[must_use]
+            pub fn config(&self) -> &$config<N> {
+                &self.0.config
+            }
+
+            /// The estimate `theta_hat` of the optimizer (the plant input without the dither).
+            #[must_use]
+            pub fn estimate(&self) -> &[f64; N] {
+                &self.0.theta_hat
+            }
+
+            /// The estimator the law runs on (the classic controller with gain zero).
+            #[must_use]
+            pub fn estimator(&self) -> &$estimator<N> {
+                &self.0.estimator
+            }
+
+            /// Words of a snapshot ([`Controller::save_state`]): this controller's frame
+            /// (tag, inputs, configuration fingerprint, whether started, `theta_hat`, checksum),
+            /// then the estimator's own snapshot.
+            pub const STATE_LEN: usize = UnitVector::<$estimator<N>, $config<N>, N>::STATE_LEN;
+
+            fn fingerprint(&self) -> u64 {
+                <$estimator<N> as Estimator<N>>::fingerprint(&self.0.config)
+            }
+        }
+
+        impl<const N: usize> Controller for $name<N> {
+            fn inputs(&self) -> usize {
+                N
+            }
+
+            fn dt_s(&self) -> f64 {
+                self.0.estimator.dt_s()
+            }
+
+            #[inline]
+            fn step(&mut self, y: f64, theta: &mut [f64], u: &mut [f64]) -> Step {
+                self.0.advance(y, theta, u, Free)
+            }
+
+            #[inline]
+            fn step_limited(
+                &mut self,
+                y: f64,
+                theta: &mut [f64],
+                u: &mut [f64],
+                limits: &Limits<'_>,
+            ) -> Step {
+                if limits.inputs() != N {
+                    return self.0.refused(Fault::WrongLength {
+                        slice: Slice::Limits,
+                        expected: N,
+                    });
+                }
+                self.0.advance(y, theta, u, limits)
+            }
+
+            fn reset(&mut self) {
+                self.0.reset();
+            }
+
+            fn state_len(&self) -> usize {
+                Self::STATE_LEN
+            }
+
+            fn save_state(&self, out: &mut [u64]) -> Result<usize, StateError> {
+                self.0.save(out, self.fingerprint())
+            }
+
+            fn restore_state(&mut self, words: &[u64]) -> Result<(), StateError> {
+                let fp = self.fingerprint();
+                self.0.restore(words, fp)
+            }
+        }
+    };
+}
+
+unit_vector_controller!(
+    /// Gradient-based unit-vector ESC: the estimates of [`GradientEsc`], the law
+    /// `theta_hat' = k G_hat / |G_hat|` (arXiv 2508.08485, the gradient scheme). Each step, with
+    /// `y` measured at `theta = theta_hat + S(t)`:
+    ///
+    /// 1. the estimator's step: high-pass, demodulation `G_hat_i = (2 / a_i) sin(w_i t) y_hp`,
+    ///    optional low-pass (see [`GradientEsc`]);
+    /// 2. `u = k G_hat / |G_hat|` (zero while `G_hat = 0`), `theta_hat += dt u`;
+    /// 3. `theta = theta_hat + S(t + dt)`.
+    ///
+    /// The [`Step`] report is the estimator's (`e = y_hp`, `signal = |G_hat|`, ...) with
+    /// `u = u_0` and `rho = k`. A non-finite `y` holds `theta`, `theta_hat` and every filter.
+    /// With limits, `theta_hat` is kept where the dither fits in the box, as for the classic
+    /// law, and an input held at its bound drops out of the unit vector, so the others keep the
+    /// speed `k`.
+    GradientUnitVectorEsc,
+    GradientEsc,
+    GradientConfig
+);
+
+unit_vector_controller!(
+    /// Newton-based unit-vector ESC: the estimates of [`NewtonEsc`] (gradient, Hessian, the
+    /// Riccati inverse `Gamma` with its guard), the law
+    /// `theta_hat' = -k Gamma G_hat / |Gamma G_hat|` (arXiv 2508.08485, the Newton scheme):
+    /// the speed is `k` along the Newton direction, which on a quadratic map points straight at
+    /// the optimum whatever the Hessian. Steps as [`GradientUnitVectorEsc`], with the direction
+    /// `-Gamma G_hat`; a [`Fault::RiccatiGuard`] of the estimator is reported as it is.
+    NewtonUnitVectorEsc,
+    NewtonEsc,
+    NewtonConfig
+);

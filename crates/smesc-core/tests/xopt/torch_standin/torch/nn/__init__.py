@@ -1,0 +1,1 @@
+from torch import _Module as Module  # noqa: F401
