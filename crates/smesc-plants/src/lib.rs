@@ -37,6 +37,14 @@ pub trait Plant: Send {
     /// (so this takes `&mut self`).
     fn output(&mut self, theta: &[f64], t: f64) -> f64;
 
+    /// The objective at the end of a run, with the final input `theta` (after the last step,
+    /// never measured by the loop). A model evaluates it, which is what the default does; a
+    /// real plant decides whether one more measurement is worth taking (it would apply `theta`
+    /// and wait) and may answer NaN for "not measured".
+    fn final_output(&mut self, theta: &[f64], t: f64) -> f64 {
+        self.output(theta, t)
+    }
+
     /// Integrates the dynamics over `[t, t + dt]` with `theta` held. Static plants do nothing.
     fn advance(&mut self, theta: &[f64], t: f64, dt: f64);
 

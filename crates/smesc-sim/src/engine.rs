@@ -7,6 +7,10 @@
 //! which has nothing to advance ([`crate::plants::StaticMap`]); the open loop is the same loop
 //! with a controller that holds its input ([`Hold`]).
 //!
+//! A run may start at a later step than 0 ([`Setup::first_step`], when it resumes from a
+//! checkpoint), may bound the inputs ([`Setup::limits`], enforced by the controller's
+//! `step_limited`), and ends with the plant's [`Plant::final_output`] at the final input.
+//!
 //! Everything here is generic and `#[inline(always)]` on the per-step path, so the loop is
 //! monomorphized per controller, plant and observer set: a built-in map inlines into the step.
 
@@ -18,7 +22,7 @@ use serde::Serialize;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use smesc_core::{Controller, Step};
+use smesc_core::{Controller, Limits, Step};
 use smesc_plants::Plant;
 
 use crate::scenario::NoiseSpec;
@@ -45,7 +49,7 @@ pub struct Measurement<'a> {
 }
 
 /// What the observers see of one step after the controller acted.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy)]
 pub struct Stepped<'a> {
     /// Step index.
     pub k: u64,
@@ -59,6 +63,22 @@ pub struct Stepped<'a> {
     pub x: &'a [f64],
     /// The rate the step applied.
     pub u: &'a [f64],
+    /// The controller after its step, read-only: an observer that checkpoints a run saves its
+    /// state here ([`Controller::save_state`]).
+    pub controller: &'a dyn Controller,
+}
+
+impl std::fmt::Debug for Stepped<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Stepped")
+            .field("k", &self.k)
+            .field("t", &self.t)
+            .field("y", &self.y)
+            .field("step", self.step)
+            .field("x", &self.x)
+            .field("u", &self.u)
+            .finish_non_exhaustive()
+    }
 }
 
 /// Why a run ended, as the summary's `stop_reason` says.
@@ -71,6 +91,25 @@ pub enum StopReason {
     End,
     /// Whoever watched it asked it to stop (a closed web page, a user).
     Cancelled,
+    /// A real-plant loop took the number of samples it was given (`[loop] samples`).
+    Samples,
+    /// A measurement reached the target value of `y` (`[loop] target`).
+    Target,
+    /// The best `y` did not improve by more than the tolerance over the stall window.
+    Stall,
+    /// Too many samples in a row failed (timeouts, non-finite or malformed answers).
+    Faults,
+    /// The link to a real plant ended: the plant exited, closed the connection, stopped
+    /// reading, reported an error or left.
+    PlantLost,
+    /// A signal (Ctrl-C, SIGTERM) asked the run to stop.
+    Interrupted,
+    /// The trace or a checkpoint could not be written, so the run could not go on without
+    /// losing what it measured.
+    WriteFailed,
+    /// An input or the output left the divergence bound (`[divergence]`): non-finite, or
+    /// beyond its multiple of the initial scale.
+    Diverged,
 }
 
 impl StopReason {
@@ -80,6 +119,14 @@ impl StopReason {
         match self {
             Self::End => "end",
             Self::Cancelled => "cancelled",
+            Self::Samples => "samples",
+            Self::Target => "target",
+            Self::Stall => "stall",
+            Self::Faults => "faults",
+            Self::PlantLost => "plant-lost",
+            Self::Interrupted => "interrupted",
+            Self::WriteFailed => "write-failed",
+            Self::Diverged => "diverged",
         }
     }
 }
@@ -169,7 +216,7 @@ impl Noise {
 
 /// `y_true` with the next noise sample added, if there is noise.
 #[inline(always)]
-fn measure(noise: &mut Option<Noise>, y_true: f64) -> f64 {
+pub(crate) fn measure(noise: &mut Option<Noise>, y_true: f64) -> f64 {
     match noise {
         Some(nz) => y_true + nz.normal.sample(&mut nz.rng),
         None => y_true,
@@ -189,12 +236,18 @@ pub struct Setup<'a> {
     pub noise: Option<NoiseSpec>,
     /// Times (s, sorted) at which the plant's optimum moves and is evaluated again.
     pub change_times: &'a [f64],
+    /// The index of the first step (0, unless the run resumes from a checkpoint taken after
+    /// `first_step` steps, with the controller restored and `x0` the input it had then).
+    pub first_step: u64,
+    /// Bounds and rate limits on the inputs, enforced by the controller
+    /// ([`Controller::step_limited`]); `None` for none.
+    pub limits: Option<Limits<'a>>,
 }
 
 /// The state at the end of a run.
 #[derive(Clone, Debug)]
 pub struct Outcome {
-    /// Steps taken.
+    /// Steps taken, counted from step 0 (so a resumed run counts the steps before it).
     pub steps: u64,
     /// Simulated time at the end, `steps * dt` (s).
     pub t_end: f64,
@@ -220,9 +273,52 @@ pub fn simulate<C, P, O>(
     observer: &mut O,
 ) -> Outcome
 where
-    C: Controller + ?Sized,
+    C: Controller,
     P: Plant + ?Sized,
     O: Observer + ?Sized,
+{
+    // One loop for each rule, so the run without limits carries no trace of them per step.
+    match &setup.limits {
+        None => simulate_with(controller, plant, setup, observer, Unlimited),
+        Some(l) => simulate_with(controller, plant, setup, observer, l),
+    }
+}
+
+/// How the loop asks the controller for a step: plainly, or within limits.
+trait StepRule {
+    fn step<C: Controller>(&self, c: &mut C, y: f64, x: &mut [f64], u: &mut [f64]) -> Step;
+}
+
+/// No limits: [`Controller::step`].
+struct Unlimited;
+
+impl StepRule for Unlimited {
+    #[inline(always)]
+    fn step<C: Controller>(&self, c: &mut C, y: f64, x: &mut [f64], u: &mut [f64]) -> Step {
+        c.step(y, x, u)
+    }
+}
+
+impl StepRule for &Limits<'_> {
+    #[inline(always)]
+    fn step<C: Controller>(&self, c: &mut C, y: f64, x: &mut [f64], u: &mut [f64]) -> Step {
+        c.step_limited(y, x, u, self)
+    }
+}
+
+#[inline(always)]
+fn simulate_with<C, P, O, R>(
+    controller: &mut C,
+    plant: &mut P,
+    setup: &Setup<'_>,
+    observer: &mut O,
+    rule: R,
+) -> Outcome
+where
+    C: Controller,
+    P: Plant + ?Sized,
+    O: Observer + ?Sized,
+    R: StepRule,
 {
     let dt = setup.dt_s;
     let n = setup.x0.len();
@@ -239,11 +335,11 @@ where
     let mut opt = vec![0.0; dim];
     let mut y_star = plant.optimum_into(0.0, &mut opt);
     let mut next_change = 0usize;
-    let mut steps = 0;
+    let mut steps = setup.first_step;
     let mut stop = StopReason::End;
 
     let started = Instant::now();
-    for k in 0..setup.steps {
+    for k in setup.first_step..setup.steps {
         let t = k as f64 * dt;
         while next_change < changes.len() && t >= changes[next_change] {
             y_star = plant.optimum_into(t, &mut opt);
@@ -265,7 +361,7 @@ where
             changes: next_change,
         });
 
-        let step = controller.step(y, &mut x, &mut u);
+        let step = rule.step(controller, y, &mut x, &mut u);
         plant.advance(&x, t, dt);
 
         steps = k + 1;
@@ -276,6 +372,7 @@ where
             step: &step,
             x: &x,
             u: &u,
+            controller: &*controller,
         }) {
             stop = reason;
             break;
@@ -284,7 +381,7 @@ where
     let wall_time_s = started.elapsed().as_secs_f64();
 
     let t_end = steps as f64 * dt;
-    let y = plant.output(&x, t_end);
+    let y = plant.final_output(&x, t_end);
     let mut position = vec![0.0; dim];
     plant.position_into(&x, &mut position);
     let optimum = plant.optimum_into(t_end, &mut opt).map(|ys| (opt, ys));

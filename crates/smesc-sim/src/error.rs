@@ -11,12 +11,46 @@ pub struct KeyError {
     pub message: String,
 }
 
+/// A key is quoted in a message with at most this many bytes (a longer one is cut, saying how
+/// long it was), so a hostile file cannot make a message much larger than the limits here.
+pub const MAX_KEY_QUOTE: usize = 160;
+/// A message about one key, or one line of the TOML reader's message, keeps at most this many
+/// bytes.
+pub const MAX_MESSAGE_LINE: usize = 800;
+/// The TOML reader's message keeps at most this many lines.
+pub const MAX_MESSAGE_LINES: usize = 8;
+
+/// `text` cut to at most `max` bytes (at a character boundary), saying how long it was.
+#[must_use]
+pub fn clip(text: &str, max: usize) -> String {
+    if text.len() <= max {
+        return text.to_string();
+    }
+    let mut end = max;
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}... ({} bytes in all)", &text[..end], text.len())
+}
+
+/// A multi-line message with each line clipped and at most a few lines kept.
+pub(crate) fn clip_lines(text: &str) -> String {
+    let lines: Vec<String> = text
+        .lines()
+        .take(MAX_MESSAGE_LINES)
+        .map(|l| clip(l, MAX_MESSAGE_LINE))
+        .collect();
+    lines.join("\n")
+}
+
 impl KeyError {
-    /// A problem with `key`.
+    /// A problem with `key`. Both are clipped ([`MAX_KEY_QUOTE`], [`MAX_MESSAGE_LINE`]): a key
+    /// of a megabyte gives a message of a few hundred bytes.
     pub fn new(key: impl Into<String>, message: impl Into<String>) -> Self {
+        let (key, message) = (key.into(), message.into());
         Self {
-            key: key.into(),
-            message: message.into(),
+            key: clip(&key, MAX_KEY_QUOTE),
+            message: clip_lines(&message),
         }
     }
 
@@ -25,8 +59,8 @@ impl KeyError {
     pub fn in_file(self, file: &str) -> ScenarioError {
         ScenarioError::Invalid {
             file: file.to_string(),
-            key: self.key,
-            message: self.message,
+            key: clip(&self.key, MAX_KEY_QUOTE),
+            message: clip_lines(&self.message),
         }
     }
 }
@@ -50,6 +84,15 @@ pub enum ScenarioError {
         file: String,
         /// The reason.
         source: std::io::Error,
+    },
+    /// The file is larger than [`MAX_SCENARIO_BYTES`](crate::scenario::MAX_SCENARIO_BYTES) (or
+    /// never ends, like `/dev/zero`): it is refused without reading the rest.
+    #[error("{file}: the scenario file is larger than the limit of {limit} bytes")]
+    TooLarge {
+        /// The scenario file.
+        file: String,
+        /// The limit (bytes).
+        limit: u64,
     },
     /// The file is not valid TOML.
     #[error("{file}: {message}")]

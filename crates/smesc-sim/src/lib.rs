@@ -21,12 +21,18 @@ pub mod observe;
 
 pub mod run;
 
+pub mod batch;
+
+pub use batch::{run_batch, Start};
 pub use engine::StopReason;
 pub use error::{KeyError, ScenarioError};
 pub use map::MapSpec;
-pub use methods::{ControllerSpec, Method, Signal};
+pub use methods::{ControllerSpec, InputLimits, Method, Signal};
 pub use observe::Sample;
 pub use plants::{Kind, PlantSpec};
-pub use report::{Discretization, EndState, Residual, RunOutput, Summary, Trace, Tracking};
-pub use run::{run, run_method, run_observed, RunOptions};
-pub use scenario::{MetricsSpec, NoiseSpec, Scenario};
+pub use report::{
+    CsvSink, Discretization, EndState, Residual, RunOutput, Summary, Trace, TraceCsv, TraceLayout,
+    TraceRow, TraceSink, Tracking,
+};
+pub use run::{run, run_cancellable, run_method, run_observed, run_streamed, RunOptions, Streamed};
+pub use scenario::{DivergenceSpec, MetricsSpec, NoiseSpec, Scenario};

@@ -295,6 +295,13 @@ impl Expression {
     pub fn eval(&self, x: &[f64]) -> f64 {
         self.expr.eval(x)
     }
+
+    /// Evaluates it at `out.len()` points given as columns (`cols[i][p]` is `x{i+1}` at point
+    /// `p`), each value bit for bit [`Expression::eval`]'s (see `smesc_expr::Expr::eval_batch`).
+    #[inline]
+    pub fn eval_batch(&self, cols: &[&[f64]], out: &mut [f64]) {
+        self.expr.eval_batch(cols, out);
+    }
 }
 
 /// The thesis' Rosenbrock-type map, eq. (2.39).

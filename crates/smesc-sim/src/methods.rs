@@ -6,6 +6,10 @@
 //! struct, its arm in [`ControllerTable::spec`], [`ControllerSpec`] and [`AnyController`]), and
 //! its documentation.
 //!
+//! Every method also reads the input bounds `lower`, `upper` and `max_rate` (one number for
+//! every input or one per input), checked into [`InputLimits`] by [`ControllerTable::limits`]
+//! and enforced by the core's `step_limited`.
+//!
 //! `[controller]` holds keys shared by every method and optional `[controller.<method>]` tables
 //! of keys for one method only. For each method the shared keys that it reads are merged with
 //! its own table (which wins), and the result is read once into the method's keys struct.
@@ -13,9 +17,11 @@
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
 use smesc_core::{
-    ConfigError, Controller, Goal, GradientConfig, GradientEsc, MonitoringConfig, MonitoringEsc,
-    MonitoringModulation, NewtonConfig, NewtonEsc, PeriodRule, Restart, Step, SwitchingConfig,
-    SwitchingEsc, SwitchingLaw, SwitchingModulation,
+    BoundedEsConfig, BoundedEsc, ConfigError, Controller, Goal, GradientConfig, GradientEsc,
+    GradientUnitVectorEsc, Limits, MonitoringConfig, MonitoringEsc, MonitoringModulation,
+    MonitoringObserverConfig, MonitoringObserverEsc, NewtonConfig, NewtonEsc, NewtonUnitVectorEsc,
+    PeriodRule, Restart, StateError, Step, SwitchingConfig, SwitchingEsc, SwitchingLaw,
+    SwitchingModulation,
 };
 
 use crate::error::{Checked, KeyError};
@@ -34,6 +40,14 @@ pub enum Method {
     Gradient,
     /// Newton-based ESC with sinusoidal dithers (Fig. 1.6, eq. 1.8).
     Newton,
+    /// Monitoring-function ESC with a norm state observer in its gain (arXiv 2405.15879).
+    MonitoringObserver,
+    /// Gradient-based unit-vector ESC (arXiv 2508.08485).
+    GradientUnitVector,
+    /// Newton-based unit-vector ESC (arXiv 2508.08485).
+    NewtonUnitVector,
+    /// Scheinker's bounded extremum seeking, in Xopt's form.
+    BoundedEs,
 }
 
 /// The dither baselines are generic over the number of inputs; this many are built.
@@ -58,13 +72,27 @@ macro_rules! with_inputs {
 }
 
 impl Method {
-    /// Every method, in the order tables list them.
-    pub const ALL: [Method; 5] = [
+    /// The thesis' five methods (its two sliding-mode methods, the Salamah–Özgüner law and the
+    /// two dither baselines): what `compare` and `sweep` run when no methods are named.
+    pub const THESIS: [Method; 5] = [
         Method::Monitoring,
         Method::PeriodicSwitching,
         Method::SalamahOzguner,
         Method::Gradient,
         Method::Newton,
+    ];
+
+    /// Every method, in the order tables list them.
+    pub const ALL: [Method; 9] = [
+        Method::Monitoring,
+        Method::PeriodicSwitching,
+        Method::SalamahOzguner,
+        Method::Gradient,
+        Method::Newton,
+        Method::MonitoringObserver,
+        Method::GradientUnitVector,
+        Method::NewtonUnitVector,
+        Method::BoundedEs,
     ];
 
     /// The name used in scenario files and on the command line.
@@ -76,6 +104,10 @@ impl Method {
             Self::SalamahOzguner => "salamah-ozguner",
             Self::Gradient => "gradient",
             Self::Newton => "newton",
+            Self::MonitoringObserver => "monitoring-observer",
+            Self::GradientUnitVector => "gradient-unit-vector",
+            Self::NewtonUnitVector => "newton-unit-vector",
+            Self::BoundedEs => "bounded-es",
         }
     }
 
@@ -101,9 +133,12 @@ impl Method {
     #[must_use]
     pub fn signal(self) -> Signal {
         match self {
-            Self::Monitoring => Signal::Phi,
+            Self::Monitoring | Self::MonitoringObserver => Signal::Phi,
             Self::PeriodicSwitching | Self::SalamahOzguner => Signal::Sigma,
-            Self::Gradient | Self::Newton => Signal::GradNorm,
+            Self::Gradient | Self::Newton | Self::GradientUnitVector | Self::NewtonUnitVector => {
+                Signal::GradNorm
+            }
+            Self::BoundedEs => Signal::Phase,
         }
     }
 
@@ -117,16 +152,19 @@ impl Method {
     /// methods), rather than every input at once around a dither (the baselines).
     #[must_use]
     pub fn is_sliding_mode(self) -> bool {
-        !matches!(self.signal(), Signal::GradNorm)
+        matches!(self.signal(), Signal::Phi | Signal::Sigma)
     }
 
     /// The names of the keys the method reads, in `[controller]` or its own table.
-    fn keys(self) -> &'static [&'static str] {
+    #[must_use]
+    pub fn keys(self) -> &'static [&'static str] {
         match self {
             Self::Monitoring => field_names::<MonitoringKeys>(),
             Self::PeriodicSwitching | Self::SalamahOzguner => field_names::<SwitchingKeys>(),
-            Self::Gradient => field_names::<GradientKeys>(),
-            Self::Newton => field_names::<NewtonKeys>(),
+            Self::Gradient | Self::GradientUnitVector => field_names::<GradientKeys>(),
+            Self::Newton | Self::NewtonUnitVector => field_names::<NewtonKeys>(),
+            Self::MonitoringObserver => field_names::<ObserverKeys>(),
+            Self::BoundedEs => field_names::<BoundedKeys>(),
         }
     }
 }
@@ -158,6 +196,8 @@ pub enum Signal {
     Sigma,
     /// The norm of a dither baseline's gradient estimate.
     GradNorm,
+    /// The phase `k C` the cost adds to every dither of the bounded ES (rad).
+    Phase,
 }
 
 impl Signal {
@@ -168,6 +208,7 @@ impl Signal {
             Self::Phi => "phi",
             Self::Sigma => "sigma",
             Self::GradNorm => "grad_norm",
+            Self::Phase => "phase",
         }
     }
 }
@@ -202,6 +243,9 @@ struct MonitoringKeys {
     period_rule: Option<PeriodRuleKey>,
     restart: Option<bool>,
     sign_memory: Option<SignMemoryKey>,
+    lower: Option<OneOrMany>,
+    upper: Option<OneOrMany>,
+    max_rate: Option<OneOrMany>,
 }
 
 /// The keys of `periodic-switching` and `salamah-ozguner` (which has no `lambda` term).
@@ -219,9 +263,50 @@ struct SwitchingKeys {
     modulation: Option<ModulationKeys>,
     eta: Option<f64>,
     period_rule: Option<PeriodRuleKey>,
+    lower: Option<OneOrMany>,
+    upper: Option<OneOrMany>,
+    max_rate: Option<OneOrMany>,
 }
 
-/// The keys of `gradient`.
+/// The keys of `monitoring-observer`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObserverKeys {
+    goal: Option<GoalKey>,
+    period: Option<f64>,
+    ramp: Option<f64>,
+    ramp_start: Option<f64>,
+    ramp_limit: Option<f64>,
+    lambda: Option<f64>,
+    mu: Option<f64>,
+    rho: Option<f64>,
+    initial_sign: Option<f64>,
+    modulation: Option<ModulationKeys>,
+    eta: Option<f64>,
+    period_rule: Option<PeriodRuleKey>,
+    observer_pole: Option<f64>,
+    observer_gain: Option<f64>,
+    lower: Option<OneOrMany>,
+    upper: Option<OneOrMany>,
+    max_rate: Option<OneOrMany>,
+}
+
+/// The keys of `bounded-es`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BoundedKeys {
+    goal: Option<GoalKey>,
+    gain: Option<f64>,
+    oscillation_size: Option<f64>,
+    frequency_low: Option<f64>,
+    frequency_high: Option<f64>,
+    decay: Option<f64>,
+    lower: Option<OneOrMany>,
+    upper: Option<OneOrMany>,
+    max_rate: Option<OneOrMany>,
+}
+
+/// The keys of `gradient` and `gradient-unit-vector`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct GradientKeys {
@@ -231,9 +316,12 @@ struct GradientKeys {
     frequencies: Option<Vec<f64>>,
     highpass: Option<f64>,
     lowpass: Option<f64>,
+    lower: Option<OneOrMany>,
+    upper: Option<OneOrMany>,
+    max_rate: Option<OneOrMany>,
 }
 
-/// The keys of `newton`.
+/// The keys of `newton` and `newton-unit-vector`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct NewtonKeys {
@@ -247,6 +335,9 @@ struct NewtonKeys {
     riccati_rate: Option<f64>,
     initial_gamma: Option<f64>,
     gamma_limit: Option<f64>,
+    lower: Option<OneOrMany>,
+    upper: Option<OneOrMany>,
+    max_rate: Option<OneOrMany>,
 }
 
 /// The `[controller]` table, read: the selected method, the shared keys, and the per-method
@@ -343,6 +434,15 @@ impl ControllerTable {
         })
     }
 
+    /// Reads a `[controller]` table given as a TOML table, as a scenario file's is read: the
+    /// method, the shared keys and the per-method tables, with every method's keys
+    /// type-checked. For callers that build the table themselves (language bindings).
+    pub fn from_table(table: toml::Table) -> Result<Self, KeyError> {
+        let read = Self::read(table)?;
+        read.check_types()?;
+        Ok(read)
+    }
+
     /// The method the scenario names.
     #[must_use]
     pub fn method(&self) -> Method {
@@ -399,8 +499,14 @@ impl ControllerTable {
                 Method::PeriodicSwitching | Method::SalamahOzguner => {
                     self.keys_of::<SwitchingKeys>(m).map(drop)
                 }
-                Method::Gradient => self.keys_of::<GradientKeys>(m).map(drop),
-                Method::Newton => self.keys_of::<NewtonKeys>(m).map(drop),
+                Method::Gradient | Method::GradientUnitVector => {
+                    self.keys_of::<GradientKeys>(m).map(drop)
+                }
+                Method::Newton | Method::NewtonUnitVector => {
+                    self.keys_of::<NewtonKeys>(m).map(drop)
+                }
+                Method::MonitoringObserver => self.keys_of::<ObserverKeys>(m).map(drop),
+                Method::BoundedEs => self.keys_of::<BoundedKeys>(m).map(drop),
             };
             r?;
         }
@@ -419,10 +525,194 @@ impl ControllerTable {
             Method::PeriodicSwitching | Method::SalamahOzguner => {
                 switching(method, self.keys_of(method)?, n, dt_s)
             }
-            Method::Gradient => gradient(self.keys_of(method)?, n, dt_s),
-            Method::Newton => newton(self.keys_of(method)?, n, dt_s),
+            Method::Gradient => gradient(
+                self.keys_of(method)?,
+                n,
+                dt_s,
+                GradientConfig::default(),
+                ControllerSpec::Gradient,
+            ),
+            Method::Newton => newton(
+                self.keys_of(method)?,
+                n,
+                dt_s,
+                NewtonConfig::default(),
+                ControllerSpec::Newton,
+            ),
+            Method::GradientUnitVector => gradient(
+                self.keys_of(method)?,
+                n,
+                dt_s,
+                GradientUnitVectorEsc::<1>::default_config(),
+                ControllerSpec::GradientUnitVector,
+            ),
+            Method::NewtonUnitVector => newton(
+                self.keys_of(method)?,
+                n,
+                dt_s,
+                NewtonUnitVectorEsc::<1>::default_config(),
+                ControllerSpec::NewtonUnitVector,
+            ),
+            Method::MonitoringObserver => observer(self.keys_of(method)?, n, dt_s),
+            Method::BoundedEs => bounded(self.keys_of(method)?, n, dt_s),
         };
         spec.map_err(|e| self.locate(method, e))
+    }
+}
+
+impl ControllerTable {
+    /// The input bounds and rate limits of `method` for `n` inputs (`lower`, `upper`,
+    /// `max_rate`, each one number for every input or one per input), checked; `None` when the
+    /// table gives none of them. A bound left out is open (`-inf`, `+inf`), a rate limit left
+    /// out is none.
+    pub fn limits(&self, method: Method, n: usize) -> Checked<Option<InputLimits>> {
+        let bounds = match method {
+            Method::Monitoring => self.keys_of::<MonitoringKeys>(method)?.bounds(),
+            Method::PeriodicSwitching | Method::SalamahOzguner => {
+                self.keys_of::<SwitchingKeys>(method)?.bounds()
+            }
+            Method::Gradient | Method::GradientUnitVector => {
+                self.keys_of::<GradientKeys>(method)?.bounds()
+            }
+            Method::Newton | Method::NewtonUnitVector => {
+                self.keys_of::<NewtonKeys>(method)?.bounds()
+            }
+            Method::MonitoringObserver => self.keys_of::<ObserverKeys>(method)?.bounds(),
+            Method::BoundedEs => self.keys_of::<BoundedKeys>(method)?.bounds(),
+        };
+        InputLimits::read(bounds, n).map_err(|e| self.locate(method, e))
+    }
+}
+
+/// The keys structs that carry the input bounds.
+trait BoundKeys {
+    /// `lower`, `upper`, `max_rate` as written.
+    fn bounds(self) -> [(&'static str, Option<OneOrMany>); 3];
+}
+
+/// Checked bounds and rate limits on the plant inputs, owned; [`InputLimits::limits`] lends
+/// them to the core's `step_limited`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputLimits {
+    /// Lower bound of each input (`-inf`: none).
+    pub lower: Vec<f64>,
+    /// Upper bound of each input (`+inf`: none).
+    pub upper: Vec<f64>,
+    /// The largest `|d theta_i / dt|` of each input (`+inf`: none); `None` for no rate limit.
+    pub max_rate: Option<Vec<f64>>,
+}
+
+impl InputLimits {
+    /// An open box on `n` inputs, no rate limit.
+    #[must_use]
+    pub fn open(n: usize) -> Self {
+        Self {
+            lower: vec![f64::NEG_INFINITY; n],
+            upper: vec![f64::INFINITY; n],
+            max_rate: None,
+        }
+    }
+
+    /// Checks the three vectors as the core does ([`Limits::new`]); errors name the key
+    /// (`controller.lower`, `controller.max_rate`) and the 1-based input.
+    pub fn new(lower: Vec<f64>, upper: Vec<f64>, max_rate: Option<Vec<f64>>) -> Checked<Self> {
+        let limits = Self {
+            lower,
+            upper,
+            max_rate,
+        };
+        Limits::new(&limits.lower, &limits.upper, limits.max_rate.as_deref())
+            .map_err(limits_error)?;
+        Ok(limits)
+    }
+
+    fn read(keys: [(&'static str, Option<OneOrMany>); 3], n: usize) -> Checked<Option<Self>> {
+        if keys.iter().all(|(_, v)| v.is_none()) {
+            return Ok(None);
+        }
+        let per_input = |key: &str, v: Option<OneOrMany>, default: f64| -> Checked<Vec<f64>> {
+            match v {
+                None => Ok(vec![default; n]),
+                Some(OneOrMany::One(x)) => Ok(vec![x; n]),
+                Some(OneOrMany::Many(v)) if v.len() == n => Ok(v),
+                Some(OneOrMany::Many(v)) => Err(KeyError::new(
+                    format!("controller.{key}"),
+                    format!(
+                        "has {} elements; give one per input ({n}) or a single number",
+                        v.len()
+                    ),
+                )),
+            }
+        };
+        let [(_, lower), (_, upper), (_, rate)] = keys;
+        let lower = per_input("lower", lower, f64::NEG_INFINITY)?;
+        let upper = per_input("upper", upper, f64::INFINITY)?;
+        let max_rate = rate
+            .map(|r| per_input("max_rate", Some(r), f64::INFINITY))
+            .transpose()?;
+        Self::new(lower, upper, max_rate).map(Some)
+    }
+
+    /// Number of inputs.
+    #[must_use]
+    pub fn inputs(&self) -> usize {
+        self.lower.len()
+    }
+
+    /// The limits as the core borrows them.
+    #[must_use]
+    pub fn limits(&self) -> Limits<'_> {
+        Limits::new(&self.lower, &self.upper, self.max_rate.as_deref()).expect("checked when built")
+    }
+
+    /// Whether every input of `theta` lies in its box.
+    #[must_use]
+    pub fn contains(&self, theta: &[f64]) -> bool {
+        self.limits().contains(theta)
+    }
+
+    /// These limits with the box narrowed to `[lower_i, upper_i]` as well (a real plant's own
+    /// bounds); the rate limits are kept.
+    ///
+    /// # Errors
+    /// The 0-based index of the first input whose two boxes do not meet.
+    pub fn intersect(&self, lower: &[f64], upper: &[f64]) -> Result<Self, usize> {
+        let mut out = self.clone();
+        for i in 0..out.lower.len() {
+            let lo = lower.get(i).copied().unwrap_or(f64::NEG_INFINITY);
+            let hi = upper.get(i).copied().unwrap_or(f64::INFINITY);
+            out.lower[i] = out.lower[i].max(lo);
+            out.upper[i] = out.upper[i].min(hi);
+            if out.lower[i] > out.upper[i] {
+                return Err(i);
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The scenario key of a [`Limits::new`] error, with the input named 1-based.
+fn limits_error(e: ConfigError) -> KeyError {
+    match e {
+        ConfigError::InvalidElement {
+            name,
+            index,
+            value,
+            allowed,
+        } => KeyError::new(
+            format!("controller.{name}"),
+            format!("input {}: {value} {allowed}", index + 1),
+        ),
+        ConfigError::LengthMismatch {
+            name,
+            expected,
+            got,
+        } => KeyError::new(
+            format!("controller.{name}"),
+            format!("has {got} elements; give one per input ({expected})"),
+        ),
+        ConfigError::NoInputs => KeyError::new("plant.x0", e.to_string()),
+        other => KeyError::new("controller", other.to_string()),
     }
 }
 
@@ -437,6 +727,14 @@ pub enum ControllerSpec {
     Gradient(GradientSpec),
     /// The Newton baseline.
     Newton(NewtonSpec),
+    /// The monitoring function with a norm observer (arXiv 2405.15879).
+    MonitoringObserver(MonitoringObserverConfig),
+    /// The gradient unit-vector law (arXiv 2508.08485), on the gradient baseline's parameters.
+    GradientUnitVector(GradientSpec),
+    /// The Newton unit-vector law (arXiv 2508.08485), on the Newton baseline's parameters.
+    NewtonUnitVector(NewtonSpec),
+    /// Bounded extremum seeking.
+    BoundedEs(BoundedEsConfig),
 }
 
 /// [`GradientConfig`] for a number of inputs known at run time.
@@ -468,8 +766,10 @@ impl ControllerSpec {
         match self {
             Self::Monitoring(c) => c.goal,
             Self::Switching(c) => c.goal,
-            Self::Gradient(g) => g.config.goal,
-            Self::Newton(g) => g.config.goal,
+            Self::Gradient(g) | Self::GradientUnitVector(g) => g.config.goal,
+            Self::Newton(g) | Self::NewtonUnitVector(g) => g.config.goal,
+            Self::MonitoringObserver(c) => c.goal,
+            Self::BoundedEs(c) => c.goal,
         }
     }
 
@@ -488,6 +788,7 @@ impl ControllerSpec {
         match self {
             Self::Monitoring(c) => Some(c.period_s),
             Self::Switching(c) => Some(c.period_s),
+            Self::MonitoringObserver(c) => Some(c.period_s),
             _ => None,
         }
     }
@@ -498,6 +799,7 @@ impl ControllerSpec {
         match self {
             Self::Monitoring(c) => c.ramp_limit,
             Self::Switching(c) => c.ramp_limit,
+            Self::MonitoringObserver(c) => c.ramp_limit,
             _ => None,
         }
     }
@@ -538,6 +840,23 @@ impl ControllerSpec {
                 let n = g.amplitude.len();
                 let c = with_inputs!(n, N => boxed(NewtonEsc::<N>::new(g.config::<N>())));
                 AnyController::Baseline(Baseline(c.ok_or_else(|| inputs_error(n))??))
+            }
+            Self::GradientUnitVector(g) => {
+                let n = g.amplitude.len();
+                let c =
+                    with_inputs!(n, N => boxed(GradientUnitVectorEsc::<N>::new(g.config::<N>())));
+                AnyController::Baseline(Baseline(c.ok_or_else(|| inputs_error(n))??))
+            }
+            Self::NewtonUnitVector(g) => {
+                let n = g.amplitude.len();
+                let c = with_inputs!(n, N => boxed(NewtonUnitVectorEsc::<N>::new(g.config::<N>())));
+                AnyController::Baseline(Baseline(c.ok_or_else(|| inputs_error(n))??))
+            }
+            Self::MonitoringObserver(c) => AnyController::MonitoringObserver(
+                MonitoringObserverEsc::new(*c).map_err(config_error)?,
+            ),
+            Self::BoundedEs(c) => {
+                AnyController::BoundedEs(BoundedEsc::new(*c).map_err(config_error)?)
             }
         })
     }
@@ -612,8 +931,12 @@ pub enum AnyController {
     Monitoring(MonitoringEsc),
     /// Chapter 3, either law.
     Switching(SwitchingEsc),
-    /// A dither baseline, boxed because its type depends on `n`.
+    /// A dither baseline or a unit-vector law on one, boxed because its type depends on `n`.
     Baseline(Baseline),
+    /// The monitoring function with a norm observer.
+    MonitoringObserver(MonitoringObserverEsc),
+    /// Bounded extremum seeking.
+    BoundedEs(BoundedEsc),
 }
 
 /// Calls `$body` with `$c` bound to the concrete controller inside an [`AnyController`], so the
@@ -626,11 +949,13 @@ macro_rules! with_controller {
             $crate::methods::AnyController::Monitoring($c) => $body,
             $crate::methods::AnyController::Switching($c) => $body,
             $crate::methods::AnyController::Baseline($c) => $body,
+            $crate::methods::AnyController::MonitoringObserver($c) => $body,
+            $crate::methods::AnyController::BoundedEs($c) => $body,
         }
     };
 }
 
-/// A dither-based controller of any input count.
+/// A dither-based controller (a baseline or a unit-vector law) of any input count.
 pub struct Baseline(BoxedController);
 
 impl std::fmt::Debug for Baseline {
@@ -656,7 +981,7 @@ impl Controller for Baseline {
         y: f64,
         theta: &mut [f64],
         u: &mut [f64],
-        limits: &smesc_core::Limits<'_>,
+        limits: &Limits<'_>,
     ) -> Step {
         self.0.step_limited(y, theta, u, limits)
     }
@@ -666,10 +991,10 @@ impl Controller for Baseline {
     fn state_len(&self) -> usize {
         self.0.state_len()
     }
-    fn save_state(&self, out: &mut [u64]) -> Result<usize, smesc_core::StateError> {
+    fn save_state(&self, out: &mut [u64]) -> Result<usize, StateError> {
         self.0.save_state(out)
     }
-    fn restore_state(&mut self, words: &[u64]) -> Result<(), smesc_core::StateError> {
+    fn restore_state(&mut self, words: &[u64]) -> Result<(), StateError> {
         self.0.restore_state(words)
     }
 }
@@ -727,19 +1052,28 @@ fn missing(key: &str, method: Method) -> KeyError {
     )
 }
 
-fn monitoring(k: MonitoringKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
-    let d = MonitoringConfig::thesis_ch2_8(n);
-    let modulation = match (k.rho, k.modulation) {
+/// `rho` (a constant gain) or a `modulation` table (eq. 2.17's bounded gain), not both; neither
+/// gives the method's default.
+fn monitoring_modulation(
+    rho: Option<f64>,
+    modulation: Option<ModulationKeys>,
+    default: MonitoringModulation,
+    method: Method,
+) -> Checked<MonitoringModulation> {
+    Ok(match (rho, modulation) {
         (Some(_), Some(_)) => return Err(both_rho()),
         (Some(rho), None) => MonitoringModulation::Constant(rho),
-        (None, None) => d.modulation,
+        (None, None) => default,
         (None, Some(m)) => MonitoringModulation::Bounded {
-            lh: m.lh.ok_or_else(|| missing("lh", Method::Monitoring))?,
-            gamma: m
-                .gamma
-                .ok_or_else(|| missing("gamma", Method::Monitoring))?,
+            lh: m.lh.ok_or_else(|| missing("lh", method))?,
+            gamma: m.gamma.ok_or_else(|| missing("gamma", method))?,
         },
-    };
+    })
+}
+
+fn monitoring(k: MonitoringKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
+    let d = MonitoringConfig::thesis_ch2_8(n);
+    let modulation = monitoring_modulation(k.rho, k.modulation, d.modulation, Method::Monitoring)?;
     let (eta, rule) = time_scaling(k.eta, k.period_rule)?;
     let cfg = MonitoringConfig {
         inputs: n,
@@ -859,14 +1193,19 @@ fn lowpass(key: Option<f64>, default: Option<f64>) -> Option<f64> {
     }
 }
 
-fn gradient(k: GradientKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
+fn gradient(
+    k: GradientKeys,
+    n: usize,
+    dt_s: f64,
+    d: GradientConfig<1>,
+    variant: fn(GradientSpec) -> ControllerSpec,
+) -> Checked<ControllerSpec> {
     let defaults = with_inputs!(n, N => {
         let d = GradientConfig::<N>::default();
         (d.amplitude.to_vec(), d.frequency.to_vec())
     })
     .ok_or_else(|| inputs_error(n))?;
     let (amplitude, frequency) = dither_arrays(k.amplitudes, k.frequencies, n, defaults)?;
-    let d = GradientConfig::<1>::default();
     let spec = GradientSpec {
         config: GradientConfig {
             dt_s,
@@ -879,19 +1218,24 @@ fn gradient(k: GradientKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
         amplitude,
         frequency,
     };
-    let spec = ControllerSpec::Gradient(spec);
+    let spec = variant(spec);
     spec.build()?;
     Ok(spec)
 }
 
-fn newton(k: NewtonKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
+fn newton(
+    k: NewtonKeys,
+    n: usize,
+    dt_s: f64,
+    d: NewtonConfig<1>,
+    variant: fn(NewtonSpec) -> ControllerSpec,
+) -> Checked<ControllerSpec> {
     let defaults = with_inputs!(n, N => {
         let d = NewtonConfig::<N>::default();
         (d.amplitude.to_vec(), d.frequency.to_vec())
     })
     .ok_or_else(|| inputs_error(n))?;
     let (amplitude, frequency) = dither_arrays(k.amplitudes, k.frequencies, n, defaults)?;
-    let d = NewtonConfig::<1>::default();
     let spec = NewtonSpec {
         config: NewtonConfig {
             dt_s,
@@ -908,7 +1252,85 @@ fn newton(k: NewtonKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
         amplitude,
         frequency,
     };
-    let spec = ControllerSpec::Newton(spec);
+    let spec = variant(spec);
     spec.build()?;
     Ok(spec)
 }
+
+/// `monitoring-observer`: the ch. 2.8 values and the core's observer defaults
+/// ([`MonitoringObserverConfig::thesis_ch2_8`]), the reference unsaturated unless told, and
+/// the ch. 4 time scaling by `eta`.
+fn observer(k: ObserverKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
+    let d = MonitoringObserverConfig::thesis_ch2_8(n);
+    let modulation = monitoring_modulation(
+        k.rho,
+        k.modulation,
+        d.modulation,
+        Method::MonitoringObserver,
+    )?;
+    let (eta, rule) = time_scaling(k.eta, k.period_rule)?;
+    let cfg = MonitoringObserverConfig {
+        inputs: n,
+        dt_s,
+        period_s: k.period.unwrap_or(d.period_s),
+        ramp: k.ramp.unwrap_or(d.ramp),
+        ramp_start: k.ramp_start,
+        ramp_limit: k.ramp_limit,
+        lambda: k.lambda.unwrap_or(d.lambda),
+        mu: k.mu.unwrap_or(d.mu),
+        modulation,
+        observer_pole: k.observer_pole.unwrap_or(d.observer_pole),
+        observer_gain: k.observer_gain.unwrap_or(d.observer_gain),
+        goal: k.goal.map_or(d.goal, Into::into),
+        initial_sign: k.initial_sign.unwrap_or(d.initial_sign),
+    };
+    MonitoringObserverEsc::new(cfg).map_err(config_error)?;
+    let cfg = if eta == 1.0 {
+        cfg
+    } else {
+        cfg.time_scaled(eta, rule)
+    };
+    MonitoringObserverEsc::new(cfg).map_err(config_error)?;
+    Ok(ControllerSpec::MonitoringObserver(cfg))
+}
+
+/// `bounded-es`: Xopt's defaults with its dither layout at the scenario's `dt`
+/// ([`BoundedEsConfig::at_dt`]), maximizing unless told.
+fn bounded(k: BoundedKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
+    let d = BoundedEsConfig::at_dt(n, dt_s);
+    let cfg = BoundedEsConfig {
+        gain: k.gain.unwrap_or(d.gain),
+        oscillation_size: k.oscillation_size.unwrap_or(d.oscillation_size),
+        frequency_low_rad_s: k.frequency_low.unwrap_or(d.frequency_low_rad_s),
+        frequency_high_rad_s: k.frequency_high.unwrap_or(d.frequency_high_rad_s),
+        decay: k.decay.unwrap_or(d.decay),
+        goal: k.goal.map_or(Goal::Max, Into::into),
+        ..d
+    };
+    BoundedEsc::new(cfg).map_err(config_error)?;
+    Ok(ControllerSpec::BoundedEs(cfg))
+}
+
+/// `BoundKeys` for keys structs with the fields `lower`, `upper` and `max_rate`.
+macro_rules! bound_keys {
+    ($($keys:ty),*) => {$(
+        impl BoundKeys for $keys {
+            fn bounds(self) -> [(&'static str, Option<OneOrMany>); 3] {
+                [
+                    ("lower", self.lower),
+                    ("upper", self.upper),
+                    ("max_rate", self.max_rate),
+                ]
+            }
+        }
+    )*};
+}
+
+bound_keys!(
+    MonitoringKeys,
+    SwitchingKeys,
+    ObserverKeys,
+    BoundedKeys,
+    GradientKeys,
+    NewtonKeys
+);

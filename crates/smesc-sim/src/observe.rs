@@ -1,15 +1,20 @@
 //! The observers of the loop that make a run's report: the metrics ([`Metrics`]), the fault
 //! counts and discretization diagnostics ([`Faults`]), the decimated trace ([`Recorder`]), the
-//! tracking of a moving optimum ([`Tracker`]), and live streaming of recorded samples
-//! ([`Live`]). Each sees every step through [`Observer`]; their per-step methods are inlined
+//! tracking of a moving optimum ([`Tracker`]), live streaming of recorded samples ([`Live`]),
+//! and cancellation from another thread ([`Cancel`]). Each sees every step through [`Observer`]; their per-step methods are inlined
 //! into the loop.
+
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use smesc_core::Fault;
 
 use crate::engine::{Flow, Measurement, Observer, Stepped, StopReason};
 use crate::map::MapSpec;
 use crate::methods::Signal;
-use crate::report::{Discretization, EndState, Residual, Trace, Tracking};
+use crate::report::{
+    Discretization, EndState, Residual, Trace, TraceLayout, TraceRow, TraceSink, Tracking,
+};
+use crate::scenario::DivergenceSpec;
 
 /// Squared Euclidean distance.
 #[inline(always)]
@@ -107,6 +112,71 @@ impl Metrics {
     }
 }
 
+/// Saved observer state that does not fit the observer restoring it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the saved state has {got} words, {expected} expected")]
+pub struct StateLength {
+    /// Words the observer's state has.
+    pub expected: usize,
+    /// Words given.
+    pub got: usize,
+}
+
+fn push_opt(out: &mut Vec<u64>, v: Option<f64>) {
+    out.push(u64::from(v.is_some()));
+    out.push(v.unwrap_or(0.0).to_bits());
+}
+
+fn read_opt(flag: u64, bits: u64) -> Option<f64> {
+    (flag != 0).then(|| f64::from_bits(bits))
+}
+
+impl Metrics {
+    /// The running state as plain words (every `f64` by its bits), so that a run resumed from
+    /// a checkpoint reports exactly what the uninterrupted run would. The configuration
+    /// (tolerance, tail start) is not included: it comes from the scenario.
+    #[must_use]
+    pub fn save_state(&self) -> Vec<u64> {
+        let mut w = Vec::with_capacity(8 + 2 * self.x_lo.len());
+        push_opt(&mut w, self.last_outside);
+        push_opt(&mut w, self.first_inside);
+        w.extend([
+            self.y_lo.to_bits(),
+            self.y_hi.to_bits(),
+            self.effort.to_bits(),
+            self.switches,
+        ]);
+        w.extend(self.x_lo.iter().chain(&self.x_hi).map(|v| v.to_bits()));
+        w
+    }
+
+    /// Restores the state [`Metrics::save_state`] wrote for the same number of inputs.
+    ///
+    /// # Errors
+    /// [`StateLength`] when the number of words is not this state's; nothing changes then.
+    pub fn restore_state(&mut self, words: &[u64]) -> Result<(), StateLength> {
+        let n = self.x_lo.len();
+        let expected = 8 + 2 * n;
+        if words.len() != expected {
+            return Err(StateLength {
+                expected,
+                got: words.len(),
+            });
+        }
+        self.last_outside = read_opt(words[0], words[1]);
+        self.first_inside = read_opt(words[2], words[3]);
+        self.y_lo = f64::from_bits(words[4]);
+        self.y_hi = f64::from_bits(words[5]);
+        self.effort = f64::from_bits(words[6]);
+        self.switches = words[7];
+        for i in 0..n {
+            self.x_lo[i] = f64::from_bits(words[8 + i]);
+            self.x_hi[i] = f64::from_bits(words[8 + n + i]);
+        }
+        Ok(())
+    }
+}
+
 impl Observer for Metrics {
     #[inline(always)]
     fn measured(&mut self, m: &Measurement<'_>) {
@@ -146,6 +216,9 @@ pub struct Faults<'a> {
     /// gradient the sampled law met.
     map: Option<&'a MapSpec>,
     skips: Option<Discretization>,
+    /// Standard deviation of the measurement noise (0 without noise): a noise jump can cross a
+    /// band on its own, and the diagnostics then say so rather than blame `dt`.
+    noise_std: f64,
 }
 
 impl<'a> Faults<'a> {
@@ -159,7 +232,15 @@ impl<'a> Faults<'a> {
             dt,
             map,
             skips: None,
+            noise_std: 0.0,
         }
+    }
+
+    /// The same, for measurements with additive noise of standard deviation `std`.
+    #[must_use]
+    pub fn with_noise(mut self, std: f64) -> Self {
+        self.noise_std = if std.is_finite() { std.max(0.0) } else { 0.0 };
+        self
     }
 
     /// Steps whose measurement was not finite.
@@ -173,28 +254,116 @@ impl<'a> Faults<'a> {
     #[must_use]
     pub fn discretization(&self, steps: u64) -> Option<Discretization> {
         let mut d = self.skips.clone()?;
+        let head = format!(
+            "the sliding variable jumped over a whole band in {} of {steps} steps (first at t = \
+             {:.4} s; largest jump {:.4} >= eps = {})",
+            d.band_skips, d.first_t, d.max_jump, d.epsilon
+        );
+        // The difference of two noisy samples has std sqrt(2) sigma; +-4 of those.
+        let sigma = self.noise_std;
+        let noise_jump = 4.0 * std::f64::consts::SQRT_2 * sigma;
+        let noise_remedy = format!(
+            "A smaller dt does not help (the noise is per sample): raise epsilon above the noise \
+             band (epsilon >= 8 sigma = {:.3}), or filter or average the measurement.",
+            8.0 * sigma
+        );
         if self.map.is_some() {
-            d.suggested_dt = if d.rho_grad_dt > 0.0 {
-                self.dt * 0.5 * d.epsilon / d.rho_grad_dt
+            let motion_skips = d.rho_grad_dt >= d.epsilon;
+            if sigma > 0.0 && !motion_skips {
+                d.suggested_dt = f64::NAN;
+                d.message = format!(
+                    "{head}, but the input's own motion moves it by at most rho * |dh/dx_i| * dt \
+                     = {:.4} per step, below eps: the jumps are the measurement noise (std \
+                     {sigma}; two samples differ by up to 4 sqrt(2) sigma = {noise_jump:.4}). \
+                     {noise_remedy}",
+                    d.rho_grad_dt
+                );
             } else {
-                f64::NAN
-            };
+                d.suggested_dt = if d.rho_grad_dt > 0.0 {
+                    self.dt * 0.5 * d.epsilon / d.rho_grad_dt
+                } else {
+                    f64::NAN
+                };
+                let why = if motion_skips {
+                    format!(
+                        "rho * |dh/dx_i| * dt reached {:.4}, above eps, so the sampled law can \
+                         skip the manifold it should slide on",
+                        d.rho_grad_dt
+                    )
+                } else {
+                    format!(
+                        "rho * |dh/dx_i| * dt reached {:.4}, below eps: the jumps come from the \
+                         reference or the integral term rather than the input's motion",
+                        d.rho_grad_dt
+                    )
+                };
+                let noise = if sigma > 0.0 && noise_jump >= d.epsilon {
+                    format!(
+                        " The noise (std {sigma}, up to {noise_jump:.4} between two samples) \
+                         can cross a band too: keep epsilon >= 8 sigma = {:.3}.",
+                        8.0 * sigma
+                    )
+                } else {
+                    String::new()
+                };
+                d.message = format!("{head}: {why}. Try dt <= {:.2e} s.{noise}", d.suggested_dt);
+            }
+        } else if sigma > 0.0 && noise_jump >= d.epsilon {
             d.message = format!(
-                "the sliding variable jumped over a whole band in {} of {steps} steps (first \
-                 at t = {:.4} s; largest jump {:.4} >= eps = {}): rho * |dh/dx_i| * dt \
-                 reached {:.4}, above eps, so the sampled law can skip the manifold it \
-                 should slide on. Try dt <= {:.2e} s.",
-                d.band_skips, d.first_t, d.max_jump, d.epsilon, d.rho_grad_dt, d.suggested_dt
+                "{head}: the measurement noise (std {sigma}) alone moves it by up to \
+                 {noise_jump:.4} between two samples, above eps, and the plant's lag can add its \
+                 own jumps. {noise_remedy} If the jumps persist without noise, try a smaller dt."
             );
         } else {
             d.message = format!(
-                "the sliding variable jumped over a whole band in {} of {steps} steps (first \
-                 at t = {:.4} s; largest jump {:.4} >= eps = {}): the sampled law can skip \
-                 the manifold it should slide on. Try a smaller dt.",
-                d.band_skips, d.first_t, d.max_jump, d.epsilon
+                "{head}: the sampled law can skip the manifold it should slide on. Try a smaller dt."
             );
         }
         Some(d)
+    }
+}
+
+impl Faults<'_> {
+    /// What has been counted, as plain words (every `f64` by its bits), to carry over a run
+    /// resumed from a checkpoint.
+    #[must_use]
+    pub fn save_state(&self) -> Vec<u64> {
+        let mut w = vec![self.non_finite];
+        match &self.skips {
+            None => w.extend([0; 5]),
+            Some(d) => w.extend([
+                1,
+                d.band_skips,
+                d.first_t.to_bits(),
+                d.max_jump.to_bits(),
+                d.rho_grad_dt.to_bits(),
+            ]),
+        }
+        w
+    }
+
+    /// Restores what [`Faults::save_state`] wrote.
+    ///
+    /// # Errors
+    /// [`StateLength`] when the number of words is not this state's; nothing changes then.
+    pub fn restore_state(&mut self, words: &[u64]) -> Result<(), StateLength> {
+        if words.len() != 6 {
+            return Err(StateLength {
+                expected: 6,
+                got: words.len(),
+            });
+        }
+        self.non_finite = words[0];
+        self.skips = (words[1] != 0).then(|| Discretization {
+            band_skips: words[2],
+            first_t: f64::from_bits(words[3]),
+            max_jump: f64::from_bits(words[4]),
+            epsilon: self.epsilon,
+            rho_grad_dt: f64::from_bits(words[5]),
+            suggested_dt: f64::NAN,
+            message: String::new(),
+        });
+        Ok(())
     }
 }
 
@@ -351,6 +520,199 @@ impl Observer for Recorder {
     }
 }
 
+/// Hands every `record_every`-th step to a [`TraceSink`] as it happens, so the trace streams to
+/// disk instead of filling memory. The first error of the sink ends the recording, not the run:
+/// the run's summary is still made, and [`Streamer::finish`] returns the error.
+pub struct Streamer<'s> {
+    sink: &'s mut dyn TraceSink,
+    decimation: Decimation,
+    recording: bool,
+    t: f64,
+    y: f64,
+    y_true: f64,
+    x: Vec<f64>,
+    position: Vec<f64>,
+    rows: usize,
+    error: Option<std::io::Error>,
+}
+
+impl<'s> Streamer<'s> {
+    /// Streams a trace of `layout` to `sink`, every `record_every`-th step.
+    pub fn new(sink: &'s mut dyn TraceSink, layout: &TraceLayout, record_every: usize) -> Self {
+        let error = sink.begin(layout).err();
+        Self {
+            sink,
+            decimation: Decimation::new(record_every),
+            recording: false,
+            t: 0.0,
+            y: 0.0,
+            y_true: 0.0,
+            x: vec![0.0; layout.n],
+            position: vec![0.0; layout.position_dim()],
+            rows: 0,
+            error,
+        }
+    }
+
+    /// Writes the end state and finishes the sink: the rows written after the header (the end
+    /// state included), or the first error of the sink.
+    ///
+    /// # Errors
+    /// The sink's first I/O error.
+    pub fn finish(self, end: &EndState) -> std::io::Result<usize> {
+        if let Some(e) = self.error {
+            return Err(e);
+        }
+        self.sink.finish(end)?;
+        Ok(self.rows + 1)
+    }
+}
+
+impl Observer for Streamer<'_> {
+    #[inline(always)]
+    fn measured(&mut self, m: &Measurement<'_>) {
+        self.recording = self.decimation.tick() && self.error.is_none();
+        if self.recording {
+            self.t = m.t;
+            self.y = m.y;
+            self.y_true = m.y_true;
+            self.x.copy_from_slice(m.x);
+            let dim = self.position.len();
+            self.position.copy_from_slice(&m.position[..dim]);
+        }
+    }
+
+    #[inline(always)]
+    fn stepped(&mut self, s: &Stepped<'_>) -> Flow {
+        if self.recording {
+            let row = TraceRow {
+                t: self.t,
+                y: self.y,
+                y_true: Some(self.y_true),
+                reference: s.step.reference,
+                e: s.step.e,
+                x: &self.x,
+                u: s.u,
+                signal: s.step.signal,
+                direction: s.step.direction as u32 + 1,
+                position: &self.position,
+            };
+            match self.sink.row(&row) {
+                Ok(()) => self.rows += 1,
+                Err(e) => self.error = Some(e),
+            }
+        }
+        Flow::Continue(())
+    }
+}
+
+/// Where a run left its divergence bound.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diverged {
+    /// The step at which it was found (0-based).
+    pub step: u64,
+    /// Its time (s).
+    pub t: f64,
+    /// What left the bound: `x1`..`xn` (an input after the step) or `y` (the noise-free
+    /// output measured before it).
+    pub what: String,
+    /// Its value there (NaN or infinite for the non-finite test).
+    pub value: f64,
+    /// The bound on its magnitude (infinite when only non-finite values count).
+    pub bound: f64,
+}
+
+impl std::fmt::Display for Diverged {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.value.is_finite() {
+            write!(
+                f,
+                "{} = {:e} left the bound |{}| <= {:e} at t = {} s (step {})",
+                self.what, self.value, self.what, self.bound, self.t, self.step
+            )
+        } else {
+            write!(
+                f,
+                "{} became {} at t = {} s (step {})",
+                self.what, self.value, self.t, self.step
+            )
+        }
+    }
+}
+
+/// Stops a run whose inputs or output leave the bound of a [`DivergenceSpec`]: a non-finite
+/// input, an infinite output, or one beyond `factor` times the initial scale
+/// (`max(1, max_i |x0_i|)` for the inputs, `max(1, |y(0)|)` for the output). A NaN output is
+/// not divergence: it is a faulty measurement, counted by [`Faults`], at which the controller
+/// holds its input.
+pub struct Divergence {
+    enabled: bool,
+    factor: f64,
+    x_bound: f64,
+    y_bound: Option<f64>,
+    y_true: f64,
+    found: Option<Diverged>,
+}
+
+impl Divergence {
+    /// The test of `spec` for a run from `x0`.
+    #[must_use]
+    pub fn new(spec: DivergenceSpec, x0: &[f64]) -> Self {
+        let scale = x0.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+        Self {
+            enabled: spec.enabled,
+            factor: spec.factor,
+            x_bound: spec.factor * scale,
+            y_bound: None,
+            y_true: 0.0,
+            found: None,
+        }
+    }
+
+    /// Where the run diverged, if it did.
+    #[must_use]
+    pub fn found(self) -> Option<Diverged> {
+        self.found
+    }
+}
+
+impl Observer for Divergence {
+    #[inline(always)]
+    fn measured(&mut self, m: &Measurement<'_>) {
+        self.y_true = m.y_true;
+        if self.y_bound.is_none() && m.y_true.is_finite() {
+            self.y_bound = Some(self.factor * m.y_true.abs().max(1.0));
+        }
+    }
+
+    #[inline(always)]
+    fn stepped(&mut self, s: &Stepped<'_>) -> Flow {
+        if !self.enabled {
+            return Flow::Continue(());
+        }
+        let at = |what: String, value: f64, bound: f64| Diverged {
+            step: s.k,
+            t: s.t,
+            what,
+            value,
+            bound,
+        };
+        let y = self.y_true;
+        let y_bound = self.y_bound.unwrap_or(f64::INFINITY);
+        if let Some(i) =
+            s.x.iter()
+                .position(|v| v.is_nan() || v.abs() > self.x_bound)
+        {
+            self.found = Some(at(format!("x{}", i + 1), s.x[i], self.x_bound));
+        } else if y.is_infinite() || y.abs() > y_bound {
+            self.found = Some(at("y".into(), y, y_bound));
+        } else {
+            return Flow::Continue(());
+        }
+        Flow::Break(StopReason::Diverged)
+    }
+}
+
 /// One recorded sample, as handed to a live observer while a run is under way.
 #[derive(Clone, Copy, Debug)]
 pub struct Sample<'a> {
@@ -421,6 +783,31 @@ impl<F: FnMut(&Sample<'_>) -> bool> Observer for Live<F> {
             Flow::Continue(())
         } else {
             Flow::Break(StopReason::Cancelled)
+        }
+    }
+}
+
+/// Stops the run, as [`StopReason::Cancelled`], once a flag shared with another thread is
+/// raised: checked after every step (a relaxed load), so a run stops within one step of being
+/// asked to, however rarely it records. Without a flag it does nothing.
+pub struct Cancel<'a> {
+    flag: Option<&'a AtomicBool>,
+}
+
+impl<'a> Cancel<'a> {
+    /// Watches `flag`, if any.
+    #[must_use]
+    pub fn new(flag: Option<&'a AtomicBool>) -> Self {
+        Self { flag }
+    }
+}
+
+impl Observer for Cancel<'_> {
+    #[inline(always)]
+    fn stepped(&mut self, _s: &Stepped<'_>) -> Flow {
+        match self.flag {
+            Some(flag) if flag.load(Ordering::Relaxed) => Flow::Break(StopReason::Cancelled),
+            _ => Flow::Continue(()),
         }
     }
 }

@@ -41,7 +41,7 @@ impl Scenario {
                 .parse()
                 .map_err(|e: toml::de::Error| ScenarioError::Parse {
                     file: self.file.clone(),
-                    message: e.to_string(),
+                    message: crate::error::clip_lines(&e.to_string()),
                 })?;
         for (key, value) in sets {
             let mut parts: Vec<&str> = key.split('.').collect();
@@ -53,8 +53,11 @@ impl Scenario {
                     .or_insert_with(|| toml::Value::Table(toml::Table::new()));
                 table = entry.as_table_mut().ok_or_else(|| ScenarioError::Invalid {
                     file: self.file.clone(),
-                    key: key.clone(),
-                    message: format!("`{part}` is a value, not a table"),
+                    key: crate::error::clip(key, crate::error::MAX_KEY_QUOTE),
+                    message: crate::error::clip(
+                        &format!("`{part}` is a value, not a table"),
+                        crate::error::MAX_MESSAGE_LINE,
+                    ),
                 })?;
             }
             table.insert(last.to_string(), value.clone());

@@ -96,8 +96,148 @@ impl Trace {
     /// per sample and the end state last.
     pub fn write_csv(&self, w: &mut impl std::io::Write) -> std::io::Result<()> {
         let n = self.x.len();
+        let position =
+            (!self.position.is_empty()).then_some((self.position_name, self.position.len()));
+        w.write_all(
+            TraceCsv::header(n, self.signal_kind, self.y_true.is_some(), position).as_bytes(),
+        )?;
+        let mut csv = TraceCsv::new(n, self.y_true.is_some(), self.position.len());
+        let mut x = vec![0.0; n];
+        let mut u = vec![0.0; n];
+        let mut p = vec![0.0; self.position.len()];
+        for k in 0..self.len() {
+            for (v, col) in x.iter_mut().zip(&self.x) {
+                *v = col[k];
+            }
+            for (v, col) in u.iter_mut().zip(&self.u) {
+                *v = col[k];
+            }
+            for (v, col) in p.iter_mut().zip(&self.position) {
+                *v = col[k];
+            }
+            let row = TraceRow {
+                t: self.t[k],
+                y: self.y[k],
+                y_true: self.y_true.as_ref().map(|yt| yt[k]),
+                reference: self.reference[k],
+                e: self.e[k],
+                x: &x,
+                u: &u,
+                signal: self.signal[k],
+                direction: self.direction[k],
+                position: &p,
+            };
+            w.write_all(csv.row(&row).as_bytes())?;
+        }
+        if let Some(end) = &self.end {
+            w.write_all(csv.end_row(end).as_bytes())?;
+        }
+        Ok(())
+    }
+}
+
+impl Trace {
+    /// The columns of this trace.
+    #[must_use]
+    pub fn layout(&self) -> TraceLayout {
+        TraceLayout {
+            n: self.x.len(),
+            signal: self.signal_kind,
+            noisy: self.y_true.is_some(),
+            position: (!self.position.is_empty())
+                .then_some((self.position_name, self.position.len())),
+        }
+    }
+
+    /// Hands the recorded trace to `sink` row by row, as a run streaming to it would have
+    /// (the end state last, when there is one).
+    ///
+    /// # Errors
+    /// The sink's I/O error.
+    pub fn write_to(&self, sink: &mut dyn TraceSink) -> std::io::Result<()> {
+        sink.begin(&self.layout())?;
+        let n = self.x.len();
+        let (mut x, mut u) = (vec![0.0; n], vec![0.0; n]);
+        let mut p = vec![0.0; self.position.len()];
+        for k in 0..self.len() {
+            for (v, col) in x.iter_mut().zip(&self.x) {
+                *v = col[k];
+            }
+            for (v, col) in u.iter_mut().zip(&self.u) {
+                *v = col[k];
+            }
+            for (v, col) in p.iter_mut().zip(&self.position) {
+                *v = col[k];
+            }
+            sink.row(&TraceRow {
+                t: self.t[k],
+                y: self.y[k],
+                y_true: self.y_true.as_ref().map(|yt| yt[k]),
+                reference: self.reference[k],
+                e: self.e[k],
+                x: &x,
+                u: &u,
+                signal: self.signal[k],
+                direction: self.direction[k],
+                position: &p,
+            })?;
+        }
+        match &self.end {
+            Some(end) => sink.finish(end),
+            // A trace without an end state still has to be closed: its last row is the last sample.
+            None => Err(std::io::Error::other("the trace has no end state")),
+        }
+    }
+}
+
+/// One row of a trace, as [`Trace::write_csv`] lays it out.
+#[derive(Clone, Copy, Debug)]
+pub struct TraceRow<'a> {
+    /// Time (s).
+    pub t: f64,
+    /// The measurement the controller used.
+    pub y: f64,
+    /// The noise-free output (written only by a trace of a noisy run).
+    pub y_true: Option<f64>,
+    /// Reference.
+    pub reference: f64,
+    /// Tracking error.
+    pub e: f64,
+    /// Inputs at `t`.
+    pub x: &'a [f64],
+    /// Rates applied from `t`.
+    pub u: &'a [f64],
+    /// The controller's own signal.
+    pub signal: f64,
+    /// Active direction, 1-based.
+    pub direction: u32,
+    /// The plant's position (empty for a static map).
+    pub position: &'a [f64],
+}
+
+/// Formats the rows of a trace's CSV one at a time, in the layout of [`Trace::write_csv`], for
+/// a trace written as it is recorded (a real-plant loop appends every row as it happens).
+#[derive(Debug)]
+pub struct TraceCsv {
+    n: usize,
+    noisy: bool,
+    position: usize,
+    line: String,
+}
+
+impl TraceCsv {
+    /// The header line (with its newline) of a trace of `n` inputs whose signal column is
+    /// `signal`, with a `y_true` column when `noisy`, and the position columns of a dynamic
+    /// plant (their letter and number).
+    #[must_use]
+    pub fn header(
+        n: usize,
+        signal: Signal,
+        noisy: bool,
+        position: Option<(&str, usize)>,
+    ) -> String {
         let mut header = String::from("t,y");
-        if self.y_true.is_some() {
+        if noisy {
             header.push_str(",y_true");
         }
         header.push_str(",r,e");
@@ -107,78 +247,205 @@ impl Trace {
         for i in 1..=n {
             header.push_str(&format!(",u{i}"));
         }
-        header.push_str(&format!(",{},direction", self.signal_name()));
-        for i in 1..=self.position.len() {
-            header.push_str(&format!(",{}{i}", self.position_name));
+        header.push_str(&format!(",{},direction", signal.name()));
+        if let Some((name, dim)) = position {
+            for i in 1..=dim {
+                header.push_str(&format!(",{name}{i}"));
+            }
         }
         header.push('\n');
-        w.write_all(header.as_bytes())?;
-        // Shortest round-trip decimal of each value; `ryu` is several times faster than the
-        // standard formatter, which otherwise dominates a whole `smesc run`.
-        let mut line = String::with_capacity(64 + 48 * n);
-        let mut buf = ryu::Buffer::new();
-        let mut push = |line: &mut String, v: f64| {
-            line.push(',');
-            if v.is_finite() {
-                line.push_str(buf.format_finite(v));
-            } else if v.is_nan() {
-                line.push_str("NaN");
-            } else if v > 0.0 {
-                line.push_str("inf");
-            } else {
-                line.push_str("-inf");
-            }
-        };
-        for k in 0..self.len() {
-            use std::fmt::Write as _;
-            line.clear();
-            push(&mut line, self.t[k]);
-            push(&mut line, self.y[k]);
-            if let Some(yt) = &self.y_true {
-                push(&mut line, yt[k]);
-            }
-            push(&mut line, self.reference[k]);
-            push(&mut line, self.e[k]);
-            for col in &self.x {
-                push(&mut line, col[k]);
-            }
-            for col in &self.u {
-                push(&mut line, col[k]);
-            }
-            push(&mut line, self.signal[k]);
-            let _ = write!(line, ",{}", self.direction[k]);
-            for col in &self.position {
-                push(&mut line, col[k]);
-            }
-            line.push('\n');
-            // The first value's leading comma.
-            w.write_all(&line.as_bytes()[1..])?;
+        header
+    }
+
+    /// Rows of `n` inputs, with a `y_true` column when `noisy` and `position` position columns.
+    #[must_use]
+    pub fn new(n: usize, noisy: bool, position: usize) -> Self {
+        Self {
+            n,
+            noisy,
+            position,
+            line: String::with_capacity(64 + 48 * n),
         }
-        if let Some(end) = &self.end {
-            line.clear();
-            push(&mut line, end.t);
-            push(&mut line, end.y);
-            if self.y_true.is_some() {
-                push(&mut line, end.y);
-            }
-            push(&mut line, f64::NAN);
-            push(&mut line, f64::NAN);
-            for &v in &end.x {
-                push(&mut line, v);
-            }
-            for _ in 0..n {
-                push(&mut line, f64::NAN);
-            }
-            push(&mut line, f64::NAN);
-            line.push_str(",0");
-            for &p in end.position.iter().take(self.position.len()) {
-                push(&mut line, p);
-            }
-            line.push('\n');
-            w.write_all(&line.as_bytes()[1..])?;
+    }
+
+    /// One sample's line, with its newline.
+    pub fn row(&mut self, r: &TraceRow<'_>) -> &str {
+        use std::fmt::Write as _;
+        let line = &mut self.line;
+        line.clear();
+        push(line, r.t);
+        push(line, r.y);
+        if self.noisy {
+            push(line, r.y_true.unwrap_or(f64::NAN));
         }
+        push(line, r.reference);
+        push(line, r.e);
+        for &v in r.x.iter().take(self.n) {
+            push(line, v);
+        }
+        for &v in r.u.iter().take(self.n) {
+            push(line, v);
+        }
+        push(line, r.signal);
+        let _ = write!(line, ",{}", r.direction);
+        for &p in r.position.iter().take(self.position) {
+            push(line, p);
+        }
+        line.push('\n');
+        // The first value's leading comma.
+        &self.line[1..]
+    }
+
+    /// The end state's line, with its newline: reference, error, rates and signal NaN,
+    /// direction 0.
+    pub fn end_row(&mut self, end: &EndState) -> &str {
+        let line = &mut self.line;
+        line.clear();
+        push(line, end.t);
+        push(line, end.y);
+        if self.noisy {
+            push(line, end.y);
+        }
+        push(line, f64::NAN);
+        push(line, f64::NAN);
+        for &v in end.x.iter().take(self.n) {
+            push(line, v);
+        }
+        for _ in 0..self.n {
+            push(line, f64::NAN);
+        }
+        push(line, f64::NAN);
+        line.push_str(",0");
+        for &p in end.position.iter().take(self.position) {
+            push(line, p);
+        }
+        line.push('\n');
+        &self.line[1..]
+    }
+}
+
+/// Appends `,v`: the shortest round-trip decimal of a finite value, `NaN`, `inf` or `-inf`.
+/// `ryu` is several times faster than the standard formatter, which otherwise dominates a
+/// whole `smesc run`.
+#[inline]
+fn push(line: &mut String, v: f64) {
+    line.push(',');
+    if v.is_finite() {
+        line.push_str(ryu::Buffer::new().format_finite(v));
+    } else if v.is_nan() {
+        line.push_str("NaN");
+    } else if v > 0.0 {
+        line.push_str("inf");
+    } else {
+        line.push_str("-inf");
+    }
+}
+
+/// The columns of a trace: how many inputs, which signal, whether there is a `y_true` column
+/// and the position columns of a dynamic plant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TraceLayout {
+    /// Number of inputs.
+    pub n: usize,
+    /// The controller's own signal column.
+    pub signal: Signal,
+    /// Whether the run is noisy (a `y_true` column follows `y`).
+    pub noisy: bool,
+    /// The letter and number of the position columns (`None` for a static map).
+    pub position: Option<(&'static str, usize)>,
+}
+
+impl TraceLayout {
+    /// The column names, in the order of [`TraceCsv::header`].
+    #[must_use]
+    pub fn columns(&self) -> Vec<String> {
+        let mut c = vec!["t".to_string(), "y".to_string()];
+        if self.noisy {
+            c.push("y_true".into());
+        }
+        c.extend(["r".to_string(), "e".to_string()]);
+        c.extend((1..=self.n).map(|i| format!("x{i}")));
+        c.extend((1..=self.n).map(|i| format!("u{i}")));
+        c.extend([self.signal.name().to_string(), "direction".to_string()]);
+        if let Some((name, dim)) = self.position {
+            c.extend((1..=dim).map(|i| format!("{name}{i}")));
+        }
+        c
+    }
+
+    /// The number of position columns.
+    #[must_use]
+    pub fn position_dim(&self) -> usize {
+        self.position.map_or(0, |(_, d)| d)
+    }
+}
+
+/// Where a trace goes while the run records it, one row at a time, so that a long run's trace
+/// never has to fit in memory: [`CsvSink`] writes the CSV of [`Trace::write_csv`], other sinks
+/// other formats with the same columns.
+pub trait TraceSink {
+    /// Before the first row.
+    ///
+    /// # Errors
+    /// The sink's I/O error.
+    fn begin(&mut self, layout: &TraceLayout) -> std::io::Result<()>;
+
+    /// One recorded sample.
+    ///
+    /// # Errors
+    /// The sink's I/O error.
+    fn row(&mut self, row: &TraceRow<'_>) -> std::io::Result<()>;
+
+    /// The end state (the last row; reference, error, rates and signal NaN, direction 0), and
+    /// everything still buffered written out.
+    ///
+    /// # Errors
+    /// The sink's I/O error.
+    fn finish(&mut self, end: &EndState) -> std::io::Result<()>;
+}
+
+/// Writes a trace as CSV while it is recorded, in the layout of [`Trace::write_csv`].
+#[derive(Debug)]
+pub struct CsvSink<W: std::io::Write> {
+    w: W,
+    csv: Option<TraceCsv>,
+}
+
+impl<W: std::io::Write> CsvSink<W> {
+    /// Writes into `w` (buffer it: one `write` per row).
+    pub fn new(w: W) -> Self {
+        Self { w, csv: None }
+    }
+
+    /// The writer, once finished.
+    pub fn into_inner(self) -> W {
+        self.w
+    }
+}
+
+impl<W: std::io::Write> TraceSink for CsvSink<W> {
+    fn begin(&mut self, layout: &TraceLayout) -> std::io::Result<()> {
+        self.w.write_all(
+            TraceCsv::header(layout.n, layout.signal, layout.noisy, layout.position).as_bytes(),
+        )?;
+        self.csv = Some(TraceCsv::new(layout.n, layout.noisy, layout.position_dim()));
         Ok(())
     }
+
+    fn row(&mut self, row: &TraceRow<'_>) -> std::io::Result<()> {
+        let csv = self.csv.as_mut().ok_or_else(not_begun)?;
+        self.w.write_all(csv.row(row).as_bytes())
+    }
+
+    fn finish(&mut self, end: &EndState) -> std::io::Result<()> {
+        let csv = self.csv.as_mut().ok_or_else(not_begun)?;
+        self.w.write_all(csv.end_row(end).as_bytes())?;
+        self.w.flush()
+    }
+}
+
+fn not_begun() -> std::io::Error {
+    std::io::Error::other("a trace row was written before the trace began")
 }
 
 /// A warning that the sampled periodic switching law jumped over whole sliding bands.
@@ -277,9 +544,13 @@ pub struct Summary {
     pub trace_rows: usize,
     /// Trace decimation.
     pub record_every: usize,
+    /// Whether `record_every` was chosen automatically (the scenario does not give it): the
+    /// default 10, raised for a long run so that the trace stays within 100,000 rows.
+    pub record_every_auto: bool,
     /// Whether an observer stopped the run before `t_end` (`steps` and `t_end` then say where).
     pub cancelled: bool,
-    /// Why the run ended: `end` (it reached `t_end`), `cancelled`.
+    /// Why the run ended: `end` (it reached `t_end`), `cancelled`, `diverged` (an input or the
+    /// output left the `[divergence]` bound).
     pub stop_reason: StopReason,
     /// Wall-clock time of the loop (s).
     pub wall_time_s: f64,
@@ -306,4 +577,6 @@ pub struct RunOutput {
     pub trace: Trace,
     /// The summary.
     pub summary: Summary,
+    /// Where the run diverged, when it stopped for that (`stop_reason = "diverged"`).
+    pub divergence: Option<crate::observe::Diverged>,
 }

@@ -2,6 +2,8 @@
 //! [`crate::engine`] with the observers of [`crate::observe`], and the [`Summary`] put
 //! together from what they measured.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use smesc_core::Controller;
 use smesc_plants::Plant;
 
@@ -10,10 +12,12 @@ use crate::engine::{
 };
 use crate::error::ScenarioError;
 use crate::map::{rosenbrock, MapSpec};
-use crate::methods::{ControllerSpec, Method};
-use crate::observe::{tail_start, Faults, Live, Metrics, Recorder, Sample, Tracker};
+use crate::methods::{ControllerSpec, InputLimits, Method};
+use crate::observe::{
+    tail_start, Cancel, Divergence, Faults, Live, Metrics, Recorder, Sample, Streamer, Tracker,
+};
 use crate::plants::{Model, StaticMap};
-use crate::report::{EndState, RunOutput, Summary, Trace};
+use crate::report::{EndState, RunOutput, Summary, Trace, TraceLayout, TraceSink};
 use crate::scenario::Scenario;
 use crate::with_controller;
 
@@ -53,16 +57,88 @@ pub fn run_observed(
     options: RunOptions,
     observer: impl FnMut(&Sample<'_>) -> bool,
 ) -> Result<RunOutput, ScenarioError> {
+    observed(scenario, method, options, None, observer)
+}
+
+/// [`run_observed`] that also stops within one step once `cancel` is raised (by another thread:
+/// a web page that went away, a user), however rarely the run records: the flag is read after
+/// every step (a relaxed load). The summary then says `stop_reason = "cancelled"`, and the open
+/// loop of a plant that reports one is not run.
+pub fn run_cancellable(
+    scenario: &Scenario,
+    method: Method,
+    options: RunOptions,
+    cancel: &AtomicBool,
+    observer: impl FnMut(&Sample<'_>) -> bool,
+) -> Result<RunOutput, ScenarioError> {
+    observed(scenario, method, options, Some(cancel), observer)
+}
+
+fn observed(
+    scenario: &Scenario,
+    method: Method,
+    options: RunOptions,
+    cancel: Option<&AtomicBool>,
+    observer: impl FnMut(&Sample<'_>) -> bool,
+) -> Result<RunOutput, ScenarioError> {
     let spec = scenario.controller_spec(method)?;
+    let limits = scenario.input_limits(method)?;
     let controller = spec.build().map_err(|e| e.in_file(&scenario.file))?;
     let run = Run {
         scenario,
         method,
         spec: &spec,
+        limits: limits.as_ref(),
         options,
+        cancel,
         open_loop: true,
     };
-    with_controller!(controller, c => run.with_controller(c, observer))
+    let mut unused = None;
+    with_controller!(controller, c => run.with_controller(c, observer, &mut unused))
+}
+
+/// A run whose trace went to a [`TraceSink`] while it ran.
+#[derive(Debug)]
+pub struct Streamed {
+    /// The summary, and a trace without samples (the rows went to the sink).
+    pub output: RunOutput,
+    /// The sink's first error, if writing the trace failed (the run itself went on to its end
+    /// and its summary is whole).
+    pub trace_error: Option<std::io::Error>,
+}
+
+/// Runs `method`, writing its trace to `sink` as it is recorded (every `record_every`-th step,
+/// then the end state) instead of keeping it: the memory of a run does not grow with its
+/// length. The summary's `trace_rows` counts the rows the sink took.
+pub fn run_streamed(
+    scenario: &Scenario,
+    method: Method,
+    sink: &mut dyn TraceSink,
+) -> Result<Streamed, ScenarioError> {
+    let spec = scenario.controller_spec(method)?;
+    let limits = scenario.input_limits(method)?;
+    let controller = spec.build().map_err(|e| e.in_file(&scenario.file))?;
+    let run = Run {
+        scenario,
+        method,
+        spec: &spec,
+        limits: limits.as_ref(),
+        options: RunOptions { record: false },
+        cancel: None,
+        open_loop: true,
+    };
+    let mut stream = Some(Stream { sink, error: None });
+    let output = with_controller!(controller, c => run.with_controller(c, |_| true, &mut stream))?;
+    Ok(Streamed {
+        output,
+        trace_error: stream.and_then(|s| s.error),
+    })
+}
+
+/// A sink to stream the trace into, and what became of it.
+struct Stream<'s> {
+    sink: &'s mut dyn TraceSink,
+    error: Option<std::io::Error>,
 }
 
 /// The open loop: the scenario's plant with its input held at `x0` (a controller that does
@@ -76,10 +152,16 @@ pub fn run_open_loop(scenario: &Scenario, options: RunOptions) -> Result<RunOutp
         scenario: &quiet,
         method: scenario.method,
         spec: &spec,
+        limits: None,
         options,
+        cancel: None,
         open_loop: false,
     };
-    run.with_controller(Hold::new(scenario.inputs(), scenario.dt_s), |_| true)
+    run.with_controller(
+        Hold::new(scenario.inputs(), scenario.dt_s),
+        |_| true,
+        &mut None,
+    )
 }
 
 impl<O: Observer> Observer for Option<O> {
@@ -98,20 +180,29 @@ impl<O: Observer> Observer for Option<O> {
     }
 }
 
-struct Run<'a> {
-    scenario: &'a Scenario,
-    method: Method,
-    spec: &'a ControllerSpec,
-    options: RunOptions,
+pub(crate) struct Run<'a> {
+    pub(crate) scenario: &'a Scenario,
+    pub(crate) method: Method,
+    pub(crate) spec: &'a ControllerSpec,
+    /// The input bounds, enforced at every step (`None`: plain steps).
+    pub(crate) limits: Option<&'a InputLimits>,
+    pub(crate) options: RunOptions,
+    /// Raised from outside: stop after the step it is seen.
+    pub(crate) cancel: Option<&'a AtomicBool>,
     /// Also run the open loop of a plant whose model asks for it.
-    open_loop: bool,
+    pub(crate) open_loop: bool,
 }
 
 impl Run<'_> {
+    fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+    }
+
     fn with_controller<C: Controller, F: FnMut(&Sample<'_>) -> bool>(
         &self,
         mut controller: C,
         live: F,
+        stream: &mut Option<Stream<'_>>,
     ) -> Result<RunOutput, ScenarioError> {
         let plant = &self.scenario.plant;
         let (n, optimum) = (plant.x0.len(), plant.optimum.as_deref());
@@ -120,22 +211,22 @@ impl Run<'_> {
             return Ok(match &plant.map {
                 MapSpec::Rosenbrock => {
                     let mut p = StaticMap::new(rosenbrock, n, optimum);
-                    self.drive(&mut controller, &mut p, None, live)
+                    self.drive(&mut controller, &mut p, None, live, stream)
                 }
                 MapSpec::Expression(e) => {
                     let mut p = StaticMap::new(|x: &[f64]| e.eval(x), n, optimum);
-                    self.drive(&mut controller, &mut p, None, live)
+                    self.drive(&mut controller, &mut p, None, live, stream)
                 }
                 map => {
                     let mut p = StaticMap::new(|x: &[f64]| map.eval(x), n, optimum);
-                    self.drive(&mut controller, &mut p, None, live)
+                    self.drive(&mut controller, &mut p, None, live, stream)
                 }
             });
         };
         let in_file = |e: crate::error::KeyError| e.in_file(&self.scenario.file);
         let mut p = model.build(&plant.x0).map_err(in_file)?;
-        let mut out = self.drive(&mut controller, &mut *p, Some(model), live);
-        if model.open_loop && self.open_loop {
+        let mut out = self.drive(&mut controller, &mut *p, Some(model), live, stream);
+        if model.open_loop && self.open_loop && !self.cancelled() {
             // The same plant with the input held at x0, as long as the run went.
             let mut open = model.build(&plant.x0).map_err(in_file)?;
             let setup = Setup {
@@ -144,14 +235,19 @@ impl Run<'_> {
                 dt_s: self.scenario.dt_s,
                 noise: None,
                 change_times: &model.change_times,
+                first_step: 0,
+                limits: None,
             };
             let end = simulate(
                 &mut Hold::new(n, self.scenario.dt_s),
                 &mut *open,
                 &setup,
-                &mut (),
+                &mut Cancel::new(self.cancel),
             );
-            out.summary.open_loop_y_final = Some(end.y);
+            // An open loop cut short would compare the run with the wrong end.
+            if end.stop != StopReason::Cancelled {
+                out.summary.open_loop_y_final = Some(end.y);
+            }
         }
         Ok(out)
     }
@@ -163,6 +259,7 @@ impl Run<'_> {
         plant: &mut P,
         model: Option<&Model>,
         live: F,
+        stream: &mut Option<Stream<'_>>,
     ) -> RunOutput {
         let s = self.scenario;
         let n = s.inputs();
@@ -170,13 +267,18 @@ impl Run<'_> {
         let tail = tail_start(steps, s.metrics.tail_fraction);
         let change_times = model.map_or(&[][..], |m| &m.change_times);
         let position = model.map(|m| (m.position_name, plant.position_dim()));
+        let layout = TraceLayout {
+            n,
+            signal: self.method.signal(),
+            noisy: s.noise.is_some(),
+            position,
+        };
+        let streamer = stream
+            .as_mut()
+            .map(|st| Streamer::new(&mut *st.sink, &layout, s.record_every));
         let mut observers = (
             Metrics::new(n, s.metrics.tolerance, tail),
-            Faults::new(
-                self.spec.epsilon().unwrap_or(f64::NAN),
-                s.dt_s,
-                model.is_none().then_some(&s.plant.map),
-            ),
+            faults(s, self.spec, model.is_none()),
             self.options.record.then(|| {
                 Recorder::new(
                     n,
@@ -197,6 +299,11 @@ impl Run<'_> {
                     tail,
                 )
             }),
+            // Six observers at most in a tuple: the last three go as nested pairs.
+            (
+                Cancel::new(self.cancel),
+                (streamer, Divergence::new(s.divergence, &s.plant.x0)),
+            ),
         );
         let setup = Setup {
             x0: &s.plant.x0,
@@ -204,20 +311,24 @@ impl Run<'_> {
             dt_s: s.dt_s,
             noise: s.noise,
             change_times,
+            first_step: 0,
+            limits: self.limits.map(InputLimits::limits),
         };
         let end = simulate(controller, plant, &setup, &mut observers);
-        let (metrics, faults, recorder, _, tracker) = observers;
+        let (metrics, faults, recorder, _, tracker, (_, (streamer, divergence))) = observers;
+        let end_state = || EndState {
+            t: end.t_end,
+            y: end.y,
+            x: end.x.clone(),
+            position: if model.is_some() {
+                end.position.clone()
+            } else {
+                Vec::new()
+            },
+        };
+        let streamed_rows = streamer.map(|st| st.finish(&end_state()));
         let trace = match recorder {
-            Some(r) => r.finish(EndState {
-                t: end.t_end,
-                y: end.y,
-                x: end.x.clone(),
-                position: if model.is_some() {
-                    end.position.clone()
-                } else {
-                    Vec::new()
-                },
-            }),
+            Some(r) => r.finish(end_state()),
             None => {
                 let mut t = Trace::new(n, self.method.signal(), s.noise.is_some());
                 if let Some((name, _)) = position {
@@ -226,11 +337,27 @@ impl Run<'_> {
                 t
             }
         };
-        let summary = self.summary(&end, &metrics, &faults, tracker, model, &trace);
-        RunOutput { trace, summary }
+        let mut summary = self.summary(&end, &metrics, &faults, tracker, model, &trace);
+        match streamed_rows {
+            Some(Ok(rows)) => summary.trace_rows = rows,
+            Some(Err(e)) => {
+                summary.trace_rows = 0;
+                if let Some(st) = stream.as_mut() {
+                    st.error = Some(e);
+                }
+            }
+            None => {}
+        }
+        RunOutput {
+            trace,
+            summary,
+            divergence: divergence.found(),
+        }
     }
 
-    fn summary(
+    /// The summary of a finished run (also [`crate::batch`]'s, so a batched run reports what
+    /// the run alone would).
+    pub(crate) fn summary(
         &self,
         end: &Outcome,
         metrics: &Metrics,
@@ -274,6 +401,7 @@ impl Run<'_> {
             discretization: faults.discretization(end.steps),
             trace_rows: trace.csv_rows(),
             record_every: s.record_every,
+            record_every_auto: s.record_every_auto,
             cancelled: end.stop == StopReason::Cancelled,
             stop_reason: end.stop,
             wall_time_s: wall,
@@ -287,5 +415,129 @@ impl Run<'_> {
             open_loop_y_final: None,
             tracking: tracker.and_then(|t| t.report(end.steps, s.metrics.tolerance)),
         }
+    }
+}
+
+/// The fault counter of a run of `spec` on `s`: the method's own band `epsilon` and the
+/// scenario's noise (to tell noise jumps from discretization), and the map for the
+/// discretization diagnosis when the plant is a static map. One place for the single run and
+/// [`crate::batch`], so the two report the same.
+pub(crate) fn faults<'a>(s: &'a Scenario, spec: &ControllerSpec, static_map: bool) -> Faults<'a> {
+    Faults::new(
+        spec.epsilon().unwrap_or(f64::NAN),
+        s.dt_s,
+        static_map.then_some(&s.plant.map),
+    )
+    .with_noise(s.noise.map_or(0.0, |n| n.std))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+
+    const CH2_8: &str = r#"
+name = "ch2.8"
+t_end = 20.0
+dt = 1e-4
+
+[plant]
+kind = "static"
+map = "rosenbrock"
+x0 = [-1.5, -1.5]
+optimum = [0.0, 0.0]
+
+[controller]
+method = "monitoring"
+period = 1.0
+ramp = 3.0
+ramp_limit = 5.0
+lambda = 1.0
+mu = 0.1
+rho = 5.0
+"#;
+
+    /// Fig. 4.1's LTI plant (with its open loop), 600 s of 1e-4 s steps: 6e6 steps.
+    const LTI: &str = r#"
+name = "lti"
+t_end = 600.0
+dt = 1e-4
+record_every = 1000000000
+
+[plant]
+kind = "lti"
+a = [[0.0, 1.0], [-4.0, -2.0]]
+b = [[1.0, 0.0], [0.0, 1.0]]
+z0 = [-2.0, 2.0]
+initial = "zero"
+objective = "5 - (z1^2 + z2^2 - 2*0.1*z1*z2)"
+optimum = [0.0, 0.0]
+
+[controller]
+method = "monitoring"
+period = 1.0
+ramp = 5.0
+ramp_limit = 10.0
+lambda = 20.0
+mu = 0.1
+rho = 5.0
+"#;
+
+    /// Runs the scenario's own method, recorded, watching `flag`.
+    fn watched(s: &Scenario, flag: &AtomicBool) -> RunOutput {
+        run_cancellable(s, s.method, RunOptions::default(), flag, |_| true).unwrap()
+    }
+
+    #[test]
+    fn a_flag_never_raised_changes_nothing() {
+        let s = Scenario::from_toml(CH2_8, "ch2.8.toml").unwrap();
+        let plain = run(&s, RunOptions::default()).unwrap();
+        let watched = watched(&s, &AtomicBool::new(false));
+        assert_eq!(watched.summary.steps, 200_000);
+        assert_eq!(watched.summary.stop_reason, StopReason::End);
+        assert_eq!(
+            watched.summary.x_final, plain.summary.x_final,
+            "bit for bit"
+        );
+        assert_eq!(watched.summary.y_final, plain.summary.y_final);
+        assert_eq!(watched.trace.csv_rows(), plain.trace.csv_rows());
+    }
+
+    #[test]
+    fn a_flag_raised_before_the_run_stops_it_after_its_first_step() {
+        let s = Scenario::from_toml(CH2_8, "ch2.8.toml").unwrap();
+        let out = watched(&s, &AtomicBool::new(true));
+        // The flag is read after each step: the first step is taken, no other.
+        assert_eq!(out.summary.steps, 1);
+        assert_eq!(out.summary.stop_reason, StopReason::Cancelled);
+        assert!(out.summary.cancelled);
+    }
+
+    #[test]
+    fn a_flag_raised_by_another_thread_stops_a_long_run_and_skips_its_open_loop() {
+        let s = Scenario::from_toml(LTI, "lti.toml").unwrap();
+        let flag = Arc::new(AtomicBool::new(false));
+        let raise = Arc::clone(&flag);
+        let raiser = std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            raise.store(true, Ordering::Relaxed);
+        });
+        let out = watched(&s, &flag);
+        raiser.join().unwrap();
+        assert_eq!(out.summary.stop_reason, StopReason::Cancelled);
+        assert!(
+            (1..6_000_000).contains(&out.summary.steps),
+            "{} steps",
+            out.summary.steps
+        );
+        // The open loop of a cancelled run would be cut short too: it is not reported.
+        assert_eq!(out.summary.open_loop_y_final, None);
+        // The trace ends at the step the run stopped after.
+        let end = out.trace.end.as_ref().unwrap();
+        assert!(
+            (end.t - out.summary.steps as f64 * 1e-4).abs() < 1e-9,
+            "{}",
+            end.t
+        );
     }
 }

@@ -8,9 +8,9 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::{Checked, KeyError, ScenarioError};
-use crate::methods::{AnyController, ControllerSpec, ControllerTable, Method};
+use crate::methods::{AnyController, ControllerSpec, ControllerTable, InputLimits, Method};
 use crate::plants::{self, PlantSpec};
-use crate::spec::{typed, MetricsKeys, NoiseKeys, ScenarioKeys};
+use crate::spec::{typed, DivergenceKeys, MetricsKeys, NoiseKeys, ScenarioKeys};
 
 /// Measurement noise: additive, Gaussian, from a seeded generator.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -57,8 +57,13 @@ pub struct Scenario {
     pub t_end_s: f64,
     /// Fixed step (s), default 1e-4 as in the thesis.
     pub dt_s: f64,
-    /// Every k-th sample goes into the trace (default 10).
+    /// Every k-th sample goes into the trace. Without the key: 10, raised as far as needed for
+    /// the trace to stay within [`MAX_AUTO_TRACE_ROWS`] rows (see
+    /// [`Scenario::record_every_auto`]).
     pub record_every: usize,
+    /// Whether `record_every` was chosen here (the scenario does not give the key) rather than
+    /// written in the scenario.
+    pub record_every_auto: bool,
     /// The plant.
     pub plant: PlantSpec,
     /// The `[controller]` table.
@@ -69,10 +74,15 @@ pub struct Scenario {
     pub noise: Option<NoiseSpec>,
     /// Metric settings.
     pub metrics: MetricsSpec,
+    /// When the run counts as diverged.
+    pub divergence: DivergenceSpec,
     /// Problems found in the keys of methods the file gives a table of their own but does not
     /// select: they do not stop a run of the selected method, and running such a method
     /// reports them as errors.
     pub warnings: Vec<String>,
+    /// The `[loop]` table as written, for a real-plant loop (`smesc-loop` checks it); a
+    /// simulation ignores it.
+    loop_table: Option<toml::Table>,
     /// The TOML text this scenario was read from.
     source: String,
 }
@@ -81,16 +91,78 @@ pub struct Scenario {
 pub const DEFAULT_DT_S: f64 = 1e-4;
 /// Default decimation of the trace.
 pub const DEFAULT_RECORD_EVERY: usize = 10;
+/// A scenario that does not give `record_every` records a trace of at most this many rows
+/// (the CSV's rows after its header, the end state included): a long run's trace never
+/// outweighs its answer.
+pub const MAX_AUTO_TRACE_ROWS: u64 = 100_000;
+
+/// The decimation of a run of `steps` steps whose scenario does not give `record_every`:
+/// [`DEFAULT_RECORD_EVERY`], or the smallest decimation that keeps the trace's samples and its
+/// end-state row within [`MAX_AUTO_TRACE_ROWS`].
+#[must_use]
+pub fn auto_record_every(steps: u64) -> usize {
+    // Samples are recorded at steps 0, k, 2k, ...: ceil(steps / k) of them, plus the end row.
+    let k = steps.div_ceil(MAX_AUTO_TRACE_ROWS - 1).max(1);
+    usize::try_from(k)
+        .unwrap_or(usize::MAX)
+        .max(DEFAULT_RECORD_EVERY)
+}
 /// At most this many steps in one run (about 10 minutes of a single core).
 pub const MAX_STEPS: f64 = 2e10;
+/// A scenario file may have at most this many bytes (1 MiB); a larger one (or one that never
+/// ends, like `/dev/zero`) is refused after reading this much.
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+/// Default of `divergence.factor`: a run has diverged when an input leaves
+/// `factor * max(1, max_i |x0_i|)` or the output leaves `factor * max(1, |y(0)|)`.
+pub const DEFAULT_DIVERGENCE_FACTOR: f64 = 1e9;
+
+/// When a run counts as diverged (the `[divergence]` table): it stops there, with
+/// `stop_reason = "diverged"`, and keeps the trace so far.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DivergenceSpec {
+    /// The test is made at all (`divergence.enabled`, default true).
+    pub enabled: bool,
+    /// The bound as a multiple of the initial scale (`divergence.factor`, > 1, default
+    /// [`DEFAULT_DIVERGENCE_FACTOR`]; `inf` keeps only the test for non-finite values).
+    pub factor: f64,
+}
+
+impl Default for DivergenceSpec {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            factor: DEFAULT_DIVERGENCE_FACTOR,
+        }
+    }
+}
 
 impl Scenario {
-    /// Reads and checks a scenario file.
+    /// Reads and checks a scenario file of at most [`MAX_SCENARIO_BYTES`].
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
+        use std::io::Read;
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let io = |source| ScenarioError::Io {
             file: file.clone(),
             source,
+        };
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .map_err(io)?
+            .take(MAX_SCENARIO_BYTES + 1)
+            .read_to_end(&mut bytes)
+            .map_err(io)?;
+        if bytes.len() as u64 > MAX_SCENARIO_BYTES {
+            return Err(ScenarioError::TooLarge {
+                file,
+                limit: MAX_SCENARIO_BYTES,
+            });
+        }
+        let text = String::from_utf8(bytes).map_err(|e| ScenarioError::Parse {
+            file: file.clone(),
+            message: format!(
+                "not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
         })?;
         Self::from_toml(&text, &file)
     }
@@ -101,7 +173,7 @@ impl Scenario {
             text.parse()
                 .map_err(|e: toml::de::Error| ScenarioError::Parse {
                     file: file.to_string(),
-                    message: e.to_string().trim_end().to_string(),
+                    message: crate::error::clip_lines(e.to_string().trim_end()),
                 })?;
         Self::from_table(table, text, file).map_err(|e| e.in_file(file))
     }
@@ -135,7 +207,7 @@ impl Scenario {
             ));
         }
         let record_every = match raw.record_every {
-            None => DEFAULT_RECORD_EVERY,
+            None => auto_record_every((t_end_s / dt_s).round() as u64),
             Some(k) if k >= 1 => usize::try_from(k).unwrap_or(usize::MAX),
             Some(k) => {
                 return Err(KeyError::new(
@@ -149,6 +221,9 @@ impl Scenario {
         controller.check_types()?;
         let noise = raw.noise.map(noise).transpose()?;
         let metrics = raw.metrics.map_or(Ok(MetricsSpec::default()), metrics)?;
+        let divergence = raw
+            .divergence
+            .map_or(Ok(DivergenceSpec::default()), divergence)?;
         let mut scenario = Self {
             name: raw.name,
             description: raw.description,
@@ -156,12 +231,15 @@ impl Scenario {
             t_end_s,
             dt_s,
             record_every,
+            record_every_auto: raw.record_every.is_none(),
             plant,
             method: controller.method(),
             controller,
             noise,
             metrics,
+            divergence,
             warnings: Vec::new(),
+            loop_table: raw.loop_table,
             source: text.to_string(),
         };
         // Specify the selected method now, so that a bad controller key is reported before
@@ -185,6 +263,13 @@ impl Scenario {
         &self.source
     }
 
+    /// The name as one folder name, for the default output folder `out/<name>`
+    /// ([`folder_safe`]), so the folder stays inside `out/` whatever the name says.
+    #[must_use]
+    pub fn folder_name(&self) -> String {
+        folder_safe(&self.name)
+    }
+
     /// Number of inputs `n`.
     #[must_use]
     pub fn inputs(&self) -> usize {
@@ -198,7 +283,23 @@ impl Scenario {
     }
 
     fn spec_checked(&self, method: Method) -> Checked<ControllerSpec> {
-        self.controller.spec(method, self.inputs(), self.dt_s)
+        let spec = self.controller.spec(method, self.inputs(), self.dt_s)?;
+        self.controller.limits(method, self.inputs())?;
+        Ok(spec)
+    }
+
+    /// The `[loop]` table as written (keys unchecked: `smesc-loop` reads it).
+    #[must_use]
+    pub fn loop_table(&self) -> Option<&toml::Table> {
+        self.loop_table.as_ref()
+    }
+
+    /// The input bounds and rate limits of `method` (`controller.lower`, `upper`, `max_rate`);
+    /// `None` when the scenario gives none.
+    pub fn input_limits(&self, method: Method) -> Result<Option<InputLimits>, ScenarioError> {
+        self.controller
+            .limits(method, self.inputs())
+            .map_err(|e| e.in_file(&self.file))
     }
 
     /// The configuration of `method`'s controller from this scenario's keys, with that
@@ -231,6 +332,23 @@ fn noise(n: NoiseKeys) -> Checked<NoiseSpec> {
     Ok(NoiseSpec { std: n.std, seed })
 }
 
+fn divergence(d: DivergenceKeys) -> Checked<DivergenceSpec> {
+    let mut spec = DivergenceSpec::default();
+    if let Some(on) = d.enabled {
+        spec.enabled = on;
+    }
+    if let Some(f) = d.factor {
+        if f.is_nan() || f <= 1.0 {
+            return Err(KeyError::new(
+                "divergence.factor",
+                format!("must be a number > 1 (or inf for the non-finite test only), got {f}"),
+            ));
+        }
+        spec.factor = f;
+    }
+    Ok(spec)
+}
+
 fn metrics(m: MetricsKeys) -> Checked<MetricsSpec> {
     let mut metrics = MetricsSpec::default();
     let positive = |key: &str, v: f64| {
@@ -256,6 +374,27 @@ fn metrics(m: MetricsKeys) -> Checked<MetricsSpec> {
         metrics.y_tolerance = Some(positive("metrics.y_tolerance", tol)?);
     }
     Ok(metrics)
+}
+
+/// `text` as one folder name: path separators, `:` and control characters become `_`, and a
+/// text of only dots (`.`, `..`) or blanks becomes underscores; anything else is kept as it is.
+#[must_use]
+pub fn folder_safe(text: &str) -> String {
+    let safe: String = text
+        .chars()
+        .map(|c| {
+            if matches!(c, '/' | '\\' | ':') || c.is_control() {
+                '_'
+            } else {
+                c
+            }
+        })
+        .collect();
+    if safe.trim().chars().all(|c| c == '.') {
+        "_".repeat(safe.len().max(1))
+    } else {
+        safe
+    }
 }
 
 /// Resolves `path` against the folder of a scenario file.

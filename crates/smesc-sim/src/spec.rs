@@ -28,6 +28,11 @@ pub(crate) struct ScenarioKeys {
     pub controller: toml::Table,
     pub noise: Option<NoiseKeys>,
     pub metrics: Option<MetricsKeys>,
+    pub divergence: Option<DivergenceKeys>,
+    /// `[loop]`: the settings of a real-plant loop (`smesc loop`), read by `smesc-loop`; a
+    /// simulation keeps it without reading it.
+    #[serde(rename = "loop")]
+    pub loop_table: Option<toml::Table>,
 }
 
 /// `[noise]`.
@@ -45,6 +50,14 @@ pub(crate) struct MetricsKeys {
     pub tolerance: Option<f64>,
     pub tail_fraction: Option<f64>,
     pub y_tolerance: Option<f64>,
+}
+
+/// `[divergence]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct DivergenceKeys {
+    pub enabled: Option<bool>,
+    pub factor: Option<f64>,
 }
 
 /// One number for every input, or one per input.
@@ -135,7 +148,11 @@ impl From<SignMemoryKey> for smesc_core::SignMemory {
 
 /// Reads `table` into `T`; an error names the dotted key under `prefix` (e.g. `plant`) that
 /// failed, with 1-based list indices (`plant.schedule[2].t`).
-pub(crate) fn typed<T: DeserializeOwned>(table: toml::Table, prefix: &str) -> Checked<T> {
+///
+/// # Errors
+/// A [`KeyError`] naming the key: unknown (for a struct that denies unknown fields), missing,
+/// of the wrong type, or an unknown word.
+pub fn typed<T: DeserializeOwned>(table: toml::Table, prefix: &str) -> Checked<T> {
     serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let mut key = prefix.to_string();
         for segment in e.path().iter() {
@@ -166,6 +183,17 @@ pub(crate) fn typed<T: DeserializeOwned>(table: toml::Table, prefix: &str) -> Ch
             }
             key.push_str(field);
             return KeyError::new(key, "missing");
+        }
+        if let Some(field) = quoted_after(&message, "unknown field ") {
+            // Name the unknown key itself, not only the table it is in.
+            let dotted_tail = format!(".{field}");
+            if key != field && !key.ends_with(&dotted_tail) {
+                if !key.is_empty() {
+                    key.push('.');
+                }
+                key.push_str(field);
+            }
+            return KeyError::new(key, message);
         }
         if message.starts_with("unknown variant") {
             // serde quotes words with backticks; the scenario file writes them in quotes.

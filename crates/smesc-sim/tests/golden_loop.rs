@@ -6,6 +6,10 @@
 //! that is meant to preserve behaviour must reproduce them bit for bit. When a change is meant
 //! to alter results, run `cargo test -p smesc-sim --test golden_loop -- --nocapture` and copy
 //! the printed table.
+//!
+//! `compare/gradient` and `compare/newton` were re-recorded when the dither baselines' sines
+//! moved from a `sin` per input and step to a resynchronized oscillator (see
+//! `smesc-core/src/dither.rs` and `smesc-core/tests/golden.rs` for the bound on the change).
 
 use std::path::PathBuf;
 
@@ -312,15 +316,15 @@ const GOLDEN: &[(&str, u64, u64, u64)] = &[
     ),
     (
         "compare/gradient",
-        0x340b6b4747320e2a,
-        0x61ad7e4481fed57e,
-        0x1ef9411bdb437a2e,
+        0x586374fe372a0fc1,
+        0xa16dde0b962d5c42,
+        0x062217b41c9f24cf,
     ),
     (
         "compare/newton",
-        0x7ed05c329f4a1377,
-        0xcbd5948d0267739a,
-        0x3b5dae662fc7f900,
+        0x7b75c7784d5add12,
+        0xa8407e6946d47971,
+        0xf6892bceb76c8ffa,
     ),
     (
         "fig-2.8/noise",

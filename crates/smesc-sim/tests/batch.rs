@@ -1,0 +1,169 @@
+//! A batch of runs in lockstep reports, for every run, what the single-run engine reports for
+//! it alone, bit for bit (all but the wall-clock fields): on a seeded sweep of the five thesis
+//! methods with the built-in map and measurement noise, with an expression map and the trace
+//! recorded, with input bounds, and with runs that diverge and drop out of the batch.
+
+use std::path::PathBuf;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use smesc_sim::overrides::parse_assignment;
+use smesc_sim::{run_batch, run_method, Method, RunOptions, RunOutput, Scenario, Start};
+
+fn load(name: &str, replace: Option<(&str, &str)>, sets: &[&str]) -> Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios")
+        .join(format!("{name}.toml"));
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    if let Some((from, to)) = replace {
+        assert!(text.contains(from), "{from}");
+        text = text.replace(from, to);
+    }
+    let s = Scenario::from_toml(&text, &path.to_string_lossy()).unwrap_or_else(|e| panic!("{e}"));
+    let sets: Vec<_> = sets.iter().map(|s| parse_assignment(s).unwrap()).collect();
+    s.with_overrides(&sets).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Seeded starts in `[-2, 2]^2`, each with its own noise seed.
+fn starts(count: usize, seed: u64) -> Vec<Start> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
+        .map(|i| Start {
+            x0: vec![rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0)],
+            noise_seed: Some(100 + i as u64),
+        })
+        .collect()
+}
+
+/// The output with the wall-clock fields cleared, as text: `{:?}` of an `f64` is its shortest
+/// round-trip form, so equal text means equal bits (NaN payloads aside).
+fn fingerprint(out: &RunOutput) -> String {
+    let mut s = out.summary.clone();
+    s.wall_time_s = 0.0;
+    s.steps_per_second = 0.0;
+    format!("{s:?}\n{:?}", out.trace)
+}
+
+fn check(scenario: &Scenario, method: Method, starts: &[Start], options: RunOptions) -> usize {
+    let batch = run_batch(scenario, method, starts, options).unwrap();
+    assert_eq!(batch.len(), starts.len());
+    let mut reached = 0;
+    for (i, (start, got)) in starts.iter().zip(&batch).enumerate() {
+        let alone = run_method(&start.scenario(scenario), method, options).unwrap();
+        assert_eq!(
+            fingerprint(got),
+            fingerprint(&alone),
+            "{} run {i} from {:?}",
+            method.name(),
+            start.x0
+        );
+        reached += usize::from(got.summary.reach_time.is_some());
+    }
+    reached
+}
+
+#[test]
+fn a_seeded_sweep_of_the_thesis_methods_matches_the_single_runs_bit_for_bit() {
+    let s = load(
+        "compare-ch2.8",
+        None,
+        &["t_end=3.0", "noise.std=0.01", "noise.seed=3"],
+    );
+    let starts = starts(6, 7);
+    let mut reached = 0;
+    for m in Method::THESIS {
+        reached += check(&s, m, &starts, RunOptions { record: false });
+    }
+    // Not a test of convergence, but the runs do converge: the comparison covers reach times.
+    assert!(reached > 0);
+}
+
+#[test]
+fn an_expression_map_with_the_trace_recorded_matches_too() {
+    let s = load(
+        "compare-ch2.8",
+        Some((
+            "map = \"rosenbrock\"",
+            "objective = \"-(x1^2 + (x2 - x1^2)^2)\"",
+        )),
+        &["t_end=1.0"],
+    );
+    for m in Method::THESIS {
+        check(&s, m, &starts(5, 11), RunOptions { record: true });
+    }
+}
+
+#[test]
+fn input_bounds_hold_in_a_batch_as_alone() {
+    let s = load(
+        "compare-ch2.8",
+        None,
+        &[
+            "t_end=1.0",
+            "controller.lower=[-1.8, -1.8]",
+            "controller.upper=[1.8, 1.8]",
+        ],
+    );
+    let inside: Vec<Start> = starts(5, 13)
+        .into_iter()
+        .map(|mut st| {
+            st.x0.iter_mut().for_each(|v| *v = v.clamp(-1.7, 1.7));
+            st
+        })
+        .collect();
+    for m in Method::THESIS {
+        check(&s, m, &inside, RunOptions { record: false });
+    }
+}
+
+#[test]
+fn runs_that_diverge_drop_out_and_still_report_what_they_would_alone() {
+    // The map is NaN outside the disk of radius 2.5: runs that start or wander outside hold
+    // their input from then on (a diverged run), the others go on.
+    let s = load(
+        "compare-ch2.8",
+        Some((
+            "map = \"rosenbrock\"",
+            "objective = \"-(x1^2 + (x2 - x1^2)^2) + 0 * sqrt(6.25 - x1^2 - x2^2)\"",
+        )),
+        &["t_end=1.0"],
+    );
+    let mut st = starts(4, 17);
+    st.push(Start {
+        x0: vec![2.4, 2.4],
+        noise_seed: None,
+    });
+    st.push(Start {
+        x0: vec![-2.4, 1.9],
+        noise_seed: None,
+    });
+    for m in Method::THESIS {
+        check(&s, m, &st, RunOptions { record: false });
+        let out = run_batch(&s, m, &st, RunOptions { record: false }).unwrap();
+        // The two starts outside the disk measure NaN at every step.
+        for o in &out[4..] {
+            assert_eq!(o.summary.non_finite_measurements, o.summary.steps);
+        }
+    }
+}
+
+#[test]
+fn a_bad_start_is_refused_with_the_key() {
+    let s = load("compare-ch2.8", None, &[]);
+    let bad = [Start {
+        x0: vec![0.0],
+        noise_seed: None,
+    }];
+    let e = run_batch(&s, Method::Monitoring, &bad, RunOptions { record: false }).unwrap_err();
+    assert!(e.to_string().contains("plant.x0"), "{e}");
+    let nan = [Start {
+        x0: vec![0.0, f64::NAN],
+        noise_seed: None,
+    }];
+    assert!(run_batch(&s, Method::Monitoring, &nan, RunOptions { record: false }).is_err());
+    assert!(
+        run_batch(&s, Method::Monitoring, &[], RunOptions { record: false })
+            .unwrap()
+            .is_empty()
+    );
+}
