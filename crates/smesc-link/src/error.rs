@@ -202,11 +202,20 @@ pub enum LinkFault {
         /// What was seen.
         detail: String,
     },
-    /// The plant has stopped reading: the messages queued to it did not drain before the
-    /// deadline (its pipe or socket buffer is full and so is the link's queue).
+    /// The plant has stopped reading: the messages queued to it have not drained for the
+    /// link's stall timeout (its pipe or socket buffer is full and so is the link's queue).
     #[error("the plant has stopped reading its input ({queued} messages waiting)")]
     Stalled {
         /// Messages queued when the link gave up.
+        queued: usize,
+    },
+    /// The plant has not yet read the samples sent before (the link's queue is full), so this
+    /// sample could not be sent by its deadline: it is missing, and no sequence number was
+    /// used. If the queue stays full for the stall timeout, the fault becomes
+    /// [`LinkFault::Stalled`].
+    #[error("the plant is behind: {queued} messages wait to be read, this sample was not sent")]
+    Busy {
+        /// Messages queued.
         queued: usize,
     },
     /// The inputs given to `sample` or `stop` cannot be sent (wrong length, not finite). Nothing
@@ -239,6 +248,58 @@ pub enum FaultKind {
     Disconnected,
     Stalled,
     InvalidInputs,
+    Busy,
+}
+
+impl FaultKind {
+    /// Every kind, in the order of the protocol's fault table.
+    pub const ALL: [FaultKind; 13] = [
+        FaultKind::Timeout,
+        FaultKind::NonFinite,
+        FaultKind::Malformed,
+        FaultKind::LineTooLong,
+        FaultKind::Sequence,
+        FaultKind::SampleError,
+        FaultKind::PlantError,
+        FaultKind::Bye,
+        FaultKind::Exited,
+        FaultKind::Disconnected,
+        FaultKind::Stalled,
+        FaultKind::InvalidInputs,
+        FaultKind::Busy,
+    ];
+
+    /// The kind's name in reports and logs (`timeout`, `non-finite`, `line-too-long`, ...).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            FaultKind::Timeout => "timeout",
+            FaultKind::NonFinite => "non-finite",
+            FaultKind::Malformed => "malformed",
+            FaultKind::LineTooLong => "line-too-long",
+            FaultKind::Sequence => "sequence",
+            FaultKind::SampleError => "sample-error",
+            FaultKind::PlantError => "plant-error",
+            FaultKind::Bye => "bye",
+            FaultKind::Exited => "exited",
+            FaultKind::Disconnected => "disconnected",
+            FaultKind::Stalled => "stalled",
+            FaultKind::InvalidInputs => "invalid-inputs",
+            FaultKind::Busy => "busy",
+        }
+    }
+
+    /// The kind of this name ([`FaultKind::name`]).
+    #[must_use]
+    pub fn parse(name: &str) -> Option<FaultKind> {
+        FaultKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+impl fmt::Display for FaultKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 impl LinkFault {
@@ -258,6 +319,7 @@ impl LinkFault {
             LinkFault::Disconnected { .. } => FaultKind::Disconnected,
             LinkFault::Stalled { .. } => FaultKind::Stalled,
             LinkFault::InvalidInputs { .. } => FaultKind::InvalidInputs,
+            LinkFault::Busy { .. } => FaultKind::Busy,
         }
     }
 

@@ -97,6 +97,7 @@ pub struct LinkOptions {
     expect_inputs: Option<usize>,
     max_line_bytes: usize,
     controller: String,
+    stall_timeout: Duration,
 }
 
 impl LinkOptions {
@@ -111,7 +112,19 @@ impl LinkOptions {
             expect_inputs: None,
             max_line_bytes: MAX_LINE_BYTES,
             controller: concat!("smesc-link ", env!("CARGO_PKG_VERSION")).to_string(),
+            stall_timeout: Duration::from_secs(1),
         }
+    }
+
+    /// How long the queue of messages to the plant may stay full before the plant is taken to
+    /// have stopped reading ([`LinkFault::Stalled`], fatal). Until then a sample that cannot be
+    /// queued by its deadline is [`LinkFault::Busy`]: missing, but the link goes on, so a plant
+    /// (or a machine) that falls behind for a moment does not end a real-time run.
+    ///
+    /// By default, 1 s.
+    pub fn stall_timeout(&mut self, timeout: Duration) -> &mut LinkOptions {
+        self.stall_timeout = timeout;
+        self
     }
 
     /// How long the whole handshake (the plant's start-up included) may take.
@@ -174,6 +187,13 @@ impl LinkOptions {
         if self.handshake_timeout.is_zero() {
             return Err(LinkError::Options {
                 parameter: "handshake_timeout",
+                value: "0 s".into(),
+                allowed: "greater than zero",
+            });
+        }
+        if self.stall_timeout.is_zero() {
+            return Err(LinkError::Options {
+                parameter: "stall_timeout",
                 value: "0 s".into(),
                 allowed: "greater than zero",
             });
@@ -315,6 +335,9 @@ pub struct Link {
     exit_grace: Duration,
     max_line: usize,
     closed: bool,
+    stall_timeout: Duration,
+    /// Since when the writer's queue has been found full (reset by every message queued).
+    full_since: Option<Instant>,
 }
 
 impl std::fmt::Debug for Link {
@@ -353,6 +376,8 @@ impl Link {
             exit_grace: options.exit_grace,
             max_line: options.max_line_bytes,
             closed: false,
+            stall_timeout: options.stall_timeout,
+            full_since: None,
         };
         let start = Instant::now();
         let deadline = deadline_after(start, options.handshake_timeout);
@@ -512,9 +537,10 @@ impl Link {
             t: seq as f64 * self.session.sample_period_s,
             inputs: values,
         });
-        self.next_seq += 1;
+        // The sequence number is used only once the sample is on its way.
         self.send_message(&message, deadline)
             .map_err(|f| self.count(f))?;
+        self.next_seq += 1;
         let sent = Instant::now();
         self.stats.sent += 1;
         if clamped {
@@ -689,7 +715,8 @@ impl Link {
     }
 
     /// Queues a line for the writer thread. If the queue is full (the plant has not drained
-    /// what was sent before), waits for room until `deadline`, then calls the plant stalled.
+    /// what was sent before), waits for room until `deadline`; then the plant is busy, or
+    /// stalled once the queue has been full for the stall timeout.
     fn send_message(
         &mut self,
         message: &ControllerMessage,
@@ -700,11 +727,20 @@ impl Link {
         })?;
         loop {
             match self.channel.send(line) {
-                Ok(()) => return Ok(()),
+                Ok(()) => {
+                    self.full_since = None;
+                    return Ok(());
+                }
                 Err(SendError::Full(back)) => {
                     let now = Instant::now();
-                    if now >= deadline {
+                    let since = *self.full_since.get_or_insert(now);
+                    if now.duration_since(since) >= self.stall_timeout {
                         return Err(LinkFault::Stalled {
+                            queued: WRITE_QUEUE,
+                        });
+                    }
+                    if now >= deadline {
+                        return Err(LinkFault::Busy {
                             queued: WRITE_QUEUE,
                         });
                     }

@@ -257,13 +257,19 @@ fn spawn(argv: &[String], stderr: &Stderr, max_line: usize) -> Result<Channel, L
                 ))
             })?,
     };
-    let mut child = Command::new(&program)
+    let mut command = Command::new(&program);
+    command
         .args(&argv[1..])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
-        .stderr(err)
-        .spawn()
-        .map_err(spawn_error)?;
+        .stderr(err);
+    // The plant gets a process group of its own, so that a Ctrl-C at the terminal (which
+    // signals the whole foreground group) reaches smesc alone: smesc then stops the plant with a
+    // `stop` at the input it is to be left at, instead of the plant dying of the same signal
+    // before it can be told.
+    #[cfg(unix)]
+    std::os::unix::process::CommandExt::process_group(&mut command, 0);
+    let mut child = command.spawn().map_err(spawn_error)?;
     let (Some(stdin), Some(stdout)) = (child.stdin.take(), child.stdout.take()) else {
         let _ = child.kill();
         let _ = child.wait();

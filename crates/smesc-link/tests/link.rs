@@ -479,11 +479,15 @@ fn plant_reported_error_bye_and_sample_error() {
 fn a_plant_that_stops_reading_is_stalled_not_hung() {
     let (mut link, _) = open(stdio(faulty("deaf", &["--after", "0"])));
     // Unanswered samples pile up in the pipe until it is full (64 KiB on Linux), then in the
-    // link's queue: the link must then say so instead of blocking in a write.
+    // link's queue: the link must then say so instead of blocking in a write. For the stall
+    // timeout (1 s) each sample that finds the queue full is missing (busy, not sent); then
+    // the plant is stalled.
+    let mut busy = 0;
     let (fault, took) = timed(|| {
         for _ in 0..100_000 {
             match link.sample(&[0.0, 0.0], Duration::from_millis(1)) {
                 Err(LinkFault::Timeout { .. }) => {}
+                Err(LinkFault::Busy { .. }) => busy += 1,
                 Err(e) => return e,
                 Ok(r) => panic!("a deaf plant answered {r:?}"),
             }
@@ -493,6 +497,9 @@ fn a_plant_that_stops_reading_is_stalled_not_hung() {
     assert!(matches!(fault, LinkFault::Stalled { .. }), "{fault}");
     assert!(fault.is_fatal());
     assert!(took < 10 * SECOND, "{took:?}");
+    // Busy samples for about the stall timeout, 1 ms each at most.
+    assert!(busy > 0 && busy <= 1000, "{busy} busy samples");
+    assert_eq!(link.stats().fault_count(FaultKind::Busy), busy);
     // At least a pipe's worth of samples (64 KiB, each line under 80 bytes) went out first.
     let sent = link.stats().sent;
     assert!(sent > 64 * 1024 / 80, "stalled after {sent} samples");

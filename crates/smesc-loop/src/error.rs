@@ -1,0 +1,125 @@
+//! What can stop a loop from starting (a run that has started always ends with a summary and a
+//! `stop_reason`, never with one of these, except when its output folder cannot be written).
+
+use std::path::PathBuf;
+
+use smesc_link::LinkError;
+use smesc_sim::ScenarioError;
+
+/// Why a loop could not start, or could not write its output.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LoopError {
+    /// The scenario is invalid: a `[loop]` key, a controller key, the bounds.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The scenario file the caller named cannot be read or is invalid, or an override of it
+    /// is refused ([`crate::Loop::from_file`]).
+    #[error(transparent)]
+    ScenarioFile(ScenarioError),
+    /// A command-line option the loop was given is malformed: `flag` names it.
+    #[error("{flag}: {message}")]
+    Flag {
+        /// The option, as the command line spells it (`--set`, `--plant-cmd`).
+        flag: &'static str,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// Neither the caller nor the scenario's `[loop]` table says where the plant is.
+    #[error(
+        "no plant to drive: give --plant-cmd \"COMMAND\" or --connect HOST:PORT, or \
+         `plant_cmd` or `connect` in the scenario's [loop] table"
+    )]
+    NoPlant,
+    /// The link to the plant could not be opened (start-up, connection or handshake).
+    #[error("{0}")]
+    Link(#[from] LinkError),
+    /// The plant's own bounds on an input and the scenario's do not overlap.
+    #[error(
+        "input {index} (`{name}`): the plant accepts [{plant_lower}, {plant_upper}], the \
+         scenario's controller.lower/upper allow [{lower}, {upper}]: the two do not overlap"
+    )]
+    Bounds {
+        /// 1-based input.
+        index: usize,
+        /// The plant's name for it.
+        name: String,
+        /// The plant's range.
+        plant_lower: f64,
+        /// The plant's range.
+        plant_upper: f64,
+        /// The scenario's range.
+        lower: f64,
+        /// The scenario's range.
+        upper: f64,
+    },
+    /// The output folder already holds a run that could be resumed.
+    #[error(
+        "{} holds a run (checkpoint at step {step}): continue it with --resume {}, or choose \
+         another output folder, or start over with --overwrite",
+        dir.display(),
+        dir.display()
+    )]
+    Occupied {
+        /// The folder.
+        dir: PathBuf,
+        /// The step its checkpoint was taken at.
+        step: u64,
+    },
+    /// A checkpoint that cannot be resumed from: missing, damaged, or of another run.
+    #[error("{}: {reason}", path.display())]
+    Checkpoint {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The Ctrl-C / SIGTERM handler could not be installed ([`crate::stop_on_signals`]).
+    #[error("cannot install the Ctrl-C / SIGTERM handler")]
+    Signals(#[source] ctrlc::Error),
+    /// A file of the output folder could not be written or read.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+}
+
+impl LoopError {
+    /// Whether the error is about what the user gave (a scenario, a flag, a checkpoint folder,
+    /// a plant that refused the session) rather than the machine.
+    #[must_use]
+    pub fn is_input(&self) -> bool {
+        match self {
+            Self::Scenario(e) => !matches!(e, ScenarioError::Io { .. }),
+            Self::NoPlant | Self::Bounds { .. } | Self::Occupied { .. } => true,
+            Self::ScenarioFile(_) | Self::Flag { .. } => true,
+            Self::Checkpoint { .. } => true,
+            Self::Link(e) => !matches!(e, LinkError::Io { .. }),
+            Self::Io { .. } | Self::Signals(_) => false,
+        }
+    }
+
+    pub(crate) fn flag(flag: &'static str, message: impl Into<String>) -> Self {
+        Self::Flag {
+            flag,
+            message: message.into(),
+        }
+    }
+
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    pub(crate) fn checkpoint(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
+        Self::Checkpoint {
+            path: path.into(),
+            reason: reason.into(),
+        }
+    }
+}

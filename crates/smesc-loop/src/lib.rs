@@ -1,0 +1,20 @@
+#![warn(missing_docs)]
+#![doc = include_str!("../README.md")]
+
+pub mod checkpoint;
+mod command;
+mod error;
+pub mod journal;
+mod observe;
+mod plant;
+mod run;
+pub mod spec;
+mod summary;
+
+pub use checkpoint::{Checkpoint, FileMark, LoopState};
+pub use command::{endpoint, parse_sets, stop_on_signals};
+pub use error::LoopError;
+pub use plant::{Connection, LinkConnection, PlantFault, PlantInfo, Reading};
+pub use run::{Loop, LoopOptions, LoopReport, SCENARIO_FILE, SUMMARY_FILE};
+pub use spec::{LoopSpec, OnStop, Stall};
+pub use summary::{BoundsReport, LoopDetails, LoopSummary};

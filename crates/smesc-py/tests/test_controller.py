@@ -1,0 +1,337 @@
+"""smesc.Controller: the registry's keys and checks, steps, faults, bounds, snapshots, and the
+ask/tell interface."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import smesc
+from conftest import CH28, bits
+
+
+def ch28(x) -> float:
+    """The thesis' eq. 2.39, y = -(x1^2 + (x2 - x1^2)^2), with the operations smesc's
+    expression compiler uses (products, not pow)."""
+    d = x[1] - x[0] * x[0]
+    return -(x[0] * x[0] + d * d)
+
+
+def run_python(c: smesc.Controller, steps: int, every: int = 1):
+    """Closes the loop on the ch. 2.8 map; returns the inputs (every `every`-th) and the y."""
+    xs, ys = [], []
+    for k in range(steps):
+        x = c.x
+        y = ch28(x)
+        if k % every == 0:
+            xs.append(x)
+            ys.append(y)
+        c.step(y)
+    return np.array(xs), np.array(ys)
+
+
+# -- the registry -------------------------------------------------------------------------------
+
+
+def test_methods_are_the_registrys():
+    m = smesc.methods()
+    assert list(m) == [
+        "monitoring",
+        "periodic-switching",
+        "salamah-ozguner",
+        "gradient",
+        "newton",
+        "monitoring-observer",
+        "gradient-unit-vector",
+        "newton-unit-vector",
+        "bounded-es",
+    ]
+    assert m["monitoring"].signal == "phi"
+    assert m["periodic-switching"].signal == "sigma"
+    assert m["newton"].signal == "grad_norm"
+    assert "mu" in m["monitoring"].keys and "mu" not in m["gradient"].keys
+    assert "riccati_rate" in m["newton"].keys
+
+
+@pytest.mark.parametrize("method", list(smesc.methods()))
+def test_every_method_builds_with_its_defaults_and_steps(method):
+    c = smesc.Controller(method, [0.5, -0.5])
+    assert (c.method, c.n, c.dt, c.k) == (method, 2, 1e-4, 0)
+    assert c.signal_name == smesc.methods()[method].signal
+    x = c.step(ch28(c.x))
+    assert isinstance(x, np.ndarray) and x.shape == (2,) and x.dtype == np.float64
+    assert c.k == 1 and c.last is not None and c.last.fault is None
+
+
+def test_keys_are_checked_as_in_a_scenario_file():
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller("monitoring", [0.0, 0.0], mu=-1.0)
+    assert e.value.key == "controller.mu" and "> 0" in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller("monitoring", [0.0, 0.0], muu=1.0)
+    assert e.value.key == "controller.muu" and "unknown key" in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller("newtonian", [0.0])
+    assert e.value.key == "controller.method" and '"newton"' in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller("gradient", [0.0, 0.0], frequencies=[100.0])
+    assert e.value.key == "controller.frequencies"
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller("monitoring", [0.0], rho=5.0, modulation={"lh": 1.0, "gamma": 0.5})
+    assert e.value.key == "controller.rho"
+    # A per-method table's error names the table.
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller.from_table(
+            {"method": "newton", "newton": {"riccati_rate": -1.0}}, [0.0, 0.0]
+        )
+    assert e.value.key == "controller.newton.riccati_rate" and "> 0" in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller("monitoring", [], 1e-4)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller("monitoring", [0.0], dt=0.0)
+    assert e.value.key == "dt"
+    with pytest.raises(ValueError, match="not finite"):
+        smesc.Controller("monitoring", [0.0, math.nan])
+
+
+def test_a_table_selects_the_method_and_its_own_keys_win():
+    table = {
+        "method": "monitoring",
+        "mu": 0.1,
+        "rho": 5.0,
+        "periodic-switching": {"rho": 9.3, "epsilon": 0.02},
+    }
+    mon = smesc.Controller.from_table(table, [-1.5, -1.5])
+    ps = smesc.Controller.from_table(table, [-1.5, -1.5], method="periodic-switching")
+    assert mon.method == "monitoring" and "Constant(5.0)" in mon.config
+    assert ps.method == "periodic-switching" and "Constant(9.3)" in ps.config
+    assert "epsilon: 0.02" in ps.config
+
+
+def test_numpy_values_are_taken_as_numbers():
+    c = smesc.Controller(
+        "gradient", np.array([0.5, -0.5]), np.float64(1e-4), amplitudes=np.array([0.05, 0.05])
+    )
+    assert "amplitude: [0.05, 0.05]" in c.config
+    c.step(np.float64(-1.0))
+    c.step(np.int64(-1))
+    assert c.k == 2
+
+
+# -- steps --------------------------------------------------------------------------------------
+
+
+def test_a_missing_measurement_holds_the_input_and_time_goes_on():
+    c = smesc.Controller.from_scenario(CH28)
+    run_python(c, 1234)
+    x = c.x
+    for y in (None, math.nan, math.inf, -math.inf):
+        k = c.k
+        assert c.step(y).tolist() == x.tolist()
+        assert c.last.fault_kind == "non-finite-measurement"
+        assert c.u.tolist() == [0.0, 0.0]
+        assert c.k == k + 1 and c.last.t == k * 1e-4
+    c.step(ch28(x))
+    assert c.last.fault is None and c.x.tolist() != x.tolist()
+
+
+def test_the_report_is_the_cores():
+    c = smesc.Controller.from_scenario(CH28)
+    s = c.step_report(ch28(c.x))
+    d = s.as_dict()
+    assert d["t"] == 0.0 and d["direction"] == 0 and d["direction_changed"] is True
+    # Fig 2.9 starts with the wrong control direction, U = -1, and rho = 5.
+    assert d["sign"] == -1.0 and d["rho"] == 5.0
+    assert d["e"] == ch28([-1.5, -1.5]) - d["reference"]
+    assert set(d) == {
+        "t", "reference", "e", "signal", "direction", "u", "sign", "rho", "switched",
+        "direction_changed", "fault", "fault_kind",
+    }
+
+
+def test_the_input_can_be_moved():
+    c = smesc.Controller.from_scenario(CH28)
+    c.x = [0.25, -0.75]
+    assert c.x.tolist() == [0.25, -0.75] and c.x0.tolist() == [-1.5, -1.5]
+    with pytest.raises(ValueError, match="n = 2"):
+        c.x = [1.0]
+    with pytest.raises(ValueError, match="not finite"):
+        c.x = [1.0, math.inf]
+    run_python(c, 10)
+    c.reset()
+    assert c.x.tolist() == [-1.5, -1.5] and c.k == 0 and c.last is None
+
+
+def test_reset_starts_the_same_trajectory_again():
+    c = smesc.Controller.from_scenario(CH28)
+    a, _ = run_python(c, 5000)
+    c.reset()
+    b, _ = run_python(c, 5000)
+    assert a.tobytes() == b.tobytes()
+
+
+def test_the_ch2_8_loop_closed_in_python_reaches_the_optimum():
+    """Thesis ch. 2.8: from (-1.5, -1.5) the monitoring ESC reaches the optimum (0, 0) of eq.
+    2.39; `smesc run` ends at ||x - x*|| = 0.0329 (README). The loop here, with the map
+    evaluated in Python, ends at the same input bit for bit."""
+    c = smesc.Controller.from_scenario(CH28)
+    run_python(c, 200_000, every=1000)
+    assert np.linalg.norm(c.x) < 0.1
+    r = smesc.run(CH28, record=False)
+    assert [bits(v) for v in c.x.tolist()] == [bits(v) for v in r.summary["x_final"]]
+
+
+# -- bounds -------------------------------------------------------------------------------------
+
+
+def test_bounds_that_never_bind_change_nothing():
+    """With an open box (or one the run never reaches) and no rate limit, the limited step is
+    the plain step, bit for bit."""
+    free = smesc.Controller.from_scenario(CH28)
+    boxed = smesc.Controller.from_scenario(CH28, lower=-10.0, upper=[10.0, 10.0])
+    opened = smesc.Controller.from_scenario(CH28, lower=-math.inf, max_rate=math.inf)
+    a, _ = run_python(free, 30_000)
+    b, _ = run_python(boxed, 30_000)
+    c, _ = run_python(opened, 30_000)
+    assert a.tobytes() == b.tobytes() == c.tobytes()
+    assert boxed.lower.tolist() == [-10.0, -10.0] and boxed.max_rate is None
+    assert opened.upper.tolist() == [math.inf, math.inf]
+
+
+def test_an_optimum_outside_the_box_ends_at_the_nearest_bound():
+    """x1 <= -0.5 excludes the optimum (0, 0) of eq. 2.39; on the bound x1 = -0.5 the best
+    x2 is x1^2 = 0.25, where y = -0.25. Every input of the run stays in the box."""
+    lower, upper = [-2.0, -2.0], [-0.5, 2.0]
+    c = smesc.Controller.from_scenario(CH28, lower=lower, upper=upper)
+    xs, ys = run_python(c, 200_000)
+    assert (xs >= lower).all() and (xs <= upper).all()
+    assert (c.x >= lower).all() and (c.x <= upper).all()
+    assert np.linalg.norm(c.x - [-0.5, 0.25]) < 0.1
+    assert abs(ch28(c.x) - (-0.25)) < 0.01
+    # The bound was active: the input sits on it for much of the run's end.
+    assert (xs[-50_000:, 0] == -0.5).mean() > 0.3
+
+
+def test_an_optimum_inside_the_box_is_still_found():
+    c = smesc.Controller.from_scenario(CH28, lower=[-2.0, -2.0], upper=[1.0, 1.0])
+    xs, _ = run_python(c, 200_000)
+    assert (xs >= -2.0).all() and (xs <= 1.0).all()
+    assert np.linalg.norm(c.x) < 0.1
+
+
+def test_a_rate_limit_bounds_every_move():
+    """max_rate = 2 < rho = 5: each step moves each input by at most max_rate * dt."""
+    dt, rate = 1e-4, [2.0, 3.0]
+    c = smesc.Controller.from_scenario(CH28, max_rate=rate)
+    xs, _ = run_python(c, 50_000)
+    moves = np.abs(np.diff(xs, axis=0))
+    assert (moves[:, 0] <= rate[0] * dt).all() and (moves[:, 1] <= rate[1] * dt).all()
+    assert moves[:, 0].max() == pytest.approx(rate[0] * dt, rel=1e-9)
+    assert (np.abs(c.u) <= rate).all()
+
+
+def test_bounds_are_checked_and_can_change():
+    c = smesc.Controller.from_scenario(CH28)
+    with pytest.raises(smesc.ConfigError) as e:
+        c.set_limits(lower=[0.0, 1.0], upper=[1.0, 0.5])
+    assert e.value.key == "lower" and "lower[1]" in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        c.max_rate = 0.0
+    assert e.value.key == "max_rate"
+    with pytest.raises(smesc.ConfigError, match="one per input"):
+        c.upper = [1.0, 2.0, 3.0]
+    assert c.lower is None and c.upper is None  # nothing changed
+    c.upper = [-1.0, -1.0]
+    assert c.lower.tolist() == [-math.inf, -math.inf]
+    # An input outside a new box moves straight towards it (onto it without a rate limit).
+    c.step(ch28(c.x))
+    assert c.x.tolist() == [-1.5, -1.5]
+    c.upper = [-1.6, -1.6]
+    c.step(ch28(c.x))
+    assert c.x.tolist() == [-1.6, -1.6]
+    c.set_limits()
+    assert c.lower is None and c.max_rate is None
+
+
+# -- snapshots ----------------------------------------------------------------------------------
+
+
+def test_a_restored_snapshot_continues_bit_for_bit():
+    a = smesc.Controller.from_scenario(CH28)
+    run_python(a, 54_321)
+    snap = a.snapshot()
+    assert len(snap) == 8 * (a.state_len + 2 * a.n + 2)
+    tail_a, _ = run_python(a, 60_000)
+    b = smesc.Controller.from_scenario(CH28)
+    b.restore(snap)
+    assert b.k == 54_321
+    tail_b, _ = run_python(b, 60_000)
+    assert tail_a.tobytes() == tail_b.tobytes()
+    assert a.snapshot() == b.snapshot()
+
+
+@pytest.mark.parametrize("method", list(smesc.methods()))
+def test_every_method_snapshots(method):
+    a = smesc.Controller(method, [0.5, -0.5])
+    run_python(a, 3_000)
+    snap = a.snapshot()
+    b = smesc.Controller(method, [0.5, -0.5])
+    b.restore(snap)
+    ta, _ = run_python(a, 3_000)
+    tb, _ = run_python(b, 3_000)
+    assert ta.tobytes() == tb.tobytes()
+
+
+def test_a_refused_snapshot_changes_nothing():
+    a = smesc.Controller.from_scenario(CH28)
+    run_python(a, 10_000)
+    snap = a.snapshot()
+    target = smesc.Controller.from_scenario(CH28)
+    run_python(target, 777)
+    before = target.snapshot()
+
+    other_mu = smesc.Controller.from_scenario(CH28, {"controller.mu": 0.2})
+    with pytest.raises(smesc.SnapshotError, match="other parameters"):
+        other_mu.restore(snap)
+    other_method = smesc.Controller.from_scenario(CH28, method="periodic-switching")
+    with pytest.raises(smesc.SnapshotError):
+        other_method.restore(snap)
+    with pytest.raises(smesc.SnapshotError, match="bytes"):
+        target.restore(snap[:-8])
+    core_words = 8 * target.state_len
+    for where in (16, core_words - 1, core_words + 3, len(snap) - 1):
+        bad = bytearray(snap)
+        bad[where] ^= 0x01
+        with pytest.raises(smesc.SnapshotError):
+            target.restore(bytes(bad))
+    assert target.snapshot() == before and target.k == 777
+
+
+# -- ask/tell -----------------------------------------------------------------------------------
+
+
+def test_ask_tell_finds_the_ch2_8_optimum():
+    opt = smesc.AskTell(smesc.Controller.from_scenario(CH28), names=["x1", "x2"])
+    assert opt.ask().tolist() == opt.ask().tolist() == [-1.5, -1.5]  # asking does not step
+    for _ in range(200_000):
+        opt.tell(ch28(opt.ask()))
+    assert opt.told == 200_000
+    assert np.linalg.norm(opt.ask()) < 0.1
+    assert opt.best_y == max(opt.best_y, ch28(opt.ask())) and opt.best_y > -1e-3
+    assert ch28(opt.best_x) == opt.best_y
+
+
+def test_ask_tell_with_names_and_failed_evaluations():
+    opt = smesc.AskTell(smesc.Controller("monitoring", [0.2, 0.1], goal="min"), names=["a", "b"])
+    point = opt.ask_dict()
+    assert point == {"a": 0.2, "b": 0.1}
+    opt.tell_dict({**point, "y": 3.0})
+    s = opt.tell(None)
+    assert s.fault_kind == "non-finite-measurement"
+    opt.tell(2.0)
+    opt.tell(5.0)
+    assert opt.best_y == 2.0  # minimizing
+    with pytest.raises(ValueError):
+        smesc.AskTell(smesc.Controller("monitoring", [0.0]), names=["a", "b"])

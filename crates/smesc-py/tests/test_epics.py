@@ -1,0 +1,293 @@
+"""A real control-system test: smesc finds the optimum of a simulated beamline served by a caproto
+soft IOC over Channel Access on loopback (examples/epics/).
+
+Everything stays on 127.0.0.1: the IOC listens there only and sends its beacons there only, the
+clients search there only (no automatic address lists, no broadcasts), on free ports. Every
+process is bounded: the IOC ends itself after its lifetime, every wait has a timeout.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import PYTHON, REPO
+
+
+EPICS = REPO / "examples" / "epics"
+SCENARIO = EPICS / "beamline.toml"
+OPTIMUM = (0.8, -0.5)
+PEAK = 10.0
+START = (-0.6, 0.7)  # the IOC's setpoints at start, where the signal is 1.83
+DT = 0.05
+SAMPLES = 400  # the scenario's t_end / dt
+LOWER, UPPER, MAX_RATE = (-1.0, -0.8), (0.95, 0.72), 0.8
+
+
+def signal(h, v):
+    return PEAK * math.exp(-((h - OPTIMUM[0]) ** 2 + (v - OPTIMUM[1]) ** 2) / 2.0)
+
+
+def free_port() -> int:
+    """A port free on 127.0.0.1 for both TCP and UDP (CA uses both on one number)."""
+    for _ in range(50):
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as t:
+            t.bind(("127.0.0.1", 0))
+            port = t.getsockname()[1]
+            try:
+                with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as u:
+                    u.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return port
+    raise RuntimeError("no free port")
+
+
+@pytest.fixture
+def ca_env():
+    """The environment of every process of a test: Channel Access on loopback only."""
+    server, repeater = free_port(), free_port()
+    env = dict(os.environ)
+    env.update(
+        EPICS_CA_ADDR_LIST="127.0.0.1",
+        EPICS_CA_AUTO_ADDR_LIST="NO",
+        EPICS_CAS_INTF_ADDR_LIST="127.0.0.1",
+        EPICS_CAS_BEACON_ADDR_LIST="127.0.0.1",
+        EPICS_CAS_AUTO_BEACON_ADDR_LIST="NO",
+        EPICS_CA_SERVER_PORT=str(server),
+        EPICS_CAS_SERVER_PORT=str(server),
+        EPICS_CA_REPEATER_PORT=str(repeater),
+        EPICS_CAS_BEACON_PORT=str(repeater),
+    )
+    return env
+
+
+class Ioc:
+    """The beamline IOC as a child process, with its log of accepted puts."""
+
+    def __init__(self, env, tmp_path: Path, lifetime: float = 240.0):
+        self.log = tmp_path / "puts.csv"
+        self.proc = subprocess.Popen(
+            [PYTHON, str(EPICS / "ioc.py"), "--prefix", "SIM:", "--delay", "0.01",
+             "--noise", "0.02", "--seed", "7", "--log", str(self.log),
+             "--lifetime", str(lifetime)],
+            env=env, stdout=subprocess.PIPE, stderr=open(tmp_path / "ioc.err", "w"), text=True,
+        )
+        line = self.proc.stdout.readline()  # "ready" once it serves (or EOF if it died)
+        assert line.strip() == "ready", (tmp_path / "ioc.err").read_text()
+
+    def puts(self):
+        """Every accepted put: (time, pv, value)."""
+        if not self.log.exists():
+            return []
+        with open(self.log) as f:
+            return [(float(t), pv, float(v)) for t, pv, v in csv.reader(f)]
+
+    def kill(self):
+        self.proc.kill()
+        self.proc.wait(timeout=10)
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.kill()
+
+
+@pytest.fixture
+def ioc(ca_env, tmp_path):
+    i = Ioc(ca_env, tmp_path)
+    yield i
+    i.stop()
+
+
+def inputs_of(puts):
+    """The setpoints after each pair of puts (H then V, as the plant writes them)."""
+    h, v, out = START[0], START[1], []
+    for _, pv, value in puts:
+        if pv == "H:SP":
+            h = value
+        else:
+            v = value
+            out.append((h, v))
+    return out
+
+
+def read_trace(path: Path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def wait_for_rows(path: Path, rows: int, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and len(path.read_text().splitlines()) > rows:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{path} did not reach {rows} rows in {timeout} s")
+
+
+def test_the_environment_stays_on_loopback(ca_env):
+    import caproto
+
+    assert caproto.get_local_address() == "127.0.0.1"  # no netifaces: no interface scan
+    for key in ("EPICS_CA_ADDR_LIST", "EPICS_CAS_INTF_ADDR_LIST", "EPICS_CAS_BEACON_ADDR_LIST"):
+        assert ca_env[key] == "127.0.0.1"
+    old = {k: os.environ.get(k) for k in ca_env if k.startswith("EPICS")}
+    os.environ.update({k: v for k, v in ca_env.items() if k.startswith("EPICS")})
+    try:
+        assert caproto.get_address_list() == ["127.0.0.1"]
+        assert caproto.get_beacon_address_list() == [
+            ("127.0.0.1", int(ca_env["EPICS_CAS_BEACON_PORT"]))
+        ]
+        assert caproto.get_server_address_list() == ["127.0.0.1"]
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+# -- the pure-Python loop: ask/tell and caproto -------------------------------------------------
+
+
+def pyloop(env, out: Path, *extra):
+    return subprocess.Popen(
+        [PYTHON, str(EPICS / "pyloop.py"), str(SCENARIO), "--prefix", "SIM:", "--out", str(out),
+         "--lower", *map(str, LOWER), "--upper", *map(str, UPPER), "--max-rate", str(MAX_RATE),
+         *extra],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+
+
+def test_ask_tell_finds_the_beam_over_channel_access(ca_env, ioc, tmp_path):
+    """From (-0.6, 0.7) A, where the signal is 1.83, to the peak of 10 at (0.8, -0.5) A, within
+    the box [-1, 0.95] x [-0.8, 0.72] A and 0.8 A/s; the magnets are left at the best input."""
+    out = tmp_path / "run"
+    p = pyloop(ca_env, out, "--on-stop", "best")
+    _, err = p.communicate(timeout=600)
+    assert p.returncode == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["stop_reason"] == "end" and s["samples"] == SAMPLES and s["faults"] == {}
+    # The optimum, in numbers: the input ends within 0.2 A of the peak, where the noise-free
+    # signal is within 2 % of it (10 exp(-0.2^2 / 2) = 9.80).
+    x = s["x_final"]
+    assert math.dist(x, OPTIMUM) < 0.2 and signal(*x) > 0.98 * PEAK
+    assert math.dist(s["best_x"], OPTIMUM) < 0.2 and s["best_y"] > 0.98 * PEAK
+
+    trace = read_trace(out / "trace.csv")
+    assert len(trace) == SAMPLES == s["trace_rows"]
+    assert all(r["fault"] == "" and math.isfinite(float(r["y"])) for r in trace)
+    assert float(trace[0]["y"]) == pytest.approx(signal(*START), abs=0.1)
+
+    # The bounds held at the plant: every setpoint the IOC accepted during the run.
+    puts = ioc.puts()
+    during, left = inputs_of(puts[:-2]), inputs_of(puts)[-1]
+    assert len(during) == SAMPLES
+    assert during == [(float(r["x1"]), float(r["x2"])) for r in trace]  # what the trace says
+    for h, v in during:
+        assert LOWER[0] <= h <= UPPER[0] and LOWER[1] <= v <= UPPER[1]
+    # and they were active: the search ran into an upper bound, and moved at the rate limit.
+    # (Which magnet's bound it meets depends on the noise and on when each readback arrives,
+    # which varies from run to run; on a quiet machine it meets both.)
+    assert max(h for h, _ in during) == UPPER[0] or max(v for _, v in during) == UPPER[1]
+    moves = [max(abs(a[0] - b[0]), abs(a[1] - b[1])) for a, b in zip(during, during[1:])]
+    assert max(moves) <= MAX_RATE * DT
+    assert max(moves) == pytest.approx(MAX_RATE * DT, rel=1e-9)
+    # Left at the best input measured.
+    assert list(left) == s["left_at"] == s["best_x"] and s["left_applied"] is True
+
+
+def test_ask_tell_stops_safely_when_the_ioc_dies(ca_env, ioc, tmp_path):
+    """The IOC is killed mid-run: three samples time out, the loop stops with the reason
+    "faults", tries to leave the magnets at the initial input (the IOC is gone: it says the put
+    failed), and the trace holds every sample taken, the failed ones marked."""
+    out = tmp_path / "run"
+    p = pyloop(ca_env, out, "--on-stop", "initial", "--max-faults", "3", "--timeout", "0.5")
+    wait_for_rows(out / "trace.csv", 120, timeout=300)
+    ioc.kill()
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 3, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["stop_reason"] == "faults" and s["faults"] == {"timeout": 3}
+    assert s["left_at"] == list(START) and s["left_applied"] is False and s["left_error"]
+    trace = read_trace(out / "trace.csv")
+    assert 120 < len(trace) == s["samples"] == s["trace_rows"] < SAMPLES
+    assert [r["fault"] for r in trace[-3:]] == ["timeout"] * 3
+    assert all(math.isnan(float(r["y"])) for r in trace[-3:])
+    assert all(r["fault"] == "" for r in trace[:-3])
+    # A failed sample holds the input.
+    assert trace[-1]["x1"] == trace[-2]["x1"] == trace[-3]["x1"]
+
+
+# -- the bridge: a plant of smesc's protocol, driven by smesc-link ------------------------------
+
+
+def drive(drive_plant_bin, env, tmp_path, *bridge_args, samples=SAMPLES, timeout=600):
+    record = tmp_path / "bridge.json"
+    cmd = " ".join([PYTHON, str(EPICS / "bridge.py"), "--prefix", "SIM:", "--record",
+                    str(record), *bridge_args])
+    p = subprocess.Popen(
+        [str(drive_plant_bin), "--scenario", str(SCENARIO), "--samples", str(samples),
+         "--plant-cmd", cmd, "--reply-timeout", "5"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    return p, record
+
+
+def test_smesc_link_drives_the_ioc_through_the_bridge(drive_plant_bin, ca_env, ioc, tmp_path):
+    p, record = drive(drive_plant_bin, ca_env, tmp_path)
+    out, err = p.communicate(timeout=600)
+    assert p.returncode == 0, err
+    report = json.loads(out)
+    hello = report["hello"]["inputs"]
+    # The loop starts from the IOC's setpoints, and knows their control limits and units.
+    assert [(i["name"], i["value"], i["min"], i["max"], i["unit"]) for i in hello] == [
+        ("SIM:H:SP", START[0], -3.0, 3.0, "A"),
+        ("SIM:V:SP", START[1], -3.0, 3.0, "A"),
+    ]
+    assert report["stats"]["faults"] == {} and report["stats"]["answered"] == SAMPLES
+    x = report["x_final"]
+    assert math.dist(x, OPTIMUM) < 0.2 and signal(*x) > 0.98 * PEAK
+    assert max(s["y"] for s in report["samples"]) > 0.98 * PEAK
+    # Every measurement is the signal after the puts (stamped after them), so it is the map
+    # at the inputs sent, within the noise (std 0.02: 6 sigma).
+    for s in report["samples"]:
+        assert abs(s["y"] - signal(*s["inputs"])) < 0.12, s
+    sent = [tuple(s["inputs"]) for s in report["samples"]]
+    puts = ioc.puts()
+    assert inputs_of(puts[:-2]) == sent
+    assert report["stop"] == {"ok": True, "stale_discarded": 0, "exit_code": 0}
+    rec = json.loads(record.read_text())
+    assert rec["ended"] == "stopped" and rec["stop"]["applied"] is True
+    assert rec["stop"]["inputs"] == x == list(inputs_of(puts)[-1])
+
+
+def test_the_bridge_reports_a_dead_ioc_and_the_link_stops(drive_plant_bin, ca_env, ioc, tmp_path):
+    """Killed mid-run, the IOC answers no more: the bridge reports each sample as failed, then
+    after three in a row a plant error; smesc-link ends the run and sends its stop, which the
+    bridge answers after trying (and failing) to put the inputs."""
+    p, record = drive(
+        drive_plant_bin, ca_env, tmp_path, "--max-failures", "3", "--timeout", "0.5"
+    )
+    deadline = time.monotonic() + 300
+    while len(ioc.puts()) < 2 * 100 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    ioc.kill()
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err
+    report = json.loads(out)
+    samples = report["samples"]
+    assert [s.get("fault") for s in samples[-3:]] == ["SampleError", "SampleError", "PlantError"]
+    assert samples[-1]["fatal"] is True and 100 <= len(samples) < SAMPLES
+    assert report["stop"]["ok"] is True
+    rec = json.loads(record.read_text())
+    assert rec["ended"] == "stopped" and rec["stop"]["applied"] is False
+    assert rec["stop"]["inputs"] == report["x_final"]

@@ -1,0 +1,77 @@
+"""`smesc.ray.sweep` on a local Ray cluster of 2 CPUs (loopback only, no dashboard, no usage
+reporting): the shards run as Ray tasks and their merge is the single-machine sweep, byte for
+byte."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+# Before Ray is imported: no usage statistics leave the machine.
+os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+
+import ray  # noqa: E402  (pinned in requirements-test.txt)
+import smesc.ray  # noqa: E402
+
+from conftest import CH28  # noqa: E402
+
+SWEEP = dict(
+    samples=5,
+    box="-2:2",
+    seed=5,
+    methods=["monitoring", "gradient"],
+    grid=["mu=0.05,0.2"],
+    t_end=2.0,
+)
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray.init(
+        address="local",
+        num_cpus=2,
+        include_dashboard=False,
+        _node_ip_address="127.0.0.1",
+        log_to_driver=False,
+        configure_logging=False,
+    )
+    try:
+        yield ray
+    finally:
+        ray.shutdown()
+
+
+def test_a_ray_sweep_is_the_single_machine_sweep(local_ray, smesc_bin: Path, tmp_path: Path) -> None:
+    whole = tmp_path / "whole"
+    cmd = [str(smesc_bin), "sweep", str(CH28), *smesc.ray.shard_args(**SWEEP), "--json",
+           "--out", str(whole)]
+    single = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+
+    out = tmp_path / "ray"
+    stats = smesc.ray.sweep(CH28, out=out, shards=3, smesc_bin=str(smesc_bin), timeout=120,
+                            **SWEEP)
+    assert stats == single
+    # 5 samples x 2 methods x 2 grid points = 20 runs, dealt to 3 shards: 7, 7 and 6.
+    shard_rows = [len((out / "shards" / str(i) / "runs.csv").read_text().splitlines()) - 1
+                  for i in range(3)]
+    assert shard_rows == [7, 7, 6]
+    assert (out / "runs.csv").read_text() == (whole / "runs.csv").read_text()
+    assert (out / "stats.json").read_text() == (whole / "stats.json").read_text()
+    assert len((out / "runs.csv").read_text().splitlines()) == 1 + 20
+
+
+def test_a_failing_shard_names_itself(local_ray, smesc_bin: Path, tmp_path: Path) -> None:
+    with pytest.raises(Exception, match="shard [01]/2"):
+        smesc.ray.sweep(CH28, out=tmp_path, shards=2, smesc_bin=str(smesc_bin), timeout=120,
+                        sets=["controller.mu=-1"], samples=2)
+
+
+def test_bad_options_are_refused_before_anything_runs(local_ray, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="shards"):
+        smesc.ray.sweep(CH28, out=tmp_path, shards=0, smesc_bin="smesc")
+    with pytest.raises(ValueError, match="samples"):
+        smesc.ray.sweep(CH28, out=tmp_path, samples=0, smesc_bin="smesc")

@@ -1,0 +1,131 @@
+"""smesc.run reproduces `smesc run`: the same summary numbers and the same trace, bit for bit."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import smesc
+from conftest import CH28, SCENARIOS, bits, cli_run, read_csv_exact
+
+# Measured, not computed: they differ from run to run.
+WALL_CLOCK = {"wall_time_s", "steps_per_second"}
+
+
+def same_value(a, b) -> bool:
+    if isinstance(a, float) or isinstance(b, float):
+        if a is None or b is None:
+            return a is b
+        return (math.isnan(a) and math.isnan(b)) or bits(float(a)) == bits(float(b))
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(same_value(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(same_value(a[k], b[k]) for k in a)
+    return a == b
+
+
+def assert_same_summary(python: dict, cli: dict) -> None:
+    assert python.keys() == cli.keys()
+    for key in python.keys() - WALL_CLOCK:
+        assert same_value(python[key], cli[key]), f"{key}: {python[key]!r} != {cli[key]!r}"
+
+
+def assert_same_trace(result: smesc.RunResult, csv_path) -> None:
+    want = read_csv_exact(csv_path)
+    got = result.columns
+    assert list(got) == list(want), "columns and their order"
+    for name in want:
+        g, w = got[name].tolist(), want[name]
+        assert len(g) == len(w) == result.summary["trace_rows"], name
+        bad = [i for i, (a, b) in enumerate(zip(g, w)) if not same_value(float(a), float(b))]
+        assert not bad, f"{name}: row {bad[0]} is {g[bad[0]]!r}, trace.csv has {w[bad[0]]!r}"
+
+
+def test_run_reproduces_smesc_run_on_ch2_8(smesc_bin, tmp_path):
+    """Thesis ch. 2.8 (Figs 2.6-2.11): the summary and the trace of `smesc run
+    scenarios/thesis-fig-2.8.toml`, from Python."""
+    cli = cli_run(smesc_bin, CH28, tmp_path)
+    r = smesc.run(CH28)
+    assert_same_summary(r.summary, cli)
+    assert_same_trace(r, tmp_path / "trace.csv")
+    s = r.summary
+    # The README's numbers for this run.
+    assert (s["method"], s["n"], s["steps"], s["switches"]) == ("monitoring", 2, 200_000, 710)
+    assert round(s["error_final"], 5) == 0.03288 and round(s["reach_time"], 2) == 19.52
+    assert s["trace_rows"] == 200_000 // 10 + 1
+
+
+def test_the_trace_is_trace_csv_as_pandas_reads_it(smesc_bin, tmp_path):
+    cli_run(smesc_bin, CH28, tmp_path, "t_end=2.0")
+    summary, trace = smesc.run(CH28, {"t_end": 2.0})
+    # pandas' default float parser may be one ulp off; "round_trip" is exact.
+    csv = pd.read_csv(tmp_path / "trace.csv", float_precision="round_trip")
+    pd.testing.assert_frame_equal(trace, csv, check_exact=True)
+    assert list(trace.columns) == ["t", "y", "r", "e", "x1", "x2", "u1", "u2", "phi", "direction"]
+    assert trace["direction"].dtype == np.int64
+    assert np.isnan(trace["r"].iloc[-1]) and trace["direction"].iloc[-1] == 0
+    assert summary["t_end"] == 2.0
+
+
+@pytest.mark.parametrize(
+    "scenario, sets",
+    [
+        (CH28, {"controller.mu": 0.2, "t_end": 5.0, "plant.x0": [0.5, 1.0]}),
+        (SCENARIOS / "compare-ch2.8.toml", {"controller.method": "newton", "t_end": 3.0}),
+        (SCENARIOS / "min-shifted-bowl.toml", {}),
+        (SCENARIOS / "thesis-fig-3.2.toml", {"t_end": 4.0, "noise.std": 0.01, "noise.seed": 3}),
+        (SCENARIOS / "thesis-ch4-s1.toml", {"t_end": 5.0}),
+        (SCENARIOS / "bench-pv.toml", {"t_end": 3.0}),
+    ],
+    ids=["ch2.8-overrides", "newton", "min-bowl", "fig3.2-noise", "ch4-lti", "pv"],
+)
+def test_run_with_overrides_is_run_with_set(smesc_bin, tmp_path, scenario, sets):
+    """Overrides are `--set`: the same keys, checked the same way, the same run. Covers a
+    noisy run (the y_true column), a plant with dynamics (its position columns) and each kind
+    of value."""
+    args = [f"{k}={json.dumps(v)}" for k, v in sets.items()]
+    cli = cli_run(smesc_bin, scenario, tmp_path, *args)
+    r = smesc.run(scenario, sets)
+    assert_same_summary(r.summary, cli)
+    assert_same_trace(r, tmp_path / "trace.csv")
+    # The --set form of the same overrides.
+    again = smesc.run(scenario, args, record=False)
+    assert_same_summary(again.summary, {**cli, "trace_rows": 0})
+    assert again.columns == {}
+
+
+def test_method_runs_another_method_of_the_file():
+    a = smesc.run(SCENARIOS / "compare-ch2.8.toml", {"t_end": 1.0}, method="salamah-ozguner")
+    b = smesc.run(
+        SCENARIOS / "compare-ch2.8.toml", {"t_end": 1.0, "controller.method": "salamah-ozguner"}
+    )
+    assert a.summary["method"] == "salamah-ozguner" and "sigma" in a.columns
+    assert_same_summary(a.summary, b.summary)
+
+
+def test_a_scenario_can_be_toml_text():
+    text = CH28.read_text()
+    a = smesc.run(text, {"t_end": 1.0}, record=False)
+    b = smesc.run(str(CH28), {"t_end": 1.0}, record=False)
+    assert_same_summary(a.summary, b.summary)
+
+
+def test_bad_scenarios_name_the_key():
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.run(CH28, {"controller.mu": -1.0})
+    assert e.value.key == "controller.mu" and "thesis-fig-2.8.toml" in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.run(CH28, ["controller.muu=1"])
+    assert e.value.key == "controller.muu"
+    with pytest.raises(smesc.ConfigError, match="KEY=VALUE"):
+        smesc.run(CH28, ["controller.mu"])
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.run("name = 1\nt_end = 1.0\n")
+    with pytest.raises(FileNotFoundError):
+        smesc.run(SCENARIOS / "no-such-scenario.toml")
+    with pytest.raises(TypeError, match="None"):
+        smesc.run(CH28, {"controller.mu": None})
