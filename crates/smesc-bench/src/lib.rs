@@ -1,6 +1,8 @@
 //! The C reference loop of the ch. 2.8 run, and the same run through `smesc-core` with the map
 //! written in Rust, for the benchmarks in `benches/run.rs`.
 
+pub mod dither;
+
 use smesc_core::{Controller, MonitoringConfig, MonitoringEsc};
 
 #[allow(unsafe_code)]

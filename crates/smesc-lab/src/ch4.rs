@@ -262,3 +262,78 @@ mod tests {
         assert_eq!(readings().len(), 2 * 3 * 2 * 2 * 3 * 2);
     }
 }
+
+/// The band rule of the region study: the monitoring function's `mu` above the jump the plant's
+/// lag adds to `y` over one settling time, `mu = 1.25 eta rho_0 L T_settle` (the quasi-static
+/// condition of `smesc tune`, `docs/tuning.md`, with the time-scaled gain `eta rho_0`), where
+/// `L = |grad h(z0)| |G|` bounds `|dy/dv|` through the DC gain `G` and `T_settle` is the plant's.
+#[must_use]
+pub fn region_mu(eta: f64, rho0: f64, slope: f64, settling_s: f64) -> f64 {
+    1.25 * eta * rho0 * slope * settling_s
+}
+
+/// One point of the region of convergence.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RegionPoint {
+    /// The time-scaling factor.
+    pub eta: f64,
+    /// The initial state `z(0)` (the plant at rest there).
+    pub z0: Vec<f64>,
+    /// The band the rule gave.
+    pub mu: f64,
+    /// Final `||z - z*||`.
+    pub error_final: Option<f64>,
+    /// Final `y`.
+    pub y_final: f64,
+    /// First time within the tolerance.
+    pub first_reach_time: Option<f64>,
+    /// Within the tolerance for good from then on.
+    pub reach_time: Option<f64>,
+}
+
+/// Runs `base` (a ch. 4.5 scenario from rest, `monitoring-observer` or `monitoring`, e.g.
+/// `scenarios/paper-2405.15879-s2.toml`) at every `eta` and `z0`, with `mu` from
+/// [`region_mu`] (`rho0` the scenario's unscaled gain) and `t_end = horizon / eta`, in
+/// parallel.
+///
+/// # Errors
+/// The first run that cannot be set up.
+pub fn region(
+    base: &Scenario,
+    etas: &[f64],
+    z0s: &[Vec<f64>],
+    rho0: f64,
+    slope: f64,
+    settling_s: f64,
+    horizon: f64,
+) -> Result<Vec<RegionPoint>, LabError> {
+    use rayon::prelude::*;
+    let jobs: Vec<(f64, Vec<f64>)> = etas
+        .iter()
+        .flat_map(|&e| z0s.iter().map(move |z| (e, z.clone())))
+        .collect();
+    jobs.par_iter()
+        .map(|(eta, z0)| {
+            let mu = region_mu(*eta, rho0, slope, settling_s);
+            let arr =
+                |v: &[f64]| toml::Value::Array(v.iter().map(|x| toml::Value::Float(*x)).collect());
+            let sets = vec![
+                ("controller.eta".to_string(), toml::Value::Float(*eta)),
+                ("controller.mu".to_string(), toml::Value::Float(mu)),
+                ("t_end".to_string(), toml::Value::Float(horizon / eta)),
+                ("plant.z0".to_string(), arr(z0)),
+            ];
+            let s = base.with_overrides(&sets)?;
+            let out = run(&s, RunOptions { record: false })?.summary;
+            Ok(RegionPoint {
+                eta: *eta,
+                z0: z0.clone(),
+                mu,
+                error_final: out.error_final,
+                y_final: out.y_final,
+                first_reach_time: out.first_reach_time,
+                reach_time: out.reach_time,
+            })
+        })
+        .collect()
+}

@@ -81,7 +81,11 @@ impl LabError {
     #[must_use]
     pub fn is_input(&self) -> bool {
         match self {
-            Self::Scenario(ScenarioError::Invalid { .. } | ScenarioError::Parse { .. })
+            Self::Scenario(
+                ScenarioError::Invalid { .. }
+                | ScenarioError::Parse { .. }
+                | ScenarioError::TooLarge { .. },
+            )
             | Self::Option { .. }
             | Self::Prm(_) => true,
             Self::Figure { source, .. } => source.is_input(),

@@ -1,6 +1,7 @@
 #![warn(missing_docs)]
 #![doc = include_str!("../README.md")]
 
+pub mod benchmarks;
 pub mod ch4;
 pub mod compare;
 pub mod error;
@@ -10,5 +11,6 @@ pub mod plots;
 pub mod prm;
 pub mod scaling;
 pub mod sweep;
+pub mod tune;
 
 pub use error::LabError;

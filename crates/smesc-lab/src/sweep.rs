@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 use smesc_sim::overrides::{describe, parse_value};
-use smesc_sim::{run_method, Method, RunOptions, Scenario};
+use smesc_sim::{run_batch, Method, RunOptions, Scenario, Start};
 
 use crate::LabError;
 
@@ -141,8 +141,41 @@ pub fn combinations(grid: &Grid) -> Vec<Vec<(String, toml::Value)>> {
     out
 }
 
+/// At most this many initial conditions (`--samples`).
+pub const MAX_SAMPLES: usize = 1_000_000;
+/// At most this many grid points (the product of the `--grid` value counts).
+pub const MAX_GRID_POINTS: usize = 100_000;
+/// At most this many runs in one sweep (grid points x methods x samples): each keeps a row of
+/// results in memory.
+pub const MAX_RUNS: usize = 1_000_000;
+
+/// The number of grid points, refused over [`MAX_GRID_POINTS`] before any is built.
+pub fn grid_points(grid: &Grid) -> Result<usize, LabError> {
+    let mut points: usize = 1;
+    for (_, values) in grid {
+        points = points.saturating_mul(values.len());
+    }
+    if points > MAX_GRID_POINTS {
+        let counts: Vec<String> = grid.iter().map(|(_, v)| v.len().to_string()).collect();
+        return Err(LabError::option(
+            "--grid",
+            format!(
+                "{} values make {} grid points, more than the limit of {MAX_GRID_POINTS}",
+                counts.join(" x "),
+                if points == usize::MAX {
+                    "too many".to_string()
+                } else {
+                    points.to_string()
+                }
+            ),
+        ));
+    }
+    Ok(points)
+}
+
 /// Initial conditions: drawn in order from one seeded generator, so every thread count sees
-/// the same ones.
+/// the same ones. A range too wide for `hi - lo` to be finite (`-1e308:1e308`) is drawn as
+/// `lo (1 - u) + hi u` with `u` uniform in `[0, 1)`.
 #[must_use]
 pub fn initial_conditions(bounds: &[(f64, f64)], samples: usize, seed: u64) -> Vec<Vec<f64>> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -150,7 +183,16 @@ pub fn initial_conditions(bounds: &[(f64, f64)], samples: usize, seed: u64) -> V
         .map(|_| {
             bounds
                 .iter()
-                .map(|&(lo, hi)| if hi > lo { rng.gen_range(lo..hi) } else { lo })
+                .map(|&(lo, hi)| {
+                    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
+                        lo
+                    } else if (hi - lo).is_finite() {
+                        rng.gen_range(lo..hi)
+                    } else {
+                        let u: f64 = rng.gen();
+                        (lo * (1.0 - u) + hi * u).clamp(lo, hi)
+                    }
+                })
                 .collect()
         })
         .collect()
@@ -188,10 +230,28 @@ impl Plan {
             .in_file(&scenario.file)
             .into());
         }
-        if samples == 0 {
-            return Err(LabError::option("--samples", "must be at least 1"));
+        if !(1..=MAX_SAMPLES).contains(&samples) {
+            return Err(LabError::option(
+                "--samples",
+                format!("must be in 1..={MAX_SAMPLES}, got {samples}"),
+            ));
         }
-        let mut points = Vec::new();
+        let n_points = grid_points(grid)?;
+        let runs = n_points
+            .saturating_mul(methods.len().max(1))
+            .saturating_mul(samples);
+        if runs > MAX_RUNS {
+            return Err(LabError::option(
+                "--samples",
+                format!(
+                    "{n_points} grid point(s) x {} method(s) x {samples} samples = {runs} runs, \
+                     more than the limit of {MAX_RUNS}; give fewer --samples, --grid values or \
+                     --methods",
+                    methods.len()
+                ),
+            ));
+        }
+        let mut points = Vec::with_capacity(n_points);
         for combo in combinations(grid) {
             let s = if combo.is_empty() {
                 scenario.clone()
@@ -218,41 +278,63 @@ impl Plan {
 
     /// Runs every job on the current rayon pool, calling `progress` with the number of runs
     /// finished after each; rows come back in job order whatever the threads did.
+    ///
+    /// The runs of one method at one grid point go in lockstep batches of at most
+    /// [`Plan::BATCH`] ([`smesc_sim::run_batch`]), each run reporting what it would alone; the
+    /// batches are the parallel jobs.
     pub fn run(&self, progress: &(dyn Fn(usize) + Sync)) -> Result<Vec<RunRow>, LabError> {
         let ics = &self.initial_conditions;
+        let batch = Self::BATCH.min(ics.len().div_ceil(rayon::current_num_threads().max(1)));
+        let batch = batch.max(1);
         let jobs: Vec<(usize, Method, usize)> = (0..self.points.len())
             .flat_map(|p| {
-                self.methods
-                    .iter()
-                    .flat_map(move |m| (0..ics.len()).map(move |i| (p, *m, i)))
+                self.methods.iter().flat_map(move |m| {
+                    (0..ics.len())
+                        .step_by(batch)
+                        .map(move |first| (p, *m, first))
+                })
             })
             .collect();
         let finished = std::sync::atomic::AtomicUsize::new(0);
-        jobs.par_iter()
-            .map(|&(p, method, i)| {
+        let rows: Vec<Vec<RunRow>> = jobs
+            .par_iter()
+            .map(|&(p, method, first)| {
                 let (label, base) = &self.points[p];
-                let mut s = base.clone();
-                s.plant.x0.clone_from(&ics[i]);
-                if let Some(noise) = &mut s.noise {
-                    noise.seed = noise.seed.wrapping_add(i as u64);
-                }
-                let out = run_method(&s, method, RunOptions { record: false })?;
-                progress(finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
-                let sm = out.summary;
-                Ok(RunRow {
-                    method: method.name().to_string(),
-                    grid: label.clone(),
-                    sample: i,
-                    x0: ics[i].clone(),
-                    success: sm.error_final.is_some_and(|e| e < s.metrics.tolerance),
-                    error_final: sm.error_final,
-                    reach_time: sm.reach_time,
-                    first_reach_time: sm.first_reach_time,
-                    y_final: sm.y_final,
-                })
+                let samples = first..(first + batch).min(ics.len());
+                let starts: Vec<Start> = samples
+                    .clone()
+                    .map(|i| Start {
+                        x0: ics[i].clone(),
+                        noise_seed: base.noise.map(|n| n.seed.wrapping_add(i as u64)),
+                    })
+                    .collect();
+                let outs = run_batch(base, method, &starts, RunOptions { record: false })?;
+                let rows: Vec<RunRow> = samples
+                    .zip(outs)
+                    .map(|(i, out)| {
+                        progress(finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+                        let sm = out.summary;
+                        RunRow {
+                            method: method.name().to_string(),
+                            grid: label.clone(),
+                            sample: i,
+                            x0: ics[i].clone(),
+                            success: sm.error_final.is_some_and(|e| e < base.metrics.tolerance),
+                            error_final: sm.error_final,
+                            reach_time: sm.reach_time,
+                            first_reach_time: sm.first_reach_time,
+                            y_final: sm.y_final,
+                        }
+                    })
+                    .collect();
+                Ok::<_, LabError>(rows)
             })
-            .collect()
+            .collect::<Result<_, _>>()?;
+        Ok(rows.into_iter().flatten().collect())
     }
+
+    /// The most runs a sweep steps in lockstep; fewer when that leaves a core idle.
+    pub const BATCH: usize = 32;
 
     /// [`Plan::run`] on a pool of `threads` workers (0: one per core).
     pub fn run_on(
@@ -265,6 +347,110 @@ impl Plan {
             .build()
             .map_err(|e| LabError::Threads(e.to_string()))?
             .install(|| self.run(progress))
+    }
+}
+
+/// One shard of a sweep, `index` of `count` (0-based): it runs every `count`-th job of the
+/// sweep from the `index`-th. The shards of a sweep together run each job exactly once, with
+/// the same initial conditions and noise seeds as the whole sweep on one machine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    /// Which shard, `0..count`.
+    pub index: usize,
+    /// How many shards.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole sweep as one shard.
+    pub const ALL: Self = Self { index: 0, count: 1 };
+
+    /// Parses `I/N` with `0 <= I < N`.
+    pub fn parse(text: &str) -> Result<Self, LabError> {
+        let bad = |m: String| LabError::option("--shard", format!("`{text}`: {m}"));
+        let (i, n) = text
+            .split_once('/')
+            .ok_or_else(|| bad("is not I/N (shard I of N, I from 0 to N-1)".into()))?;
+        let num = |v: &str| {
+            v.trim()
+                .parse::<usize>()
+                .map_err(|_| bad(format!("`{v}` is not a whole number")))
+        };
+        let (index, count) = (num(i)?, num(n)?);
+        if count == 0 || index >= count {
+            return Err(bad(format!(
+                "needs N >= 1 and I from 0 to N-1, got I = {index}, N = {count}"
+            )));
+        }
+        Ok(Self { index, count })
+    }
+
+    /// Whether job number `job` (in job order) is this shard's.
+    #[must_use]
+    pub fn owns(&self, job: usize) -> bool {
+        job % self.count == self.index
+    }
+}
+
+impl Plan {
+    /// The runs of one shard of the sweep, in the sweep's order: `(grid point, method, initial
+    /// condition)`, every `count`-th run from the `index`-th, so that shards get a like share
+    /// of every grid point and method.
+    #[must_use]
+    pub fn shard_jobs(&self, shard: Shard) -> Vec<(usize, Method, usize)> {
+        let ics = self.initial_conditions.len();
+        (0..self.points.len())
+            .flat_map(|p| {
+                self.methods
+                    .iter()
+                    .flat_map(move |m| (0..ics).map(move |i| (p, *m, i)))
+            })
+            .enumerate()
+            .filter_map(|(k, job)| shard.owns(k).then_some(job))
+            .collect()
+    }
+
+    /// [`Plan::run_on`] for the runs of one shard only; rows come back in the sweep's order.
+    /// Each run is a batch of one ([`smesc_sim::run_batch`] reports every run as it would
+    /// alone), with the initial condition and noise seed it has in the whole sweep.
+    pub fn run_shard_on(
+        &self,
+        threads: usize,
+        shard: Shard,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<Vec<RunRow>, LabError> {
+        let jobs = self.shard_jobs(shard);
+        let ics = &self.initial_conditions;
+        let finished = std::sync::atomic::AtomicUsize::new(0);
+        let one = |&(p, method, i): &(usize, Method, usize)| -> Result<RunRow, LabError> {
+            let (label, base) = &self.points[p];
+            let start = Start {
+                x0: ics[i].clone(),
+                noise_seed: base.noise.map(|n| n.seed.wrapping_add(i as u64)),
+            };
+            let out = run_batch(base, method, &[start], RunOptions { record: false })?
+                .into_iter()
+                .next()
+                .expect("one run per start");
+            progress(finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+            let sm = out.summary;
+            Ok(RunRow {
+                method: method.name().to_string(),
+                grid: label.clone(),
+                sample: i,
+                x0: ics[i].clone(),
+                success: sm.error_final.is_some_and(|e| e < base.metrics.tolerance),
+                error_final: sm.error_final,
+                reach_time: sm.reach_time,
+                first_reach_time: sm.first_reach_time,
+                y_final: sm.y_final,
+            })
+        };
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| LabError::Threads(e.to_string()))?
+            .install(|| jobs.par_iter().map(one).collect())
     }
 }
 
@@ -282,19 +468,23 @@ pub fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
 /// Statistics per method and grid point, in the order they first appear.
 #[must_use]
 pub fn statistics(rows: &[RunRow]) -> Vec<Stats> {
-    let mut keys: Vec<(String, String)> = Vec::new();
+    // One pass groups the rows by (method, grid point), in the order they first appear: the
+    // work is linear in the rows, whatever the number of groups.
+    let mut index: std::collections::HashMap<(&str, &str), usize> =
+        std::collections::HashMap::new();
+    let mut groups: Vec<((&str, &str), Vec<&RunRow>)> = Vec::new();
     for r in rows {
-        let k = (r.method.clone(), r.grid.clone());
-        if !keys.contains(&k) {
-            keys.push(k);
-        }
+        let k = (r.method.as_str(), r.grid.as_str());
+        let i = *index.entry(k).or_insert_with(|| {
+            groups.push((k, Vec::new()));
+            groups.len() - 1
+        });
+        groups[i].1.push(r);
     }
-    keys.into_iter()
-        .map(|(method, grid)| {
-            let group: Vec<&RunRow> = rows
-                .iter()
-                .filter(|r| r.method == method && r.grid == grid)
-                .collect();
+    groups
+        .into_iter()
+        .map(|((method, grid), group)| {
+            let (method, grid) = (method.to_string(), grid.to_string());
             let successes = group.iter().filter(|r| r.success).count();
             let mut reach: Vec<f64> = group.iter().filter_map(|r| r.reach_time).collect();
             reach.sort_by(f64::total_cmp);
@@ -376,12 +566,72 @@ mod tests {
     }
 
     #[test]
+    fn shards_parse_and_split_the_jobs() {
+        assert_eq!(Shard::parse("2/5").unwrap(), Shard { index: 2, count: 5 });
+        for bad in ["5/5", "1/0", "1", "a/2", "-1/2"] {
+            let e = Shard::parse(bad).unwrap_err().to_string();
+            assert!(e.contains("--shard"), "{bad}: {e}");
+        }
+        // Every job in exactly one of 3 shards.
+        let owners: Vec<usize> = (0..10)
+            .map(|k| {
+                (0..3)
+                    .filter(|&i| Shard { index: i, count: 3 }.owns(k))
+                    .count()
+            })
+            .collect();
+        assert_eq!(owners, vec![1; 10]);
+    }
+
+    #[test]
     fn quantiles_interpolate() {
         let v = [1.0, 2.0, 3.0, 4.0];
         assert_eq!(quantile(&v, 0.5), Some(2.5));
         assert_eq!(quantile(&v, 0.0), Some(1.0));
         assert_eq!(quantile(&v, 1.0), Some(4.0));
         assert_eq!(quantile(&[], 0.5), None);
+    }
+
+    /// The batched sweep gives every run what the single-run engine gives it, on one thread
+    /// and on two.
+    #[test]
+    fn batched_rows_are_the_single_runs_rows() {
+        use smesc_sim::overrides::parse_assignment;
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenarios/compare-ch2.8.toml"
+        );
+        let sets: Vec<_> = ["t_end=1.5", "noise.std=0.01", "noise.seed=5"]
+            .iter()
+            .map(|a| parse_assignment(a).unwrap())
+            .collect();
+        let s = Scenario::from_file(std::path::Path::new(path))
+            .unwrap()
+            .with_overrides(&sets)
+            .unwrap();
+        let plan = Plan::new(&s, &Method::THESIS, &[(-2.0, 2.0); 2], 7, 42, &Vec::new()).unwrap();
+        let one = plan.run_on(1, &|_| {}).unwrap();
+        assert_eq!(one, plan.run_on(2, &|_| {}).unwrap());
+        assert_eq!(one.len(), 5 * 7);
+        for row in &one {
+            let method = Method::THESIS
+                .into_iter()
+                .find(|m| m.name() == row.method)
+                .unwrap();
+            let mut alone = s.clone();
+            alone.plant.x0.clone_from(&row.x0);
+            if let Some(n) = &mut alone.noise {
+                n.seed = n.seed.wrapping_add(row.sample as u64);
+            }
+            let sm = smesc_sim::run_method(&alone, method, RunOptions { record: false })
+                .unwrap()
+                .summary;
+            let bits = |v: Option<f64>| v.map(f64::to_bits);
+            assert_eq!(bits(row.error_final), bits(sm.error_final), "{row:?}");
+            assert_eq!(bits(row.reach_time), bits(sm.reach_time), "{row:?}");
+            assert_eq!(bits(row.first_reach_time), bits(sm.first_reach_time));
+            assert_eq!(row.y_final.to_bits(), sm.y_final.to_bits(), "{row:?}");
+        }
     }
 
     #[test]
@@ -393,5 +643,62 @@ mod tests {
         assert!(a
             .iter()
             .all(|x| (-3.0..3.0).contains(&x[0]) && (-1.0..1.0).contains(&x[1])));
+    }
+
+    #[test]
+    fn a_box_wider_than_f64_can_subtract_draws_inside_it() {
+        let b = [(-1e308, 1e308), (-f64::MAX, f64::MAX)];
+        let a = initial_conditions(&b, 200, 3);
+        assert!(a.iter().flatten().all(|x| x.is_finite()));
+        assert!(a.iter().all(|x| x[0].abs() <= 1e308));
+        // Not all at one end: the draws spread over the box.
+        assert!(a.iter().any(|x| x[0] > 1e307) && a.iter().any(|x| x[0] < -1e307));
+        // A box whose width is finite draws exactly as before.
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let first: f64 = rng.gen_range(-3.0..3.0);
+        assert_eq!(initial_conditions(&[(-3.0, 3.0)], 1, 3)[0][0], first);
+    }
+
+    #[test]
+    fn grids_over_the_point_limit_are_refused_before_they_are_built() {
+        let values = |k: usize| (0..k).map(|i| toml::Value::Float(i as f64)).collect();
+        let ok: Grid = vec![("controller.mu".into(), values(40)); 3];
+        assert_eq!(grid_points(&ok).unwrap(), 40 * 40 * 40);
+        let big: Grid = vec![("controller.mu".into(), values(1000)); 7];
+        let e = grid_points(&big).unwrap_err().to_string();
+        assert!(e.starts_with("--grid"), "{e}");
+        assert!(
+            e.contains("too many") && e.contains(&MAX_GRID_POINTS.to_string()),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn statistics_group_many_grid_points_in_first_seen_order() {
+        // 64000 grid points (three grids of 40 values), two runs each, interleaved: the
+        // grouping is one pass over the rows.
+        let points = 40 * 40 * 40;
+        let rows: Vec<RunRow> = (0..2 * points)
+            .map(|i| RunRow {
+                method: "monitoring".into(),
+                grid: format!("p={}", i % points),
+                sample: i / points,
+                x0: vec![0.0],
+                success: i % 2 == 0,
+                error_final: Some((i / points) as f64),
+                reach_time: None,
+                first_reach_time: None,
+                y_final: 0.0,
+            })
+            .collect();
+        let stats = statistics(&rows);
+        assert_eq!(stats.len(), points);
+        for (k, s) in stats.iter().enumerate() {
+            assert_eq!(s.grid, format!("p={k}"));
+            assert_eq!(s.runs, 2);
+            // Rows k and k + points: success alternates with i, and points is even.
+            assert_eq!(s.successes, if k % 2 == 0 { 2 } else { 0 });
+            assert_eq!(s.worst_error, 1.0);
+        }
     }
 }

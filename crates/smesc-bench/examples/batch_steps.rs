@@ -1,0 +1,52 @@
+//! One batch of ch. 2.8 runs (as `benches/batch.rs` runs them), for instruction counts:
+//! `valgrind --tool=callgrind target/release/examples/batch_steps builtin 64 20000` (`builtin`,
+//! `expression`, or the one-run baselines `c` and `core`, then the runs and the steps).
+use smesc_sim::{run_batch, Method, RunOptions, Scenario, Start};
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let map = args.next().unwrap_or_else(|| "builtin".into());
+    let runs: usize = args.next().map_or(64, |s| s.parse().expect("a run count"));
+    let steps: u64 = args
+        .next()
+        .map_or(20_000, |s| s.parse().expect("a step count"));
+    // The baselines of one run: the C loop, and the core controller with the map in Rust.
+    if map == "c" || map == "core" {
+        let run = if map == "c" {
+            smesc_bench::c_reference_run
+        } else {
+            smesc_bench::core_run
+        };
+        let y: f64 = (0..runs).map(|_| run([-1.5, -1.5], steps)).sum();
+        println!("{y}");
+        return;
+    }
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/thesis-fig-2.8.toml"
+    );
+    let line = match map.as_str() {
+        "builtin" => "map = \"rosenbrock\"",
+        _ => "objective = \"-(x1^2 + (x2 - x1^2)^2)\"",
+    };
+    let text = std::fs::read_to_string(path)
+        .expect("shipped scenario")
+        .replace("objective = \"-(x1^2 + (x2 - x1^2)^2)\"", line)
+        .replace("t_end = 20.0", &format!("t_end = {}", steps as f64 * 1e-4));
+    let s = Scenario::from_toml(&text, path).expect("valid scenario");
+    let starts: Vec<Start> = (0..runs)
+        .map(|i| Start {
+            x0: vec![-2.0 + 4.0 * i as f64 / runs as f64, 1.5],
+            noise_seed: None,
+        })
+        .collect();
+    let out = run_batch(
+        &s,
+        Method::Monitoring,
+        &starts,
+        RunOptions { record: false },
+    )
+    .expect("valid runs");
+    let y: f64 = out.iter().map(|o| o.summary.y_final).sum();
+    println!("{y}");
+}

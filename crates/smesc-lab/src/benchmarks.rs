@@ -1,0 +1,559 @@
+//! A suite of benchmark problems defined by others (`benchmarks/*.toml`, `docs/benchmarks.md`):
+//! every method on every problem from a seeded set of starting points, and a leaderboard.
+//!
+//! A problem file holds a `[problem]` table (name, source, the known optimum, the box the
+//! starting points are drawn from, how many, the seed, the short horizon, and optionally a
+//! drift of the optimum) and a `[scenario]` table, a scenario file's keys with the methods'
+//! documented tunings. A drifting optimum (`drift_amplitude`, `drift_omega`) is what the
+//! scenario format cannot say, since its expressions have no time variable: the map is
+//! evaluated at the shifted input, `y = h(x - a sin(w t))` element by element, so the optimum is
+//! `x*(t) = optimum + a sin(w t)` with the same `y*`.
+
+use std::path::{Path, PathBuf};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use smesc_core::Controller;
+use smesc_plants::Plant;
+use smesc_sim::engine::{simulate, Flow, Measurement, Observer, Setup, Stepped};
+use smesc_sim::observe::tail_start;
+use smesc_sim::overrides::parse_value;
+use smesc_sim::{run_method, MapSpec, Method, RunOptions, Scenario};
+
+use crate::LabError;
+
+/// The `[problem]` table.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemKeys {
+    /// Short name.
+    pub name: String,
+    /// Who defined it, where.
+    pub source: String,
+    /// The optimum (at `t = 0` for a drifting one).
+    pub optimum: Vec<f64>,
+    /// `y` at the optimum.
+    pub y_optimum: f64,
+    /// The box the starting points are drawn from, one `[min, max]` per input; without it the
+    /// scenario's `x0` is the only start.
+    pub starts_box: Option<Vec<[f64; 2]>>,
+    /// How many starting points (full horizon).
+    pub starts: Option<usize>,
+    /// Seed of the starting points.
+    pub seed: Option<u64>,
+    /// The simulated time of the short horizon (s).
+    pub short_t_end: f64,
+    /// Drift amplitude `a` per input.
+    pub drift_amplitude: Option<Vec<f64>>,
+    /// Drift angular frequency `w` per input (rad/s).
+    pub drift_omega: Option<Vec<f64>>,
+}
+
+/// One problem, read.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    /// The `[problem]` table.
+    pub keys: ProblemKeys,
+    /// The scenario.
+    pub scenario: Scenario,
+    /// The file.
+    pub file: PathBuf,
+}
+
+/// How long the suite runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum Horizon {
+    /// Each problem's `short_t_end`, two starting points.
+    Short,
+    /// The scenario's `t_end`, every starting point.
+    Full,
+}
+
+/// Reads one problem file.
+///
+/// # Errors
+/// [`LabError::Option`] naming the file and key for a bad `[problem]` table; the scenario's
+/// own errors for `[scenario]`.
+pub fn read_problem(path: &Path) -> Result<Problem, LabError> {
+    let file = path.display().to_string();
+    let bad = |m: String| LabError::option(file.clone(), m);
+    let text = std::fs::read_to_string(path).map_err(LabError::io(file.clone()))?;
+    let mut table: toml::Table = text.parse().map_err(|e| bad(format!("{e}")))?;
+    let problem = table
+        .remove("problem")
+        .ok_or_else(|| bad("missing the [problem] table".into()))?;
+    let keys: ProblemKeys = problem
+        .try_into()
+        .map_err(|e| bad(format!("[problem]: {e}")))?;
+    let scenario = table
+        .remove("scenario")
+        .and_then(|v| v.as_table().cloned())
+        .ok_or_else(|| bad("missing the [scenario] table".into()))?;
+    if let Some(k) = table.keys().next() {
+        return Err(bad(format!(
+            "unknown table `{k}`: a problem file has [problem] and [scenario]"
+        )));
+    }
+    let scenario_text = toml::to_string(&scenario).map_err(|e| bad(e.to_string()))?;
+    let scenario = Scenario::from_toml(&scenario_text, &format!("{file} [scenario]"))?;
+    let n = scenario.inputs();
+    let len_ok = |v: &Option<Vec<f64>>| v.as_ref().map_or(true, |v| v.len() == n);
+    if keys.optimum.len() != n || !len_ok(&keys.drift_amplitude) || !len_ok(&keys.drift_omega) {
+        return Err(bad(format!(
+            "[problem]: optimum, drift_amplitude and drift_omega need one value per input ({n})"
+        )));
+    }
+    if keys.drift_amplitude.is_some() != keys.drift_omega.is_some() {
+        return Err(bad(
+            "[problem]: give drift_amplitude and drift_omega together".into(),
+        ));
+    }
+    if keys.drift_amplitude.is_some() && scenario.plant.model.is_some() {
+        return Err(bad("[problem]: a drift applies to a static map only".into()));
+    }
+    if let Some(b) = &keys.starts_box {
+        if b.len() != n
+            || b.iter()
+                .any(|[lo, hi]| !(lo.is_finite() && hi.is_finite() && lo <= hi))
+        {
+            return Err(bad(format!(
+                "[problem]: starts_box needs {n} finite [min, max] pairs with min <= max"
+            )));
+        }
+    }
+    if !(keys.short_t_end.is_finite() && keys.short_t_end > 0.0) {
+        return Err(bad("[problem]: short_t_end must be a time > 0 s".into()));
+    }
+    Ok(Problem {
+        keys,
+        scenario,
+        file: path.to_path_buf(),
+    })
+}
+
+/// Reads every `*.toml` of `dir`, in name order.
+///
+/// # Errors
+/// The first file that does not read.
+pub fn read_dir(dir: &Path) -> Result<Vec<Problem>, LabError> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(LabError::io(dir.display().to_string()))?
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    files.iter().map(|f| read_problem(f)).collect()
+}
+
+/// The problem files of a suite folder ([`read_dir`]), refusing a folder that holds none.
+///
+/// # Errors
+/// As [`read_dir`]; [`LabError::Option`] naming `--dir DIR` when there is no `*.toml` in it.
+pub fn read_suite(dir: &Path) -> Result<Vec<Problem>, LabError> {
+    let problems = read_dir(dir)?;
+    if problems.is_empty() {
+        return Err(LabError::option(
+            format!("--dir {}", dir.display()),
+            "no problem files (*.toml)",
+        ));
+    }
+    Ok(problems)
+}
+
+/// The methods a suite runs: those given, each once in the order first given, or all nine
+/// ([`Method::ALL`]) when none is.
+#[must_use]
+pub fn suite_methods(given: &[Method]) -> Vec<Method> {
+    if given.is_empty() {
+        return Method::ALL.to_vec();
+    }
+    let mut out = Vec::new();
+    for m in given {
+        if !out.contains(m) {
+            out.push(*m);
+        }
+    }
+    out
+}
+
+impl Problem {
+    /// The starting points: the scenario's `x0`, then draws from the box.
+    #[must_use]
+    pub fn starts(&self, horizon: Horizon) -> Vec<Vec<f64>> {
+        let mut out = vec![self.scenario.plant.x0.clone()];
+        let Some(b) = &self.keys.starts_box else {
+            return out;
+        };
+        let count = match horizon {
+            Horizon::Short => 2,
+            Horizon::Full => self.keys.starts.unwrap_or(5).max(1),
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(self.keys.seed.unwrap_or(1));
+        while out.len() < count {
+            out.push(b.iter().map(|[lo, hi]| rng.gen_range(*lo..=*hi)).collect());
+        }
+        out
+    }
+}
+
+/// What one run measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct Outcome {
+    /// Steps until within the tolerance of the optimum for good.
+    pub reach_steps: Option<u64>,
+    /// Final distance from the optimum.
+    pub error_final: f64,
+    /// Mean of `|y* - y|` over the tail (the last fifth) for a moving optimum; NaN for a fixed
+    /// one.
+    pub tracking_loss: f64,
+}
+
+/// One cell of the leaderboard.
+#[derive(Clone, Debug, Serialize)]
+pub struct Entry {
+    /// The problem.
+    pub problem: String,
+    /// The method.
+    pub method: String,
+    /// Runs made.
+    pub runs: usize,
+    /// Runs that ended within the tolerance.
+    pub successes: usize,
+    /// Median steps to the tolerance for good, over the successes.
+    pub steps_median: Option<f64>,
+    /// 90th percentile of those.
+    pub steps_p90: Option<f64>,
+    /// Median final error over all runs.
+    pub error_median: f64,
+    /// Mean tracking loss over the runs (`|y* - y|` over the tail).
+    pub tracking_loss: f64,
+    /// Why the method could not run, if it could not.
+    pub error: Option<String>,
+}
+
+/// The drifting static map: `y = h(x - a sin(w t))`.
+struct Drifting<'a> {
+    map: &'a MapSpec,
+    optimum: &'a [f64],
+    y_optimum: f64,
+    amplitude: &'a [f64],
+    omega: &'a [f64],
+    shifted: Vec<f64>,
+}
+
+impl Plant for Drifting<'_> {
+    fn inputs(&self) -> usize {
+        self.optimum.len()
+    }
+    fn position_dim(&self) -> usize {
+        self.optimum.len()
+    }
+    fn initial_input(&self, _theta: &mut [f64]) {}
+    fn output(&mut self, theta: &[f64], t: f64) -> f64 {
+        for i in 0..theta.len() {
+            self.shifted[i] = theta[i] - self.amplitude[i] * (self.omega[i] * t).sin();
+        }
+        self.map.eval(&self.shifted)
+    }
+    fn advance(&mut self, _theta: &[f64], _t: f64, _dt: f64) {}
+    fn position_is_input(&self) -> bool {
+        true
+    }
+    fn position_into(&self, theta: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(theta);
+    }
+    fn optimum_into(&self, _t: f64, out: &mut [f64]) -> Option<f64> {
+        // The loop evaluates this at schedule changes only; the observer below follows the
+        // drift itself.
+        out.copy_from_slice(self.optimum);
+        Some(self.y_optimum)
+    }
+    fn reset(&mut self) {}
+}
+
+/// Reach for good, final error and tracking loss against the moving optimum.
+struct Follow<'a> {
+    optimum: &'a [f64],
+    y_optimum: f64,
+    amplitude: &'a [f64],
+    omega: &'a [f64],
+    tolerance2: f64,
+    tail: u64,
+    last_outside: Option<u64>,
+    loss: f64,
+    count: u64,
+}
+
+impl Follow<'_> {
+    fn dist2(&self, x: &[f64], t: f64) -> f64 {
+        (0..x.len())
+            .map(|i| {
+                let d = x[i] - self.optimum[i] - self.amplitude[i] * (self.omega[i] * t).sin();
+                d * d
+            })
+            .sum()
+    }
+}
+
+impl Observer for Follow<'_> {
+    fn measured(&mut self, m: &Measurement<'_>) {
+        if !(self.dist2(m.x, m.t) < self.tolerance2 && m.y_true.is_finite()) {
+            self.last_outside = Some(m.k);
+        }
+        if m.k >= self.tail {
+            self.loss += (self.y_optimum - m.y_true).abs();
+            self.count += 1;
+        }
+    }
+    fn stepped(&mut self, _s: &Stepped<'_>) -> Flow {
+        Flow::Continue(())
+    }
+}
+
+fn run_one(problem: &Problem, method: Method, x0: &[f64], t_end: f64) -> Result<Outcome, LabError> {
+    let x0_value = toml::Value::Array(x0.iter().map(|v| toml::Value::Float(*v)).collect());
+    let sets = vec![
+        ("plant.x0".to_string(), x0_value),
+        ("t_end".to_string(), parse_value(&t_end.to_string())),
+    ];
+    let s = problem.scenario.with_overrides(&sets)?;
+    let tol = s.metrics.tolerance;
+    match (&problem.keys.drift_amplitude, &problem.keys.drift_omega) {
+        (Some(a), Some(w)) => {
+            let controller = s.build_controller(method)?;
+            let limits = s.input_limits(method)?;
+            let mut plant = Drifting {
+                map: &s.plant.map,
+                optimum: &problem.keys.optimum,
+                y_optimum: problem.keys.y_optimum,
+                amplitude: a,
+                omega: w,
+                shifted: vec![0.0; x0.len()],
+            };
+            let steps = s.steps();
+            let mut follow = Follow {
+                optimum: &problem.keys.optimum,
+                y_optimum: problem.keys.y_optimum,
+                amplitude: a,
+                omega: w,
+                tolerance2: tol * tol,
+                tail: tail_start(steps, 0.2),
+                last_outside: None,
+                loss: 0.0,
+                count: 0,
+            };
+            let setup = Setup {
+                x0,
+                steps,
+                dt_s: s.dt_s,
+                noise: s.noise,
+                change_times: &[],
+                first_step: 0,
+                limits: limits.as_ref().map(smesc_sim::InputLimits::limits),
+            };
+            let end = smesc_sim::with_controller!(controller, c => {
+                let mut c = c;
+                drive(&mut c, &mut plant, &setup, &mut follow)
+            });
+            let error = follow.dist2(&end.x, end.t_end).sqrt();
+            Ok(Outcome {
+                reach_steps: (error < tol && end.y.is_finite())
+                    .then(|| follow.last_outside.map_or(0, |k| k + 1)),
+                error_final: error,
+                tracking_loss: if follow.count > 0 {
+                    follow.loss / follow.count as f64
+                } else {
+                    f64::NAN
+                },
+            })
+        }
+        _ => {
+            let out = run_method(&s, method, RunOptions { record: false })?.summary;
+            let error = out.error_final.unwrap_or(f64::NAN);
+            Ok(Outcome {
+                reach_steps: out.reach_time.map(|t| (t / s.dt_s).round() as u64),
+                error_final: error,
+                // A fixed optimum has no tracking loss to speak of; a model's moving one does.
+                tracking_loss: out
+                    .tracking
+                    .as_ref()
+                    .map_or(f64::NAN, |t| t.tail_mean_loss.abs()),
+            })
+        }
+    }
+}
+
+fn drive<C: Controller>(
+    c: &mut C,
+    plant: &mut Drifting<'_>,
+    setup: &Setup<'_>,
+    follow: &mut Follow<'_>,
+) -> smesc_sim::engine::Outcome {
+    simulate(c, plant, setup, follow)
+}
+
+fn percentile(sorted: &[f64], q: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
+    }
+    let i = ((sorted.len() - 1) as f64 * q).round() as usize;
+    Some(sorted[i])
+}
+
+/// Runs every method on every problem (in parallel over the runs) and returns the leaderboard,
+/// problem by problem, best first: most successes, then fewest median steps.
+#[must_use]
+pub fn run_suite(problems: &[Problem], methods: &[Method], horizon: Horizon) -> Vec<Entry> {
+    let mut jobs = Vec::new();
+    for (pi, p) in problems.iter().enumerate() {
+        for &m in methods {
+            for x0 in p.starts(horizon) {
+                jobs.push((pi, m, x0));
+            }
+        }
+    }
+    let results: Vec<Result<Outcome, String>> = jobs
+        .par_iter()
+        .map(|(pi, m, x0)| {
+            let p = &problems[*pi];
+            let t_end = match horizon {
+                Horizon::Short => p.keys.short_t_end.min(p.scenario.t_end_s),
+                Horizon::Full => p.scenario.t_end_s,
+            };
+            run_one(p, *m, x0, t_end).map_err(|e| e.to_string())
+        })
+        .collect();
+    let mut entries = Vec::new();
+    for (pi, p) in problems.iter().enumerate() {
+        let mut rows: Vec<Entry> = methods
+            .iter()
+            .map(|&m| {
+                let mine: Vec<&Result<Outcome, String>> = jobs
+                    .iter()
+                    .zip(&results)
+                    .filter(|((j, jm, _), _)| *j == pi && *jm == m)
+                    .map(|(_, r)| r)
+                    .collect();
+                let error = mine.iter().find_map(|r| r.as_ref().err().cloned());
+                let ok: Vec<&Outcome> = mine.iter().filter_map(|r| r.as_ref().ok()).collect();
+                let tol = p.scenario.metrics.tolerance;
+                let mut steps: Vec<f64> = ok
+                    .iter()
+                    .filter(|o| o.error_final < tol)
+                    .filter_map(|o| o.reach_steps.map(|s| s as f64))
+                    .collect();
+                steps.sort_by(f64::total_cmp);
+                let mut errs: Vec<f64> = ok.iter().map(|o| o.error_final).collect();
+                errs.sort_by(f64::total_cmp);
+                Entry {
+                    problem: p.keys.name.clone(),
+                    method: m.name().to_string(),
+                    runs: ok.len(),
+                    successes: ok.iter().filter(|o| o.error_final < tol).count(),
+                    steps_median: percentile(&steps, 0.5),
+                    steps_p90: percentile(&steps, 0.9),
+                    error_median: percentile(&errs, 0.5).unwrap_or(f64::NAN),
+                    tracking_loss: if ok.is_empty() {
+                        f64::NAN
+                    } else {
+                        ok.iter().map(|o| o.tracking_loss).sum::<f64>() / ok.len() as f64
+                    },
+                    error,
+                }
+            })
+            .collect();
+        rows.sort_by(|a, b| {
+            b.successes
+                .cmp(&a.successes)
+                .then(
+                    a.steps_median
+                        .unwrap_or(f64::INFINITY)
+                        .total_cmp(&b.steps_median.unwrap_or(f64::INFINITY)),
+                )
+                .then(a.error_median.total_cmp(&b.error_median))
+        });
+        entries.extend(rows);
+    }
+    entries
+}
+
+fn num(v: f64) -> String {
+    if v.is_finite() && v.abs() < 1e4 {
+        format!("{v:.3}")
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
+/// The leaderboard as a Markdown table.
+#[must_use]
+pub fn markdown(entries: &[Entry]) -> String {
+    let f = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.0}"));
+    let mut out = String::from(
+        "| problem | method | success | steps median | steps p90 | final error (median) | tracking loss |\n|---|---|---|---|---|---|---|\n",
+    );
+    for e in entries {
+        if let Some(err) = &e.error {
+            if e.runs == 0 {
+                out.push_str(&format!(
+                    "| {} | {} | does not run: {} | | | | |\n",
+                    e.problem,
+                    e.method,
+                    err.find("key `")
+                        .map_or(err.as_str(), |i| &err[i..])
+                        .replace('|', "/")
+                ));
+                continue;
+            }
+        }
+        out.push_str(&format!(
+            "| {} | {} | {}/{} | {} | {} | {} | {} |\n",
+            e.problem,
+            e.method,
+            e.successes,
+            e.runs,
+            f(e.steps_median),
+            f(e.steps_p90),
+            num(e.error_median),
+            if e.tracking_loss.is_finite() {
+                num(e.tracking_loss)
+            } else {
+                "-".to_string()
+            }
+        ));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn suite_methods_default_to_all_nine_and_keep_the_first_of_repeats() {
+        assert_eq!(suite_methods(&[]), Method::ALL.to_vec());
+        assert_eq!(Method::ALL.len(), 9);
+        let given = [Method::Newton, Method::Monitoring, Method::Newton];
+        assert_eq!(suite_methods(&given), [Method::Newton, Method::Monitoring]);
+    }
+
+    #[test]
+    fn a_suite_folder_without_problems_is_refused_naming_it() {
+        let dir = std::env::temp_dir().join(format!("smesc-empty-suite-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let e = read_suite(&dir).expect_err("refused");
+        assert!(e.is_input());
+        assert_eq!(
+            e.to_string(),
+            format!("--dir {}: no problem files (*.toml)", dir.display())
+        );
+        std::fs::remove_dir_all(&dir).ok();
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../benchmarks");
+        assert!(!read_suite(&shipped).unwrap().is_empty());
+    }
+}

@@ -1,0 +1,728 @@
+//! Gains from what is known before the first run: the input box, a bound on `|dh/dx_i|` (or a
+//! probe of the map that estimates it), the measurement noise, the plant's settling time and the
+//! sampling period. Each gain comes from one condition of the theory, and [`Tuning`] says which
+//! (`docs/tuning.md`).
+//!
+//! The rule, with `tau = max(dt, T_settle)` the lag over which `y` may trail the input (one
+//! sample for a static map, the settling time for a plant with dynamics):
+//!
+//! 1. band `b = max(resolution, 8 sigma)` (`epsilon` or `mu`): above the noise band, `+-4 sigma`,
+//!    so a noise jump cannot cross a band or trigger a switching on its own;
+//! 2. `rho = b / (1.25 L tau)`: the discretization condition `rho |dh/dx_i| dt < eps` (ch. 3.4)
+//!    and its quasi-static counterpart for a plant that settles in `T_settle` (ch. 4), with 20 %
+//!    margin: one sample (or one settling time) moves `y` by at most `0.8 b`;
+//! 3. `p = rho L / 12`: the sliding condition `rho |dh/dx_i| > p + lambda` (eqs 2.15, 3.11)
+//!    holds wherever `|dh/dx_i| > L / 12 + lambda / rho`, so `y` follows the ramp except near a
+//!    directional extremum;
+//! 4. `lambda = 5` (the ch. 3.4 value): the integral term of eq. 3.2, small against `p`;
+//! 5. `Ts = n max(D / (2 rho), 100 tau)`: in one sub-interval the input can cross half the box
+//!    (`D` its widest side), and each sub-interval lasts at least a hundred lags;
+//! 6. with `basin = W` (monitoring only, the successors' rule for local extrema, arXiv
+//!    2405.15879 and `docs/methods.md`): the oscillation around a directional extremum,
+//!    `mu rho / (2 lambda |e|)` with `|e|` growing like `p Ts / n` over a sub-interval, must stay
+//!    wider than `W`: `p <= mu rho n / (4 lambda W Ts)` (a factor 2 of margin on that bound).
+//!
+//! The predicted reach time is the time the ramp needs to climb from `y(x0)` to the best `y`
+//! known (the probe's, or the bound `L D_1 / 2` with `D_1` the sum of the box widths), plus
+//! one period.
+
+use std::fmt;
+use std::path::PathBuf;
+
+use serde::Serialize;
+use smesc_sim::{MapSpec, Method, Scenario};
+
+use crate::numfmt::{fmt_num, fmt_vec};
+use crate::sweep::parse_box;
+use crate::LabError;
+
+/// The margin of the discretization condition: one lag moves `y` by at most `b / 1.25`.
+pub const DISCRETIZATION_MARGIN: f64 = 1.25;
+/// The band spans this many noise standard deviations (`+-4 sigma`).
+pub const NOISE_SPAN: f64 = 8.0;
+/// `p = rho L / RAMP_FRACTION`.
+pub const RAMP_FRACTION: f64 = 12.0;
+/// The integral gain of the periodic switching law (ch. 3.4) and of the rule's monitoring.
+pub const LAMBDA: f64 = 5.0;
+/// Each search sub-interval lasts at least this many lags.
+pub const MIN_LAGS_PER_DIRECTION: f64 = 100.0;
+/// Default band (`epsilon` or `mu`) without noise: the thesis' `mu` of ch. 2.8.
+pub const DEFAULT_RESOLUTION: f64 = 0.1;
+/// Default sampling period when it is free: the thesis' `dt`.
+pub const DEFAULT_DT: f64 = 1e-4;
+/// Default probe grid (points per input) when no bound on `|dh/dx_i|` is given.
+pub const DEFAULT_PROBE_POINTS: usize = 5;
+
+/// What is known before the first run.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Knowledge {
+    /// Lower corner of the input box.
+    pub lower: Vec<f64>,
+    /// Upper corner of the input box.
+    pub upper: Vec<f64>,
+    /// A bound `L` on `|dh/dx_i|` over the box.
+    pub grad_bound: f64,
+    /// Standard deviation of the measurement noise (0 without noise).
+    pub noise_std: f64,
+    /// Settling time of the plant (s); 0 for a static map.
+    pub settling_time: f64,
+    /// The sampling period (s), `None` when it is free.
+    pub dt: Option<f64>,
+    /// The band wanted without noise (`epsilon` or `mu`), default [`DEFAULT_RESOLUTION`].
+    pub resolution: f64,
+    /// Width of a local basin the search must pass (monitoring only).
+    pub basin: Option<f64>,
+    /// `y` at the initial input, if known.
+    pub y0: Option<f64>,
+    /// The best `y` known (the probe's), if any.
+    pub y_best: Option<f64>,
+}
+
+/// One chosen value and the condition it comes from.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Choice {
+    /// The scenario key under `[controller.<method>]`, or `dt`.
+    pub key: &'static str,
+    /// The value.
+    pub value: f64,
+    /// The condition, with the numbers.
+    pub condition: String,
+}
+
+/// The tuned gains of one method.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Tuning {
+    /// The method tuned.
+    pub method: String,
+    /// What the rule was given.
+    pub knowledge: Knowledge,
+    /// The chosen values, in the rule's order.
+    pub choices: Vec<Choice>,
+    /// The predicted reach time (s).
+    pub predicted_reach_s: f64,
+    /// How the prediction was made.
+    pub prediction: String,
+}
+
+impl Tuning {
+    /// The value chosen for `key`.
+    #[must_use]
+    pub fn value(&self, key: &str) -> Option<f64> {
+        self.choices.iter().find(|c| c.key == key).map(|c| c.value)
+    }
+}
+
+/// What a probe of the map found.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Probe {
+    /// Points measured (each partial derivative costs two more).
+    pub points: usize,
+    /// Measurements taken in all.
+    pub measurements: usize,
+    /// The largest `|dh/dx_i|` found (central differences).
+    pub grad_max: f64,
+    /// Where it was found.
+    pub grad_max_at: Vec<f64>,
+    /// The best `y` found (largest when maximizing, smallest when minimizing).
+    pub y_best: f64,
+    /// Where.
+    pub y_best_at: Vec<f64>,
+    /// `y` at the initial input.
+    pub y0: f64,
+}
+
+/// Measures the scenario's static map on a grid of `per_axis` points per input over the box
+/// (corners included), with a central difference along every input at each: an estimate of
+/// the bound `L` from below (the grid may miss the steepest point), and the best `y` seen.
+///
+/// # Errors
+/// [`LabError::Option`] when the plant is not a static map (a plant with dynamics must be
+/// given its bound), the box does not fit the inputs, or the grid would exceed 100,000 points.
+pub fn probe(
+    scenario: &Scenario,
+    lower: &[f64],
+    upper: &[f64],
+    per_axis: usize,
+    maximize: bool,
+) -> Result<Probe, LabError> {
+    let map = &scenario.plant.map;
+    if scenario.plant.model.is_some() || matches!(map, MapSpec::PlantOutput(_)) {
+        return Err(LabError::option(
+            "--probe",
+            format!(
+                "the plant is of kind \"{}\", not a static map: give its gradient bound with --grad-bound",
+                scenario.plant.kind_name()
+            ),
+        ));
+    }
+    let n = scenario.inputs();
+    check_box(lower, upper, n)?;
+    if per_axis < 2 {
+        return Err(LabError::option(
+            "--probe",
+            format!("needs at least 2 points per input, got {per_axis}"),
+        ));
+    }
+    let points = (per_axis as f64).powi(n as i32);
+    if points > 1e5 {
+        return Err(LabError::option(
+            "--probe",
+            format!("{per_axis} points per input over {n} inputs is {points:.0} points, above the cap of 100000"),
+        ));
+    }
+    let points = points as usize;
+    let sense = if maximize { 1.0 } else { -1.0 };
+    let y0 = map.eval(&scenario.plant.x0);
+    let mut out = Probe {
+        points,
+        measurements: 1,
+        grad_max: 0.0,
+        grad_max_at: scenario.plant.x0.clone(),
+        y_best: y0,
+        y_best_at: scenario.plant.x0.clone(),
+        y0,
+    };
+    let mut x = vec![0.0; n];
+    for k in 0..points {
+        let mut rest = k;
+        for i in 0..n {
+            let j = rest % per_axis;
+            rest /= per_axis;
+            x[i] = lower[i] + (upper[i] - lower[i]) * j as f64 / (per_axis - 1) as f64;
+        }
+        let y = map.eval(&x);
+        out.measurements += 1 + 2 * n;
+        if y.is_finite() && sense * (y - out.y_best) > 0.0 {
+            out.y_best = y;
+            out.y_best_at.clone_from(&x);
+        }
+        for i in 0..n {
+            let g = map.partial_estimate(&x, i).abs();
+            if g.is_finite() && g > out.grad_max {
+                out.grad_max = g;
+                out.grad_max_at.clone_from(&x);
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn check_box(lower: &[f64], upper: &[f64], n: usize) -> Result<(), LabError> {
+    if lower.len() != n || upper.len() != n {
+        return Err(LabError::option(
+            "--box",
+            format!(
+                "gives {} lower and {} upper bounds; the scenario has {n} inputs",
+                lower.len(),
+                upper.len()
+            ),
+        ));
+    }
+    for i in 0..n {
+        if !(lower[i].is_finite() && upper[i].is_finite() && lower[i] < upper[i]) {
+            return Err(LabError::option(
+                "--box",
+                format!(
+                    "input {} needs finite bounds with lower < upper, got {}:{}",
+                    i + 1,
+                    lower[i],
+                    upper[i]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn positive(option: &str, v: f64) -> Result<f64, LabError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(LabError::option(
+            option,
+            format!("must be a finite number > 0, got {v}"),
+        ))
+    }
+}
+
+/// The gains of `method` (`periodic-switching`, `salamah-ozguner`, `monitoring` or
+/// `monitoring-observer`) by the rule of this module.
+///
+/// # Errors
+/// [`LabError::Option`] naming the input out of range, or a method the rule does not cover.
+pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
+    let band_key = match method {
+        Method::PeriodicSwitching | Method::SalamahOzguner => "epsilon",
+        Method::Monitoring | Method::MonitoringObserver => "mu",
+        other => {
+            return Err(LabError::option(
+                "--method",
+                format!("the rule tunes the sliding-mode methods (periodic-switching, salamah-ozguner, monitoring, monitoring-observer), not {other}"),
+            ))
+        }
+    };
+    let n = k.lower.len();
+    check_box(&k.lower, &k.upper, n)?;
+    let l = positive("--grad-bound", k.grad_bound)?;
+    if !(k.noise_std.is_finite() && k.noise_std >= 0.0) {
+        return Err(LabError::option(
+            "--noise",
+            format!("must be a finite number >= 0, got {}", k.noise_std),
+        ));
+    }
+    if !(k.settling_time.is_finite() && k.settling_time >= 0.0) {
+        return Err(LabError::option(
+            "--settling-time",
+            format!("must be a finite time >= 0 s, got {}", k.settling_time),
+        ));
+    }
+    let resolution = positive("--resolution", k.resolution)?;
+    if let Some(w) = k.basin {
+        positive("--basin", w)?;
+        if band_key != "mu" {
+            return Err(LabError::option(
+                "--basin",
+                "the rule for local extrema is the monitoring function's (methods monitoring, monitoring-observer)",
+            ));
+        }
+    }
+    let mut choices = Vec::new();
+    let dt = match k.dt {
+        Some(dt) => positive("--dt", dt)?,
+        None => {
+            let dt = if k.settling_time > 0.0 {
+                (k.settling_time / 100.0).min(DEFAULT_DT * 1e3)
+            } else {
+                DEFAULT_DT
+            };
+            choices.push(Choice {
+                key: "dt",
+                value: dt,
+                condition: if k.settling_time > 0.0 {
+                    format!(
+                        "free: a hundredth of the settling time {} s",
+                        k.settling_time
+                    )
+                } else {
+                    "free: the thesis' sampling period".to_string()
+                },
+            });
+            dt
+        }
+    };
+    let (tau, lag) = if k.settling_time > dt {
+        (
+            k.settling_time,
+            format!(
+                "the settling time {} s (quasi-static, ch. 4)",
+                k.settling_time
+            ),
+        )
+    } else {
+        (
+            dt,
+            format!("one sample, dt = {dt} s (discretization, ch. 3.4)"),
+        )
+    };
+    let noise_band = NOISE_SPAN * k.noise_std;
+    let band = resolution.max(noise_band);
+    choices.push(Choice {
+        key: band_key,
+        value: band,
+        condition: if noise_band > resolution {
+            format!(
+                "above the noise band: {NOISE_SPAN} sigma = {NOISE_SPAN} * {} = {band:.4} > resolution {resolution}",
+                k.noise_std
+            )
+        } else {
+            format!(
+                "the resolution asked for ({resolution}); the noise band {NOISE_SPAN} sigma = {noise_band:.4} is below it"
+            )
+        },
+    });
+    let rho = band / (DISCRETIZATION_MARGIN * l * tau);
+    choices.push(Choice {
+        key: "rho",
+        value: rho,
+        condition: format!(
+            "rho L tau = {band_key} / {DISCRETIZATION_MARGIN} with L = {l:.4}, tau = {lag}: rho |dh/dx_i| tau <= {:.4} < {band_key} = {band}",
+            rho * l * tau
+        ),
+    });
+    let lambda = LAMBDA;
+    let mut p = rho * l / RAMP_FRACTION;
+    let d_max = k
+        .lower
+        .iter()
+        .zip(&k.upper)
+        .map(|(a, b)| b - a)
+        .fold(0.0, f64::max);
+    let sub = (d_max / (2.0 * rho)).max(MIN_LAGS_PER_DIRECTION * tau);
+    let period = n as f64 * sub;
+    let mut ramp_condition = format!(
+        "sliding condition rho |dh/dx_i| > p + lambda wherever |dh/dx_i| > L / {RAMP_FRACTION} + lambda / rho = {:.4}",
+        l / RAMP_FRACTION + lambda / rho
+    );
+    if let Some(w) = k.basin {
+        let cap = band * rho * n as f64 / (4.0 * lambda * w * period);
+        if cap < p {
+            ramp_condition = format!(
+                "local basins of width {w}: the oscillation mu rho / (2 lambda p Ts / n) must stay wider than the basin, p <= mu rho n / (4 lambda W Ts) = {cap:.4} (below the sliding condition's {p:.4})"
+            );
+            p = cap;
+        }
+    }
+    choices.push(Choice {
+        key: "ramp",
+        value: p,
+        condition: ramp_condition,
+    });
+    choices.push(Choice {
+        key: "lambda",
+        value: lambda,
+        condition: format!(
+            "the ch. 3.4 value; lambda / rho = {:.4} adds little to the sliding condition",
+            lambda / rho
+        ),
+    });
+    choices.push(Choice {
+        key: "period",
+        value: period,
+        condition: if sub > MIN_LAGS_PER_DIRECTION * tau {
+            format!("n D / (2 rho) = {n} * {d_max} / (2 * {rho:.4}): half the box per sub-interval")
+        } else {
+            format!(
+                "n * {MIN_LAGS_PER_DIRECTION} tau: each sub-interval lasts {MIN_LAGS_PER_DIRECTION} lags (half the box, D / (2 rho) = {:.4} s, is shorter)",
+                d_max / (2.0 * rho)
+            )
+        },
+    });
+    let (climb, prediction) = match (k.y0, k.y_best) {
+        (Some(y0), Some(yb)) => (
+            (yb - y0).abs(),
+            format!("|y_best - y(x0)| / p + Ts = |{yb:.4} - {y0:.4}| / {p:.4} + {period:.4}"),
+        ),
+        _ => {
+            let d1: f64 = k.lower.iter().zip(&k.upper).map(|(a, b)| b - a).sum();
+            (
+                l * d1 / 2.0,
+                format!(
+                    "the bound L D_1 / 2 = {:.4} on the climb, / p + Ts",
+                    l * d1 / 2.0
+                ),
+            )
+        }
+    };
+    Ok(Tuning {
+        method: method.name().to_string(),
+        knowledge: k.clone(),
+        choices,
+        predicted_reach_s: climb / p + period,
+        prediction,
+    })
+}
+
+/// What is asked of the rule about one scenario (the options of `smesc tune`). Each `None` is
+/// filled in from the scenario or by the rule's default, as [`tune_scenario`] says.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Request {
+    /// The method to tune; `None`: `periodic-switching`, or `monitoring` when `basin` is given.
+    pub method: Option<Method>,
+    /// The input box as `--box` writes it ([`parse_box`]: `MIN:MAX` for every input, or one
+    /// `MIN:MAX` per input, comma-separated); `None`: the scenario's controller `lower`/`upper`.
+    pub bounds: Option<String>,
+    /// A bound `L` on `|dh/dx_i|` over the box; `None`: the probe's estimate.
+    pub grad_bound: Option<f64>,
+    /// Probe points per input; `None`: [`DEFAULT_PROBE_POINTS`], or no probe at all when
+    /// `grad_bound` is given.
+    pub probe: Option<usize>,
+    /// Standard deviation of the measurement noise; `None`: the scenario's `noise.std`, or 0.
+    pub noise: Option<f64>,
+    /// Settling time of the plant (s); 0 for a static map.
+    pub settling_time: f64,
+    /// Whether the rule chooses `dt` (otherwise the scenario's `dt` is kept).
+    pub free_dt: bool,
+    /// The band wanted when the noise does not set it ([`Knowledge::resolution`]).
+    pub resolution: f64,
+    /// Width of the local basins to pass (monitoring only).
+    pub basin: Option<f64>,
+}
+
+/// A scenario's tuning and the probe it drew on: what `smesc tune` prints. It serializes as
+/// the [`Tuning`]'s fields and `probe` (`null` without one); [`Display`](fmt::Display) is the
+/// text report, one line per choice with its condition.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Report {
+    /// The scenario's name (the text report's first word; not serialized).
+    #[serde(skip)]
+    pub scenario: String,
+    /// The tuning.
+    #[serde(flatten)]
+    pub tuning: Tuning,
+    /// The probe of the map, when there was one.
+    pub probe: Option<Probe>,
+    /// The file the tuned scenario was written to, if any (the text report's last line; not
+    /// serialized).
+    #[serde(skip)]
+    pub wrote: Option<PathBuf>,
+}
+
+/// Tunes `scenario` as `request` asks: picks the method, reads the box (from `request.bounds`,
+/// or the scenario's controller bounds when all are finite), probes the map unless a bound is
+/// given without a probe size, and runs [`tune`] with the scenario's noise and `dt` where the
+/// request leaves them open.
+///
+/// # Errors
+/// [`LabError::Option`] naming the option (`--box` when there is no box, a bad `--box`, a probe
+/// or tuning input out of range); [`LabError::Scenario`] when the scenario's controller keys do
+/// not check for the method.
+pub fn tune_scenario(scenario: &Scenario, request: &Request) -> Result<Report, LabError> {
+    let method = request.method.unwrap_or(if request.basin.is_some() {
+        Method::Monitoring
+    } else {
+        Method::PeriodicSwitching
+    });
+    let (lower, upper) = match &request.bounds {
+        Some(text) => parse_box(text, scenario.inputs())?.into_iter().unzip(),
+        None => match scenario.input_limits(method)? {
+            Some(l) if l.lower.iter().chain(&l.upper).all(|v| v.is_finite()) => (l.lower, l.upper),
+            _ => return Err(LabError::option(
+                "--box",
+                "missing: give the input box (the scenario has no finite controller lower/upper)",
+            )),
+        },
+    };
+    let maximize = scenario.controller_spec(method)?.goal().sense() > 0.0;
+    let probed = match (request.grad_bound, request.probe) {
+        (Some(_), None) => None,
+        (_, per_axis) => {
+            let per_axis = per_axis.unwrap_or(DEFAULT_PROBE_POINTS);
+            Some(probe(scenario, &lower, &upper, per_axis, maximize)?)
+        }
+    };
+    let knowledge = Knowledge {
+        lower,
+        upper,
+        grad_bound: (request.grad_bound)
+            .or(probed.as_ref().map(|p| p.grad_max))
+            .unwrap_or(f64::NAN),
+        noise_std: (request.noise).unwrap_or(scenario.noise.map_or(0.0, |s| s.std)),
+        settling_time: request.settling_time,
+        dt: (!request.free_dt).then_some(scenario.dt_s),
+        resolution: request.resolution,
+        basin: request.basin,
+        y0: probed.as_ref().map(|p| p.y0),
+        y_best: probed.as_ref().map(|p| p.y_best),
+    };
+    Ok(Report {
+        scenario: scenario.name.clone(),
+        tuning: tune(method, &knowledge)?,
+        probe: probed,
+        wrote: None,
+    })
+}
+
+impl fmt::Display for Report {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (t, k) = (&self.tuning, &self.tuning.knowledge);
+        writeln!(
+            f,
+            "{}: {} tuned for the box {} .. {}",
+            self.scenario,
+            t.method,
+            fmt_vec(&k.lower),
+            fmt_vec(&k.upper)
+        )?;
+        if let Some(p) = &self.probe {
+            writeln!(
+                f,
+                "  probe: {} measurements at {} points; max |dh/dx_i| = {} at {}; best y = {} at {}; y(x0) = {}",
+                p.measurements,
+                p.points,
+                fmt_num(p.grad_max),
+                fmt_vec(&p.grad_max_at),
+                fmt_num(p.y_best),
+                fmt_vec(&p.y_best_at),
+                fmt_num(p.y0)
+            )?;
+        }
+        for c in &t.choices {
+            writeln!(
+                f,
+                "  {:<8} = {:<12} {}",
+                c.key,
+                fmt_num(c.value),
+                c.condition
+            )?;
+        }
+        writeln!(
+            f,
+            "  predicted reach time: {} s ({})",
+            fmt_num(t.predicted_reach_s),
+            t.prediction
+        )?;
+        match &self.wrote {
+            Some(path) => writeln!(f, "  wrote {}", path.display()),
+            None => Ok(()),
+        }
+    }
+}
+
+/// The scenario's TOML text with `method` selected and its tuned keys written into
+/// `[controller.<method>]` (and `dt` at the top when the rule chose it).
+///
+/// # Errors
+/// [`LabError::Unmeasurable`] if the scenario's own text no longer parses.
+pub fn tuned_scenario(scenario: &Scenario, tuning: &Tuning) -> Result<String, LabError> {
+    let mut table: toml::Table = scenario
+        .source_text()
+        .parse()
+        .map_err(|e| LabError::Unmeasurable(format!("the scenario's text: {e}")))?;
+    table.insert(
+        "name".into(),
+        toml::Value::String(format!("{}-tuned", scenario.name)),
+    );
+    let controller = table
+        .entry("controller")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let Some(controller) = controller.as_table_mut() else {
+        return Err(LabError::Unmeasurable(
+            "the scenario's [controller] is not a table".into(),
+        ));
+    };
+    controller.insert("method".into(), toml::Value::String(tuning.method.clone()));
+    let own = controller
+        .entry(tuning.method.clone())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let Some(own) = own.as_table_mut() else {
+        return Err(LabError::Unmeasurable(format!(
+            "the scenario's [controller.{}] is not a table",
+            tuning.method
+        )));
+    };
+    for c in &tuning.choices {
+        if c.key != "dt" {
+            own.insert(c.key.into(), toml::Value::Float(round_sig(c.value)));
+        }
+    }
+    if let Some(dt) = tuning.value("dt") {
+        table.insert("dt".into(), toml::Value::Float(dt));
+    }
+    let mut text = format!(
+        "# Tuned by `smesc tune` from: box {:?}..{:?}, |dh/dx_i| <= {:.4}, noise std {}, settling time {} s.\n# Predicted reach time {:.3} s. The rule and its conditions: docs/tuning.md.\n",
+        tuning.knowledge.lower,
+        tuning.knowledge.upper,
+        tuning.knowledge.grad_bound,
+        tuning.knowledge.noise_std,
+        tuning.knowledge.settling_time,
+        tuning.predicted_reach_s
+    );
+    text.push_str(&toml::to_string(&table).map_err(|e| LabError::Unmeasurable(e.to_string()))?);
+    Ok(text)
+}
+
+/// `v` to 6 significant digits, so the written file reads as the printed table.
+fn round_sig(v: f64) -> f64 {
+    if v == 0.0 || !v.is_finite() {
+        return v;
+    }
+    let digits = 6 - 1 - v.abs().log10().floor() as i32;
+    let scale = 10f64.powi(digits);
+    (v * scale).round() / scale
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario(name: &str) -> Scenario {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenarios")
+            .join(name);
+        Scenario::from_file(&path).expect("shipped scenario")
+    }
+
+    fn request(bounds: Option<&str>) -> Request {
+        Request {
+            method: None,
+            bounds: bounds.map(str::to_string),
+            grad_bound: None,
+            probe: None,
+            noise: None,
+            settling_time: 0.0,
+            free_dt: false,
+            resolution: DEFAULT_RESOLUTION,
+            basin: None,
+        }
+    }
+
+    #[test]
+    fn the_box_is_probed_on_the_default_grid_unless_a_bound_is_given() {
+        let s = scenario("successors-ch2.8.toml");
+        let r = tune_scenario(&s, &request(Some("-1.5:1.5"))).unwrap();
+        assert_eq!(r.tuning.method, "periodic-switching");
+        let p = r.probe.as_ref().expect("probed");
+        let (n, points) = (s.inputs(), DEFAULT_PROBE_POINTS.pow(s.inputs() as u32));
+        assert_eq!(p.points, points);
+        assert_eq!(p.measurements, 1 + points * (1 + 2 * n));
+        assert_eq!(r.tuning.knowledge.grad_bound, p.grad_max);
+        assert_eq!(r.tuning.knowledge.lower, vec![-1.5; n]);
+        assert_eq!(r.tuning.knowledge.dt, Some(s.dt_s));
+        let bound = Request {
+            grad_bound: Some(3.0),
+            free_dt: true,
+            ..request(Some("-1.5:1.5"))
+        };
+        let r = tune_scenario(&s, &bound).unwrap();
+        assert!(r.probe.is_none());
+        assert_eq!(r.tuning.knowledge.grad_bound, 3.0);
+        assert_eq!(r.tuning.value("dt"), Some(DEFAULT_DT));
+    }
+
+    #[test]
+    fn a_basin_picks_monitoring_and_no_box_is_an_option_error() {
+        let s = scenario("successors-ch2.8.toml");
+        let basin = Request {
+            basin: Some(0.5),
+            ..request(Some("-2:2"))
+        };
+        assert_eq!(
+            tune_scenario(&s, &basin).unwrap().tuning.method,
+            "monitoring"
+        );
+        let e = tune_scenario(&scenario("thesis-fig-2.8.toml"), &request(None)).unwrap_err();
+        assert!(e.is_input());
+        assert_eq!(
+            e.to_string(),
+            "--box: missing: give the input box (the scenario has no finite controller lower/upper)"
+        );
+    }
+
+    #[test]
+    fn the_text_report_has_a_line_per_choice_and_the_file_written() {
+        let s = scenario("successors-ch2.8.toml");
+        let mut r = tune_scenario(&s, &request(Some("-1.5:1.5"))).unwrap();
+        r.wrote = Some(PathBuf::from("tuned.toml"));
+        let text = r.to_string();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 1 + 1 + r.tuning.choices.len() + 1 + 1);
+        assert_eq!(
+            lines[0],
+            format!(
+                "{}: periodic-switching tuned for the box [-1.500, -1.500] .. [1.500, 1.500]",
+                s.name
+            )
+        );
+        assert!(lines[1].starts_with("  probe: "), "{}", lines[1]);
+        assert!(
+            lines[2].starts_with("  epsilon  = 0.1000       "),
+            "{}",
+            lines[2]
+        );
+        assert_eq!(*lines.last().unwrap(), "  wrote tuned.toml");
+        let json = serde_json::to_value(&r).unwrap();
+        assert!(json.get("scenario").is_none() && json.get("wrote").is_none());
+        assert_eq!(json["method"], "periodic-switching");
+        assert_eq!(json["probe"]["points"], r.probe.as_ref().unwrap().points);
+    }
+}

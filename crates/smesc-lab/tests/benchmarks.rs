@@ -1,0 +1,72 @@
+//! The benchmark suite on its short horizon (`smesc bench-suite --horizon short`): every
+//! problem of `benchmarks/` reads, every method runs or says why it cannot, and the results
+//! the theory predicts for these problems hold.
+
+use std::path::Path;
+
+use smesc_lab::benchmarks::{read_dir, run_suite, Horizon};
+use smesc_sim::Method;
+
+#[test]
+fn the_suite_runs_every_method_on_every_problem_on_the_short_horizon() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../benchmarks");
+    let problems = read_dir(&dir).expect("the problem files read");
+    let names: Vec<&str> = problems.iter().map(|p| p.keys.name.as_str()).collect();
+    for want in [
+        "brunton-kutz",
+        "brunton-kutz-moving",
+        "juliasim-quartic",
+        "oxictl",
+        "xopt-drifting-quadratic",
+        "thesis-ch2.8",
+        "pv-kc200gt",
+    ] {
+        assert!(names.contains(&want), "{want} missing from {names:?}");
+    }
+    let entries = run_suite(&problems, &Method::ALL, Horizon::Short);
+    assert_eq!(entries.len(), problems.len() * Method::ALL.len());
+    let cell = |p: &str, m: Method| {
+        entries
+            .iter()
+            .find(|e| e.problem == p && e.method == m.name())
+            .unwrap()
+    };
+    // The dither baselines are built for up to 8 inputs: the 10-input Xopt problem says so.
+    for m in [Method::Gradient, Method::Newton] {
+        let e = cell("xopt-drifting-quadratic", m);
+        assert_eq!(e.runs, 0);
+        assert!(e.error.as_deref().unwrap().contains("1 to 8 inputs"));
+    }
+    // Every start of the quartic lies left of the barrier at -0.75: with the documented
+    // (local) tunings every method stays in the local basin, about 2 from the global minimum.
+    for m in Method::ALL {
+        let e = cell("juliasim-quartic", m);
+        assert_eq!(e.successes, 0, "{m}");
+        assert!(e.error_median > 1.5, "{m}: {}", e.error_median);
+    }
+    // A moving optimum has a tracking loss, a fixed one none.
+    assert!(cell("brunton-kutz-moving", Method::Newton)
+        .tracking_loss
+        .is_finite());
+    assert!(cell("brunton-kutz", Method::Newton).tracking_loss.is_nan());
+    // Two starts per problem with a box, one without.
+    assert_eq!(cell("oxictl", Method::Monitoring).runs, 2);
+    assert_eq!(cell("pv-kc200gt", Method::Monitoring).runs, 1);
+}
+
+#[test]
+fn a_bad_problem_file_names_the_key() {
+    let dir = std::env::temp_dir().join(format!("smesc-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("bad.toml");
+    std::fs::write(
+        &file,
+        "[problem]\nname = \"x\"\nsource = \"s\"\noptimum = [1.0, 2.0]\ny_optimum = 0.0\nshort_t_end = 1.0\n\n[scenario]\nname = \"x\"\nt_end = 1.0\n[scenario.plant]\nkind = \"static\"\nobjective = \"-x1^2\"\nx0 = [0.0]\n[scenario.controller]\nmethod = \"monitoring\"\n",
+    )
+    .unwrap();
+    let err = smesc_lab::benchmarks::read_problem(&file)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("optimum"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,0 +1,51 @@
+//! The ch. 4.5 region of convergence with the band rule of `smesc_lab::ch4::region_mu`
+//! (`docs/tuning.md`, "Chapter 4"): monitoring with the norm observer of arXiv 2405.15879 and
+//! time scaling, from rest, on scenario 1 of the thesis (eq. 4.23), where the thesis' gains
+//! do not converge from rest (`docs/methods.md`: y = -3.77 at eta = 1e-3 after 60,000 s).
+
+use std::path::Path;
+
+use smesc_lab::ch4::{region, region_mu};
+use smesc_sim::Scenario;
+
+#[test]
+fn the_band_rule_is_the_quasi_static_condition() {
+    // mu = 1.25 eta rho_0 L T: one settling time of the scaled gain moves y by mu / 1.25.
+    let mu = region_mu(5e-3, 5.0, 8.117, 4.0);
+    assert!((mu - 1.25 * 5e-3 * 5.0 * 8.117 * 4.0).abs() < 1e-15);
+}
+
+#[test]
+fn scenario_1_from_rest_converges_at_eta_5e_3_with_the_band_rule() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-2405.15879-s2.toml");
+    let base = Scenario::from_file(&path).unwrap();
+    let s1 = base
+        .with_overrides(&[
+            (
+                "plant.a".into(),
+                smesc_sim::overrides::parse_value("[[0.0,1.0],[-4.0,-2.0]]"),
+            ),
+            (
+                "plant.b".into(),
+                smesc_sim::overrides::parse_value("[[1.0,0.0],[0.0,1.0]]"),
+            ),
+        ])
+        .unwrap();
+    // L = |grad h(3, -1.5)| |G column| = 7.26 * 1.118; T = 4 s (poles -1 +- 1.73i).
+    let points = region(
+        &s1,
+        &[5e-3],
+        &[vec![3.0, -1.5]],
+        5.0,
+        7.26 * 1.118,
+        4.0,
+        60.0,
+    )
+    .unwrap();
+    let p = &points[0];
+    eprintln!("{p:?}");
+    // Measured: ||z|| = 0.0095, y = 4.9999, within 0.1 for good from 11,880 s of 12,000 s.
+    assert!(p.error_final.unwrap() < 0.1, "{p:?}");
+    assert!(p.y_final > 4.99);
+}

@@ -1,0 +1,270 @@
+//! The tuning rule of `smesc tune` (docs/tuning.md): its arithmetic, and what its gains do on
+//! the thesis' ch. 2.8 map and on the quartic with a local minimum, measured against the
+//! thesis' own tuning and the numbers the issue quotes for tuned dither methods.
+
+use std::path::{Path, PathBuf};
+
+use smesc_lab::tune::{probe, tune, tuned_scenario, Knowledge};
+use smesc_sim::{run_method, Method, RunOptions, Scenario, Summary};
+
+fn scenario(name: &str) -> Scenario {
+    let path: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios")
+        .join(name);
+    Scenario::from_file(&path).expect("shipped scenario")
+}
+
+fn with(s: &Scenario, sets: &[(&str, &str)]) -> Scenario {
+    let parsed: Vec<_> = sets
+        .iter()
+        .map(|(k, v)| ((*k).to_string(), smesc_sim::overrides::parse_value(v)))
+        .collect();
+    s.with_overrides(&parsed).expect("override")
+}
+
+fn knowledge(lower: f64, upper: f64, n: usize, grad_bound: f64) -> Knowledge {
+    Knowledge {
+        lower: vec![lower; n],
+        upper: vec![upper; n],
+        grad_bound,
+        noise_std: 0.0,
+        settling_time: 0.0,
+        dt: Some(1e-4),
+        resolution: 0.1,
+        basin: None,
+        y0: None,
+        y_best: None,
+    }
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * (1.0 + b.abs())
+}
+
+#[test]
+fn each_gain_follows_its_condition() {
+    let k = knowledge(-1.5, 1.5, 2, 25.5);
+    let t = tune(Method::PeriodicSwitching, &k).unwrap();
+    let rho = 0.1 / (1.25 * 25.5 * 1e-4);
+    assert!(close(t.value("epsilon").unwrap(), 0.1));
+    assert!(close(t.value("rho").unwrap(), rho));
+    // The discretization condition with its margin: rho L dt = 0.8 eps.
+    assert!(close(t.value("rho").unwrap() * 25.5 * 1e-4, 0.8 * 0.1));
+    assert!(close(t.value("ramp").unwrap(), rho * 25.5 / 12.0));
+    assert!(close(t.value("lambda").unwrap(), 5.0));
+    assert!(close(t.value("period").unwrap(), 2.0 * 3.0 / (2.0 * rho)));
+    assert_eq!(t.value("dt"), None, "dt was given, so it is not chosen");
+    // Without a probe the climb is bounded by L D_1 / 2.
+    let p = rho * 25.5 / 12.0;
+    assert!(close(t.predicted_reach_s, 25.5 * 6.0 / 2.0 / p + 3.0 / rho));
+
+    // Noise above the resolution sets the band: 8 sigma.
+    let noisy = Knowledge {
+        noise_std: 0.05,
+        ..k.clone()
+    };
+    let t = tune(Method::PeriodicSwitching, &noisy).unwrap();
+    assert!(close(t.value("epsilon").unwrap(), 8.0 * 0.05));
+    assert!(close(t.value("rho").unwrap(), 0.4 / (1.25 * 25.5 * 1e-4)));
+
+    // A plant that settles in 0.44 s: the lag is the settling time (quasi-static), the period
+    // gives each direction a hundred of them, and a free dt is a hundredth of it.
+    let slow = Knowledge {
+        settling_time: 0.44,
+        dt: None,
+        ..k.clone()
+    };
+    let t = tune(Method::Monitoring, &slow).unwrap();
+    assert!(close(t.value("dt").unwrap(), 0.0044));
+    assert!(close(t.value("rho").unwrap(), 0.1 / (1.25 * 25.5 * 0.44)));
+    // Half the box per sub-interval (D / (2 rho) = 210 s) is longer than a hundred lags (44 s).
+    let rho = 0.1 / (1.25 * 25.5 * 0.44);
+    assert!(close(t.value("period").unwrap(), 2.0 * 3.0 / (2.0 * rho)));
+
+    // The basin condition slows the ramp: p = mu rho n / (4 lambda W Ts).
+    let basin = Knowledge {
+        basin: Some(0.4),
+        ..knowledge(-2.0, 2.0, 1, 33.0)
+    };
+    let t = tune(Method::Monitoring, &basin).unwrap();
+    let rho = 0.1 / (1.25 * 33.0 * 1e-4);
+    let ts = 4.0 / (2.0 * rho);
+    assert!(close(
+        t.value("ramp").unwrap(),
+        0.1 * rho / (4.0 * 5.0 * 0.4 * ts)
+    ));
+}
+
+#[test]
+fn bad_knowledge_names_the_option() {
+    let k = knowledge(-1.5, 1.5, 2, 25.5);
+    let err = |k: &Knowledge, m: Method| tune(m, k).unwrap_err().to_string();
+    assert!(err(
+        &Knowledge {
+            grad_bound: 0.0,
+            ..k.clone()
+        },
+        Method::PeriodicSwitching
+    )
+    .starts_with("--grad-bound: must be a finite number > 0"));
+    assert!(err(
+        &Knowledge {
+            noise_std: -1.0,
+            ..k.clone()
+        },
+        Method::PeriodicSwitching
+    )
+    .starts_with("--noise"));
+    assert!(err(
+        &Knowledge {
+            upper: vec![1.5, -2.0],
+            ..k.clone()
+        },
+        Method::PeriodicSwitching
+    )
+    .starts_with("--box: input 2"));
+    assert!(err(&k, Method::Newton).starts_with("--method"));
+    assert!(err(
+        &Knowledge {
+            basin: Some(0.4),
+            ..k.clone()
+        },
+        Method::PeriodicSwitching
+    )
+    .starts_with("--basin"));
+    let s = scenario("bench-pv.toml");
+    let e = probe(&s, &[0.0], &[30.0], 5, true).unwrap_err().to_string();
+    assert!(e.contains("--grad-bound"), "{e}");
+}
+
+#[test]
+fn the_probe_finds_the_steepest_corner_of_the_ch_2_8_box() {
+    let s = scenario("successors-ch2.8.toml");
+    let p = probe(&s, &[-1.5, -1.5], &[1.5, 1.5], 5, true).unwrap();
+    // |dh/dx1| = |2 x1 - 4 x1 (x2 - x1^2)| = 3 + 6 * 3.75 at (+-1.5, -1.5).
+    assert!(
+        (p.grad_max - (3.0 + 6.0 * 3.75)).abs() < 1e-6,
+        "{}",
+        p.grad_max
+    );
+    assert_eq!(p.points, 25);
+    assert_eq!(p.measurements, 1 + 25 * 5);
+    assert!(p.y_best.abs() < 1e-12, "the grid holds the optimum");
+    assert!((p.y0 - -(2.25 + 3.75f64.powi(2))).abs() < 1e-12);
+}
+
+/// The issue's yardsticks, in steps at dt = 1e-4 until within 0.1 of x* for good, over the
+/// three ch. 2.8 starting points: smesc's tuned Newton and a Rust peer's tuned gradient.
+const NEWTON_STEPS: [f64; 2] = [3766.0, 4153.0];
+const PEER_GRADIENT_STEPS: [f64; 2] = [6901.0, 10577.0];
+
+fn steps(s: &Summary) -> f64 {
+    (s.reach_time.expect("reached") / s.dt).round()
+}
+
+#[test]
+fn the_rule_s_gains_on_the_ch_2_8_map_against_the_thesis_and_the_dither_methods() {
+    // The shipped tuned scenario holds exactly the rule's values.
+    let base = scenario("successors-ch2.8.toml");
+    let p = probe(&base, &[-1.5, -1.5], &[1.5, 1.5], 5, true).unwrap();
+    let k = Knowledge {
+        grad_bound: p.grad_max,
+        y0: Some(p.y0),
+        y_best: Some(p.y_best),
+        ..knowledge(-1.5, 1.5, 2, p.grad_max)
+    };
+    let t = tune(Method::PeriodicSwitching, &k).unwrap();
+    let tuned = scenario("tuned-ch2.8.toml");
+    let spec = tuned.controller_spec(Method::PeriodicSwitching).unwrap();
+    let cfg = spec.switching().unwrap();
+    assert!((cfg.epsilon - t.value("epsilon").unwrap()).abs() < 1e-9);
+    assert!((spec.period_s().unwrap() - t.value("period").unwrap()).abs() < 1e-5);
+    // The written scenario reads back with the rule's method selected.
+    let written = Scenario::from_toml(&tuned_scenario(&base, &t).unwrap(), "w.toml").unwrap();
+    assert_eq!(written.method, Method::PeriodicSwitching);
+
+    let thesis = run_method(
+        &scenario("thesis-fig-2.8.toml"),
+        Method::Monitoring,
+        RunOptions { record: false },
+    )
+    .unwrap()
+    .summary;
+    let thesis_err = thesis.error_final.unwrap();
+    let thesis_y = thesis.residual.y_ptp;
+    let mut all = Vec::new();
+    for x0 in ["[-1.5,-1.5]", "[-1.5,1.5]", "[1.5,1.5]"] {
+        let s = with(&tuned, &[("plant.x0", x0)]);
+        let out = run_method(&s, Method::PeriodicSwitching, RunOptions { record: false })
+            .unwrap()
+            .summary;
+        let n = steps(&out);
+        eprintln!(
+            "x0 = {x0}: {n} steps, error {:.4}, y p-p {:.4} (thesis: {} steps, {thesis_err:.4}, {thesis_y:.4})",
+            out.error_final.unwrap(),
+            out.residual.y_ptp,
+            steps(&thesis)
+        );
+        // Measured: 4,199, 5,361, 5,485 steps; final error 0.011-0.013; y p-p 0.0018-0.0021.
+        assert!(n < PEER_GRADIENT_STEPS[0], "{n} steps");
+        assert!(out.error_final.unwrap() <= thesis_err);
+        assert!(out.residual.y_ptp <= thesis_y);
+        // The prediction (climb / p + Ts, 0.340 s) is the right order: the runs take 1.2-1.6x.
+        let ratio = out.reach_time.unwrap() / t.predicted_reach_s;
+        assert!((1.0..2.0).contains(&ratio), "reach / predicted = {ratio}");
+        all.push(n);
+    }
+    // Not fewer steps than the tuned Newton: the slowest of the three takes about 1.3x its
+    // worst. The reach is bounded below by the climb |y* - y(x0)| / p, and p = rho L / 12 with
+    // rho = eps / (1.25 L dt) gives p = eps / (15 dt): the discretization condition caps the
+    // ramp at eps / (15 dt) whatever L is, 16.3 / 66.7 = 0.245 s = 2,447 steps for the climb
+    // alone from (-1.5, -1.5).
+    assert!(all.iter().any(|&n| n > NEWTON_STEPS[1]));
+    // And 35 times fewer than the thesis' own tuning.
+    assert!(steps(&thesis) > 35.0 * all.iter().copied().fold(0.0, f64::max));
+}
+
+#[test]
+fn the_rule_with_a_basin_passes_the_local_minimum_of_the_quartic() {
+    let base = scenario("multimodal-quartic.toml");
+    let p = probe(&base, &[-2.0], &[2.0], 5, false).unwrap();
+    // |h'| = |4u^3 + 3u^2 - 4u - 3| is largest at u = 2: 32 + 12 - 8 - 3.
+    assert!((p.grad_max - 33.0).abs() < 1e-6);
+    let k = Knowledge {
+        basin: Some(0.4),
+        ..knowledge(-2.0, 2.0, 1, p.grad_max)
+    };
+    let t = tune(Method::Monitoring, &k).unwrap();
+    let tuned = scenario("tuned-quartic.toml");
+    let cfg = *tuned
+        .controller_spec(Method::Monitoring)
+        .unwrap()
+        .monitoring()
+        .unwrap();
+    assert!((cfg.ramp - t.value("ramp").unwrap()).abs() < 1e-4);
+    assert!((cfg.mu - t.value("mu").unwrap()).abs() < 1e-12);
+    for x0 in ["[-1.5]", "[-2.0]"] {
+        let s = with(&tuned, &[("plant.x0", x0)]);
+        let out = run_method(&s, Method::Monitoring, RunOptions::default()).unwrap();
+        let tail = (out.trace.t.len() * 4) / 5;
+        let x = &out.trace.x[0][tail..];
+        let lo = x.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mean = x.iter().sum::<f64>() / x.len() as f64;
+        eprintln!(
+            "x0 = {x0}: first within 0.1 of 1 at {:?} s, tail x in [{lo:.3}, {hi:.3}], mean {mean:.3}",
+            out.summary.first_reach_time
+        );
+        // In the global basin for the whole tail: right of the barrier at -0.75 and of -0.6,
+        // where the map is back below the local minimum's value.
+        assert!(lo > -0.6, "tail min {lo}");
+        // The price of the rule: the oscillation it keeps wider than the basin (W = 0.4) is
+        // about as wide around the global minimum, so x keeps leaving the 0.1 ball. Measured:
+        // tail x in [0.917, 1.184] (mean 1.024) from -1.5 and [0.650, 1.028] (mean 0.845)
+        // from -2: the rule promises the global basin and a residual of the order of W, no
+        // more.
+        assert!((mean - 1.0).abs() < 0.4, "tail mean {mean}");
+        assert!(hi - lo > 0.2 && hi - lo < 2.0 * 0.4, "tail p-p {}", hi - lo);
+        assert!(out.summary.first_reach_time.unwrap() < 5.0);
+    }
+}
