@@ -24,5 +24,6 @@ fn main() -> anyhow::Result<()> {
             ),
         }
     }
-    smesc_web::serve_blocking(opts)
+    smesc_web::serve_blocking(opts)?;
+    Ok(())
 }

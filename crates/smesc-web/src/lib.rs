@@ -1,49 +1,35 @@
 #![warn(missing_docs)]
 #![doc = include_str!("../README.md")]
 
-mod api;
+// The layers, each using only those above it: the errors and the options; blocking work within
+// a budget; the shared state; the request types and their checks; the page's assets and the
+// live runs; the connections (transport only); the routes; and the server put together here.
+mod error;
+mod options;
+
+mod work;
+
+mod state;
+
+mod requests;
+
 mod assets;
 mod live;
 
-use std::net::{IpAddr, Ipv4Addr, SocketAddr};
-use std::path::PathBuf;
+mod net;
+
+mod routes;
+
+use std::net::SocketAddr;
 use std::sync::Arc;
 
-use anyhow::Context;
-
-/// The port `smesc serve` listens on unless told otherwise.
-pub const DEFAULT_PORT: u16 = 8740;
-/// Default cap on the simulated steps of one run (all its methods together).
-pub const DEFAULT_MAX_STEPS: u64 = 20_000_000;
-/// Default cap on the runs simulated at the same time.
-pub const DEFAULT_MAX_CONCURRENT_RUNS: usize = 2;
-
-/// How and what to serve.
-#[derive(Clone, Debug)]
-pub struct ServeOptions {
-    /// Address to listen on; `127.0.0.1` unless the user widens it deliberately.
-    pub host: IpAddr,
-    /// Port; `0` picks a free one (the real one is printed).
-    pub port: u16,
-    /// Folder of the shipped scenarios (`*.toml`) offered in the page's list.
-    pub scenarios_dir: PathBuf,
-    /// Cap on the steps one run may simulate, summed over the methods it runs side by side.
-    pub max_steps: u64,
-    /// Cap on the runs simulated at the same time; a run asked for beyond it is refused.
-    pub max_concurrent_runs: usize,
-}
-
-impl Default for ServeOptions {
-    fn default() -> Self {
-        Self {
-            host: IpAddr::V4(Ipv4Addr::LOCALHOST),
-            port: DEFAULT_PORT,
-            scenarios_dir: PathBuf::from("scenarios"),
-            max_steps: DEFAULT_MAX_STEPS,
-            max_concurrent_runs: DEFAULT_MAX_CONCURRENT_RUNS,
-        }
-    }
-}
+pub use error::WebError;
+pub use options::{
+    flag, seconds, ServeOptions, DEFAULT_HOST, DEFAULT_MAX_BODY_BYTES, DEFAULT_MAX_CONCURRENT_RUNS,
+    DEFAULT_MAX_CONNECTIONS, DEFAULT_MAX_RUN_TIME, DEFAULT_MAX_STEPS, DEFAULT_MAX_STEP_TIME,
+    DEFAULT_PORT, DEFAULT_READ_TIMEOUT, DEFAULT_SCENARIOS_DIR, DEFAULT_WORK_TIMEOUT,
+    DEFAULT_WRITE_TIMEOUT,
+};
 
 /// A bound, not yet running server: [`Server::bind`] then [`Server::run`]. Tests use it to learn
 /// the port picked for port `0` before the server runs.
@@ -52,16 +38,13 @@ pub struct Server {
     listener: tokio::net::TcpListener,
     addr: SocketAddr,
     app: axum::Router,
+    net: net::NetOptions,
 }
 
 impl Server {
     /// Checks the options and binds the listening socket.
-    pub async fn bind(opts: ServeOptions) -> anyhow::Result<Self> {
-        anyhow::ensure!(opts.max_steps >= 1, "the step cap must be at least 1");
-        anyhow::ensure!(
-            opts.max_concurrent_runs >= 1,
-            "the cap on concurrent runs must be at least 1"
-        );
+    pub async fn bind(opts: ServeOptions) -> Result<Self, WebError> {
+        opts.check()?;
         if !opts.scenarios_dir.is_dir() {
             eprintln!(
                 "smesc serve: warning: scenario folder {} not found; the page lists no shipped scenarios",
@@ -69,15 +52,22 @@ impl Server {
             );
         }
         let want = SocketAddr::new(opts.host, opts.port);
+        let bind_error = |source| WebError::Bind { addr: want, source };
         let listener = tokio::net::TcpListener::bind(want)
             .await
-            .with_context(|| format!("cannot listen on {want}"))?;
-        let addr = listener.local_addr()?;
-        let app = api::router(Arc::new(api::AppState::new(opts)));
+            .map_err(bind_error)?;
+        let addr = listener.local_addr().map_err(bind_error)?;
+        let net = net::NetOptions {
+            max_connections: opts.max_connections,
+            read_timeout: opts.read_timeout,
+            write_timeout: opts.write_timeout,
+        };
+        let app = routes::router(Arc::new(state::AppState::new(opts)));
         Ok(Self {
             listener,
             addr,
             app,
+            net,
         })
     }
 
@@ -93,27 +83,44 @@ impl Server {
         format!("http://{}/", self.addr)
     }
 
-    /// Serves until the process ends.
-    pub async fn run(self) -> anyhow::Result<()> {
-        axum::serve(self.listener, self.app)
-            .await
-            .context("the server stopped")
+    /// Serves until the process ends, or the listening socket fails.
+    pub async fn run(self) -> Result<(), WebError> {
+        net::serve(self.listener, self.app, self.net).await
     }
 }
 
 /// Binds, prints `smesc serve: listening on http://HOST:PORT/`, and serves until the process
 /// ends.
-pub async fn serve(opts: ServeOptions) -> anyhow::Result<()> {
+pub async fn serve(opts: ServeOptions) -> Result<(), WebError> {
     let server = Server::bind(opts).await?;
     println!("smesc serve: listening on {}", server.url());
     server.run().await
 }
 
-/// [`serve`] on a runtime of its own, for callers that are not async.
-pub fn serve_blocking(opts: ServeOptions) -> anyhow::Result<()> {
+/// [`serve`] on a runtime of its own, for callers that are not async. The options are checked
+/// before the runtime starts.
+pub fn serve_blocking(opts: ServeOptions) -> Result<(), WebError> {
+    opts.check()?;
     tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
-        .context("cannot start the async runtime")?
+        .map_err(WebError::Runtime)?
         .block_on(serve(opts))
+}
+
+/// What `smesc serve` does with its options: checks them, refuses a scenario folder that is
+/// not one ([`WebError::NoScenarioDir`]), warns on stderr when the host exposes the simulator
+/// to other machines, then [`serve_blocking`].
+pub fn serve_command(opts: ServeOptions) -> Result<(), WebError> {
+    opts.check()?;
+    if !opts.scenarios_dir.is_dir() {
+        return Err(WebError::NoScenarioDir(opts.scenarios_dir));
+    }
+    if !opts.host.is_loopback() {
+        eprintln!(
+            "warning: listening on {}: the simulator is reachable from other machines",
+            opts.host
+        );
+    }
+    serve_blocking(opts)
 }

@@ -1,27 +1,35 @@
 //! A live run: each method simulates on a blocking thread of its own and streams decimated
-//! samples to the page as Server-Sent Events. When the page goes away the stream is dropped,
-//! the next send finds the channel closed, the observer returns `false` and the run stops.
+//! samples to the page as Server-Sent Events. The stream holds a guard that raises the run's
+//! cancel flag when it is dropped (the page went away: closed, reloaded, *Stop*, or a reply
+//! left unread past the write timeout); the simulator checks the flag every step, so the run
+//! stops within a step whatever its `record_every`. A heartbeat comment goes out when nothing
+//! else does, so that a client that closed its connection is noticed by the next write.
 
 use std::convert::Infallible;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use axum::extract::State;
+use axum::body::Bytes;
 use axum::http::StatusCode;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
-use axum::Json;
 use futures_util::stream;
 use serde::Serialize;
-use smesc_sim::{run_observed, Method, RunOptions, Sample, Scenario, Summary, Trace};
+use smesc_sim::{run_cancellable, EndState, Method, RunOptions, Sample, Scenario, Summary, Trace};
 use tokio::sync::mpsc;
 
-use crate::api::{self, ApiError, AppState, ScenarioInfo, ScenarioRequest};
+use crate::error::ApiError;
+use crate::requests::{decode, ScenarioInfo, ScenarioRequest};
+use crate::state::{AppState, TRACE_RUN_VALUES};
 
 /// At most about this many points per plot and method.
 const MAX_POINTS: u64 = 3000;
 /// Samples go out in batches at most this often.
 const BATCH_EVERY: Duration = Duration::from_millis(50);
+/// A comment goes out after this long without an event: a closed connection then fails a
+/// write, and the run is cancelled, within about two heartbeats.
+const HEARTBEAT: Duration = Duration::from_millis(25);
 /// Events waiting for a slow page; a full channel holds the simulation back.
 const CHANNEL: usize = 64;
 
@@ -68,6 +76,23 @@ impl Batch {
         }
         self.s.push(s.signal);
         self.d.push(s.direction);
+    }
+
+    /// The end state as the last point, as the trace CSV writes it: no reference, error, rate
+    /// or signal (NaN, sent as `null`), direction 0.
+    fn push_end(&mut self, end: &EndState) {
+        self.t.push(end.t);
+        self.y.push(end.y);
+        self.r.push(f64::NAN);
+        self.e.push(f64::NAN);
+        for (col, v) in self.x.iter_mut().zip(&end.x) {
+            col.push(*v);
+        }
+        for col in &mut self.u {
+            col.push(f64::NAN);
+        }
+        self.s.push(f64::NAN);
+        self.d.push(0);
     }
 
     fn is_empty(&self) -> bool {
@@ -124,13 +149,30 @@ struct End {
     /// Per method, the trace CSV's URL, when it was kept.
     csv: Vec<Option<String>>,
     cancelled: bool,
+    /// Set when the run was cancelled for going past the server's `max_run_time`.
+    timed_out: Option<String>,
 }
 
-pub(crate) async fn run(
-    State(state): State<Arc<AppState>>,
-    Json(req): Json<ScenarioRequest>,
-) -> Response {
-    let checked = match api::validate(&state, &req) {
+/// Raises the run's cancel flag when the event stream is dropped.
+struct CancelOnDrop(Arc<AtomicBool>);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// `POST /api/run`: checks the request on a worker, takes a run slot, and streams the run.
+pub(crate) async fn run(state: Arc<AppState>, body: Bytes) -> Response {
+    let max_steps = state.opts.max_steps;
+    let max_step_time = state.opts.max_step_time;
+    let checked = state
+        .work
+        .run("checking the scenario", move |_| {
+            decode::<ScenarioRequest>(&body)?.validate(max_steps, max_step_time)
+        })
+        .await;
+    let checked = match checked {
         Ok(c) => c,
         Err(e) => return e.into_response(),
     };
@@ -147,18 +189,20 @@ pub(crate) async fn run(
         .into_response();
     };
     let id = state.next_run_id();
-    let scenario = Arc::new(checked.scenario.clone());
-    let methods = checked.methods.clone();
+    let info = ScenarioInfo::of(&checked);
+    let scenario = Arc::new(checked.scenario);
+    let methods = checked.methods;
+    let speed = checked.speed;
     let rows = scenario.steps() / scenario.record_every as u64 + 2;
     let stride = rows.div_ceil(MAX_POINTS).max(1);
     let values = rows as usize * (6 + 2 * scenario.inputs()) * methods.len();
-    let recorded = values <= api::TRACE_RUN_VALUES;
+    let recorded = values <= TRACE_RUN_VALUES;
     let start = Start {
         run: id,
-        scenario: ScenarioInfo::of(&checked),
+        scenario: info,
         stride,
-        realtime: checked.speed.is_some(),
-        speed: checked.speed,
+        realtime: speed.is_some(),
+        speed,
         recorded,
         note: (!recorded).then_some(
             "the full trace would be too large to keep, so this run offers no CSV download; raise record_every to get one",
@@ -167,15 +211,34 @@ pub(crate) async fn run(
     let (tx, rx) = mpsc::channel::<Event>(CHANNEL);
     // Queued before the stream starts, so the page has it first.
     let _ = tx.try_send(event("start", &start));
-    let speed = checked.speed;
+    let cancel = Arc::new(AtomicBool::new(false));
+    let guard = CancelOnDrop(Arc::clone(&cancel));
+    let max_run_time = state.opts.max_run_time;
     tokio::spawn(async move {
+        // Past its time budget the run is cancelled as if its page had gone.
+        let out_of_time = Arc::new(AtomicBool::new(false));
+        let budget = {
+            let cancel = Arc::clone(&cancel);
+            let out_of_time = Arc::clone(&out_of_time);
+            tokio::spawn(async move {
+                tokio::time::sleep(max_run_time).await;
+                out_of_time.store(true, Ordering::Relaxed);
+                cancel.store(true, Ordering::Relaxed);
+            })
+        };
         let mut tasks = Vec::new();
         for (m, &method) in methods.iter().enumerate() {
-            let scenario = Arc::clone(&scenario);
-            let tx = tx.clone();
-            tasks.push(tokio::task::spawn_blocking(move || {
-                simulate(&scenario, m, method, speed, stride, recorded, &tx)
-            }));
+            let job = Job {
+                scenario: Arc::clone(&scenario),
+                m,
+                method,
+                speed,
+                stride,
+                record: recorded,
+                cancel: Arc::clone(&cancel),
+                tx: tx.clone(),
+            };
+            tasks.push(tokio::task::spawn_blocking(move || job.simulate()));
         }
         let mut traces = Vec::new();
         let mut cancelled = false;
@@ -191,7 +254,15 @@ pub(crate) async fn run(
                 Err(_) => cancelled = true,
             }
         }
+        budget.abort();
         drop(permit);
+        let timed_out = (cancelled && out_of_time.load(Ordering::Relaxed)).then(|| {
+            format!(
+                "the run was stopped after this server's budget of {} s per run; shorten \
+                 t_end or pace it faster (or raise the budget with `smesc serve --max-run-time`)",
+                max_run_time.as_secs_f64()
+            )
+        });
         if tx.is_closed() {
             return;
         }
@@ -214,108 +285,121 @@ pub(crate) async fn run(
                     run: id,
                     csv,
                     cancelled,
+                    timed_out,
                 },
             ))
             .await;
     });
-    let events = stream::unfold(rx, |mut rx| async move {
-        rx.recv().await.map(|e| (Ok::<_, Infallible>(e), rx))
+    let events = stream::unfold((rx, guard), |(mut rx, guard)| async move {
+        rx.recv()
+            .await
+            .map(|e| (Ok::<_, Infallible>(e), (rx, guard)))
     });
     Sse::new(events)
-        .keep_alive(KeepAlive::default())
+        .keep_alive(KeepAlive::new().interval(HEARTBEAT))
         .into_response()
 }
 
-/// Runs one method, streaming its samples; `None` when the method could not start (the page has
-/// been told why).
-fn simulate(
-    scenario: &Scenario,
+/// One method of a run.
+struct Job {
+    scenario: Arc<Scenario>,
     m: usize,
     method: Method,
     speed: Option<f64>,
     stride: u64,
     record: bool,
-    tx: &mpsc::Sender<Event>,
-) -> Option<(Method, Option<Trace>, bool)> {
-    let n = scenario.inputs();
-    let mut batch = Batch::new(m, n);
-    let started = Instant::now();
-    let mut last_sent = started;
-    let mut rows: u64 = 0;
-    let mut gone = false;
-    let result = run_observed(scenario, method, RunOptions { record }, |sample| {
-        if rows % stride == 0 {
-            batch.push(sample);
-        }
-        rows += 1;
-        // Checking the clock costs little next to `record_every` steps, but not nothing.
-        if speed.is_none() && rows % 16 != 0 {
-            return true;
-        }
-        if tx.is_closed() {
-            gone = true;
-            return false;
-        }
-        if let Some(speed) = speed {
-            let due = Duration::from_secs_f64(sample.t / speed);
-            let now = started.elapsed();
-            if due > now + Duration::from_millis(2) {
-                std::thread::sleep((due - now).min(BATCH_EVERY));
+    cancel: Arc<AtomicBool>,
+    tx: mpsc::Sender<Event>,
+}
+
+impl Job {
+    /// Runs the method, streaming its samples; `None` when it could not start (the page has
+    /// been told why).
+    fn simulate(self) -> Option<(Method, Option<Trace>, bool)> {
+        let Self {
+            scenario,
+            m,
+            method,
+            speed,
+            stride,
+            record,
+            cancel,
+            tx,
+        } = self;
+        let n = scenario.inputs();
+        let mut batch = Batch::new(m, n);
+        let started = Instant::now();
+        let mut last_sent = started;
+        let mut rows: u64 = 0;
+        let mut gone = false;
+        let options = RunOptions { record };
+        let result = run_cancellable(&scenario, method, options, &cancel, |sample| {
+            if rows % stride == 0 {
+                batch.push(sample);
             }
-        }
-        if last_sent.elapsed() >= BATCH_EVERY && !batch.is_empty() {
-            last_sent = Instant::now();
-            if tx.blocking_send(batch.take()).is_err() {
+            rows += 1;
+            // Checking the clock costs little next to `record_every` steps, but not nothing.
+            if speed.is_none() && rows % 16 != 0 {
+                return true;
+            }
+            if tx.is_closed() || cancel.load(Ordering::Relaxed) {
                 gone = true;
                 return false;
             }
-        }
-        true
-    });
-    match result {
-        Ok(out) => {
-            if !batch.is_empty() {
+            if let Some(speed) = speed {
+                let due = Duration::from_secs_f64(sample.t / speed);
+                let now = started.elapsed();
+                if due > now + Duration::from_millis(2) {
+                    std::thread::sleep((due - now).min(BATCH_EVERY));
+                }
+            }
+            if last_sent.elapsed() >= BATCH_EVERY && !batch.is_empty() {
+                last_sent = Instant::now();
+                if tx.blocking_send(batch.take()).is_err() {
+                    gone = true;
+                    return false;
+                }
+            }
+            true
+        });
+        match result {
+            Ok(out) => {
+                // The run's end state, after its last step: the trace's own when it was
+                // recorded, else the same values from the summary.
+                let s = &out.summary;
+                let end = out.trace.end.clone().unwrap_or_else(|| EndState {
+                    t: s.t_end,
+                    y: s.y_final,
+                    x: s.x_final.clone(),
+                    position: s.z_final.clone().unwrap_or_default(),
+                });
+                batch.push_end(&end);
                 let _ = tx.blocking_send(batch.take());
+                let _ = tx.blocking_send(event(
+                    "done",
+                    &Done {
+                        m,
+                        method: method.name(),
+                        summary: &out.summary,
+                    },
+                ));
+                let cancelled = out.summary.cancelled || gone;
+                let trace = (record && !cancelled).then_some(out.trace);
+                Some((method, trace, cancelled))
             }
-            // The final state, which the observer never sees.
-            let mut last = Batch::new(m, n);
-            last.t.push(out.summary.t_end);
-            last.y.push(out.summary.y_final);
-            last.r.push(f64::NAN);
-            last.e.push(f64::NAN);
-            for (col, v) in last.x.iter_mut().zip(&out.summary.x_final) {
-                col.push(*v);
+            Err(e) => {
+                let e = ApiError::from(e);
+                let _ = tx.blocking_send(event(
+                    "failed",
+                    &Failed {
+                        m,
+                        method: method.name(),
+                        error: e.error,
+                        key: e.key,
+                    },
+                ));
+                None
             }
-            for col in &mut last.u {
-                col.push(f64::NAN);
-            }
-            last.s.push(f64::NAN);
-            last.d.push(0);
-            let _ = tx.blocking_send(last.take());
-            let _ = tx.blocking_send(event(
-                "done",
-                &Done {
-                    m,
-                    method: method.name(),
-                    summary: &out.summary,
-                },
-            ));
-            let cancelled = out.summary.cancelled || gone;
-            let trace = (record && !cancelled).then_some(out.trace);
-            Some((method, trace, cancelled))
-        }
-        Err(e) => {
-            let e = ApiError::from(e);
-            let _ = tx.blocking_send(event(
-                "failed",
-                &Failed {
-                    m,
-                    method: method.name(),
-                    error: e.error,
-                    key: e.key,
-                },
-            ));
-            None
         }
     }
 }

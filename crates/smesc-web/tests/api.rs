@@ -1,145 +1,14 @@
 //! The HTTP API without a browser: errors name the key as the command line does, the caps hold,
 //! a run streams and its trace downloads, and a run whose client went away is cancelled.
 
-use std::net::SocketAddr;
-use std::path::PathBuf;
+mod common;
+
 use std::time::{Duration, Instant};
 
+use common::*;
 use serde_json::{json, Value};
-use smesc_web::{ServeOptions, Server};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
-
-/// The thesis ch. 2.8 example on the built-in map of eq. (2.39), so that it runs whatever maps
-/// the expression parser knows.
-const CH2_8: &str = r#"
-name = "ch2.8-builtin"
-t_end = 20.0
-dt = 1e-4
-
-[plant]
-kind = "static"
-map = "rosenbrock"
-x0 = [-1.5, -1.5]
-optimum = [0.0, 0.0]
-
-[controller]
-method = "monitoring"
-period = 1.0
-ramp = 3.0
-ramp_limit = 5.0
-lambda = 1.0
-mu = 0.1
-rho = 5.0
-"#;
-
-fn scenarios_dir() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios"))
-}
-
-async fn start(max_steps: u64, max_concurrent_runs: usize) -> SocketAddr {
-    let server = Server::bind(ServeOptions {
-        host: "127.0.0.1".parse().unwrap(),
-        port: 0,
-        scenarios_dir: scenarios_dir(),
-        max_steps,
-        max_concurrent_runs,
-    })
-    .await
-    .expect("bind");
-    let addr = server.local_addr();
-    tokio::spawn(server.run());
-    addr
-}
-
-struct Reply {
-    status: u16,
-    headers: String,
-    body: String,
-}
-
-impl Reply {
-    fn json(&self) -> Value {
-        serde_json::from_str(&self.body).unwrap_or_else(|e| panic!("{e}: {}", self.body))
-    }
-}
-
-fn request_bytes(method: &str, path: &str, body: Option<&Value>) -> Vec<u8> {
-    let body = body.map(Value::to_string).unwrap_or_default();
-    format!(
-        "{method} {path} HTTP/1.1\r\nhost: localhost\r\nconnection: close\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}",
-        body.len()
-    )
-    .into_bytes()
-}
-
-fn parse_reply(raw: &[u8]) -> Reply {
-    let text = String::from_utf8_lossy(raw).to_string();
-    let (head, body) = text.split_once("\r\n\r\n").expect("a reply with headers");
-    let status = head.split(' ').nth(1).unwrap().parse().unwrap();
-    let body = if head
-        .to_ascii_lowercase()
-        .contains("transfer-encoding: chunked")
-    {
-        dechunk(body)
-    } else {
-        body.to_string()
-    };
-    Reply {
-        status,
-        headers: head.to_string(),
-        body,
-    }
-}
-
-fn dechunk(mut s: &str) -> String {
-    let mut out = String::new();
-    while let Some((size, rest)) = s.split_once("\r\n") {
-        let n = usize::from_str_radix(size.trim(), 16).unwrap_or(0);
-        if n == 0 {
-            break;
-        }
-        out.push_str(&rest[..n]);
-        s = &rest[n + 2..];
-    }
-    out
-}
-
-async fn call(addr: SocketAddr, method: &str, path: &str, body: Option<Value>) -> Reply {
-    let mut stream = TcpStream::connect(addr).await.unwrap();
-    stream
-        .write_all(&request_bytes(method, path, body.as_ref()))
-        .await
-        .unwrap();
-    let mut raw = Vec::new();
-    tokio::time::timeout(Duration::from_secs(60), stream.read_to_end(&mut raw))
-        .await
-        .expect("reply within 60 s")
-        .unwrap();
-    parse_reply(&raw)
-}
-
-fn run_body(toml: &str, methods: &[&str], realtime: bool) -> Value {
-    json!({ "toml": toml, "file": "ch2.8.toml", "methods": methods, "realtime": realtime })
-}
-
-/// The SSE events of a stream body, as (name, data).
-fn events(body: &str) -> Vec<(String, Value)> {
-    body.split("\n\n")
-        .filter_map(|block| {
-            let mut name = None;
-            let mut data = None;
-            for line in block.lines() {
-                if let Some(n) = line.strip_prefix("event:") {
-                    name = Some(n.trim().to_string());
-                } else if let Some(d) = line.strip_prefix("data:") {
-                    data = Some(serde_json::from_str(d.trim()).unwrap());
-                }
-            }
-            Some((name?, data?))
-        })
-        .collect()
-}
 
 #[tokio::test]
 async fn a_bad_scenario_gives_the_command_line_message_and_its_key() {
@@ -266,6 +135,28 @@ async fn a_run_streams_its_samples_and_its_trace_downloads() {
         .map(|(_, d)| d)
         .collect();
     assert_eq!(done.len(), 2);
+    // Each method's last point is the run's end state, as the trace CSV's last row: at t_end,
+    // the final x, no reference, error, rate or signal.
+    for d in &done {
+        let m = &d["m"];
+        let last = ev
+            .iter()
+            .rev()
+            .find(|(n, b)| n == "samples" && &b["m"] == m)
+            .map(|(_, b)| b)
+            .unwrap();
+        let at = |col: &str| last[col].as_array().unwrap().last().unwrap().clone();
+        assert_eq!(at("t"), d["summary"]["t_end"], "{}", d["method"]);
+        assert_eq!(at("y"), d["summary"]["y_final"], "{}", d["method"]);
+        let x: Vec<Value> = (0..2)
+            .map(|i| last["x"][i].as_array().unwrap().last().unwrap().clone())
+            .collect();
+        assert_eq!(Value::from(x), d["summary"]["x_final"], "{}", d["method"]);
+        for col in ["r", "e", "s"] {
+            assert_eq!(at(col), Value::Null, "{col}");
+        }
+        assert_eq!(at("d"), 0);
+    }
     let monitoring = done.iter().find(|d| d["method"] == "monitoring").unwrap();
     let err = monitoring["summary"]["error_final"].as_f64().unwrap();
     assert!(err < 0.1, "thesis ch. 2.8 converges: {err}");

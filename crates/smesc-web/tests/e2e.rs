@@ -324,7 +324,21 @@ async fn drive(client: &fantoccini::Client, url: &str, out: &Path) -> Result<(),
         .map(|(a, b)| (a - b) * (a - b))
         .sum::<f64>()
         .sqrt();
-    eprintln!("final x shown on the page: {x:?} (distance to the optimum {dist:.4})");
+    eprintln!("final x shown on the page: {final_x} (distance to the optimum {dist:.4})");
+    // Shown as `smesc run` prints results: 4 significant digits, not 17.
+    for v in final_x.trim_matches(['[', ']']).split(", ") {
+        let mantissa = v.split('e').next().unwrap_or(v);
+        let digits = mantissa
+            .chars()
+            .filter(char::is_ascii_digit)
+            .skip_while(|c| *c == '0')
+            .count();
+        if digits > 4 {
+            return Err(format!(
+                "final x {final_x}: {v} has {digits} significant digits"
+            ));
+        }
+    }
     if x.len() != 2 || dist >= 0.1 {
         return Err(format!(
             "the run did not converge: final x {x:?} is {dist} from the optimum"
@@ -475,6 +489,44 @@ async fn drive(client: &fantoccini::Client, url: &str, out: &Path) -> Result<(),
         |v| v[0] == "stopped" && v[1] == 0,
     )
     .await;
+
+    // An objective typed into its field replaces a built-in map (the scenario would otherwise
+    // give both, which does not load).
+    client
+        .execute(
+            "const t = document.getElementById('toml'); \
+             t.value = t.value.replace(/^objective = .*$/m, 'map = \"rosenbrock\"'); \
+             t.dispatchEvent(new Event('input'));",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    let objective = client
+        .find(Locator::Id("f-objective"))
+        .await
+        .map_err(|e| e.to_string())?;
+    objective.clear().await.map_err(|e| e.to_string())?;
+    objective
+        .send_keys("-(x1^2 + x2^2)")
+        .await
+        .map_err(|e| e.to_string())?;
+    let checked = wait_until(
+        client,
+        "the objective to replace the map",
+        Duration::from_secs(10),
+        "const done = arguments[arguments.length - 1]; const toml = document.getElementById('toml').value; \
+         fetch('/api/check', {method: 'POST', headers: {'content-type': 'application/json'}, \
+           body: JSON.stringify({toml, file: 'edited.toml'})}).then(r => r.json().then(b => done([r.status, toml, b.error || null])));",
+        |v| v[1].as_str().is_some_and(|t| t.contains("objective = \"-(x1^2 + x2^2)\"")),
+    )
+    .await;
+    let toml = checked[1].as_str().unwrap_or("");
+    if checked[0] != 200 || toml.contains("map = ") {
+        return Err(format!(
+            "after typing an objective over a built-in map the scenario does not load: {} ({}):\n{toml}",
+            checked[0], checked[2]
+        ));
+    }
     Ok(())
 }
 

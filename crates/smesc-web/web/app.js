@@ -16,6 +16,8 @@ const KEY_FIELD = {
   "methods": "methods", "speed": "speed",
 };
 const FIELDS = ["objective", "x0", "t_end", "dt", "noise", "methods", "speed"];
+// The keys of a built-in map, which an objective expression replaces.
+const MAP_KEYS = ["map", "hessian", "peak"];
 
 let currentFile = "scenario.toml";
 let checkTimer = null;
@@ -166,8 +168,14 @@ async function loadMethods() {
 }
 
 function wireFields() {
-  $("f-objective").addEventListener("input", (ev) => editToml((t) =>
-    setKey(t, "plant", "objective", ev.target.value.trim() ? tomlString(ev.target.value.trim()) : null)));
+  // An objective replaces a built-in map: the map's keys go, or the scenario would give both.
+  $("f-objective").addEventListener("input", (ev) => editToml((t) => {
+    const v = ev.target.value.trim();
+    if (!v) return setKey(t, "plant", "objective", null);
+    for (const key of MAP_KEYS) t = setKey(t, "plant", key, null);
+    ev.target.placeholder = "an expression over x1..xn";
+    return setKey(t, "plant", "objective", tomlString(v));
+  }));
   $("f-x0").addEventListener("input", (ev) => editToml((t) => {
     let v = ev.target.value.trim();
     if (v && !v.startsWith("[")) v = `[${v}]`;
@@ -346,6 +354,19 @@ function fmt(v) {
   if (a !== 0 && (a >= 1e5 || a < 1e-3)) return v.toExponential(3);
   return String(Number(v.toPrecision(5)));
 }
+
+// A result to the 4 significant digits that `smesc run` prints (fixed point from 1e-3 to 1e5,
+// else exponent form), so that a final value reads -0.02575, not -0.02574999999991551. The
+// text is also a JSON number; null (a value that was not finite) stays null.
+function fmtNum(v) {
+  if (v === null || v === undefined) return "null";
+  if (v === 0 || !Number.isFinite(v)) return String(v);
+  const a = Math.abs(v);
+  if (a >= 1e-3 && a < 1e5) return v.toFixed(Math.max(0, 3 - Math.floor(Math.log10(a))));
+  return v.toExponential(3).replace("e+", "e");
+}
+
+function fmtResult(v) { return v === null || v === undefined ? "—" : fmtNum(v); }
 
 function chartWidth(el) { return Math.max(200, el.clientWidth); }
 
@@ -676,10 +697,12 @@ function handleEvent(run, name, data) {
   } else if (name === "done") {
     const p = run.panels[data.m];
     const s = data.summary;
-    $(`final-x-${p.method}`).textContent = JSON.stringify(s.x_final);
-    $(`error-final-${p.method}`).textContent = fmt(s.error_final);
-    $(`y-final-${p.method}`).textContent = fmt(s.y_final);
-    $(`reach-${p.method}`).textContent = s.reach_time === null ? "not reached" : `${fmt(s.reach_time)} s`;
+    const finalX = $(`final-x-${p.method}`);
+    finalX.textContent = `[${s.x_final.map(fmtNum).join(", ")}]`;
+    finalX.title = JSON.stringify(s.x_final);
+    $(`error-final-${p.method}`).textContent = fmtResult(s.error_final);
+    $(`y-final-${p.method}`).textContent = fmtResult(s.y_final);
+    $(`reach-${p.method}`).textContent = s.reach_time === null ? "not reached" : `${fmtResult(s.reach_time)} s`;
     $(`steps-${p.method}`).textContent =
       `${s.steps} steps${s.cancelled ? " (cancelled)" : ""}, ${s.switches} switchings`;
     $(`wall-${p.method}`).textContent = `${fmt(s.wall_time_s)} s`;
@@ -705,7 +728,8 @@ function handleEvent(run, name, data) {
       }
     });
     run.ended = true;
-    setStatus(data.cancelled ? `run ${data.run} was cancelled` : `run ${data.run} done`,
+    setStatus(data.timed_out ? `run ${data.run}: ${data.timed_out}`
+      : data.cancelled ? `run ${data.run} was cancelled` : `run ${data.run} done`,
       data.cancelled ? "stopped" : "done");
   }
 }
