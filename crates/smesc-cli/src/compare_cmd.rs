@@ -1,12 +1,12 @@
 //! `smesc compare`: every method on the same plant from the same initial condition.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::Args;
 use smesc_lab::compare::{compare, write_csv, Row};
 use smesc_sim::Method;
 
-use crate::output::{ensure_dir, fmt_num, write_json, write_with};
+use crate::output::{default_out, ensure_dir, fmt_num, write_json, write_with};
 use crate::run_cmd::{load, write_run, Sets};
 
 /// Run several methods on one scenario's plant and tabulate how each did.
@@ -21,7 +21,8 @@ use crate::run_cmd::{load, write_run, Sets};
 pub(crate) struct CompareArgs {
     /// The scenario file (TOML).
     scenario: PathBuf,
-    /// Comma-separated methods [default: all].
+    /// Comma-separated methods [default: the thesis' five: monitoring, periodic-switching,
+    /// salamah-ozguner, gradient, newton].
     #[arg(long, value_delimiter = ',')]
     methods: Vec<Method>,
     /// Output folder [default: out/<scenario name>-compare].
@@ -34,10 +35,10 @@ pub(crate) struct CompareArgs {
     sets: Sets,
 }
 
-/// The methods asked for, each once, or every method.
-pub(crate) fn methods_or_all(methods: &[Method]) -> Vec<Method> {
+/// The methods asked for, each once, or the thesis' five.
+pub(crate) fn methods_or_thesis(methods: &[Method]) -> Vec<Method> {
     if methods.is_empty() {
-        return Method::ALL.to_vec();
+        return Method::THESIS.to_vec();
     }
     let mut out = Vec::new();
     for m in methods {
@@ -50,11 +51,11 @@ pub(crate) fn methods_or_all(methods: &[Method]) -> Vec<Method> {
 
 pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<()> {
     let scenario = load(&args.scenario, &args.sets)?;
-    let methods = methods_or_all(&args.methods);
+    let methods = methods_or_thesis(&args.methods);
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| Path::new("out").join(format!("{}-compare", scenario.name)));
+        .unwrap_or_else(|| default_out(&scenario, "-compare"));
     ensure_dir(&out)?;
     let rows = compare(&scenario, &methods, |m, output, rows| {
         write_run(output, &out.join(m.name()))?;

@@ -1,13 +1,18 @@
 //! `smesc`: run sliding-mode extremum seeking scenarios from the command line.
 
+mod bench_suite_cmd;
 mod compare_cmd;
 mod figures_cmd;
+mod loop_cmd;
+mod merge_cmd;
 mod output;
 mod prm_cmd;
 mod run_cmd;
 mod scaling_cmd;
 mod serve_cmd;
 mod sweep_cmd;
+mod trace_parquet;
+mod tune_cmd;
 mod words;
 
 use std::process::ExitCode;
@@ -35,6 +40,10 @@ enum Command {
     Compare(compare_cmd::CompareArgs),
     Sweep(sweep_cmd::SweepArgs),
     Serve(serve_cmd::ServeArgs),
+    Loop(loop_cmd::LoopArgs),
+    Merge(merge_cmd::MergeArgs),
+    Tune(tune_cmd::TuneArgs),
+    BenchSuite(bench_suite_cmd::BenchSuiteArgs),
 }
 
 /// An error in what the user gave us (a scenario, a flag): exit code 2.
@@ -48,6 +57,30 @@ impl std::fmt::Display for InputError {
 }
 
 impl std::error::Error for InputError {}
+
+/// A run that diverged (`stop_reason = "diverged"`): its summary and trace were written, and
+/// the command exits with code 3.
+#[derive(Debug)]
+pub(crate) struct Diverged(pub String);
+
+impl std::fmt::Display for Diverged {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Diverged {}
+
+/// The exit codes: 0 success, 1 a failure of the machine (a file that cannot be written, a
+/// thread that cannot start), 2 bad input (a scenario key, a flag, an output folder that cannot
+/// be made), 3 a run that diverged.
+const EXIT_FAILURE: u8 = 1;
+const EXIT_INPUT: u8 = 2;
+const EXIT_DIVERGED: u8 = 3;
+
+/// An error message is cut to this many bytes: the parts that quote a scenario are bounded
+/// already, this bounds the rest.
+const MAX_ERROR_BYTES: usize = 8192;
 
 /// Whether `err` is about what the user gave (exit code 2) rather than the machine (1).
 fn is_input_error(err: &anyhow::Error) -> bool {
@@ -70,15 +103,24 @@ fn main() -> ExitCode {
         Command::Compare(args) => compare_cmd::run(&args),
         Command::Sweep(args) => sweep_cmd::run(&args),
         Command::Serve(args) => serve_cmd::run(&args),
+        Command::Loop(args) => loop_cmd::run(&args),
+        Command::Merge(args) => merge_cmd::run(&args),
+        Command::Tune(args) => tune_cmd::run(&args),
+        Command::BenchSuite(args) => bench_suite_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err:#}");
-            if is_input_error(&err) {
-                ExitCode::from(2)
+            eprintln!(
+                "error: {}",
+                smesc_sim::error::clip(&format!("{err:#}"), MAX_ERROR_BYTES)
+            );
+            if err.chain().any(|e| e.is::<Diverged>()) {
+                ExitCode::from(EXIT_DIVERGED)
+            } else if is_input_error(&err) {
+                ExitCode::from(EXIT_INPUT)
             } else {
-                ExitCode::from(1)
+                ExitCode::from(EXIT_FAILURE)
             }
         }
     }

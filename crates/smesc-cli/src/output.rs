@@ -8,12 +8,31 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use serde::Serialize;
 
+use crate::InputError;
+
 pub(crate) use smesc_lab::numfmt::{fmt_num, fmt_vec};
 
-/// Creates `dir` (and its parents).
+/// Creates `dir` (and its parents) and checks that a file can be written in it. A folder that
+/// cannot be made or written (a file in the way, a read-only place) is bad input: exit code 2,
+/// found before anything runs.
 pub(crate) fn ensure_dir(dir: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create the output folder {}", dir.display()))
+    let bad = |what: &str, e: std::io::Error| {
+        anyhow::Error::from(InputError(anyhow::anyhow!(
+            "--out {}: {what}: {e}",
+            dir.display()
+        )))
+    };
+    std::fs::create_dir_all(dir).map_err(|e| bad("cannot create the output folder", e))?;
+    let probe = dir.join(".smesc-write-test");
+    File::create(&probe).map_err(|e| bad("cannot write in the output folder", e))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// The default output folder: `out/<the scenario's name as one folder name><suffix>`, always
+/// inside `out/` whatever the name says (see [`smesc_sim::Scenario::folder_name`]).
+pub(crate) fn default_out(scenario: &smesc_sim::Scenario, suffix: &str) -> PathBuf {
+    Path::new("out").join(format!("{}{suffix}", scenario.folder_name()))
 }
 
 /// Writes `value` as pretty JSON to `path`.

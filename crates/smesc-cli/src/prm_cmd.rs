@@ -144,8 +144,8 @@ pub(crate) fn run(args: &PrmArgs) -> anyhow::Result<()> {
         return compare_sim(args, path);
     }
     let grid = sector_grid(args)?;
-    let analysis = prm::sector(&grid)?;
     ensure_dir(&args.out)?;
+    let analysis = prm::sector(&grid)?;
     let mut written = vec![write_json(&args.out.join("prm.json"), &analysis.report)?];
     written.extend(prm::plot_map(&analysis.curves, &args.out)?);
     if args.json {
@@ -261,9 +261,9 @@ fn compare_sim(args: &PrmArgs, path: &Path) -> anyhow::Result<()> {
         direction: args.direction,
         intervals: args.intervals,
     };
+    ensure_dir(&args.out)?;
     let cmp = prm::compare_sim(&scenario, opts)?;
     let name = &scenario.name;
-    ensure_dir(&args.out)?;
     let report = SimReport {
         scenario: name,
         comparison: &cmp,

@@ -1,16 +1,21 @@
 //! `smesc run`.
 
+use std::fs::File;
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
-use smesc_sim::{RunOptions, RunOutput, Scenario, Summary};
+use smesc_sim::{CsvSink, RunOptions, RunOutput, Scenario, Summary, TraceSink};
 
 use smesc_plot::Formats;
 
-use crate::output::{ensure_dir, fmt_num, fmt_vec, print_wrote, write_json, write_with};
+use crate::output::{
+    default_out, ensure_dir, fmt_num, fmt_vec, print_wrote, write_json, write_with,
+};
+use crate::trace_parquet::ParquetSink;
 use crate::words::Words;
-use crate::InputError;
+use crate::{Diverged, InputError};
 
 /// Simulate one scenario and write its trace and summary.
 ///
@@ -18,7 +23,17 @@ use crate::InputError;
 /// signal phi or sigma, and the active search direction; y_true follows y when the scenario has
 /// noise) and DIR/summary.json (method, n, steps, t_end, x_final, y_final, and with a known
 /// optimum error_final, reach_time and the residual oscillation). Load the CSV with
-/// `pandas.read_csv` or MATLAB's `readtable`.
+/// `pandas.read_csv` or MATLAB's `readtable`; --trace-format parquet writes DIR/trace.parquet
+/// with the same columns instead (`pandas.read_parquet`, `polars.read_parquet`).
+///
+/// The trace is written while the run goes, so memory does not grow with the run's length.
+/// Without `record_every` in the scenario every 10th step is recorded, or fewer for a long run
+/// so that the trace has at most 100,000 rows (the summary's record_every and
+/// record_every_auto say which).
+///
+/// A run whose inputs or output leave the scenario's divergence bound (`[divergence]`: by
+/// default non-finite, or beyond 1e9 times the initial scale) stops there with
+/// stop_reason = "diverged"; its summary and trace so far are written and the exit code is 3.
 ///
 /// Example: smesc run scenarios/thesis-fig-2.8.toml
 #[derive(Debug, Args)]
@@ -37,8 +52,39 @@ pub(crate) struct RunArgs {
     /// (--plot=png, --plot=svg).
     #[arg(long, value_name = "FORMAT", num_args = 0..=1, require_equals = true, default_missing_value = "both", value_parser = Words::<Formats>::new())]
     plot: Option<Formats>,
+    /// The trace file's format: csv (DIR/trace.csv) or parquet (DIR/trace.parquet, the same
+    /// columns: direction a 64-bit integer, the others 64-bit floats).
+    #[arg(long, value_name = "FORMAT", value_enum, default_value_t = TraceFormat::Csv)]
+    trace_format: TraceFormat,
     #[command(flatten)]
     sets: Sets,
+}
+
+/// The format of a run's trace file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum TraceFormat {
+    /// `trace.csv`.
+    Csv,
+    /// `trace.parquet`.
+    Parquet,
+}
+
+impl TraceFormat {
+    /// The trace's file name.
+    pub(crate) fn file_name(self) -> &'static str {
+        match self {
+            Self::Csv => "trace.csv",
+            Self::Parquet => "trace.parquet",
+        }
+    }
+
+    /// A sink writing this format into `file`.
+    fn sink(self, file: File) -> Box<dyn TraceSink> {
+        match self {
+            Self::Csv => Box::new(CsvSink::new(BufWriter::with_capacity(1 << 16, file))),
+            Self::Parquet => Box::new(ParquetSink::new(file)),
+        }
+    }
 }
 
 /// `--set KEY=VALUE`, shared by the commands that read a scenario.
@@ -74,15 +120,21 @@ pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
     let out_dir = args
         .out
         .clone()
-        .unwrap_or_else(|| Path::new("out").join(&scenario.name));
-    let output =
-        smesc_sim::run(&scenario, RunOptions::default()).map_err(|e| InputError(e.into()))?;
-    let mut written = write_run(&output, &out_dir)?;
-    if let Some(formats) = args.plot {
+        .unwrap_or_else(|| default_out(&scenario, ""));
+    // A folder that cannot be written is found before the run, not after it.
+    ensure_dir(&out_dir)?;
+    let (output, written) = if let Some(formats) = args.plot {
+        // The plots need the whole trace in memory.
+        let output =
+            smesc_sim::run(&scenario, RunOptions::default()).map_err(|e| InputError(e.into()))?;
+        let mut written = write_run_as(&output, &out_dir, args.trace_format)?;
         written.extend(smesc_lab::plots::plot_run_output(
             &scenario, &output, &out_dir, formats,
         )?);
-    }
+        (output, written)
+    } else {
+        stream_run(&scenario, &out_dir, args.trace_format)?
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&output.summary)?);
     } else {
@@ -92,16 +144,66 @@ pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
     if let Some(d) = &output.summary.discretization {
         eprintln!("warning: {}", d.message);
     }
+    if let Some(d) = &output.divergence {
+        return Err(Diverged(format!(
+            "{}: the run diverged: {d}; it stopped there (stop_reason = \"diverged\"), and \
+             the summary and the trace so far are in {} (the bound is set by the scenario's \
+             [divergence] table)",
+            scenario.file,
+            out_dir.display()
+        ))
+        .into());
+    }
     Ok(())
+}
+
+/// Runs the scenario with its trace streaming into `dir` in `format` as it is recorded, then
+/// writes `summary.json`; the summary is written even when the trace could not be, and the
+/// error then says so.
+fn stream_run(
+    scenario: &Scenario,
+    dir: &Path,
+    format: TraceFormat,
+) -> anyhow::Result<(RunOutput, Vec<PathBuf>)> {
+    ensure_dir(dir)?;
+    let trace_path = dir.join(format.file_name());
+    let file = File::create(&trace_path)
+        .with_context(|| format!("cannot create {}", trace_path.display()))?;
+    let mut sink = format.sink(file);
+    let streamed = smesc_sim::run_streamed(scenario, scenario.method, &mut *sink)
+        .map_err(|e| InputError(e.into()))?;
+    let summary = write_json(&dir.join("summary.json"), &streamed.output.summary)?;
+    if let Some(e) = streamed.trace_error {
+        return Err(anyhow::Error::new(e)
+            .context(format!("cannot write {}", trace_path.display()))
+            .context("the summary was written; the trace was not"));
+    }
+    Ok((streamed.output, vec![trace_path, summary]))
 }
 
 /// Writes `trace.csv` and `summary.json` into `dir`. The summary is written first: it is small
 /// and holds the answer, so a failure writing the trace does not lose it.
 pub(crate) fn write_run(output: &RunOutput, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    write_run_as(output, dir, TraceFormat::Csv)
+}
+
+/// [`write_run`] with the trace in `format`.
+pub(crate) fn write_run_as(
+    output: &RunOutput,
+    dir: &Path,
+    format: TraceFormat,
+) -> anyhow::Result<Vec<PathBuf>> {
     ensure_dir(dir)?;
     let summary = write_json(&dir.join("summary.json"), &output.summary)?;
-    let trace = write_with(&dir.join("trace.csv"), |w| Ok(output.trace.write_csv(w)?))
-        .context("the summary was written; the trace was not")?;
+    let path = dir.join(format.file_name());
+    let trace = match format {
+        TraceFormat::Csv => write_with(&path, |w| Ok(output.trace.write_csv(w)?)),
+        TraceFormat::Parquet => File::create(&path)
+            .and_then(|f| output.trace.write_to(&mut ParquetSink::new(f)))
+            .with_context(|| format!("cannot write {}", path.display()))
+            .map(|()| path.clone()),
+    }
+    .context("the summary was written; the trace was not")?;
     Ok(vec![trace, summary])
 }
 

@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use smesc_lab::scaling::{self, Fit, Saturation, ScalingOptions, ScalingReport};
 
+use smesc_sim::scenario::folder_safe;
+
 use crate::output::{ensure_dir, fmt_num, print_wrote, write_json, write_with};
 use crate::words::Words;
 
@@ -69,12 +71,12 @@ pub(crate) fn run(args: &ScalingArgs) -> anyhow::Result<()> {
         t_end: args.t_end,
         tail_fraction: args.tail_fraction,
     };
-    let report = scaling::study(&base, &opts)?;
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| Path::new("out").join(format!("scaling-{}-{}", base.name, args.param)));
+    let dir = args.out.clone().unwrap_or_else(|| {
+        let (name, param) = (base.folder_name(), folder_safe(&args.param));
+        Path::new("out").join(format!("scaling-{name}-{param}"))
+    });
     ensure_dir(&dir)?;
+    let report = scaling::study(&base, &opts)?;
     let n = base.inputs();
     let mut written = vec![
         write_with(&dir.join("scaling.csv"), |w| {

@@ -4,12 +4,14 @@ use std::net::IpAddr;
 use std::path::PathBuf;
 
 use clap::Args;
+use smesc_web::{seconds, ServeOptions, WebError};
 
 /// Serve the web GUI: pick or edit a scenario, run one or several methods, watch the plots live.
 ///
 /// Listens on 127.0.0.1 (this machine only) unless --host widens it deliberately. The page lists
 /// the scenarios of --scenarios; runs are capped in steps and in number at once, and a run whose
-/// page goes away is cancelled.
+/// page goes away is cancelled. Connections are capped, and clients that send slowly or do not
+/// read their replies are disconnected after the read and write timeouts.
 ///
 /// Example: smesc serve --port 8740, then open http://127.0.0.1:8740/
 #[derive(Debug, Args)]
@@ -18,10 +20,10 @@ pub(crate) struct ServeArgs {
     #[arg(long, default_value_t = smesc_web::DEFAULT_PORT)]
     port: u16,
     /// Address to listen on. Anything but 127.0.0.1 or ::1 exposes the simulator to the network.
-    #[arg(long, default_value = "127.0.0.1")]
+    #[arg(long, default_value_t = smesc_web::DEFAULT_HOST)]
     host: IpAddr,
     /// Folder of scenario files offered in the page.
-    #[arg(long, value_name = "DIR", default_value = "scenarios")]
+    #[arg(long, value_name = "DIR", default_value = smesc_web::DEFAULT_SCENARIOS_DIR)]
     scenarios: PathBuf,
     /// Cap on the steps of one run (summed over the methods it runs side by side).
     #[arg(long, default_value_t = smesc_web::DEFAULT_MAX_STEPS)]
@@ -29,27 +31,50 @@ pub(crate) struct ServeArgs {
     /// Cap on the runs simulated at the same time.
     #[arg(long, default_value_t = smesc_web::DEFAULT_MAX_CONCURRENT_RUNS)]
     max_concurrent_runs: usize,
+    /// Cap on the open connections; at the cap a new one closes the oldest idle one.
+    #[arg(long, default_value_t = smesc_web::DEFAULT_MAX_CONNECTIONS)]
+    max_connections: usize,
+    /// Seconds a client has to send a request's headers, and then its body.
+    #[arg(long, value_name = "SECONDS", default_value_t = smesc_web::DEFAULT_READ_TIMEOUT.as_secs_f64())]
+    read_timeout: f64,
+    /// Seconds a client may leave a reply unread before it is disconnected.
+    #[arg(long, value_name = "SECONDS", default_value_t = smesc_web::DEFAULT_WRITE_TIMEOUT.as_secs_f64())]
+    write_timeout: f64,
+    /// Largest request body, in bytes.
+    #[arg(long, value_name = "BYTES", default_value_t = smesc_web::DEFAULT_MAX_BODY_BYTES)]
+    max_body_bytes: usize,
+    /// Seconds one step of a run may take (measured when the scenario is checked): a run is
+    /// stopped between steps, so this bounds how long a run goes on after its page left.
+    #[arg(long, value_name = "SECONDS", default_value_t = smesc_web::DEFAULT_MAX_STEP_TIME.as_secs_f64())]
+    max_step_time: f64,
+    /// Seconds one run may take (wall time); past them it is cancelled.
+    #[arg(long, value_name = "SECONDS", default_value_t = smesc_web::DEFAULT_MAX_RUN_TIME.as_secs_f64())]
+    max_run_time: f64,
+    /// Seconds a request may take to check a scenario or draw its level sets, waiting included.
+    #[arg(long, value_name = "SECONDS", default_value_t = smesc_web::DEFAULT_WORK_TIMEOUT.as_secs_f64())]
+    work_timeout: f64,
 }
 
 pub(crate) fn run(args: &ServeArgs) -> anyhow::Result<()> {
-    if !args.scenarios.is_dir() {
-        return Err(crate::InputError(anyhow::anyhow!(
-            "--scenarios {}: not a folder of scenario files",
-            args.scenarios.display()
-        ))
-        .into());
-    }
-    if !args.host.is_loopback() {
-        eprintln!(
-            "warning: listening on {}: the simulator is reachable from other machines",
-            args.host
-        );
-    }
-    smesc_web::serve_blocking(smesc_web::ServeOptions {
-        host: args.host,
-        port: args.port,
-        scenarios_dir: args.scenarios.clone(),
-        max_steps: args.max_steps,
-        max_concurrent_runs: args.max_concurrent_runs,
+    let options = || -> Result<ServeOptions, WebError> {
+        Ok(ServeOptions {
+            host: args.host,
+            port: args.port,
+            scenarios_dir: args.scenarios.clone(),
+            max_steps: args.max_steps,
+            max_concurrent_runs: args.max_concurrent_runs,
+            max_connections: args.max_connections,
+            read_timeout: seconds("read_timeout", args.read_timeout)?,
+            write_timeout: seconds("write_timeout", args.write_timeout)?,
+            max_body_bytes: args.max_body_bytes,
+            work_timeout: seconds("work_timeout", args.work_timeout)?,
+            max_step_time: seconds("max_step_time", args.max_step_time)?,
+            max_run_time: seconds("max_run_time", args.max_run_time)?,
+        })
+    };
+    let serve = options().and_then(smesc_web::serve_command);
+    serve.map_err(|e| match e.flag_message() {
+        Some(message) => crate::InputError(anyhow::anyhow!(message)).into(),
+        None => e.into(),
     })
 }

@@ -2,15 +2,16 @@
 //! controller keys, in parallel: global-convergence statistics.
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use smesc_lab::sweep::{parse_box, parse_grid, statistics, write_rows_csv, Plan};
+use smesc_lab::sweep::{parse_box, parse_grid, statistics, write_rows_csv, Plan, Shard};
 use smesc_sim::Method;
 
-use crate::compare_cmd::methods_or_all;
-use crate::output::{ensure_dir, fmt_num, write_json, write_with};
+use crate::compare_cmd::methods_or_thesis;
+use crate::merge_cmd::{sweep_id, ShardManifest};
+use crate::output::{default_out, ensure_dir, fmt_num, write_json, write_with};
 use crate::run_cmd::{load, Sets};
 
 /// Run many initial conditions (and optionally a grid of controller keys) and report, per
@@ -21,6 +22,11 @@ use crate::run_cmd::{load, Sets};
 /// error ||x - x*|| is below the scenario's tolerance (the scenario must give the optimum).
 /// Results are identical for the same seed whatever the number of threads.
 ///
+/// With --shard I/N only shard I (0 to N-1) of N runs: every N-th run of the sweep from the
+/// I-th, with the same initial conditions and seeds as the whole sweep. It writes DIR/runs.csv
+/// with its own rows and DIR/shard.json; `smesc merge` gathers the N shard folders into the
+/// runs.csv and stats.json the whole sweep writes on one machine (docs/cluster.md).
+///
 /// Example: smesc sweep scenarios/thesis-fig-2.8.toml --samples 200 --box=-3:3
 ///          --methods monitoring,gradient --grid mu=0.05,0.1,0.2
 #[derive(Debug, Args)]
@@ -30,7 +36,8 @@ pub(crate) struct SweepArgs {
     /// Comma-separated methods [default: the scenario's own].
     #[arg(long, value_delimiter = ',')]
     methods: Vec<Method>,
-    /// Number of initial conditions.
+    /// Number of initial conditions, 1 to 1000000; a sweep has at most 1000000 runs (grid
+    /// points x methods x samples) and at most 100000 grid points.
     #[arg(long, default_value_t = 200)]
     samples: usize,
     /// The box of initial conditions: MIN:MAX for every input, or one MIN:MAX per input,
@@ -61,6 +68,10 @@ pub(crate) struct SweepArgs {
     /// Print the statistics as JSON on stdout instead of the text table.
     #[arg(long)]
     json: bool,
+    /// Run only shard I of N (I from 0 to N-1): every N-th run from the I-th; gather the
+    /// shards' folders with `smesc merge`.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
     #[command(flatten)]
     sets: Sets,
 }
@@ -74,19 +85,24 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let methods = if args.methods.is_empty() {
         vec![scenario.method]
     } else {
-        methods_or_all(&args.methods)
+        methods_or_thesis(&args.methods)
     };
     let bounds = parse_box(&args.bounds, scenario.inputs())?;
     let grid = parse_grid(&args.grid)?;
+    let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
     let plan = Plan::new(&scenario, &methods, &bounds, args.samples, args.seed, &grid)?;
 
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", scenario.name)));
+        .unwrap_or_else(|| default_out(&scenario, "-sweep"));
     ensure_dir(&out)?;
+    let total = match shard {
+        Some(sh) => plan.shard_jobs(sh).len(),
+        None => plan.runs(),
+    };
     let progress = ProgressBar::with_draw_target(
-        Some(plan.runs() as u64),
+        Some(total as u64),
         if std::io::stderr().is_terminal() {
             ProgressDrawTarget::stderr()
         } else {
@@ -98,11 +114,56 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
             .expect("valid template"),
     );
     let started = std::time::Instant::now();
-    let rows = plan.run_on(args.threads.unwrap_or(0), &|done| {
-        progress.set_position(done as u64);
-    })?;
+    let on_done = |done: usize| progress.set_position(done as u64);
+    let threads = args.threads.unwrap_or(0);
+    let rows = match shard {
+        Some(sh) => plan.run_shard_on(threads, sh, &on_done)?,
+        None => plan.run_on(threads, &on_done)?,
+    };
     progress.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
+    if let Some(sh) = shard {
+        write_with(&out.join("runs.csv"), |w| {
+            Ok(write_rows_csv(&rows, scenario.inputs(), w)?)
+        })?;
+        let manifest = ShardManifest {
+            sweep_id: sweep_id(
+                &scenario,
+                &methods,
+                &bounds,
+                args.samples,
+                args.seed,
+                &args.grid,
+            ),
+            scenario: scenario.name.clone(),
+            shard: sh.index,
+            shards: sh.count,
+            runs: plan.runs(),
+            shard_runs: rows.len(),
+            n: scenario.inputs(),
+            samples: args.samples,
+            seed: args.seed,
+            methods: methods.iter().map(|m| m.name().to_string()).collect(),
+            grid: plan.points.iter().map(|(label, _)| label.clone()).collect(),
+        };
+        write_json(&out.join("shard.json"), &manifest)?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&manifest)?);
+        } else {
+            println!(
+                "{}: shard {}/{}: {} of {} runs in {:.1} s; wrote {}/runs.csv, shard.json \
+                 (gather the shards with smesc merge)",
+                scenario.name,
+                sh.index,
+                sh.count,
+                rows.len(),
+                plan.runs(),
+                wall,
+                out.display()
+            );
+        }
+        return Ok(());
+    }
     let stats = statistics(&rows);
 
     write_with(&out.join("runs.csv"), |w| {
@@ -123,11 +184,22 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
         plan.points.len(),
         wall
     );
+    print_stats(&stats);
+    println!(
+        "  success: ||x(t_end) - x*|| < {}; reach: below it from then on (s); first: first time below it (s)",
+        scenario.metrics.tolerance
+    );
+    println!("  wrote {}/runs.csv, stats.json", out.display());
+    Ok(())
+}
+
+/// The statistics table: one line per method and grid point.
+pub(crate) fn print_stats(stats: &[smesc_lab::sweep::Stats]) {
     println!(
         "  {:<19} {:<24} {:>8} {:>10} {:>10} {:>10} {:>11}",
         "method", "grid", "success", "reach med", "reach p90", "first med", "worst err"
     );
-    for s in &stats {
+    for s in stats {
         let f = |v: Option<f64>| v.map_or_else(|| "-".into(), fmt_num);
         println!(
             "  {:<19} {:<24} {:>7.1}% {:>10} {:>10} {:>10} {:>11}",
@@ -140,10 +212,4 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
             fmt_num(s.worst_error)
         );
     }
-    println!(
-        "  success: ||x(t_end) - x*|| < {}; reach: below it from then on (s); first: first time below it (s)",
-        scenario.metrics.tolerance
-    );
-    println!("  wrote {}/runs.csv, stats.json", out.display());
-    Ok(())
 }

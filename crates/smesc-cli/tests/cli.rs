@@ -132,7 +132,8 @@ fn an_unwritable_output_folder_is_a_clear_error() {
         "--out",
         "/proc/smesc-cannot-write",
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    // An output folder that cannot be made is bad input, found before the run.
+    assert_eq!(o.status.code(), Some(2));
     let err = text(&o.stderr);
     assert!(err.contains("/proc/smesc-cannot-write"), "{err}");
 }
