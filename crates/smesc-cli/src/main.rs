@@ -11,7 +11,6 @@ mod run_cmd;
 mod scaling_cmd;
 mod serve_cmd;
 mod sweep_cmd;
-mod trace_parquet;
 mod tune_cmd;
 mod words;
 

@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::InputError;
 
-pub(crate) use smesc_lab::numfmt::{fmt_num, fmt_vec};
+pub(crate) use smesc_lab::numfmt::fmt_num;
 
 /// Creates `dir` (and its parents) and checks that a file can be written in it. A folder that
 /// cannot be made or written (a file in the way, a read-only place) is bad input: exit code 2,

@@ -4,11 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use smesc_analysis::prm::grid::{self, GridReport};
-use smesc_analysis::{Axis, Comparison, Reading, SectorGrid, SectorPoint, Spacing};
+use smesc_analysis::{Axis, Reading, SectorGrid, Spacing};
 use smesc_lab::prm::{self, SimOptions, SimReport};
 
-use crate::output::{ensure_dir, fmt_num, print_wrote, write_json};
+use crate::output::{ensure_dir, print_wrote, write_json};
 use crate::words::Words;
 use crate::InputError;
 
@@ -151,105 +150,10 @@ pub(crate) fn run(args: &PrmArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&analysis.report)?);
     } else {
-        print_grid_report(&analysis.report);
+        print!("{}", prm::GridText(&analysis.report));
         print_wrote(&written);
     }
     Ok(())
-}
-
-fn describe_axis(name: &str, a: &Axis) -> String {
-    let sp = match a.spacing {
-        Spacing::Log => "log",
-        Spacing::Linear => "linear",
-    };
-    format!(
-        "{name} {}..{} ({} {sp})",
-        fmt_num(a.min),
-        fmt_num(a.max),
-        a.n
-    )
-}
-
-fn fmt_range(r: (f64, f64)) -> String {
-    format!("[{}, {}]", fmt_num(r.0), fmt_num(r.1))
-}
-
-fn fmt_point(p: &SectorPoint) -> String {
-    format!(
-        "beta = {}, mu' = {} (m = mu'/beta^2 = {}), chi = {}: F(chi) = {}, ratio {}",
-        fmt_num(p.beta),
-        fmt_num(p.mu_prime),
-        fmt_num(p.m),
-        fmt_num(p.chi),
-        fmt_num(p.f_chi),
-        p.ratio
-    )
-}
-
-fn print_grid_report(r: &GridReport) {
-    let s = &r.sector;
-    let g = &s.grid;
-    let reading = match r.reading {
-        Reading::Corrected => "corrected reading of eq. 2.33 (beta x1')",
-        Reading::AsPrinted => "eq. 2.33 as printed (beta x1'^2)",
-    };
-    println!("sector condition |F(chi)| < |chi| (eq. 2.37), {reading}");
-    println!(
-        "  grid: {}, {}, {}{}: {} points",
-        describe_axis("beta", &g.beta),
-        describe_axis("mu'", &g.mu_prime),
-        describe_axis("chi", &g.chi),
-        if g.both_signs { " and -chi" } else { "" },
-        g.points()
-    );
-    let verdict = if s.holds { "HOLDS" } else { "DOES NOT HOLD" };
-    println!(
-        "  {verdict}: at {} of {} points where F is defined, and for {} of {} (beta, mu') pairs at every chi",
-        s.holding, s.checked, s.pairs_holding, s.pairs
-    );
-    match &s.max_ratio {
-        Some(p) => println!("  largest |F(chi)|/|chi| = {} at {}", p.ratio, fmt_point(p)),
-        None => println!("  no point was checked"),
-    }
-    let within = |reg: &grid::Region| {
-        println!(
-            "    within beta {}, mu' {}, m {}, |chi| {}",
-            fmt_range(reg.beta),
-            fmt_range(reg.mu_prime),
-            fmt_range(reg.m),
-            fmt_range(reg.abs_chi)
-        );
-    };
-    if s.failing == 0 {
-        println!("  fails: nowhere on the grid");
-    } else {
-        println!("  fails at {} points", s.failing);
-        r.failing_region.iter().for_each(within);
-        for p in s.failures.iter().take(5) {
-            println!("    e.g. {}", fmt_point(p));
-        }
-    }
-    if s.undefined > 0 {
-        println!(
-            "  F undefined (eq. 2.33 has no real root) at {} points",
-            s.undefined
-        );
-        r.undefined_region.iter().for_each(within);
-    }
-    if let (Some(a), Some(rel)) = (r.fixed_point_residual, r.fixed_point_relative_residual) {
-        println!(
-            "  fixed point x* = -mu'/(2 beta) (eq. 2.34): largest |f(x*) - x*| = {a:.3e} ({rel:.3e} of |x*|)"
-        );
-    }
-    if let Some(e) = &r.example_fixed_point {
-        println!(
-            "  at beta = {}, mu' = {}: eq. 2.34 gives {}, the printed map's own fixed point is {}",
-            e.beta,
-            e.mu_prime,
-            fmt_num(e.eq_2_34),
-            e.fixed_point.map_or("none in [-1, 0]".into(), fmt_num)
-        );
-    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -273,64 +177,14 @@ fn compare_sim(args: &PrmArgs, path: &Path) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print_comparison(name, &cmp);
+        print!(
+            "{}",
+            prm::ComparisonText {
+                scenario: name,
+                comparison: &cmp
+            }
+        );
         print_wrote(&written);
     }
     Ok(())
-}
-
-fn print_comparison(scenario: &str, c: &Comparison) {
-    let e = &c.estimated;
-    let p = &c.prediction;
-    let m = &c.measured;
-    let d = c.direction;
-    println!(
-        "{scenario}: parabolic recurrence against the run, direction x{d}, last {} sub-intervals ({} to {} s)",
-        c.intervals.len(),
-        fmt_num(c.intervals.first().map_or(f64::NAN, |i| i.t_start)),
-        fmt_num(c.intervals.last().map_or(f64::NAN, |i| i.t_end)),
-    );
-    println!(
-        "  from the run: rho = {} (mean |u{d}|), |e| = {} (at the switchings), r_dot = {}, c^2 = {} and x{d}* = {} (parabola fit), lambda = {}, mu = {}",
-        fmt_num(e.rho),
-        fmt_num(e.e_abs),
-        fmt_num(e.r_dot),
-        fmt_num(e.c2),
-        fmt_num(e.x_opt),
-        fmt_num(e.lambda),
-        fmt_num(e.mu)
-    );
-    println!(
-        "  map: b = lambda |e| + r_dot = {}, beta = b / (rho c^2) = {}, mu' = mu / c^2 = {}, m = mu'/beta^2 = {}",
-        fmt_num(p.b),
-        fmt_num(p.beta),
-        fmt_num(p.mu_prime),
-        fmt_num(p.m)
-    );
-    println!(
-        "  limit-cycle turning points about x{d}*: measured {} / +{}, predicted +-{} (eq. 2.34): ratio {}",
-        fmt_num(m.turning_points[0]),
-        fmt_num(m.turning_points[1]),
-        fmt_num(p.amplitude_x),
-        fmt_num(c.amplitude_ratio)
-    );
-    match m.contraction_per_cycle {
-        Some(k) => println!(
-            "  contraction per cycle: measured {} (fit over {} pairs of successive turning points), predicted ((1-m)/(1+m))^2 = {}",
-            fmt_num(k),
-            m.contraction_pairs,
-            fmt_num(p.contraction_per_cycle)
-        ),
-        None => println!(
-            "  contraction per cycle: not measurable (no transient large enough), predicted {}",
-            fmt_num(p.contraction_per_cycle)
-        ),
-    }
-    if let Some(t) = m.period_s {
-        println!(
-            "  limit-cycle period: measured {} s, predicted 2 mu' / (beta rho) = {} s",
-            fmt_num(t),
-            fmt_num(p.period_s)
-        );
-    }
 }

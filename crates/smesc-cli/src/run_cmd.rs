@@ -6,16 +6,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
-use smesc_sim::{CsvSink, RunOptions, RunOutput, Scenario, Summary, TraceSink};
+use smesc_sim::{CsvSink, RunOptions, RunOutput, Scenario, TraceSink};
 
 use smesc_plot::Formats;
 
-use crate::output::{
-    default_out, ensure_dir, fmt_num, fmt_vec, print_wrote, write_json, write_with,
-};
-use crate::trace_parquet::ParquetSink;
+use crate::output::{default_out, ensure_dir, print_wrote, write_json, write_with};
 use crate::words::Words;
 use crate::{Diverged, InputError};
+use smesc_sim::parquet::ParquetSink;
 
 /// Simulate one scenario and write its trace and summary.
 ///
@@ -138,7 +136,7 @@ pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&output.summary)?);
     } else {
-        print_summary(&output.summary);
+        print!("{}", smesc_lab::text::SummaryText(&output.summary));
         print_wrote(&written);
     }
     if let Some(d) = &output.summary.discretization {
@@ -205,57 +203,4 @@ pub(crate) fn write_run_as(
     }
     .context("the summary was written; the trace was not")?;
     Ok(vec![trace, summary])
-}
-
-fn print_summary(s: &Summary) {
-    println!(
-        "{}: {} with n = {}, {} steps ({} s at dt = {} s)",
-        s.name, s.method, s.n, s.steps, s.t_end, s.dt
-    );
-    match (&s.optimum, s.error_final) {
-        (Some(opt), Some(err)) => println!(
-            "  x_final = {}   x* = {}   ||x - x*|| = {}",
-            fmt_vec(&s.x_final),
-            fmt_vec(opt),
-            fmt_num(err)
-        ),
-        _ => println!("  x_final = {}", fmt_vec(&s.x_final)),
-    }
-    match (s.y_optimum, s.y_error_final) {
-        (Some(ys), Some(ey)) => println!(
-            "  y_final = {}   y* = {}   |y - y*| = {}",
-            fmt_num(s.y_final),
-            fmt_num(ys),
-            fmt_num(ey)
-        ),
-        _ => println!("  y_final = {}", fmt_num(s.y_final)),
-    }
-    if s.optimum.is_some() {
-        match s.reach_time {
-            Some(t) => println!(
-                "  reach time (||x - x*|| < {} from then to the end): {} s (first below it at {} s)",
-                s.tolerance,
-                fmt_num(t),
-                s.first_reach_time.map_or("-".into(), fmt_num)
-            ),
-            None => println!(
-                "  reach time: not reached (||x - x*|| does not end below {})",
-                s.tolerance
-            ),
-        }
-    }
-    println!(
-        "  residual from t = {} s: y peak-to-peak {}, x peak-to-peak {}",
-        fmt_num(s.residual.from_t),
-        fmt_num(s.residual.y_ptp),
-        fmt_vec(&s.residual.x_ptp)
-    );
-    println!("  sign switchings: {}", s.switches);
-    if s.non_finite_measurements > 0 {
-        println!(
-            "  non-finite measurements: {} (input held at each)",
-            s.non_finite_measurements
-        );
-    }
-    println!("  {:.3e} steps/s", s.steps_per_second);
 }

@@ -4,11 +4,11 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use smesc_lab::scaling::{self, Fit, Saturation, ScalingOptions, ScalingReport};
+use smesc_lab::scaling::{self, Saturation, ScalingOptions};
 
 use smesc_sim::scenario::folder_safe;
 
-use crate::output::{ensure_dir, fmt_num, print_wrote, write_json, write_with};
+use crate::output::{ensure_dir, print_wrote, write_json, write_with};
 use crate::words::Words;
 
 /// Measure the residual oscillation for several values of one parameter and fit a power law.
@@ -88,58 +88,8 @@ pub(crate) fn run(args: &ScalingArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print_report(&report, n);
+        print!("{}", scaling::ReportText { report: &report, n });
         print_wrote(&written);
     }
     Ok(())
-}
-
-fn fmt_fit(f: &Fit, param: &str) -> String {
-    match (&f.fit, &f.error) {
-        (Some(p), _) => format!(
-            "k = {:.3} (r^2 = {:.4}): ptp = {} {param}^{:.3}",
-            p.k,
-            p.r_squared,
-            fmt_num(p.c),
-            p.k
-        ),
-        (None, Some(e)) => format!("no fit: {e}"),
-        (None, None) => "no fit".into(),
-    }
-}
-
-fn print_report(r: &ScalingReport, n: usize) {
-    println!(
-        "{}: residual oscillation against {} ({})",
-        r.scenario, r.param, r.key
-    );
-    for s in &r.series {
-        let from = s.rows.first().map_or(f64::NAN, |row| row.residual_from_t);
-        println!("  {} (residual from t = {} s):", s.label, fmt_num(from));
-        let mut head = format!("    {:>10}  {:>10}  {:>10}", r.param, "y ptp", "x ptp max");
-        for i in 1..=n.min(6) {
-            head.push_str(&format!("  {:>10}", format!("x{i} ptp")));
-        }
-        println!("{head}");
-        for row in &s.rows {
-            let mut line = format!(
-                "    {:>10}  {:>10}  {:>10}",
-                fmt_num(row.value),
-                fmt_num(row.y_ptp),
-                fmt_num(row.x_ptp_max)
-            );
-            for v in row.x_ptp.iter().take(6) {
-                line.push_str(&format!("  {:>10}", fmt_num(*v)));
-            }
-            println!("{line}");
-        }
-        println!("    fit y ptp:     {}", fmt_fit(&s.fit_y, &r.param));
-        println!("    fit x ptp max: {}", fmt_fit(&s.fit_x, &r.param));
-        for (i, f) in s.fit_x_each.iter().enumerate().take(6) {
-            println!("    fit x{} ptp:    {}", i + 1, fmt_fit(f, &r.param));
-        }
-    }
-    if let Some(c) = r.claim {
-        println!("  the thesis claims {c}");
-    }
 }

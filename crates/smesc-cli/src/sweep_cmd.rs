@@ -6,12 +6,14 @@ use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use smesc_lab::sweep::{parse_box, parse_grid, statistics, write_rows_csv, Plan, Shard};
+use smesc_lab::shard::ShardManifest;
+use smesc_lab::sweep::{
+    parse_box, parse_grid, statistics, write_rows_csv, Plan, Shard, StatsTable,
+};
 use smesc_sim::Method;
 
 use crate::compare_cmd::methods_or_thesis;
-use crate::merge_cmd::{sweep_id, ShardManifest};
-use crate::output::{default_out, ensure_dir, fmt_num, write_json, write_with};
+use crate::output::{default_out, ensure_dir, write_json, write_with};
 use crate::run_cmd::{load, Sets};
 
 /// Run many initial conditions (and optionally a grid of controller keys) and report, per
@@ -126,26 +128,13 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
         write_with(&out.join("runs.csv"), |w| {
             Ok(write_rows_csv(&rows, scenario.inputs(), w)?)
         })?;
-        let manifest = ShardManifest {
-            sweep_id: sweep_id(
-                &scenario,
-                &methods,
-                &bounds,
-                args.samples,
-                args.seed,
-                &args.grid,
-            ),
-            scenario: scenario.name.clone(),
-            shard: sh.index,
-            shards: sh.count,
-            runs: plan.runs(),
-            shard_runs: rows.len(),
-            n: scenario.inputs(),
-            samples: args.samples,
-            seed: args.seed,
-            methods: methods.iter().map(|m| m.name().to_string()).collect(),
-            grid: plan.points.iter().map(|(label, _)| label.clone()).collect(),
-        };
+        let manifest = ShardManifest::new(
+            &plan,
+            &scenario,
+            (&bounds, args.samples, args.seed, &args.grid),
+            sh,
+            rows.len(),
+        );
         write_json(&out.join("shard.json"), &manifest)?;
         if args.json {
             println!("{}", serde_json::to_string_pretty(&manifest)?);
@@ -184,32 +173,11 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
         plan.points.len(),
         wall
     );
-    print_stats(&stats);
+    print!("{}", StatsTable(&stats));
     println!(
         "  success: ||x(t_end) - x*|| < {}; reach: below it from then on (s); first: first time below it (s)",
         scenario.metrics.tolerance
     );
     println!("  wrote {}/runs.csv, stats.json", out.display());
     Ok(())
-}
-
-/// The statistics table: one line per method and grid point.
-pub(crate) fn print_stats(stats: &[smesc_lab::sweep::Stats]) {
-    println!(
-        "  {:<19} {:<24} {:>8} {:>10} {:>10} {:>10} {:>11}",
-        "method", "grid", "success", "reach med", "reach p90", "first med", "worst err"
-    );
-    for s in stats {
-        let f = |v: Option<f64>| v.map_or_else(|| "-".into(), fmt_num);
-        println!(
-            "  {:<19} {:<24} {:>7.1}% {:>10} {:>10} {:>10} {:>11}",
-            s.method,
-            if s.grid.is_empty() { "-" } else { &s.grid },
-            100.0 * s.success_rate,
-            f(s.reach_time_median),
-            f(s.reach_time_p90),
-            f(s.first_reach_time_median),
-            fmt_num(s.worst_error)
-        );
-    }
 }

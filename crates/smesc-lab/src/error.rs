@@ -20,6 +20,14 @@ pub enum LabError {
         /// What is wrong, with the allowed range.
         message: String,
     },
+    /// A file the study reads is not what it should be (a shard folder's manifest or rows).
+    #[error("{file}: {message}")]
+    File {
+        /// The file (or files).
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
     /// A parameter of the parabolic recurrence method was refused.
     #[error(transparent)]
     Prm(#[from] PrmError),
@@ -87,6 +95,7 @@ impl LabError {
                 | ScenarioError::TooLarge { .. },
             )
             | Self::Option { .. }
+            | Self::File { .. }
             | Self::Prm(_) => true,
             Self::Figure { source, .. } => source.is_input(),
             _ => false,

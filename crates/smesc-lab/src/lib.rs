@@ -10,7 +10,9 @@ pub mod numfmt;
 pub mod plots;
 pub mod prm;
 pub mod scaling;
+pub mod shard;
 pub mod sweep;
+pub mod text;
 pub mod tune;
 
 pub use error::LabError;

@@ -2,12 +2,13 @@
 //! over a sector grid, and the map's prediction against a run at full resolution. The
 //! numerics live in `smesc_analysis::prm`.
 
+use std::fmt;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use smesc_analysis::prm::grid::{self, GridAnalysis, MapCurves, Segment};
+use smesc_analysis::prm::grid::{self, GridAnalysis, GridReport, MapCurves, Segment};
 use smesc_analysis::{compare_trace, CompareError, CompareOptions, Comparison};
-use smesc_analysis::{Reading, SectorGrid, TraceColumns};
+use smesc_analysis::{Axis, Reading, SectorGrid, SectorPoint, Spacing, TraceColumns};
 use smesc_plot::{plot_lines, Axes, Formats, Line, LineStyle, PlotOptions, Rgb, PALETTE};
 use smesc_sim::{Method, RunOptions, Scenario};
 
@@ -205,4 +206,200 @@ pub fn plot_turning_points(
         "prm_sim",
     )
     .map_err(LabError::plot("cannot draw prm_sim"))
+}
+
+// ---------------------------------------------------------------------------------------------
+// The reports in words, as `smesc prm` prints them.
+
+/// The sector-condition report in words: `format!("{}", GridText(&report))`.
+pub struct GridText<'a>(pub &'a GridReport);
+
+/// The map-against-the-run comparison in words, naming the scenario.
+pub struct ComparisonText<'a> {
+    /// The scenario's name.
+    pub scenario: &'a str,
+    /// The comparison.
+    pub comparison: &'a Comparison,
+}
+
+fn describe_axis(name: &str, a: &Axis) -> String {
+    let sp = match a.spacing {
+        Spacing::Log => "log",
+        Spacing::Linear => "linear",
+    };
+    format!(
+        "{name} {}..{} ({} {sp})",
+        fmt_num(a.min),
+        fmt_num(a.max),
+        a.n
+    )
+}
+
+fn fmt_range(r: (f64, f64)) -> String {
+    format!("[{}, {}]", fmt_num(r.0), fmt_num(r.1))
+}
+
+fn fmt_point(p: &SectorPoint) -> String {
+    format!(
+        "beta = {}, mu' = {} (m = mu'/beta^2 = {}), chi = {}: F(chi) = {}, ratio {}",
+        fmt_num(p.beta),
+        fmt_num(p.mu_prime),
+        fmt_num(p.m),
+        fmt_num(p.chi),
+        fmt_num(p.f_chi),
+        p.ratio
+    )
+}
+
+fn within(f: &mut fmt::Formatter<'_>, reg: &grid::Region) -> fmt::Result {
+    writeln!(
+        f,
+        "    within beta {}, mu' {}, m {}, |chi| {}",
+        fmt_range(reg.beta),
+        fmt_range(reg.mu_prime),
+        fmt_range(reg.m),
+        fmt_range(reg.abs_chi)
+    )
+}
+
+impl fmt::Display for GridText<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let r = self.0;
+        let s = &r.sector;
+        let g = &s.grid;
+        let reading = match r.reading {
+            Reading::Corrected => "corrected reading of eq. 2.33 (beta x1')",
+            Reading::AsPrinted => "eq. 2.33 as printed (beta x1'^2)",
+        };
+        writeln!(f, "sector condition |F(chi)| < |chi| (eq. 2.37), {reading}")?;
+        writeln!(
+            f,
+            "  grid: {}, {}, {}{}: {} points",
+            describe_axis("beta", &g.beta),
+            describe_axis("mu'", &g.mu_prime),
+            describe_axis("chi", &g.chi),
+            if g.both_signs { " and -chi" } else { "" },
+            g.points()
+        )?;
+        let verdict = if s.holds { "HOLDS" } else { "DOES NOT HOLD" };
+        writeln!(
+        f,
+        "  {verdict}: at {} of {} points where F is defined, and for {} of {} (beta, mu') pairs at every chi",
+        s.holding, s.checked, s.pairs_holding, s.pairs
+    )?;
+        match &s.max_ratio {
+            Some(p) => writeln!(
+                f,
+                "  largest |F(chi)|/|chi| = {} at {}",
+                p.ratio,
+                fmt_point(p)
+            )?,
+            None => writeln!(f, "  no point was checked")?,
+        }
+        if s.failing == 0 {
+            writeln!(f, "  fails: nowhere on the grid")?;
+        } else {
+            writeln!(f, "  fails at {} points", s.failing)?;
+            if let Some(reg) = &r.failing_region {
+                within(f, reg)?;
+            }
+            for p in s.failures.iter().take(5) {
+                writeln!(f, "    e.g. {}", fmt_point(p))?;
+            }
+        }
+        if s.undefined > 0 {
+            writeln!(
+                f,
+                "  F undefined (eq. 2.33 has no real root) at {} points",
+                s.undefined
+            )?;
+            if let Some(reg) = &r.undefined_region {
+                within(f, reg)?;
+            }
+        }
+        if let (Some(a), Some(rel)) = (r.fixed_point_residual, r.fixed_point_relative_residual) {
+            writeln!(
+        f,
+            "  fixed point x* = -mu'/(2 beta) (eq. 2.34): largest |f(x*) - x*| = {a:.3e} ({rel:.3e} of |x*|)"
+        )?;
+        }
+        if let Some(e) = &r.example_fixed_point {
+            writeln!(
+        f,
+            "  at beta = {}, mu' = {}: eq. 2.34 gives {}, the printed map's own fixed point is {}",
+            e.beta,
+            e.mu_prime,
+            fmt_num(e.eq_2_34),
+            e.fixed_point.map_or("none in [-1, 0]".into(), fmt_num)
+        )?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for ComparisonText<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (scenario, c) = (self.scenario, self.comparison);
+        let e = &c.estimated;
+        let p = &c.prediction;
+        let m = &c.measured;
+        let d = c.direction;
+        writeln!(
+        f,
+        "{scenario}: parabolic recurrence against the run, direction x{d}, last {} sub-intervals ({} to {} s)",
+        c.intervals.len(),
+        fmt_num(c.intervals.first().map_or(f64::NAN, |i| i.t_start)),
+        fmt_num(c.intervals.last().map_or(f64::NAN, |i| i.t_end)),
+    )?;
+        writeln!(
+        f,
+        "  from the run: rho = {} (mean |u{d}|), |e| = {} (at the switchings), r_dot = {}, c^2 = {} and x{d}* = {} (parabola fit), lambda = {}, mu = {}",
+        fmt_num(e.rho),
+        fmt_num(e.e_abs),
+        fmt_num(e.r_dot),
+        fmt_num(e.c2),
+        fmt_num(e.x_opt),
+        fmt_num(e.lambda),
+        fmt_num(e.mu)
+    )?;
+        writeln!(
+        f,
+        "  map: b = lambda |e| + r_dot = {}, beta = b / (rho c^2) = {}, mu' = mu / c^2 = {}, m = mu'/beta^2 = {}",
+        fmt_num(p.b),
+        fmt_num(p.beta),
+        fmt_num(p.mu_prime),
+        fmt_num(p.m)
+    )?;
+        writeln!(
+        f,
+        "  limit-cycle turning points about x{d}*: measured {} / +{}, predicted +-{} (eq. 2.34): ratio {}",
+        fmt_num(m.turning_points[0]),
+        fmt_num(m.turning_points[1]),
+        fmt_num(p.amplitude_x),
+        fmt_num(c.amplitude_ratio)
+    )?;
+        match m.contraction_per_cycle {
+        Some(k) => writeln!(
+        f,
+            "  contraction per cycle: measured {} (fit over {} pairs of successive turning points), predicted ((1-m)/(1+m))^2 = {}",
+            fmt_num(k),
+            m.contraction_pairs,
+            fmt_num(p.contraction_per_cycle)
+        )?,
+        None => writeln!(
+        f,
+            "  contraction per cycle: not measurable (no transient large enough), predicted {}",
+            fmt_num(p.contraction_per_cycle)
+        )?,
+    }
+        if let Some(t) = m.period_s {
+            writeln!(
+                f,
+                "  limit-cycle period: measured {} s, predicted 2 mu' / (beta rho) = {} s",
+                fmt_num(t),
+                fmt_num(p.period_s)
+            )?;
+        }
+        Ok(())
+    }
 }

@@ -402,6 +402,70 @@ pub fn plot(r: &ScalingReport, dir: &Path) -> Result<Vec<PathBuf>, LabError> {
     Ok(written)
 }
 
+/// The report in words, as `smesc scaling` prints it: a table per series (at most 6 inputs'
+/// columns) and the fits.
+pub struct ReportText<'a> {
+    /// The report.
+    pub report: &'a ScalingReport,
+    /// Inputs of the scenario.
+    pub n: usize,
+}
+
+fn fmt_fit(f: &Fit, param: &str) -> String {
+    match (&f.fit, &f.error) {
+        (Some(p), _) => format!(
+            "k = {:.3} (r^2 = {:.4}): ptp = {} {param}^{:.3}",
+            p.k,
+            p.r_squared,
+            fmt_num(p.c),
+            p.k
+        ),
+        (None, Some(e)) => format!("no fit: {e}"),
+        (None, None) => "no fit".into(),
+    }
+}
+
+impl std::fmt::Display for ReportText<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (r, n) = (self.report, self.n);
+        writeln!(
+            f,
+            "{}: residual oscillation against {} ({})",
+            r.scenario, r.param, r.key
+        )?;
+        for s in &r.series {
+            let from = s.rows.first().map_or(f64::NAN, |row| row.residual_from_t);
+            writeln!(f, "  {} (residual from t = {} s):", s.label, fmt_num(from))?;
+            let mut head = format!("    {:>10}  {:>10}  {:>10}", r.param, "y ptp", "x ptp max");
+            for i in 1..=n.min(6) {
+                head.push_str(&format!("  {:>10}", format!("x{i} ptp")));
+            }
+            writeln!(f, "{head}")?;
+            for row in &s.rows {
+                let mut line = format!(
+                    "    {:>10}  {:>10}  {:>10}",
+                    fmt_num(row.value),
+                    fmt_num(row.y_ptp),
+                    fmt_num(row.x_ptp_max)
+                );
+                for v in row.x_ptp.iter().take(6) {
+                    line.push_str(&format!("  {:>10}", fmt_num(*v)));
+                }
+                writeln!(f, "{line}")?;
+            }
+            writeln!(f, "    fit y ptp:     {}", fmt_fit(&s.fit_y, &r.param))?;
+            writeln!(f, "    fit x ptp max: {}", fmt_fit(&s.fit_x, &r.param))?;
+            for (i, fit) in s.fit_x_each.iter().enumerate().take(6) {
+                writeln!(f, "    fit x{} ptp:    {}", i + 1, fmt_fit(fit, &r.param))?;
+            }
+        }
+        if let Some(c) = r.claim {
+            writeln!(f, "  the thesis claims {c}")?;
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -11,6 +11,7 @@ use serde::Serialize;
 use smesc_sim::overrides::{describe, parse_value};
 use smesc_sim::{run_batch, Method, RunOptions, Scenario, Start};
 
+use crate::numfmt::fmt_num;
 use crate::LabError;
 
 /// One run of the sweep.
@@ -451,6 +452,35 @@ impl Plan {
             .build()
             .map_err(|e| LabError::Threads(e.to_string()))?
             .install(|| jobs.par_iter().map(one).collect())
+    }
+}
+
+/// The statistics as a text table, one line per method and grid point, as `smesc sweep`
+/// prints it.
+pub struct StatsTable<'a>(pub &'a [Stats]);
+
+impl std::fmt::Display for StatsTable<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "  {:<19} {:<24} {:>8} {:>10} {:>10} {:>10} {:>11}",
+            "method", "grid", "success", "reach med", "reach p90", "first med", "worst err"
+        )?;
+        for s in self.0 {
+            let num = |v: Option<f64>| v.map_or_else(|| "-".into(), fmt_num);
+            writeln!(
+                f,
+                "  {:<19} {:<24} {:>7.1}% {:>10} {:>10} {:>10} {:>11}",
+                s.method,
+                if s.grid.is_empty() { "-" } else { &s.grid },
+                100.0 * s.success_rate,
+                num(s.reach_time_median),
+                num(s.reach_time_p90),
+                num(s.first_reach_time_median),
+                fmt_num(s.worst_error)
+            )?;
+        }
+        Ok(())
     }
 }
 

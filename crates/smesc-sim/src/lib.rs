@@ -14,6 +14,8 @@ pub mod plants;
 pub mod overrides;
 pub mod scenario;
 
+#[cfg(feature = "parquet")]
+pub mod parquet;
 pub mod report;
 
 pub mod engine;

@@ -1,24 +1,24 @@
 //! A trace written as Apache Parquet while the run records it: the CSV's columns with the same
 //! names, `direction` a 64-bit integer and every other column a 64-bit float (the types
 //! `pandas.read_csv` gives the CSV), in row groups of [`BATCH_ROWS`] rows, so memory stays
-//! bounded whatever the length of the run.
+//! bounded whatever the length of the run. (Feature `parquet`.)
 
 use std::fs::File;
 use std::io;
 use std::sync::Arc;
 
+use crate::report::{EndState, TraceLayout, TraceRow, TraceSink};
 use arrow_array::{ArrayRef, Float64Array, Int64Array, RecordBatch};
 use arrow_schema::{DataType, Field, Schema, SchemaRef};
 use parquet::arrow::ArrowWriter;
 use parquet::basic::Compression;
 use parquet::file::properties::WriterProperties;
-use smesc_sim::{EndState, TraceLayout, TraceRow, TraceSink};
 
 /// Rows buffered before they go to the file as one row group.
-pub(crate) const BATCH_ROWS: usize = 1 << 16;
+pub const BATCH_ROWS: usize = 1 << 16;
 
 /// Writes a trace as Parquet into a file.
-pub(crate) struct ParquetSink {
+pub struct ParquetSink {
     file: Option<File>,
     writer: Option<ArrowWriter<File>>,
     schema: Option<SchemaRef>,
@@ -32,7 +32,8 @@ pub(crate) struct ParquetSink {
 
 impl ParquetSink {
     /// Writes into `file`.
-    pub(crate) fn new(file: File) -> Self {
+    #[must_use]
+    pub fn new(file: File) -> Self {
         Self {
             file: Some(file),
             writer: None,
@@ -145,7 +146,7 @@ impl TraceSink for ParquetSink {
             .chain(y_true)
             .chain([f64::NAN, f64::NAN])
             .chain(end.x.iter().copied().take(layout.n))
-            .chain(std::iter::repeat_n(f64::NAN, layout.n))
+            .chain(std::iter::repeat(f64::NAN).take(layout.n))
             .chain([f64::NAN])
             .chain(end.position.iter().copied().take(layout.position_dim()));
         self.push(values, 0)?;

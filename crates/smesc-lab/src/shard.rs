@@ -1,0 +1,341 @@
+//! The shards of a sweep: what `smesc sweep --shard I/N` writes beside its rows
+//! ([`ShardManifest`]), and their rows gathered back into the whole sweep's, in its order
+//! ([`merge_dirs`]), so the merged runs.csv and stats.json are those of the sweep on one machine,
+//! byte for byte.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use smesc_sim::{Method, Scenario};
+
+use crate::sweep::{Plan, RunRow, Shard};
+use crate::LabError;
+
+/// What a shard folder's `shard.json` says: which sweep, which shard of how many.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ShardManifest {
+    /// A fingerprint of everything that decides the sweep's rows (the scenario as run, the
+    /// methods, the box, the number of initial conditions, the seed and the grid): shards of
+    /// one sweep have the same.
+    pub sweep_id: String,
+    /// The scenario's name.
+    pub scenario: String,
+    /// This shard, `0..shards`.
+    pub shard: usize,
+    /// The number of shards.
+    pub shards: usize,
+    /// Runs of the whole sweep.
+    pub runs: usize,
+    /// Runs of this shard (the rows of its runs.csv).
+    pub shard_runs: usize,
+    /// Inputs of the scenario (the x0 columns).
+    pub n: usize,
+    /// Initial conditions.
+    pub samples: usize,
+    /// The seed of the initial conditions.
+    pub seed: u64,
+    /// The methods, in the sweep's order.
+    pub methods: Vec<String>,
+    /// The grid points' labels, in the sweep's order.
+    pub grid: Vec<String>,
+}
+
+/// FNV-1a (64 bits) of the sweep's definition, as 16 hex digits: the same on every machine
+/// for the same scenario text, methods, box, samples, seed and grid flags.
+#[must_use]
+pub fn sweep_id(
+    scenario: &Scenario,
+    methods: &[Method],
+    bounds: &[(f64, f64)],
+    samples: usize,
+    seed: u64,
+    grid: &[String],
+) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes.iter().chain(&[0xff]) {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    eat(scenario.source_text().as_bytes());
+    for m in methods {
+        eat(m.name().as_bytes());
+    }
+    for (lo, hi) in bounds {
+        eat(&lo.to_bits().to_le_bytes());
+        eat(&hi.to_bits().to_le_bytes());
+    }
+    eat(&(samples as u64).to_le_bytes());
+    eat(&seed.to_le_bytes());
+    for g in grid {
+        eat(g.as_bytes());
+    }
+    format!("{h:016x}")
+}
+
+impl ShardManifest {
+    /// The manifest of `shard` of `plan` (a sweep of `scenario` from `samples` initial conditions
+    /// in `bounds` drawn with `seed`, over the grid flags `grid`), which ran `shard_runs` runs.
+    #[must_use]
+    pub fn new(
+        plan: &Plan,
+        scenario: &Scenario,
+        (bounds, samples, seed, grid): (&[(f64, f64)], usize, u64, &[String]),
+        shard: Shard,
+        shard_runs: usize,
+    ) -> Self {
+        Self {
+            sweep_id: sweep_id(scenario, &plan.methods, bounds, samples, seed, grid),
+            scenario: scenario.name.clone(),
+            shard: shard.index,
+            shards: shard.count,
+            runs: plan.runs(),
+            shard_runs,
+            n: scenario.inputs(),
+            samples,
+            seed,
+            methods: plan.methods.iter().map(|m| m.name().to_string()).collect(),
+            grid: plan.points.iter().map(|(label, _)| label.clone()).collect(),
+        }
+    }
+}
+
+/// Reads the shard folders `dirs` (each the output of `smesc sweep --shard I/N`: runs.csv and
+/// shard.json) and puts their rows back in the order the whole sweep runs them. Every shard
+/// `0..N` of one sweep must be there exactly once.
+pub fn merge_dirs(dirs: &[PathBuf]) -> Result<(ShardManifest, Vec<RunRow>), LabError> {
+    if dirs.is_empty() {
+        return Err(LabError::option(
+            "SHARD_DIR",
+            "give at least one shard folder",
+        ));
+    }
+    let shards = dirs
+        .iter()
+        .map(|d| read_shard(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    merge(shards).map_err(|message| LabError::File {
+        file: dirs
+            .iter()
+            .map(|d| d.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        message,
+    })
+}
+
+/// One shard folder, read.
+struct ShardRows {
+    dir: PathBuf,
+    manifest: ShardManifest,
+    rows: Vec<RunRow>,
+}
+
+fn read_shard(dir: &Path) -> Result<ShardRows, LabError> {
+    let file = |path: &Path, message: String| LabError::File {
+        file: path.display().to_string(),
+        message,
+    };
+    let path = dir.join("shard.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        file(
+            &path,
+            format!(
+                "cannot read it: {e} (is {} the output of smesc sweep --shard?)",
+                dir.display()
+            ),
+        )
+    })?;
+    let manifest: ShardManifest = serde_json::from_str(&text)
+        .map_err(|e| file(&path, format!("not a shard manifest: {e}")))?;
+    let path = dir.join("runs.csv");
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| file(&path, format!("cannot read it: {e}")))?;
+    let rows = parse_rows_csv(&text, manifest.n).map_err(|m| file(&path, m))?;
+    if rows.len() != manifest.shard_runs {
+        return Err(file(
+            &path,
+            format!(
+                "{} rows, but its shard.json says {}",
+                rows.len(),
+                manifest.shard_runs
+            ),
+        ));
+    }
+    Ok(ShardRows {
+        dir: dir.to_path_buf(),
+        manifest,
+        rows,
+    })
+}
+
+/// Puts the shards' rows back in job order: job `k` is row `k / N` of shard `k % N`.
+fn merge(mut shards: Vec<ShardRows>) -> Result<(ShardManifest, Vec<RunRow>), String> {
+    let first = shards[0].manifest.clone();
+    let n = first.shards;
+    for s in &shards {
+        let m = &s.manifest;
+        if m.sweep_id != first.sweep_id || m.shards != n || m.runs != first.runs {
+            return Err(format!(
+                "{} is a shard of another sweep than {} (sweep {} of {} shards vs sweep {} of \
+                 {}): merge only the shards of one `smesc sweep` with the same scenario, \
+                 methods, box, samples, seed and grid",
+                s.dir.display(),
+                shards[0].dir.display(),
+                m.sweep_id,
+                m.shards,
+                first.sweep_id,
+                n
+            ));
+        }
+    }
+    shards.sort_by_key(|s| s.manifest.shard);
+    for w in shards.windows(2) {
+        if w[0].manifest.shard == w[1].manifest.shard {
+            return Err(format!(
+                "shard {}/{n} is given twice ({} and {})",
+                w[0].manifest.shard,
+                w[0].dir.display(),
+                w[1].dir.display()
+            ));
+        }
+    }
+    let missing: Vec<String> = (0..n)
+        .filter(|i| !shards.iter().any(|s| s.manifest.shard == *i))
+        .map(|i| format!("{i}/{n}"))
+        .collect();
+    if !missing.is_empty() {
+        return Err(format!(
+            "shard(s) {} of the sweep are missing; run them with smesc sweep --shard",
+            missing.join(", ")
+        ));
+    }
+    for s in &shards {
+        let expected = (first.runs + n - 1 - s.manifest.shard) / n;
+        if s.rows.len() != expected {
+            return Err(format!(
+                "{}: shard {}/{n} of a sweep of {} runs has {} rows, expected {expected}",
+                s.dir.display(),
+                s.manifest.shard,
+                first.runs,
+                s.rows.len()
+            ));
+        }
+    }
+    let mut iters: Vec<_> = shards.into_iter().map(|s| s.rows.into_iter()).collect();
+    let rows = (0..first.runs)
+        .map(|k| iters[k % n].next().expect("row counts were checked"))
+        .collect();
+    Ok((first, rows))
+}
+
+/// Reads what [`crate::sweep::write_rows_csv`] wrote for `n` inputs: `method, "grid", sample, x0_1..x0_n,
+/// success, error_final, reach_time, first_reach_time, y_final`, empty for a missing value.
+fn parse_rows_csv(text: &str, n: usize) -> Result<Vec<RunRow>, String> {
+    let mut lines = text.lines();
+    let header = lines.next().ok_or("empty file")?;
+    if !header.starts_with("method,grid,sample,") {
+        return Err(format!("not a sweep's runs.csv (header `{header}`)"));
+    }
+    let tail = n + 6;
+    lines
+        .enumerate()
+        .map(|(k, line)| {
+            let bad = |m: String| format!("line {}: {m}", k + 2);
+            // The grid label may hold commas: take the fixed fields from the right.
+            let mut right: Vec<&str> = line.rsplitn(tail + 1, ',').collect();
+            if right.len() != tail + 1 {
+                return Err(bad(format!("expected {} fields", tail + 2)));
+            }
+            let head = right.pop().expect("length checked");
+            right.reverse();
+            let (method, grid) = head
+                .split_once(',')
+                .ok_or_else(|| bad("no grid field".into()))?;
+            let grid = grid
+                .strip_prefix('"')
+                .and_then(|g| g.strip_suffix('"'))
+                .ok_or_else(|| bad("the grid field is not quoted".into()))?;
+            let num = |v: &str| {
+                v.parse::<f64>()
+                    .map_err(|_| bad(format!("`{v}` is not a number")))
+            };
+            let opt = |v: &str| {
+                if v.is_empty() {
+                    Ok(None)
+                } else {
+                    num(v).map(Some)
+                }
+            };
+            let x0 = right[1..=n]
+                .iter()
+                .map(|v| num(v))
+                .collect::<Result<_, _>>()?;
+            let f = &right[n + 1..];
+            Ok(RunRow {
+                method: method.to_string(),
+                grid: grid.to_string(),
+                sample: right[0]
+                    .parse()
+                    .map_err(|_| bad(format!("`{}` is not a sample index", right[0])))?,
+                x0,
+                success: match f[0] {
+                    "true" => true,
+                    "false" => false,
+                    v => return Err(bad(format!("`{v}` is not true or false"))),
+                },
+                error_final: opt(f[1])?,
+                reach_time: opt(f[2])?,
+                first_reach_time: opt(f[3])?,
+                y_final: num(f[4])?,
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::write_rows_csv;
+
+    #[test]
+    fn rows_read_back_exactly() {
+        let rows = vec![
+            RunRow {
+                method: "monitoring".into(),
+                grid: "controller.mu=0.1, controller.rho=5".into(),
+                sample: 3,
+                x0: vec![-1.234_567_890_123_456_7, 2.0e-300],
+                success: true,
+                error_final: Some(1e-17),
+                reach_time: None,
+                first_reach_time: Some(0.1 + 0.2),
+                y_final: f64::NAN,
+            },
+            RunRow {
+                method: "gradient".into(),
+                grid: String::new(),
+                sample: 0,
+                x0: vec![f64::MAX, -0.0],
+                success: false,
+                error_final: Some(f64::INFINITY),
+                reach_time: Some(3.0),
+                first_reach_time: None,
+                y_final: -1.5,
+            },
+        ];
+        let mut csv = Vec::new();
+        write_rows_csv(&rows, 2, &mut csv).unwrap();
+        let text = String::from_utf8(csv).unwrap();
+        let back = parse_rows_csv(&text, 2).unwrap();
+        // Written again, the same bytes: every value came back to the bit.
+        let mut again = Vec::new();
+        write_rows_csv(&back, 2, &mut again).unwrap();
+        assert_eq!(String::from_utf8(again).unwrap(), text);
+        assert_eq!(back[0].x0[0].to_bits(), rows[0].x0[0].to_bits());
+        assert_eq!(back[1].x0[1].to_bits(), (-0.0f64).to_bits());
+        assert!(back[0].y_final.is_nan());
+        assert_eq!(back[0].grid, rows[0].grid);
+    }
+}
