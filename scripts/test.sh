@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Every test of the project: the Rust workspace, then the Python package's tests (pytest, in a
 # virtual environment of pinned packages under target/, made on first use), which include the
-# EPICS test against a caproto soft IOC on loopback (with SMESC_EPICS=1).
+# EPICS test against a caproto soft IOC on loopback (SMESC_EPICS=0 leaves it out).
 #
 #   scripts/test.sh            everything
 #   scripts/test.sh --rust     the Rust tests only (`cargo test --workspace`)
@@ -56,9 +56,9 @@ export SMESC_DRIVE_PLANT=$PWD/target/release/examples/drive_plant
 export EPICS_CA_ADDR_LIST=127.0.0.1 EPICS_CA_AUTO_ADDR_LIST=NO
 export EPICS_CAS_INTF_ADDR_LIST=127.0.0.1 EPICS_CAS_BEACON_ADDR_LIST=127.0.0.1
 export EPICS_CAS_AUTO_BEACON_ADDR_LIST=NO
-# The EPICS test runs only with SMESC_EPICS=1: its ask/tell loop times out on every other
-# sample against the soft IOC (under investigation). SMESC_PYTEST_ARGS: more pytest arguments.
-skip=(--ignore=crates/smesc-py/tests/test_epics.py)
-[[ ${SMESC_EPICS:-0} == 1 ]] && skip=()
+# SMESC_EPICS=0 leaves out the EPICS test (a soft IOC on loopback, about a minute);
+# SMESC_PYTEST_ARGS: more pytest arguments.
+skip=()
+[[ ${SMESC_EPICS:-1} == 0 ]] && skip=(--ignore=crates/smesc-py/tests/test_epics.py)
 # shellcheck disable=SC2086
 python -m pytest -q crates/smesc-py/tests "${skip[@]}" ${SMESC_PYTEST_ARGS:-}

@@ -28,7 +28,13 @@ import sys
 import time
 from pathlib import Path
 
-from caproto.server import PVGroup, pvproperty, run
+# caproto batches subscription updates when they come faster than every 10 ms (a fast scan),
+# letting their latency double up to 1 s: a feedback loop that waits for the reading after its
+# puts would then wait up to a second. Bound the batching latency to one scan's worth, unless
+# the caller chose otherwise (caproto reads this when its server module is imported).
+os.environ.setdefault("CAPROTO_SERVER_MAX_LATENCY_SEC", "0.01")
+
+from caproto.server import PVGroup, pvproperty, run  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import beam  # noqa: E402
