@@ -687,9 +687,25 @@ impl Observer for Divergence {
 
     #[inline(always)]
     fn stepped(&mut self, s: &Stepped<'_>) -> Flow {
-        if !self.enabled {
+        // One comparison per value on the common path (`|v| <= bound` fails for NaN too);
+        // the output's test (a non-finite y is a fault of the measurement, an infinite one
+        // divergence) only runs when the cheap test fails.
+        let y = self.y_true;
+        let y_bound = self.y_bound.unwrap_or(f64::INFINITY);
+        let inside =
+            s.x.iter().all(|v| v.abs() <= self.x_bound) && (y.abs() < y_bound || y.is_nan());
+        if inside || !self.enabled {
             return Flow::Continue(());
         }
+        self.stepped_outside(s)
+    }
+}
+
+impl Divergence {
+    /// The test of [`Observer::stepped`] in full, where its quick test failed.
+    #[cold]
+    #[inline(never)]
+    fn stepped_outside(&mut self, s: &Stepped<'_>) -> Flow {
         let at = |what: String, value: f64, bound: f64| Diverged {
             step: s.k,
             t: s.t,

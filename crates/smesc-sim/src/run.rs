@@ -18,7 +18,7 @@ use crate::observe::{
 };
 use crate::plants::{Model, StaticMap};
 use crate::report::{EndState, RunOutput, Summary, Trace, TraceLayout, TraceSink};
-use crate::scenario::Scenario;
+use crate::scenario::{MetricsSpec, Scenario};
 use crate::with_controller;
 
 /// Options that do not belong in the scenario.
@@ -45,7 +45,7 @@ pub fn run_method(
     method: Method,
     options: RunOptions,
 ) -> Result<RunOutput, ScenarioError> {
-    run_observed(scenario, method, options, |_| true)
+    observed(scenario, method, options, None, ())
 }
 
 /// Runs `method`, handing every recorded sample to `observer` as soon as it exists (whether or
@@ -57,7 +57,8 @@ pub fn run_observed(
     options: RunOptions,
     observer: impl FnMut(&Sample<'_>) -> bool,
 ) -> Result<RunOutput, ScenarioError> {
-    observed(scenario, method, options, None, observer)
+    let live = Live::new(scenario.inputs(), scenario.record_every, observer);
+    observed(scenario, method, options, None, live)
 }
 
 /// [`run_observed`] that also stops within one step once `cancel` is raised (by another thread:
@@ -71,7 +72,9 @@ pub fn run_cancellable(
     cancel: &AtomicBool,
     observer: impl FnMut(&Sample<'_>) -> bool,
 ) -> Result<RunOutput, ScenarioError> {
-    observed(scenario, method, options, Some(cancel), observer)
+    let live = Live::new(scenario.inputs(), scenario.record_every, observer);
+    let extra = (Cancel::new(Some(cancel)), live);
+    observed(scenario, method, options, Some(cancel), extra)
 }
 
 fn observed(
@@ -79,7 +82,7 @@ fn observed(
     method: Method,
     options: RunOptions,
     cancel: Option<&AtomicBool>,
-    observer: impl FnMut(&Sample<'_>) -> bool,
+    extra: impl Observer,
 ) -> Result<RunOutput, ScenarioError> {
     let spec = scenario.controller_spec(method)?;
     let limits = scenario.input_limits(method)?;
@@ -94,7 +97,7 @@ fn observed(
         open_loop: true,
     };
     let mut unused = None;
-    with_controller!(controller, c => run.with_controller(c, observer, &mut unused))
+    with_controller!(controller, c => run.with_controller(c, extra, &mut unused))
 }
 
 /// A run whose trace went to a [`TraceSink`] while it ran.
@@ -128,7 +131,7 @@ pub fn run_streamed(
         open_loop: true,
     };
     let mut stream = Some(Stream { sink, error: None });
-    let output = with_controller!(controller, c => run.with_controller(c, |_| true, &mut stream))?;
+    let output = with_controller!(controller, c => run.with_controller(c, (), &mut stream))?;
     Ok(Streamed {
         output,
         trace_error: stream.and_then(|s| s.error),
@@ -157,11 +160,7 @@ pub fn run_open_loop(scenario: &Scenario, options: RunOptions) -> Result<RunOutp
         cancel: None,
         open_loop: false,
     };
-    run.with_controller(
-        Hold::new(scenario.inputs(), scenario.dt_s),
-        |_| true,
-        &mut None,
-    )
+    run.with_controller(Hold::new(scenario.inputs(), scenario.dt_s), (), &mut None)
 }
 
 impl<O: Observer> Observer for Option<O> {
@@ -177,6 +176,36 @@ impl<O: Observer> Observer for Option<O> {
             Some(o) => o.stepped(s),
             None => Flow::Continue(()),
         }
+    }
+}
+
+/// The tracker's place among a run's observers: a [`Tracker`] where the plant has a model (its
+/// optimum may move), nothing for a static map. Chosen where the loop is monomorphized, so a
+/// static map's loop carries no test for it per step.
+trait TrackerSlot<'a>: Observer {
+    fn new(change_times: &'a [f64], sense: f64, metrics: &MetricsSpec, tail: u64) -> Self;
+    fn into_tracker(self) -> Option<Tracker<'a>>;
+}
+
+impl TrackerSlot<'_> for () {
+    fn new(_: &[f64], _: f64, _: &MetricsSpec, _: u64) -> Self {}
+    fn into_tracker(self) -> Option<Tracker<'static>> {
+        None
+    }
+}
+
+impl<'a> TrackerSlot<'a> for Tracker<'a> {
+    fn new(change_times: &'a [f64], sense: f64, metrics: &MetricsSpec, tail: u64) -> Self {
+        Tracker::new(
+            change_times,
+            sense,
+            metrics.tolerance,
+            metrics.y_tolerance,
+            tail,
+        )
+    }
+    fn into_tracker(self) -> Option<Tracker<'a>> {
+        Some(self)
     }
 }
 
@@ -198,10 +227,13 @@ impl Run<'_> {
         self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
     }
 
-    fn with_controller<C: Controller, F: FnMut(&Sample<'_>) -> bool>(
+    /// `extra` watches the loop beside the report's own observers: a live callback and a
+    /// cancel flag where the caller has them, `()` where it has none, so a run without them
+    /// carries no test for them per step.
+    fn with_controller<C: Controller, X: Observer>(
         &self,
         mut controller: C,
-        live: F,
+        extra: X,
         stream: &mut Option<Stream<'_>>,
     ) -> Result<RunOutput, ScenarioError> {
         let plant = &self.scenario.plant;
@@ -211,21 +243,27 @@ impl Run<'_> {
             return Ok(match &plant.map {
                 MapSpec::Rosenbrock => {
                     let mut p = StaticMap::new(rosenbrock, n, optimum);
-                    self.drive(&mut controller, &mut p, None, live, stream)
+                    self.drive::<_, _, _, ()>(&mut controller, &mut p, None, extra, stream)
                 }
                 MapSpec::Expression(e) => {
                     let mut p = StaticMap::new(|x: &[f64]| e.eval(x), n, optimum);
-                    self.drive(&mut controller, &mut p, None, live, stream)
+                    self.drive::<_, _, _, ()>(&mut controller, &mut p, None, extra, stream)
                 }
                 map => {
                     let mut p = StaticMap::new(|x: &[f64]| map.eval(x), n, optimum);
-                    self.drive(&mut controller, &mut p, None, live, stream)
+                    self.drive::<_, _, _, ()>(&mut controller, &mut p, None, extra, stream)
                 }
             });
         };
         let in_file = |e: crate::error::KeyError| e.in_file(&self.scenario.file);
         let mut p = model.build(&plant.x0).map_err(in_file)?;
-        let mut out = self.drive(&mut controller, &mut *p, Some(model), live, stream);
+        let mut out = self.drive::<_, _, _, Tracker<'_>>(
+            &mut controller,
+            &mut *p,
+            Some(model),
+            extra,
+            stream,
+        );
         if model.open_loop && self.open_loop && !self.cancelled() {
             // The same plant with the input held at x0, as long as the run went.
             let mut open = model.build(&plant.x0).map_err(in_file)?;
@@ -253,12 +291,12 @@ impl Run<'_> {
     }
 
     /// The loop with the report's observers, and the report.
-    fn drive<C: Controller, P: Plant + ?Sized, F: FnMut(&Sample<'_>) -> bool>(
+    fn drive<'m, C: Controller, P: Plant + ?Sized, X: Observer, T: TrackerSlot<'m>>(
         &self,
         controller: &mut C,
         plant: &mut P,
-        model: Option<&Model>,
-        live: F,
+        model: Option<&'m Model>,
+        extra: X,
         stream: &mut Option<Stream<'_>>,
     ) -> RunOutput {
         let s = self.scenario;
@@ -289,21 +327,10 @@ impl Run<'_> {
                     usize::try_from(steps / s.record_every as u64 + 2).unwrap_or(usize::MAX),
                 )
             }),
-            Live::new(n, s.record_every, live),
-            model.map(|_| {
-                Tracker::new(
-                    change_times,
-                    self.spec.goal().sense(),
-                    s.metrics.tolerance,
-                    s.metrics.y_tolerance,
-                    tail,
-                )
-            }),
-            // Six observers at most in a tuple: the last three go as nested pairs.
-            (
-                Cancel::new(self.cancel),
-                (streamer, Divergence::new(s.divergence, &s.plant.x0)),
-            ),
+            extra,
+            T::new(change_times, self.spec.goal().sense(), &s.metrics, tail),
+            // Six observers at most in a tuple: the last two go as a pair.
+            (streamer, Divergence::new(s.divergence, &s.plant.x0)),
         );
         let setup = Setup {
             x0: &s.plant.x0,
@@ -315,7 +342,7 @@ impl Run<'_> {
             limits: self.limits.map(InputLimits::limits),
         };
         let end = simulate(controller, plant, &setup, &mut observers);
-        let (metrics, faults, recorder, _, tracker, (_, (streamer, divergence))) = observers;
+        let (metrics, faults, recorder, _, tracker, (streamer, divergence)) = observers;
         let end_state = || EndState {
             t: end.t_end,
             y: end.y,
@@ -337,6 +364,7 @@ impl Run<'_> {
                 t
             }
         };
+        let tracker = tracker.into_tracker();
         let mut summary = self.summary(&end, &metrics, &faults, tracker, model, &trace);
         match streamed_rows {
             Some(Ok(rows)) => summary.trace_rows = rows,
