@@ -6,9 +6,10 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use smesc_lab::shard::merge_dirs;
-use smesc_lab::sweep::{statistics, write_rows_csv, StatsTable};
+use smesc_lab::sweep::StatsTable;
 
-use crate::output::{ensure_dir, write_json, write_with};
+use crate::output::ensure_dir;
+use crate::sweep_cmd::write_sweep;
 
 /// Gather the shards of a sweep into one runs.csv and stats.json.
 ///
@@ -38,15 +39,9 @@ pub(crate) fn run(args: &MergeArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", first.scenario)));
     ensure_dir(&out)?;
-    let stats = statistics(&rows);
-    write_with(&out.join("runs.csv"), |w| {
-        Ok(write_rows_csv(&rows, first.n, w)?)
-    })?;
-    write_json(&out.join("stats.json"), &stats)?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&stats)?);
+    let Some(stats) = write_sweep(&out, &rows, first.n, args.json)? else {
         return Ok(());
-    }
+    };
     println!(
         "{}: {} runs gathered from {} shards",
         first.scenario,

@@ -153,16 +153,9 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let stats = statistics(&rows);
-
-    write_with(&out.join("runs.csv"), |w| {
-        Ok(write_rows_csv(&rows, scenario.inputs(), w)?)
-    })?;
-    write_json(&out.join("stats.json"), &stats)?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&stats)?);
+    let Some(stats) = write_sweep(&out, &rows, scenario.inputs(), args.json)? else {
         return Ok(());
-    }
+    };
     println!(
         "{}: {} runs ({} initial conditions in {}, {} method(s), {} grid point(s)) in {:.1} s",
         scenario.name,
@@ -180,4 +173,22 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
     );
     println!("  wrote {}/runs.csv, stats.json", out.display());
     Ok(())
+}
+
+/// Writes a sweep's DIR/runs.csv and DIR/stats.json; with `json`, prints the statistics as JSON
+/// and gives `None`, else gives them for the table.
+pub(crate) fn write_sweep(
+    out: &std::path::Path,
+    rows: &[smesc_lab::sweep::RunRow],
+    n: usize,
+    json: bool,
+) -> anyhow::Result<Option<Vec<smesc_lab::sweep::Stats>>> {
+    let stats = statistics(rows);
+    write_with(&out.join("runs.csv"), |w| Ok(write_rows_csv(rows, n, w)?))?;
+    write_json(&out.join("stats.json"), &stats)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&stats)?);
+        return Ok(None);
+    }
+    Ok(Some(stats))
 }

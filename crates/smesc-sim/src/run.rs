@@ -84,6 +84,19 @@ fn observed(
     cancel: Option<&AtomicBool>,
     extra: impl Observer,
 ) -> Result<RunOutput, ScenarioError> {
+    observed_into(scenario, method, options, cancel, extra, &mut None)
+}
+
+/// The run of `method` with `extra` watching beside the report's observers, its trace
+/// streaming into `stream` where one is given.
+fn observed_into(
+    scenario: &Scenario,
+    method: Method,
+    options: RunOptions,
+    cancel: Option<&AtomicBool>,
+    extra: impl Observer,
+    stream: &mut Option<Stream<'_>>,
+) -> Result<RunOutput, ScenarioError> {
     let spec = scenario.controller_spec(method)?;
     let limits = scenario.input_limits(method)?;
     let controller = spec.build().map_err(|e| e.in_file(&scenario.file))?;
@@ -96,8 +109,7 @@ fn observed(
         cancel,
         open_loop: true,
     };
-    let mut unused = None;
-    with_controller!(controller, c => run.with_controller(c, extra, &mut unused))
+    with_controller!(controller, c => run.with_controller(c, extra, stream))
 }
 
 /// A run whose trace went to a [`TraceSink`] while it ran.
@@ -118,20 +130,9 @@ pub fn run_streamed(
     method: Method,
     sink: &mut dyn TraceSink,
 ) -> Result<Streamed, ScenarioError> {
-    let spec = scenario.controller_spec(method)?;
-    let limits = scenario.input_limits(method)?;
-    let controller = spec.build().map_err(|e| e.in_file(&scenario.file))?;
-    let run = Run {
-        scenario,
-        method,
-        spec: &spec,
-        limits: limits.as_ref(),
-        options: RunOptions { record: false },
-        cancel: None,
-        open_loop: true,
-    };
     let mut stream = Some(Stream { sink, error: None });
-    let output = with_controller!(controller, c => run.with_controller(c, (), &mut stream))?;
+    let options = RunOptions { record: false };
+    let output = observed_into(scenario, method, options, None, (), &mut stream)?;
     Ok(Streamed {
         output,
         trace_error: stream.and_then(|s| s.error),
