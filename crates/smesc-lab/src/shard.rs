@@ -115,14 +115,9 @@ pub fn merge_dirs(dirs: &[PathBuf]) -> Result<(ShardManifest, Vec<RunRow>), LabE
         .iter()
         .map(|d| read_shard(d))
         .collect::<Result<Vec<_>, _>>()?;
-    merge(shards).map_err(|message| LabError::File {
-        file: dirs
-            .iter()
-            .map(|d| d.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", "),
-        message,
-    })
+    // The message names the shard folders at fault; the list of all of them would only
+    // bury it.
+    merge(shards).map_err(|message| LabError::option("SHARD_DIR", message))
 }
 
 /// One shard folder, read.
