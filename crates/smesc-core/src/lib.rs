@@ -8,6 +8,7 @@ mod error;
 mod gradient;
 mod limits;
 mod math;
+pub use math::step_time;
 mod monitoring;
 mod monitoring_observer;
 mod newton;

@@ -128,7 +128,7 @@ impl CyclicClock {
 
     #[inline(always)]
     pub(crate) fn t(&self) -> f64 {
-        self.k as f64 * self.dt
+        crate::math::step_time(self.k, self.dt)
     }
 
     #[inline(always)]
@@ -356,7 +356,7 @@ impl Tracker {
     pub(crate) fn begin(&mut self, u: &mut [f64]) -> Tick {
         let t_s = self.clock.t();
         let (direction, direction_changed) = self.clock.direction();
-        u.fill(0.0);
+        crate::math::clear(u);
         Tick {
             t_s,
             direction,

@@ -32,7 +32,7 @@ use crate::engine::{measure, Flow, Measurement, Noise, Observer, Outcome, Steppe
 use crate::error::{KeyError, ScenarioError};
 use crate::map::{rosenbrock, MapSpec};
 use crate::methods::{AnyController, Baseline, ControllerSpec, InputLimits, Method};
-use crate::observe::{tail_start, Divergence, Faults, Metrics, Recorder};
+use crate::observe::{tail_start, Divergence, Faults, Metrics, Recorder, TraceOut};
 use crate::plants::StaticMap;
 use crate::report::{EndState, RunOutput, Trace};
 use crate::run::{faults, run_method, Run, RunOptions};
@@ -156,7 +156,7 @@ struct Lane<'a, C> {
     x: Vec<f64>,
     u: Vec<f64>,
     noise: Option<Noise>,
-    observers: (Metrics, Faults<'a>, Option<Recorder>, Divergence),
+    observers: (Metrics, Faults<'a>, TraceOut<'static>, Divergence),
     limits: Option<Limits<'a>>,
     /// Steps taken.
     steps: u64,
@@ -252,17 +252,21 @@ impl Batch<'_> {
                     observers: (
                         Metrics::new(n, s.metrics.tolerance, tail),
                         faults(s, &self.specs[j], true),
-                        self.options.record.then(|| {
-                            Recorder::new(
-                                n,
-                                self.method.signal(),
-                                s.noise.is_some(),
-                                None,
+                        if self.options.record {
+                            TraceOut::keep(
+                                Recorder::new(
+                                    n,
+                                    self.method.signal(),
+                                    s.noise.is_some(),
+                                    None,
+                                    usize::try_from(steps / s.record_every as u64 + 2)
+                                        .unwrap_or(usize::MAX),
+                                ),
                                 s.record_every,
-                                usize::try_from(steps / s.record_every as u64 + 2)
-                                    .unwrap_or(usize::MAX),
                             )
-                        }),
+                        } else {
+                            TraceOut::nowhere()
+                        },
                         Divergence::new(s.divergence, &s.plant.x0),
                     ),
                     limits: self.limits[j].as_ref().map(InputLimits::limits),
@@ -383,8 +387,8 @@ impl Batch<'_> {
                     stop: lane.stop,
                     wall_time_s,
                 };
-                let (metrics, faults, recorder, divergence) = lane.observers;
-                let trace = match recorder {
+                let (metrics, faults, trace_out, divergence) = lane.observers;
+                let trace = match trace_out.finish().0 {
                     Some(r) => r.finish(EndState {
                         t: end.t_end,
                         y: end.y,

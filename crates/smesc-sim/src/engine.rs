@@ -340,7 +340,7 @@ where
 
     let started = Instant::now();
     for k in setup.first_step..setup.steps {
-        let t = k as f64 * dt;
+        let t = smesc_core::step_time(k, dt);
         while next_change < changes.len() && t >= changes[next_change] {
             y_star = plant.optimum_into(t, &mut opt);
             next_change += 1;

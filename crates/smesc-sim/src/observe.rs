@@ -370,14 +370,26 @@ impl Faults<'_> {
 impl Observer for Faults<'_> {
     #[inline(always)]
     fn stepped(&mut self, s: &Stepped<'_>) -> Flow {
-        match s.step.fault {
-            None => {}
-            Some(Fault::NonFiniteMeasurement) => self.non_finite += 1,
-            Some(Fault::BandSkipped { jump }) => {
+        if let Some(fault) = s.step.fault {
+            self.count(fault, s.t, s.x, s.step.direction, s.step.rho);
+        }
+        Flow::Continue(())
+    }
+}
+
+impl Faults<'_> {
+    /// Counts `fault`, reported by the step at `t` that left the input at `x`, moving
+    /// `direction` at the gain `rho`. Out of line: most steps report none.
+    #[cold]
+    #[inline(never)]
+    fn count(&mut self, fault: Fault, t: f64, x: &[f64], direction: usize, rho: f64) {
+        match fault {
+            Fault::NonFiniteMeasurement => self.non_finite += 1,
+            Fault::BandSkipped { jump } => {
                 let (epsilon, map) = (self.epsilon, self.map);
                 let d = self.skips.get_or_insert_with(|| Discretization {
                     band_skips: 0,
-                    first_t: s.t,
+                    first_t: t,
                     max_jump: 0.0,
                     epsilon,
                     rho_grad_dt: if map.is_some() { 0.0 } else { f64::NAN },
@@ -389,14 +401,13 @@ impl Observer for Faults<'_> {
                 if let Some(map) = map {
                     if d.band_skips <= 1000 {
                         // Diagnostics only: the gradient the sampled law met, from the true map.
-                        let grad = map.partial_estimate(s.x, s.step.direction).abs();
-                        d.rho_grad_dt = d.rho_grad_dt.max(s.step.rho * grad * self.dt);
+                        let grad = map.partial_estimate(x, direction).abs();
+                        d.rho_grad_dt = d.rho_grad_dt.max(rho * grad * self.dt);
                     }
                 }
             }
-            Some(_) => {}
+            _ => {}
         }
-        Flow::Continue(())
     }
 }
 
@@ -405,6 +416,7 @@ impl Observer for Faults<'_> {
 #[derive(Clone, Copy, Debug)]
 struct Decimation {
     every: u64,
+    /// Steps until the next recorded one, counting this one: 1 records this step.
     until: u64,
 }
 
@@ -412,20 +424,28 @@ impl Decimation {
     fn new(every: usize) -> Self {
         Self {
             every: every.max(1) as u64,
-            until: 0,
+            until: 1,
+        }
+    }
+
+    /// A countdown that records no step (none within `2^64 - 1` of them).
+    fn never() -> Self {
+        Self {
+            every: u64::MAX,
+            until: u64::MAX,
         }
     }
 
     /// Whether this step is recorded; call once per step.
     #[inline(always)]
     fn tick(&mut self) -> bool {
-        let record = self.until == 0;
-        self.until = if record {
-            self.every - 1
+        self.until -= 1;
+        if self.until == 0 {
+            self.until = self.every;
+            true
         } else {
-            self.until - 1
-        };
-        record
+            false
+        }
     }
 }
 
@@ -433,11 +453,9 @@ impl Decimation {
 /// so its memory follows what was recorded, not what `t_end / dt` announces.
 const RESERVE_ROWS: usize = 1 << 16;
 
-/// Records every `record_every`-th step into a [`Trace`].
+/// Keeps the recorded steps of a run in a [`Trace`] (in a [`TraceOut`], which says which steps).
 pub struct Recorder {
     trace: Trace,
-    decimation: Decimation,
-    recording: bool,
 }
 
 impl Recorder {
@@ -449,7 +467,6 @@ impl Recorder {
         signal: Signal,
         noisy: bool,
         position: Option<(&'static str, usize)>,
-        record_every: usize,
         expected_rows: usize,
     ) -> Self {
         let mut trace = Trace::new(n, signal, noisy);
@@ -469,11 +486,7 @@ impl Recorder {
         reserve(&mut trace.signal);
         trace.direction.reserve(rows);
         trace.position.iter_mut().for_each(reserve);
-        Self {
-            trace,
-            decimation: Decimation::new(record_every),
-            recording: false,
-        }
+        Self { trace }
     }
 
     /// The trace, ending with the run's end state.
@@ -484,49 +497,44 @@ impl Recorder {
     }
 }
 
-impl Observer for Recorder {
+impl Recorder {
+    /// The first half of a recorded row: what was measured.
     #[inline(always)]
     fn measured(&mut self, m: &Measurement<'_>) {
-        self.recording = self.decimation.tick();
-        if self.recording {
-            let trace = &mut self.trace;
-            trace.t.push(m.t);
-            trace.y.push(m.y);
-            if let Some(yt) = &mut trace.y_true {
-                yt.push(m.y_true);
-            }
-            for (col, &v) in trace.x.iter_mut().zip(m.x) {
-                col.push(v);
-            }
-            for (col, &p) in trace.position.iter_mut().zip(m.position) {
-                col.push(p);
-            }
+        let trace = &mut self.trace;
+        trace.t.push(m.t);
+        trace.y.push(m.y);
+        if let Some(yt) = &mut trace.y_true {
+            yt.push(m.y_true);
+        }
+        for (col, &v) in trace.x.iter_mut().zip(m.x) {
+            col.push(v);
+        }
+        for (col, &p) in trace.position.iter_mut().zip(m.position) {
+            col.push(p);
         }
     }
 
+    /// The second half: what the controller did.
     #[inline(always)]
-    fn stepped(&mut self, s: &Stepped<'_>) -> Flow {
-        if self.recording {
-            let trace = &mut self.trace;
-            trace.reference.push(s.step.reference);
-            trace.e.push(s.step.e);
-            for (col, &v) in trace.u.iter_mut().zip(s.u) {
-                col.push(v);
-            }
-            trace.signal.push(s.step.signal);
-            trace.direction.push(s.step.direction as u32 + 1);
+    fn stepped(&mut self, s: &Stepped<'_>) {
+        let trace = &mut self.trace;
+        trace.reference.push(s.step.reference);
+        trace.e.push(s.step.e);
+        for (col, &v) in trace.u.iter_mut().zip(s.u) {
+            col.push(v);
         }
-        Flow::Continue(())
+        trace.signal.push(s.step.signal);
+        trace.direction.push(s.step.direction as u32 + 1);
     }
 }
 
-/// Hands every `record_every`-th step to a [`TraceSink`] as it happens, so the trace streams to
-/// disk instead of filling memory. The first error of the sink ends the recording, not the run:
-/// the run's summary is still made, and [`Streamer::finish`] returns the error.
+/// Hands the recorded steps of a run (in a [`TraceOut`], which says which) to a [`TraceSink`]
+/// as they happen, so the trace streams to disk instead of filling memory. The first error of
+/// the sink ends the recording, not the run: the run's summary is still made, and
+/// [`Streamer::finish`] returns the error.
 pub struct Streamer<'s> {
     sink: &'s mut dyn TraceSink,
-    decimation: Decimation,
-    recording: bool,
     t: f64,
     y: f64,
     y_true: f64,
@@ -537,13 +545,11 @@ pub struct Streamer<'s> {
 }
 
 impl<'s> Streamer<'s> {
-    /// Streams a trace of `layout` to `sink`, every `record_every`-th step.
-    pub fn new(sink: &'s mut dyn TraceSink, layout: &TraceLayout, record_every: usize) -> Self {
+    /// Streams a trace of `layout` to `sink`.
+    pub fn new(sink: &'s mut dyn TraceSink, layout: &TraceLayout) -> Self {
         let error = sink.begin(layout).err();
         Self {
             sink,
-            decimation: Decimation::new(record_every),
-            recording: false,
             t: 0.0,
             y: 0.0,
             y_true: 0.0,
@@ -568,38 +574,123 @@ impl<'s> Streamer<'s> {
     }
 }
 
-impl Observer for Streamer<'_> {
+impl Streamer<'_> {
+    /// The first half of a streamed row, kept until the second comes.
     #[inline(always)]
     fn measured(&mut self, m: &Measurement<'_>) {
-        self.recording = self.decimation.tick() && self.error.is_none();
+        self.t = m.t;
+        self.y = m.y;
+        self.y_true = m.y_true;
+        self.x.copy_from_slice(m.x);
+        let dim = self.position.len();
+        self.position.copy_from_slice(&m.position[..dim]);
+    }
+
+    /// The row written, or the sink's first error kept (and no row written after it).
+    #[inline(always)]
+    fn stepped(&mut self, s: &Stepped<'_>) {
+        if self.error.is_some() {
+            return;
+        }
+        let row = TraceRow {
+            t: self.t,
+            y: self.y,
+            y_true: Some(self.y_true),
+            reference: s.step.reference,
+            e: s.step.e,
+            x: &self.x,
+            u: s.u,
+            signal: s.step.signal,
+            direction: s.step.direction as u32 + 1,
+            position: &self.position,
+        };
+        match self.sink.row(&row) {
+            Ok(()) => self.rows += 1,
+            Err(e) => self.error = Some(e),
+        }
+    }
+}
+
+/// Where a run's trace goes, every `record_every`-th step: kept ([`Recorder`]), streamed
+/// ([`Streamer`]) or nowhere. One observer for the three, so a step tests once whether it is
+/// recorded (a countdown), and a run that keeps no trace counts down from a number it never
+/// reaches.
+pub struct TraceOut<'s> {
+    decimation: Decimation,
+    recording: bool,
+    to: To<'s>,
+}
+
+// One per run, never in a collection: boxing the recorder would only add a load per row.
+#[allow(clippy::large_enum_variant)]
+enum To<'s> {
+    Nowhere,
+    Keep(Recorder),
+    Stream(Streamer<'s>),
+}
+
+impl<'s> TraceOut<'s> {
+    /// No trace.
+    #[must_use]
+    pub fn nowhere() -> Self {
+        Self {
+            decimation: Decimation::never(),
+            recording: false,
+            to: To::Nowhere,
+        }
+    }
+
+    /// Every `record_every`-th step kept in `recorder`.
+    #[must_use]
+    pub fn keep(recorder: Recorder, record_every: usize) -> Self {
+        Self {
+            decimation: Decimation::new(record_every),
+            recording: false,
+            to: To::Keep(recorder),
+        }
+    }
+
+    /// Every `record_every`-th step streamed to `streamer`.
+    #[must_use]
+    pub fn stream(streamer: Streamer<'s>, record_every: usize) -> Self {
+        Self {
+            decimation: Decimation::new(record_every),
+            recording: false,
+            to: To::Stream(streamer),
+        }
+    }
+
+    /// What the trace went to: the recorder and the streamer, whichever it was.
+    #[must_use]
+    pub fn finish(self) -> (Option<Recorder>, Option<Streamer<'s>>) {
+        match self.to {
+            To::Nowhere => (None, None),
+            To::Keep(r) => (Some(r), None),
+            To::Stream(st) => (None, Some(st)),
+        }
+    }
+}
+
+impl Observer for TraceOut<'_> {
+    #[inline(always)]
+    fn measured(&mut self, m: &Measurement<'_>) {
+        self.recording = self.decimation.tick();
         if self.recording {
-            self.t = m.t;
-            self.y = m.y;
-            self.y_true = m.y_true;
-            self.x.copy_from_slice(m.x);
-            let dim = self.position.len();
-            self.position.copy_from_slice(&m.position[..dim]);
+            match &mut self.to {
+                To::Nowhere => {}
+                To::Keep(r) => r.measured(m),
+                To::Stream(st) => st.measured(m),
+            }
         }
     }
 
     #[inline(always)]
     fn stepped(&mut self, s: &Stepped<'_>) -> Flow {
         if self.recording {
-            let row = TraceRow {
-                t: self.t,
-                y: self.y,
-                y_true: Some(self.y_true),
-                reference: s.step.reference,
-                e: s.step.e,
-                x: &self.x,
-                u: s.u,
-                signal: s.step.signal,
-                direction: s.step.direction as u32 + 1,
-                position: &self.position,
-            };
-            match self.sink.row(&row) {
-                Ok(()) => self.rows += 1,
-                Err(e) => self.error = Some(e),
+            match &mut self.to {
+                To::Nowhere => {}
+                To::Keep(r) => r.stepped(s),
+                To::Stream(st) => st.stepped(s),
             }
         }
         Flow::Continue(())
@@ -649,7 +740,8 @@ pub struct Divergence {
     enabled: bool,
     factor: f64,
     x_bound: f64,
-    y_bound: Option<f64>,
+    /// NaN until the first finite output sets it.
+    y_bound: f64,
     y_true: f64,
     found: Option<Diverged>,
 }
@@ -663,7 +755,7 @@ impl Divergence {
             enabled: spec.enabled,
             factor: spec.factor,
             x_bound: spec.factor * scale,
-            y_bound: None,
+            y_bound: f64::NAN,
             y_true: 0.0,
             found: None,
         }
@@ -680,46 +772,56 @@ impl Observer for Divergence {
     #[inline(always)]
     fn measured(&mut self, m: &Measurement<'_>) {
         self.y_true = m.y_true;
-        if self.y_bound.is_none() && m.y_true.is_finite() {
-            self.y_bound = Some(self.factor * m.y_true.abs().max(1.0));
-        }
     }
 
     #[inline(always)]
     fn stepped(&mut self, s: &Stepped<'_>) -> Flow {
-        // One comparison per value on the common path (`|v| <= bound` fails for NaN too);
-        // the output's test (a non-finite y is a fault of the measurement, an infinite one
-        // divergence) only runs when the cheap test fails.
-        let y = self.y_true;
-        let y_bound = self.y_bound.unwrap_or(f64::INFINITY);
-        let inside =
-            s.x.iter().all(|v| v.abs() <= self.x_bound) && (y.abs() < y_bound || y.is_nan());
+        // One comparison per value on the common path (`|v| <= bound` fails for NaN too, and
+        // `|y| < y_bound` while the bound is not set); the output's test (a non-finite y is a
+        // fault of the measurement, an infinite one divergence) and the setting of its bound
+        // only run when the cheap test fails.
+        let (y, b) = (self.y_true, self.x_bound);
+        // One or two inputs, the most common runs, without the loop's overhead.
+        let x_inside = match s.x {
+            [x1] => x1.abs() <= b,
+            [x1, x2] => x1.abs() <= b && x2.abs() <= b,
+            xs => xs.iter().all(|v| v.abs() <= b),
+        };
+        let inside = x_inside && (y.abs() < self.y_bound || y.is_nan());
         if inside || !self.enabled {
             return Flow::Continue(());
         }
-        self.stepped_outside(s)
+        self.stepped_outside(s.k, s.t, s.x)
     }
 }
 
 impl Divergence {
-    /// The test of [`Observer::stepped`] in full, where its quick test failed.
+    /// The test of [`Observer::stepped`] in full, where its quick test failed, at step `k`
+    /// (time `t`) with the input `x` after it. It takes the fields it needs, not the
+    /// [`Stepped`]: a call out of line with a reference to that would keep it in memory on
+    /// every step.
     #[cold]
     #[inline(never)]
-    fn stepped_outside(&mut self, s: &Stepped<'_>) -> Flow {
+    fn stepped_outside(&mut self, k: u64, t: f64, x: &[f64]) -> Flow {
         let at = |what: String, value: f64, bound: f64| Diverged {
-            step: s.k,
-            t: s.t,
+            step: k,
+            t,
             what,
             value,
             bound,
         };
         let y = self.y_true;
-        let y_bound = self.y_bound.unwrap_or(f64::INFINITY);
-        if let Some(i) =
-            s.x.iter()
-                .position(|v| v.is_nan() || v.abs() > self.x_bound)
-        {
-            self.found = Some(at(format!("x{}", i + 1), s.x[i], self.x_bound));
+        if self.y_bound.is_nan() && y.is_finite() {
+            // The first finite output: the scale of the output's bound.
+            self.y_bound = self.factor * y.abs().max(1.0);
+        }
+        let y_bound = if self.y_bound.is_nan() {
+            f64::INFINITY
+        } else {
+            self.y_bound
+        };
+        if let Some(i) = x.iter().position(|v| v.is_nan() || v.abs() > self.x_bound) {
+            self.found = Some(at(format!("x{}", i + 1), x[i], self.x_bound));
         } else if y.is_infinite() || y.abs() > y_bound {
             self.found = Some(at("y".into(), y, y_bound));
         } else {

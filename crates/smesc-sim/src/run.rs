@@ -14,7 +14,8 @@ use crate::error::ScenarioError;
 use crate::map::{rosenbrock, MapSpec};
 use crate::methods::{ControllerSpec, InputLimits, Method};
 use crate::observe::{
-    tail_start, Cancel, Divergence, Faults, Live, Metrics, Recorder, Sample, Streamer, Tracker,
+    tail_start, Cancel, Divergence, Faults, Live, Metrics, Recorder, Sample, Streamer, TraceOut,
+    Tracker,
 };
 use crate::plants::{Model, StaticMap};
 use crate::report::{EndState, RunOutput, Summary, Trace, TraceLayout, TraceSink};
@@ -312,26 +313,27 @@ impl Run<'_> {
             noisy: s.noise.is_some(),
             position,
         };
-        let streamer = stream
-            .as_mut()
-            .map(|st| Streamer::new(&mut *st.sink, &layout, s.record_every));
-        let mut observers = (
-            Metrics::new(n, s.metrics.tolerance, tail),
-            faults(s, self.spec, model.is_none()),
-            self.options.record.then(|| {
+        let trace_out = match stream.as_mut() {
+            Some(st) => TraceOut::stream(Streamer::new(&mut *st.sink, &layout), s.record_every),
+            None if self.options.record => TraceOut::keep(
                 Recorder::new(
                     n,
                     self.method.signal(),
                     s.noise.is_some(),
                     position,
-                    s.record_every,
                     usize::try_from(steps / s.record_every as u64 + 2).unwrap_or(usize::MAX),
-                )
-            }),
+                ),
+                s.record_every,
+            ),
+            None => TraceOut::nowhere(),
+        };
+        let mut observers = (
+            Metrics::new(n, s.metrics.tolerance, tail),
+            faults(s, self.spec, model.is_none()),
+            trace_out,
             extra,
             T::new(change_times, self.spec.goal().sense(), &s.metrics, tail),
-            // Six observers at most in a tuple: the last two go as a pair.
-            (streamer, Divergence::new(s.divergence, &s.plant.x0)),
+            Divergence::new(s.divergence, &s.plant.x0),
         );
         let setup = Setup {
             x0: &s.plant.x0,
@@ -343,7 +345,8 @@ impl Run<'_> {
             limits: self.limits.map(InputLimits::limits),
         };
         let end = simulate(controller, plant, &setup, &mut observers);
-        let (metrics, faults, recorder, _, tracker, (streamer, divergence)) = observers;
+        let (metrics, faults, trace_out, _, tracker, divergence) = observers;
+        let (recorder, streamer) = trace_out.finish();
         let end_state = || EndState {
             t: end.t_end,
             y: end.y,
