@@ -36,9 +36,9 @@ pub(crate) fn run(args: &BenchSuiteArgs) -> anyhow::Result<()> {
     let problems = read_suite(&args.dir).map_err(|e| crate::InputError(e.into()))?;
     let entries = run_suite(&problems, &suite_methods(&args.methods), args.horizon);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&entries)?);
+        outln!("{}", serde_json::to_string_pretty(&entries)?);
     } else {
-        print!("{}", markdown(&entries));
+        out!("{}", markdown(&entries));
     }
     Ok(())
 }

@@ -65,10 +65,10 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<()> {
         anyhow::Ok(())
     })?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
         return Ok(());
     }
-    println!(
+    outln!(
         "{}: {} methods, n = {}, x0 = {:?}, {} s",
         scenario.name,
         rows.len(),
@@ -77,7 +77,7 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<()> {
         scenario.t_end_s
     );
     print_table(&rows, scenario.metrics.tolerance);
-    println!(
+    outln!(
         "  wrote {}/compare.csv, compare.json, <method>/trace.csv",
         out.display()
     );
@@ -94,12 +94,19 @@ fn opt(v: Option<f64>) -> String {
 }
 
 fn print_table(rows: &[Row], tolerance: f64) {
-    println!(
+    outln!(
         "  {:<19} {:>10} {:>10} {:>11} {:>11} {:>11} {:>11} {:>10}",
-        "method", "reach [s]", "first [s]", "err final", "resid y", "resid x", "effort", "steps/s"
+        "method",
+        "reach [s]",
+        "first [s]",
+        "err final",
+        "resid y",
+        "resid x",
+        "effort",
+        "steps/s"
     );
     for r in rows {
-        println!(
+        outln!(
             "  {:<19} {:>10} {:>10} {:>11} {:>11} {:>11} {:>11} {:>10.3e}",
             r.method,
             opt(r.reach_time),
@@ -111,7 +118,7 @@ fn print_table(rows: &[Row], tolerance: f64) {
             r.steps_per_second
         );
     }
-    println!(
+    outln!(
         "  reach: ||x - x*|| < {tolerance} from then on; first: first time below it; resid: peak-to-peak over the tail; effort: integral of sum |u_i|"
     );
 }

@@ -42,7 +42,7 @@ pub(crate) fn run(args: &FiguresArgs) -> anyhow::Result<()> {
         quick: args.quick,
         formats: args.format,
     };
-    let (_, index) = generate(&opts, |f| println!("Fig. {}: {}", f.id, f.files.join(", ")))?;
-    println!("wrote {}", index.display());
+    let (_, index) = generate(&opts, |f| outln!("Fig. {}: {}", f.id, f.files.join(", ")))?;
+    outln!("wrote {}", index.display());
     Ok(())
 }

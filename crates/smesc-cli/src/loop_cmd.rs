@@ -82,9 +82,9 @@ pub(crate) fn run(args: &LoopArgs) -> anyhow::Result<()> {
     .map_err(input)?;
     let report = lp.run_announced(endpoint, !args.json).map_err(input)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report.summary)?);
+        outln!("{}", serde_json::to_string_pretty(&report.summary)?);
     } else {
-        print!("{report}");
+        out!("{report}");
     }
     let code = report.summary.exit_code();
     if code != 0 {

@@ -42,13 +42,13 @@ pub(crate) fn run(args: &MergeArgs) -> anyhow::Result<()> {
     let Some(stats) = write_sweep(&out, &rows, first.n, args.json)? else {
         return Ok(());
     };
-    println!(
+    outln!(
         "{}: {} runs gathered from {} shards",
         first.scenario,
         rows.len(),
         first.shards
     );
-    print!("{}", StatsTable(&stats));
-    println!("  wrote {}/runs.csv, stats.json", out.display());
+    out!("{}", StatsTable(&stats));
+    outln!("  wrote {}/runs.csv, stats.json", out.display());
     Ok(())
 }

@@ -4,6 +4,7 @@
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use serde::Serialize;
@@ -11,6 +12,30 @@ use serde::Serialize;
 use crate::InputError;
 
 pub(crate) use smesc_lab::numfmt::fmt_num;
+
+/// Set once standard output has failed: the rest of what a command prints is dropped.
+static STDOUT_GONE: AtomicBool = AtomicBool::new(false);
+
+/// Writes to standard output. A reader that went away (`smesc run ... | head -1`) or any other
+/// failure of standard output does not stop the command, as `print!` would by panicking: the
+/// rest of what it prints is dropped, and its files are still written and its exit code kept.
+/// A failure other than a closed pipe is said once on standard error.
+pub(crate) fn write_stdout(args: std::fmt::Arguments<'_>) {
+    if STDOUT_GONE.load(Ordering::Relaxed) {
+        return;
+    }
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args) {
+        STDOUT_GONE.store(true, Ordering::Relaxed);
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            let _ = writeln!(
+                std::io::stderr(),
+                "warning: standard output failed ({e}); the rest of it is dropped, the files \
+                 are still written"
+            );
+        }
+    }
+}
 
 /// Creates `dir` (and its parents) and checks that a file can be written in it. A folder that
 /// cannot be made or written (a file in the way, a read-only place) is bad input: exit code 2,
@@ -60,5 +85,5 @@ pub(crate) fn write_with(
 /// `  wrote a, b, c`.
 pub(crate) fn print_wrote(paths: &[PathBuf]) {
     let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
-    println!("  wrote {}", names.join(", "));
+    outln!("  wrote {}", names.join(", "));
 }

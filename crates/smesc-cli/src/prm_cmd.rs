@@ -148,9 +148,9 @@ pub(crate) fn run(args: &PrmArgs) -> anyhow::Result<()> {
     let mut written = vec![write_json(&args.out.join("prm.json"), &analysis.report)?];
     written.extend(prm::plot_map(&analysis.curves, &args.out)?);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&analysis.report)?);
+        outln!("{}", serde_json::to_string_pretty(&analysis.report)?);
     } else {
-        print!("{}", prm::GridText(&analysis.report));
+        out!("{}", prm::GridText(&analysis.report));
         print_wrote(&written);
     }
     Ok(())
@@ -175,9 +175,9 @@ fn compare_sim(args: &PrmArgs, path: &Path) -> anyhow::Result<()> {
     let mut written = vec![write_json(&args.out.join("prm_sim.json"), &report)?];
     written.extend(prm::plot_turning_points(name, &cmp, &args.out)?);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print!(
+        out!(
             "{}",
             prm::ComparisonText {
                 scenario: name,

@@ -134,9 +134,9 @@ pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
         stream_run(&scenario, &out_dir, args.trace_format)?
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&output.summary)?);
+        outln!("{}", serde_json::to_string_pretty(&output.summary)?);
     } else {
-        print!("{}", smesc_lab::text::SummaryText(&output.summary));
+        out!("{}", smesc_lab::text::SummaryText(&output.summary));
         print_wrote(&written);
     }
     if let Some(d) = &output.summary.discretization {

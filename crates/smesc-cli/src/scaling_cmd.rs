@@ -86,9 +86,9 @@ pub(crate) fn run(args: &ScalingArgs) -> anyhow::Result<()> {
     ];
     written.extend(scaling::plot(&report, &dir)?);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print!("{}", scaling::ReportText { report: &report, n });
+        out!("{}", scaling::ReportText { report: &report, n });
         print_wrote(&written);
     }
     Ok(())

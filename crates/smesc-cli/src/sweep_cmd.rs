@@ -137,9 +137,9 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
         );
         write_json(&out.join("shard.json"), &manifest)?;
         if args.json {
-            println!("{}", serde_json::to_string_pretty(&manifest)?);
+            outln!("{}", serde_json::to_string_pretty(&manifest)?);
         } else {
-            println!(
+            outln!(
                 "{}: shard {}/{}: {} of {} runs in {:.1} s; wrote {}/runs.csv, shard.json \
                  (gather the shards with smesc merge)",
                 scenario.name,
@@ -156,7 +156,7 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let Some(stats) = write_sweep(&out, &rows, scenario.inputs(), args.json)? else {
         return Ok(());
     };
-    println!(
+    outln!(
         "{}: {} runs ({} initial conditions in {}, {} method(s), {} grid point(s)) in {:.1} s",
         scenario.name,
         rows.len(),
@@ -166,12 +166,12 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
         plan.points.len(),
         wall
     );
-    print!("{}", StatsTable(&stats));
-    println!(
+    out!("{}", StatsTable(&stats));
+    outln!(
         "  success: ||x(t_end) - x*|| < {}; reach: below it from then on (s); first: first time below it (s)",
         scenario.metrics.tolerance
     );
-    println!("  wrote {}/runs.csv, stats.json", out.display());
+    outln!("  wrote {}/runs.csv, stats.json", out.display());
     Ok(())
 }
 
@@ -187,7 +187,7 @@ pub(crate) fn write_sweep(
     write_with(&out.join("runs.csv"), |w| Ok(write_rows_csv(rows, n, w)?))?;
     write_json(&out.join("stats.json"), &stats)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&stats)?);
+        outln!("{}", serde_json::to_string_pretty(&stats)?);
         return Ok(None);
     }
     Ok(Some(stats))

@@ -84,9 +84,9 @@ pub(crate) fn run(args: &TuneArgs) -> anyhow::Result<()> {
         report.wrote = Some(write_with(path, |w| Ok(w.write_all(text.as_bytes())?))?);
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print!("{report}");
+        out!("{report}");
     }
     Ok(())
 }

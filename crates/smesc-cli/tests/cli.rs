@@ -43,6 +43,45 @@ fn run_writes_trace_and_summary() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// A reader that goes away before anything is printed (`smesc run ... | head -1`) does not make
+/// `smesc` panic: the run ends as it would, with its files written and exit code 0, plain and
+/// with `--json`.
+#[test]
+fn a_closed_standard_output_loses_nothing() {
+    for flags in [&[][..], &["--json"][..]] {
+        let out = tmp(&format!("closed-stdout{}", flags.len()));
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_smesc"))
+            .args([
+                "run",
+                "scenarios/thesis-fig-3.2.toml",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(flags)
+            .current_dir(repo())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("the smesc binary runs");
+        // The read end closes at once: every write to standard output fails.
+        drop(child.stdout.take());
+        let o = child.wait_with_output().expect("smesc ends");
+        let err = text(&o.stderr);
+        assert!(!err.contains("panicked"), "{flags:?}: {err}");
+        assert!(o.status.success(), "{flags:?}: {err}");
+        assert!(
+            !err.contains("warning: standard output"),
+            "{flags:?}: a closed pipe is quiet: {err}"
+        );
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["method"], "periodic-switching", "{flags:?}");
+        assert!(out.join("trace.csv").exists(), "{flags:?}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
+
 #[test]
 fn json_flag_prints_the_summary() {
     let out = tmp("json");

@@ -20,6 +20,7 @@ mod net;
 
 mod routes;
 
+use std::io::Write;
 use std::net::SocketAddr;
 use std::sync::Arc;
 
@@ -93,7 +94,12 @@ impl Server {
 /// ends.
 pub async fn serve(opts: ServeOptions) -> Result<(), WebError> {
     let server = Server::bind(opts).await?;
-    println!("smesc serve: listening on {}", server.url());
+    // Not `println!`: a closed standard output must not stop the server.
+    let _ = writeln!(
+        std::io::stdout(),
+        "smesc serve: listening on {}",
+        server.url()
+    );
     server.run().await
 }
 
