@@ -337,3 +337,71 @@ pub fn region(
         })
         .collect()
 }
+
+/// Draws the region of convergence into `dir/{stem}.png` and `.svg`: the final `||z - z*||`
+/// against `eta` (both axes logarithmic), one line with markers for each scenario and initial
+/// state of `studies` (a label and the points [`region`] returned), and the tolerance
+/// `tolerance` as a dashed line: a point below it ended within it. Runs whose final error is not
+/// finite are left out of their line.
+///
+/// # Errors
+/// [`LabError::Plot`] when the figure cannot be drawn or written.
+pub fn plot_region(
+    studies: &[(&str, &[RegionPoint])],
+    tolerance: f64,
+    dir: &std::path::Path,
+    stem: &str,
+) -> Result<Vec<std::path::PathBuf>, LabError> {
+    use smesc_plot::{plot_lines, Axes, Line, LineStyle, PlotOptions};
+    // One series per (study, z0), in the order the points came.
+    let mut series: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
+    for (label, points) in studies {
+        for p in *points {
+            let name = format!("{label}, z0 = ({})", fmt_z0(&p.z0));
+            let i = match series.iter().position(|(n, _, _)| *n == name) {
+                Some(i) => i,
+                None => {
+                    series.push((name, Vec::new(), Vec::new()));
+                    series.len() - 1
+                }
+            };
+            if let Some(err) = p.error_final.filter(|e| e.is_finite() && *e > 0.0) {
+                series[i].1.push(p.eta);
+                series[i].2.push(err);
+            }
+        }
+    }
+    let etas = studies.iter().flat_map(|(_, ps)| ps.iter().map(|p| p.eta));
+    let (lo, hi) = etas.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), e| {
+        (lo.min(e), hi.max(e))
+    });
+    let band = [lo, hi];
+    let level = [tolerance, tolerance];
+    let mut lines: Vec<Line<'_>> = series
+        .iter()
+        .filter(|(_, x, _)| !x.is_empty())
+        .map(|(name, x, y)| Line::new(name.clone(), x, y).style(LineStyle::SolidWithMarkers))
+        .collect();
+    if lo.is_finite() {
+        lines.push(
+            Line::new(format!("tolerance {tolerance}"), &band, &level).style(LineStyle::Dashed),
+        );
+    }
+    plot_lines(
+        &lines,
+        &Axes::new("eta (time scaling)", "final ||z - z*||").log_log(),
+        &PlotOptions::titled(
+            "Ch. 4.5 from rest: final distance to z* against eta (band rule mu = 1.25 eta rho0 L T)",
+        ),
+        dir,
+        stem,
+    )
+    .map_err(LabError::plot(format!("cannot draw {stem}")))
+}
+
+fn fmt_z0(z0: &[f64]) -> String {
+    z0.iter()
+        .map(|v| v.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}

@@ -49,3 +49,44 @@ fn scenario_1_from_rest_converges_at_eta_5e_3_with_the_band_rule() {
     assert!(p.error_final.unwrap() < 0.1, "{p:?}");
     assert!(p.y_final > 4.99);
 }
+
+/// The region figure draws one line per scenario and initial state, leaves out the runs without
+/// a finite final error, and writes both formats.
+#[test]
+fn the_region_plot_is_written() {
+    use smesc_lab::ch4::{plot_region, RegionPoint};
+    let point = |eta: f64, z0: [f64; 2], err: Option<f64>| RegionPoint {
+        eta,
+        z0: z0.to_vec(),
+        mu: region_mu(eta, 5.0, 8.117, 4.0),
+        error_final: err,
+        y_final: 4.9,
+        first_reach_time: None,
+        reach_time: None,
+    };
+    let one = [
+        point(1e-3, [3.0, -1.5], Some(0.058)),
+        point(5e-3, [3.0, -1.5], Some(0.0095)),
+        point(1e-2, [3.0, -1.5], Some(0.30)),
+        point(1e-3, [2.0, 2.0], None),
+        point(1e-2, [2.0, 2.0], Some(f64::NAN)),
+    ];
+    let dir = std::env::temp_dir().join(format!("smesc-lab-region-{}", std::process::id()));
+    let written = plot_region(&[("scenario 1", &one)], 0.1, &dir, "region").unwrap();
+    assert_eq!(written.len(), 2, "{written:?}");
+    for f in &written {
+        let bytes = std::fs::metadata(f).unwrap().len();
+        assert!(bytes > 1000, "{}: {bytes} bytes", f.display());
+    }
+    let svg = std::fs::read_to_string(dir.join("region.svg")).unwrap();
+    assert!(
+        svg.contains("z0 = (3, -1.5)"),
+        "the line of the start that has points"
+    );
+    assert!(svg.contains("tolerance 0.1"));
+    assert!(
+        !svg.contains("z0 = (2, 2)"),
+        "a start without a finite error has no line"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
