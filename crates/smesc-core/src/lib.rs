@@ -6,6 +6,7 @@ mod bounded_es;
 mod dither;
 mod error;
 mod gradient;
+mod lanes;
 mod limits;
 mod math;
 pub use math::step_time;
@@ -20,6 +21,7 @@ mod unit_vector;
 pub use bounded_es::{BoundedEsConfig, BoundedEsc};
 pub use error::{ConfigError, Fault, Slice};
 pub use gradient::{GradientConfig, GradientEsc};
+pub use lanes::{any_not_finite, LaneStep, MonitoringLanes, NonFiniteLane};
 pub use limits::Limits;
 pub use monitoring::{
     MonitoringConfig, MonitoringEsc, MonitoringModulation, Restart, SignMemory,

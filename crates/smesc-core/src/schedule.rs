@@ -166,6 +166,12 @@ impl CyclicClock {
         (self.direction, changed)
     }
 
+    /// Whether no step has been taken.
+    #[inline(always)]
+    pub(crate) fn first_step(&self) -> bool {
+        self.k == 0
+    }
+
     #[inline(always)]
     pub(crate) fn tick(&mut self) {
         // Wrapping: 2^64 steps are never reached, and the step stays free of overflow checks.
@@ -270,7 +276,24 @@ impl Ramp {
     /// Sets the start value at the first measurement (eq. 2.9: `r(0) = y(0)` by default).
     #[inline(always)]
     pub(crate) fn begin(&mut self, y_internal: f64) {
-        self.value = self.start.unwrap_or(y_internal);
+        self.value = self.first_value(y_internal);
+    }
+
+    /// The value the ramp starts from at a first measurement `y_internal`.
+    #[inline(always)]
+    pub(crate) fn first_value(&self, y_internal: f64) -> f64 {
+        self.start.unwrap_or(y_internal)
+    }
+
+    /// The value one step after `value`, saturated.
+    #[inline(always)]
+    pub(crate) fn next_value(&self, value: f64) -> f64 {
+        let next = value + self.step;
+        if next > self.limit {
+            self.limit
+        } else {
+            next
+        }
     }
 
     #[inline(always)]
@@ -280,8 +303,7 @@ impl Ramp {
 
     #[inline(always)]
     pub(crate) fn advance(&mut self) {
-        let next = self.value + self.step;
-        self.value = if next > self.limit { self.limit } else { next };
+        self.value = self.next_value(self.value);
     }
 }
 
@@ -325,6 +347,12 @@ impl Tracker {
     #[inline(always)]
     pub(crate) fn n(&self) -> usize {
         self.clock.n()
+    }
+
+    /// The clock, the ramp and the sense, for a controller that keeps one clock for many runs
+    /// ([`crate::MonitoringLanes`]).
+    pub(crate) fn into_parts(self) -> (CyclicClock, Ramp, f64) {
+        (self.clock, self.ramp, self.sense)
     }
 
     #[inline(always)]

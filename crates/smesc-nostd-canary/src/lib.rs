@@ -161,3 +161,19 @@ pub fn build_successors() -> Result<
     })?;
     Ok((observer, gradient, newton, bounded))
 }
+
+/// Four two-input plants stepped together with the monitoring-function controller in lanes
+/// (structure of arrays, as a multi-channel firmware would keep them): `theta[i][j]` is input
+/// `i` of plant `j`.
+pub fn firmware_step_lanes(
+    lanes: &mut MonitoringLanes<4>,
+    y: &[f64; 4],
+    theta: &mut [[f64; 4]; 2],
+) -> Result<LaneStep<4>, NonFiniteLane> {
+    lanes.step(y, theta)
+}
+
+/// The lanes of the thesis' ch. 2.8 configuration.
+pub fn build_lanes() -> Result<MonitoringLanes<4>, ConfigError> {
+    MonitoringLanes::new(MonitoringConfig::thesis_ch2_8(2))
+}

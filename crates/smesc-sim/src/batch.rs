@@ -23,6 +23,10 @@
 //!
 //! Plants with dynamics (a `[plant]` with a model) are run one at a time through
 //! [`crate::run_method`]: their state does not batch without changing the plant models.
+//!
+//! The common sweep (the monitoring function, no noise, no trace kept, no input limits) goes
+//! first to [`crate::lanes`], which steps eight runs at a time in structure-of-arrays form and
+//! gives a group back to the loop here, from its start, at the first step it cannot handle.
 
 use std::time::Instant;
 
@@ -32,7 +36,7 @@ use crate::engine::{measure, Flow, Measurement, Noise, Observer, Outcome, Steppe
 use crate::error::{KeyError, ScenarioError};
 use crate::map::{rosenbrock, MapSpec};
 use crate::methods::{AnyController, Baseline, ControllerSpec, InputLimits, Method};
-use crate::observe::{tail_start, Divergence, Faults, Metrics, Recorder, TraceOut};
+use crate::observe::{tail_start, Diverged, Divergence, Faults, Metrics, Recorder, TraceOut};
 use crate::plants::StaticMap;
 use crate::report::{EndState, RunOutput, Trace};
 use crate::run::{faults, run_method, Run, RunOptions};
@@ -112,6 +116,9 @@ pub fn run_batch(
         method,
         options,
     };
+    if let Some(outputs) = crate::lanes::run(&batch, &controllers) {
+        return Ok(outputs);
+    }
     let mut rest = controllers.into_iter();
     let first = rest.next().expect("at least one start");
     Ok(with_controller!(first, c => batch.with_controller(c, rest)))
@@ -142,12 +149,12 @@ concrete!(
     BoundedEs(smesc_core::BoundedEsc)
 );
 
-struct Batch<'a> {
-    variants: &'a [Scenario],
-    specs: &'a [ControllerSpec],
-    limits: &'a [Option<InputLimits>],
-    method: Method,
-    options: RunOptions,
+pub(crate) struct Batch<'a> {
+    pub(crate) variants: &'a [Scenario],
+    pub(crate) specs: &'a [ControllerSpec],
+    pub(crate) limits: &'a [Option<InputLimits>],
+    pub(crate) method: Method,
+    pub(crate) options: RunOptions,
 }
 
 /// One run of a batch: its controller, input, rate, noise and observers.
@@ -196,8 +203,18 @@ impl BatchMap for Columns<'_> {
             col.clear();
             col.extend(active.iter().map(|&j| lanes[j].x[i]));
         }
-        let cols: Vec<&[f64]> = self.cols.iter().map(Vec::as_slice).collect();
-        self.expr.eval_batch(&cols, out);
+        // The columns' slices without an allocation per step for up to eight inputs.
+        const FEW: usize = 8;
+        if self.cols.len() <= FEW {
+            let mut refs: [&[f64]; FEW] = [&[]; FEW];
+            for (r, c) in refs.iter_mut().zip(&self.cols) {
+                *r = c;
+            }
+            self.expr.eval_batch(&refs[..self.cols.len()], out);
+        } else {
+            let cols: Vec<&[f64]> = self.cols.iter().map(Vec::as_slice).collect();
+            self.expr.eval_batch(&cols, out);
+        }
     }
 }
 
@@ -210,6 +227,11 @@ impl Batch<'_> {
         let mut controllers = vec![first];
         controllers
             .extend(rest.map(|a| C::take(a).expect("one method builds one controller type")));
+        self.general(controllers)
+    }
+
+    /// The general lockstep loop, for any controller, map and observer set.
+    pub(crate) fn general<C: Controller>(&self, controllers: Vec<C>) -> Vec<RunOutput> {
         let s = &self.variants[0];
         let n = s.inputs();
         let map = &s.plant.map;
@@ -285,7 +307,7 @@ impl Batch<'_> {
             if active.is_empty() {
                 break;
             }
-            let t = k as f64 * dt;
+            let t = smesc_core::step_time(k, dt);
             let ys = &mut ys[..active.len()];
             map.eval(&lanes, &active, ys);
             for (&y_true, &j) in ys.iter().zip(&active) {
@@ -338,7 +360,7 @@ impl Batch<'_> {
             let Some(step) = lane.held else { continue };
             let y_true = base.plant.map.eval(&lane.x);
             for k in lane.steps..steps {
-                let t = k as f64 * dt;
+                let t = smesc_core::step_time(k, dt);
                 let y = measure(&mut lane.noise, y_true);
                 lane.observers.measured(&Measurement {
                     k,
@@ -372,49 +394,87 @@ impl Batch<'_> {
             .into_iter()
             .enumerate()
             .map(|(j, lane)| {
-                let s = &self.variants[j];
-                let t_end = lane.steps as f64 * dt;
-                let mut plant = StaticMap::new(h, n, s.plant.optimum.as_deref());
-                let y = plant.final_output(&lane.x, t_end);
-                let mut o = vec![0.0; n];
-                let end = Outcome {
-                    steps: lane.steps,
-                    t_end,
-                    position: lane.x.clone(),
-                    optimum: plant.optimum_into(t_end, &mut o).map(|ys| (o, ys)),
-                    x: lane.x,
-                    y,
-                    stop: lane.stop,
-                    wall_time_s,
-                };
                 let (metrics, faults, trace_out, divergence) = lane.observers;
-                let trace = match trace_out.finish().0 {
-                    Some(r) => r.finish(EndState {
-                        t: end.t_end,
-                        y: end.y,
-                        x: end.x.clone(),
-                        position: Vec::new(),
-                    }),
-                    None => Trace::new(n, self.method.signal(), s.noise.is_some()),
-                };
-                let run = Run {
-                    scenario: s,
-                    method: self.method,
-                    spec: &self.specs[j],
-                    limits: self.limits[j].as_ref(),
-                    options: self.options,
-                    cancel: None,
-                    open_loop: true,
-                };
-                let summary = run.summary(&end, &metrics, &faults, None, None, &trace);
-                RunOutput {
-                    trace,
-                    summary,
-                    divergence: divergence.found(),
-                }
+                let recorder = trace_out.finish().0;
+                self.output(
+                    j,
+                    Ended {
+                        x: lane.x,
+                        steps: lane.steps,
+                        stop: lane.stop,
+                        wall_time_s,
+                    },
+                    &metrics,
+                    &faults,
+                    recorder,
+                    divergence.found(),
+                )
             })
             .collect()
     }
+
+    /// Run `j`'s output, as the single-run engine reports it: its end state, summary and
+    /// trace.
+    pub(crate) fn output(
+        &self,
+        j: usize,
+        ended: Ended,
+        metrics: &Metrics,
+        faults: &Faults<'_>,
+        recorder: Option<Recorder>,
+        divergence: Option<Diverged>,
+    ) -> RunOutput {
+        let s = &self.variants[j];
+        let n = s.inputs();
+        let t_end = ended.steps as f64 * s.dt_s;
+        let h = |x: &[f64]| s.plant.map.eval(x);
+        let mut plant = StaticMap::new(h, n, s.plant.optimum.as_deref());
+        let y = plant.final_output(&ended.x, t_end);
+        let mut o = vec![0.0; n];
+        let end = Outcome {
+            steps: ended.steps,
+            t_end,
+            position: ended.x.clone(),
+            optimum: plant.optimum_into(t_end, &mut o).map(|ys| (o, ys)),
+            x: ended.x,
+            y,
+            stop: ended.stop,
+            wall_time_s: ended.wall_time_s,
+        };
+        let trace = match recorder {
+            Some(r) => r.finish(EndState {
+                t: end.t_end,
+                y: end.y,
+                x: end.x.clone(),
+                position: Vec::new(),
+            }),
+            None => Trace::new(n, self.method.signal(), s.noise.is_some()),
+        };
+        let run = Run {
+            scenario: s,
+            method: self.method,
+            spec: &self.specs[j],
+            limits: self.limits[j].as_ref(),
+            options: self.options,
+            cancel: None,
+            open_loop: true,
+        };
+        let summary = run.summary(&end, metrics, faults, None, None, &trace);
+        RunOutput {
+            trace,
+            summary,
+            divergence,
+        }
+    }
+}
+
+/// How one run of a batch ended: its input, the steps it took and why it stopped, and its share
+/// of the batch's wall time.
+pub(crate) struct Ended {
+    pub(crate) x: Vec<f64>,
+    pub(crate) steps: u64,
+    pub(crate) stop: StopReason,
+    pub(crate) wall_time_s: f64,
 }
 
 /// Whether `step` held the run where it was: a non-finite measurement, the input bit for bit

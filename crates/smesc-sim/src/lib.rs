@@ -24,6 +24,7 @@ pub mod observe;
 pub mod run;
 
 pub mod batch;
+mod lanes;
 
 pub use batch::{run_batch, Start};
 pub use engine::StopReason;

@@ -79,6 +79,28 @@ impl Metrics {
         }
     }
 
+    /// These metrics with what was measured elsewhere, by the lanes of a batch
+    /// ([`crate::lanes`]): the last time outside the tolerance and the first inside, the tail's
+    /// extrema of `y` and of each input (`(lo, hi)`), the effort sum and the switchings.
+    #[must_use]
+    pub(crate) fn with_measured(
+        mut self,
+        last_outside: Option<f64>,
+        first_inside: Option<f64>,
+        y: (f64, f64),
+        x: (Vec<f64>, Vec<f64>),
+        effort: f64,
+        switches: u64,
+    ) -> Self {
+        self.last_outside = last_outside;
+        self.first_inside = first_inside;
+        (self.y_lo, self.y_hi) = y;
+        (self.x_lo, self.x_hi) = x;
+        self.effort = effort;
+        self.switches = switches;
+        self
+    }
+
     /// The report, given how the run ended: `error_final` is the final distance from the
     /// optimum, `y_final` the final output.
     #[must_use]

@@ -167,3 +167,38 @@ fn a_bad_start_is_refused_with_the_key() {
             .is_empty()
     );
 }
+
+/// The sweep's fast path (the monitoring function in lanes, no noise, no trace kept): every run
+/// as alone, with the built-in map and with an expression, eleven runs (a whole group of eight
+/// lanes and a short one), from starts that converge and starts that leave the divergence bound
+/// (whose group goes back to the general batch).
+#[test]
+fn the_lanes_of_a_noise_free_monitoring_sweep_match_the_single_runs_bit_for_bit() {
+    for replace in [
+        None,
+        Some((
+            "map = \"rosenbrock\"",
+            "objective = \"-(x1^2 + (x2 - x1^2)^2)\"",
+        )),
+    ] {
+        let s = load("compare-ch2.8", replace, &["t_end=3.0"]);
+        let starts = starts(11, 23);
+        let reached = check(
+            &s,
+            Method::Monitoring,
+            &starts,
+            RunOptions { record: false },
+        );
+        assert!(reached > 0, "the comparison covers reach times");
+    }
+    // A divergence bound so tight that some runs leave it: their group is run by the general
+    // batch, the other group by the lanes; both as alone.
+    let s = load(
+        "compare-ch2.8",
+        None,
+        &["t_end=1.0", "divergence.factor=1.1"],
+    );
+    let mut st = starts(8, 5);
+    st.extend(starts(3, 6));
+    check(&s, Method::Monitoring, &st, RunOptions { record: false });
+}

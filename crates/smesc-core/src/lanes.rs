@@ -1,0 +1,316 @@
+//! `K` runs of one monitoring-function controller in lockstep, in structure-of-arrays form.
+//!
+//! The runs of a sweep share their configuration and start together, so they share the clock,
+//! the search direction and the ramp's slope; what differs per run (the sign estimate, the
+//! monitoring anchor `w`, the reference `r`, the input) is an array of `K`. One step of all `K`
+//! runs is then a loop over the lanes without a branch that differs between them, which the
+//! compiler turns into vector instructions, and `K` independent chains hide one chain's latency.
+//!
+//! Every lane computes what [`MonitoringEsc`] computes for its run alone, in the same order of
+//! floating-point operations: bit for bit the same input, rate and switching. The lanes handle
+//! the common case only: a constant gain, one shared sign estimate, finite measurements, no
+//! limits. A step with a non-finite measurement in any lane is refused and changes nothing, so
+//! the caller can hand the runs to single controllers from their start.
+
+use crate::error::ConfigError;
+use crate::math::abs;
+#[cfg(doc)]
+use crate::math::sgn;
+use crate::monitoring::{MonitoringConfig, MonitoringModulation, Restart, SignMemory};
+use crate::schedule::{CyclicClock, Ramp, Tracker};
+use crate::MonitoringEsc;
+
+/// [`sgn`] as arithmetic on two comparisons, so that a loop over lanes has no branch: the same
+/// `1`, `-1` or `+0` for every finite `v`.
+#[inline(always)]
+fn sgn_select(v: f64) -> f64 {
+    let plus = if v > 0.0 { 1.0 } else { 0.0 };
+    let minus = if v < 0.0 { 1.0 } else { 0.0 };
+    plus - minus
+}
+
+/// Whether any of `values` is NaN or infinite, without a branch per value: `v - v` is +0 for a
+/// finite `v` and NaN otherwise, so a loop over lanes vectorizes.
+#[inline(always)]
+#[must_use]
+#[allow(clippy::eq_op)]
+pub fn any_not_finite(values: &[f64]) -> bool {
+    values.iter().fold(false, |bad, v| bad | (v - v != 0.0))
+}
+
+/// `K` monitoring-function controllers of one configuration, stepped together.
+#[derive(Clone, Debug)]
+pub struct MonitoringLanes<const K: usize> {
+    clock: CyclicClock,
+    ramp: Ramp,
+    sense: f64,
+    rho: f64,
+    mu: f64,
+    decay: f64,
+    restart_every_direction: bool,
+    started: bool,
+    sign: [f64; K],
+    anchor: [f64; K],
+    reference: [f64; K],
+}
+
+/// What one step of the lanes did: the search direction and, per lane, the rate applied to it
+/// and whether the sign estimate switched. The other inputs' rates are zero.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LaneStep<const K: usize> {
+    /// The step's time (s).
+    pub t_s: f64,
+    /// The active direction (0-based).
+    pub direction: usize,
+    /// Whether the direction changed at this step.
+    pub direction_changed: bool,
+    /// The rate `u` of the active input, per lane.
+    pub u: [f64; K],
+    /// Whether the lane's sign estimate switched, per lane.
+    pub switched: [bool; K],
+}
+
+/// A step refused: the measurement of lane `lane` was not finite. Nothing changed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NonFiniteLane {
+    /// The first lane whose measurement was not finite.
+    pub lane: usize,
+}
+
+impl<const K: usize> MonitoringLanes<K> {
+    /// `K` controllers of `config`, before their first step. Refused: every configuration
+    /// [`MonitoringEsc::new`] refuses, the bounded modulation and per-direction sign memory
+    /// (as [`ConfigError::OutOfRange`]), and `K = 0`.
+    pub fn new(config: MonitoringConfig) -> Result<Self, ConfigError> {
+        MonitoringEsc::new(config)?;
+        let MonitoringModulation::Constant(rho) = config.modulation else {
+            return Err(ConfigError::OutOfRange {
+                name: "modulation",
+                value: f64::NAN,
+                allowed: "lanes take a constant rho only",
+            });
+        };
+        if config.sign_memory != SignMemory::Shared {
+            return Err(ConfigError::OutOfRange {
+                name: "sign_memory",
+                value: f64::NAN,
+                allowed: "lanes share one sign estimate per run only",
+            });
+        }
+        if K == 0 {
+            return Err(ConfigError::NoInputs);
+        }
+        let (clock, ramp, sense) = Tracker::new(
+            config.inputs,
+            config.dt_s,
+            config.period_s,
+            (config.ramp, config.ramp_start, config.ramp_limit),
+            config.goal,
+        )?
+        .into_parts();
+        Ok(Self {
+            clock,
+            ramp,
+            sense,
+            rho,
+            mu: config.mu,
+            decay: libm::exp(-config.lambda * config.dt_s),
+            restart_every_direction: config.restart == Restart::EveryDirection,
+            started: false,
+            sign: [config.initial_sign; K],
+            anchor: [0.0; K],
+            reference: [0.0; K],
+        })
+    }
+
+    /// The number of inputs `n` of every lane.
+    #[must_use]
+    pub fn inputs(&self) -> usize {
+        self.clock.n()
+    }
+
+    /// One step of every lane: `y[j]` is lane `j`'s measurement at its input, `theta[i][j]` its
+    /// input `i` (`theta` has `n` columns), moved along the active direction as
+    /// [`MonitoringEsc`]'s step moves it.
+    ///
+    /// # Errors
+    /// [`NonFiniteLane`] when a measurement is not finite, or `theta` does not have `n` columns
+    /// (as lane 0); nothing changes then.
+    #[inline(always)]
+    pub fn step(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+    ) -> Result<LaneStep<K>, NonFiniteLane> {
+        if theta.len() != self.clock.n() {
+            return Err(NonFiniteLane { lane: 0 });
+        }
+        if any_not_finite(y) {
+            let lane = y.iter().position(|v| !v.is_finite()).unwrap_or(0);
+            return Err(NonFiniteLane { lane });
+        }
+        let t_s = self.clock.t();
+        let restart_anchor = self.restart_every_direction || self.clock.first_step();
+        let (direction, direction_changed) = self.clock.direction();
+        let restart = direction_changed && restart_anchor;
+        let first = !self.started;
+        let (sense, rho, mu, decay, dt) =
+            (self.sense, self.rho, self.mu, self.decay, self.clock.dt());
+        let column = &mut theta[direction];
+        let mut u = [0.0; K];
+        let mut switched = [false; K];
+        if first {
+            for j in 0..K {
+                self.reference[j] = self.ramp.first_value(sense * y[j]);
+            }
+        }
+        for j in 0..K {
+            let yi = sense * y[j];
+            let r = self.reference[j];
+            let e = yi - r;
+            let abs_e = abs(e);
+            let anchor = if restart { abs_e } else { self.anchor[j] };
+            let sw = abs_e >= anchor + mu;
+            let sign = if sw { -self.sign[j] } else { self.sign[j] };
+            let anchor = if sw { abs_e } else { anchor };
+            let law = -rho * sign * sgn_select(e);
+            column[j] += dt * law;
+            u[j] = law;
+            switched[j] = sw;
+            self.sign[j] = sign;
+            self.anchor[j] = anchor * decay;
+            self.reference[j] = self.ramp.next_value(r);
+        }
+        self.started = true;
+        self.clock.tick();
+        Ok(LaneStep {
+            t_s,
+            direction,
+            direction_changed,
+            u,
+            switched,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Controller;
+
+    /// The Rosenbrock-type map of ch. 2.8.
+    fn h(x1: f64, x2: f64) -> f64 {
+        let a = x2 - x1 * x1;
+        -(x1 * x1 + a * a)
+    }
+
+    fn lanes_against_single(config: MonitoringConfig, steps: usize) {
+        const K: usize = 4;
+        let starts = [[-1.5, -1.5], [-1.5, 1.5], [1.5, 1.5], [0.3, -0.7]];
+        let mut lanes = MonitoringLanes::<K>::new(config).unwrap();
+        let mut singles: [MonitoringEsc; K] =
+            core::array::from_fn(|_| MonitoringEsc::new(config).unwrap());
+        let mut theta = [[0.0; K]; 2];
+        let mut xs = starts;
+        for j in 0..K {
+            theta[0][j] = starts[j][0];
+            theta[1][j] = starts[j][1];
+        }
+        let mut u = [0.0; 2];
+        for k in 0..steps {
+            let y: [f64; K] = core::array::from_fn(|j| h(theta[0][j], theta[1][j]));
+            let got = lanes.step(&y, &mut theta).unwrap();
+            for j in 0..K {
+                let step = singles[j].step(h(xs[j][0], xs[j][1]), &mut xs[j], &mut u);
+                assert_eq!(got.t_s.to_bits(), step.t_s.to_bits(), "k = {k}");
+                assert_eq!(got.direction, step.direction, "k = {k}");
+                assert_eq!(got.direction_changed, step.direction_changed, "k = {k}");
+                assert_eq!(got.u[j].to_bits(), step.u.to_bits(), "k = {k}, lane {j}");
+                assert_eq!(got.switched[j], step.switched, "k = {k}, lane {j}");
+                for i in 0..2 {
+                    assert_eq!(theta[i][j].to_bits(), xs[j][i].to_bits(), "k = {k}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_lane_is_the_single_controller_bit_for_bit() {
+        // Two seconds of ch. 2.8 (four direction changes, thousands of switchings).
+        lanes_against_single(MonitoringConfig::thesis_ch2_8(2), 20_000);
+        let never = MonitoringConfig {
+            restart: Restart::Never,
+            ramp_start: Some(1.0),
+            ramp_limit: None,
+            goal: crate::Goal::Min,
+            initial_sign: -1.0,
+            ..MonitoringConfig::thesis_ch2_8(2)
+        };
+        lanes_against_single(never, 5_000);
+    }
+
+    #[test]
+    fn any_not_finite_finds_nan_and_infinities() {
+        assert!(!any_not_finite(&[
+            0.0,
+            -0.0,
+            1.0,
+            f64::MAX,
+            f64::MIN_POSITIVE
+        ]));
+        assert!(!any_not_finite(&[]));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert!(any_not_finite(&[1.0, bad, 2.0]), "{bad}");
+        }
+    }
+
+    #[test]
+    fn the_branch_free_sign_is_sgn() {
+        for v in [-2.5, -1e-300, -0.0, 0.0, 1e-300, 3.0, f64::MAX, f64::MIN] {
+            assert_eq!(
+                sgn_select(v).to_bits(),
+                crate::math::sgn(v).to_bits(),
+                "{v}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_non_finite_measurement_is_refused_and_changes_nothing() {
+        let mut lanes = MonitoringLanes::<2>::new(MonitoringConfig::thesis_ch2_8(2)).unwrap();
+        let mut theta = [[1.0, 2.0], [3.0, 4.0]];
+        let before = lanes.clone();
+        assert_eq!(
+            lanes.step(&[0.5, f64::NAN], &mut theta),
+            Err(NonFiniteLane { lane: 1 })
+        );
+        assert_eq!(theta, [[1.0, 2.0], [3.0, 4.0]]);
+        assert_eq!(lanes.clock.t(), before.clock.t());
+        assert!(!lanes.started);
+        // Too few columns: refused too.
+        assert!(lanes.step(&[0.5, 0.5], &mut theta[..1]).is_err());
+    }
+
+    #[test]
+    fn what_the_lanes_do_not_cover_is_refused() {
+        let bounded = MonitoringConfig {
+            modulation: MonitoringModulation::Bounded {
+                lh: 1.0,
+                gamma: 1.0,
+            },
+            ..MonitoringConfig::thesis_ch2_8(2)
+        };
+        assert!(MonitoringLanes::<4>::new(bounded).is_err());
+        let per = MonitoringConfig {
+            sign_memory: SignMemory::PerDirection,
+            ..MonitoringConfig::thesis_ch2_8(2)
+        };
+        assert!(MonitoringLanes::<4>::new(per).is_err());
+        assert!(MonitoringLanes::<0>::new(MonitoringConfig::thesis_ch2_8(2)).is_err());
+        let bad = MonitoringConfig {
+            mu: -1.0,
+            ..MonitoringConfig::thesis_ch2_8(2)
+        };
+        assert!(MonitoringLanes::<4>::new(bad).is_err());
+    }
+}

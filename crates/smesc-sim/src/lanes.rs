@@ -1,0 +1,352 @@
+//! The sweep's fast path: the runs of a batch of the monitoring-function method on a static map
+//! in structure-of-arrays form, [`LANES`] at a time ([`smesc_core::MonitoringLanes`]), with the
+//! report's observers (reach times, residual, effort, switchings, divergence) kept as arrays
+//! beside them. The map is evaluated for all lanes at once from the columns of their inputs.
+//!
+//! It covers the common case of a sweep and nothing else: no trace kept, no measurement noise,
+//! no input limits, one configuration for every run with a constant gain and one shared sign.
+//! Within it every run reports what [`crate::run_method`] reports for it alone, bit for bit:
+//! the lanes compute each run's step in the single controller's order of operations, and the
+//! observers' arithmetic here is theirs. The first step at which any run of a group leaves the
+//! common case (a non-finite output, an input or output beyond the divergence bound) gives the
+//! group back, from its start, to the general batch ([`crate::batch`]), which handles it.
+
+use std::time::Instant;
+
+use smesc_core::{MonitoringConfig, MonitoringLanes};
+
+use crate::batch::{Batch, Ended};
+use crate::map::{rosenbrock, MapSpec};
+use crate::methods::{AnyController, Method};
+use crate::observe::{tail_start, Metrics};
+use crate::report::RunOutput;
+use crate::run::faults;
+use crate::StopReason;
+
+/// Runs stepped together: enough independent chains to hide one chain's latency, and a whole
+/// number of vector registers.
+pub(crate) const LANES: usize = 8;
+
+/// The runs' outputs through the lanes, if the batch is in their case; `None` otherwise (and
+/// nothing was run).
+pub(crate) fn run(batch: &Batch<'_>, controllers: &[AnyController]) -> Option<Vec<RunOutput>> {
+    let base = batch.variants.first()?;
+    let covered = batch.method == Method::Monitoring
+        && !batch.options.record
+        && base.plant.model.is_none()
+        && batch.variants.iter().all(|s| s.noise.is_none())
+        && batch.limits.iter().all(Option::is_none);
+    if !covered {
+        return None;
+    }
+    let mut config = None;
+    for c in controllers {
+        let AnyController::Monitoring(m) = c else {
+            return None;
+        };
+        match config {
+            None => config = Some(*m.config()),
+            Some(first) if first == *m.config() => {}
+            Some(_) => return None,
+        }
+    }
+    let config = config?;
+    MonitoringLanes::<LANES>::new(config).ok()?;
+
+    let started = Instant::now();
+    let starts: Vec<&[f64]> = batch.variants.iter().map(|s| &s.plant.x0[..]).collect();
+    let mut groups = Vec::with_capacity(starts.len().div_ceil(LANES));
+    for (g, chunk) in starts.chunks(LANES).enumerate() {
+        // A short last group is filled with copies of its last run, whose results are dropped.
+        let lanes: [&[f64]; LANES] =
+            std::array::from_fn(|j| chunk.get(j).copied().unwrap_or(chunk[chunk.len() - 1]));
+        let group = Group::run(batch, config, &lanes);
+        groups.push((g * LANES, chunk.len(), group));
+    }
+    let wall_time_s = started.elapsed().as_secs_f64() / starts.len() as f64;
+
+    let mut outputs = Vec::with_capacity(starts.len());
+    for (first, len, group) in groups {
+        match group {
+            Some(group) => {
+                for j in 0..len {
+                    outputs.push(group.output(batch, first + j, j, wall_time_s));
+                }
+            }
+            None => {
+                // The general batch, for this group's runs from their start.
+                let part = Batch {
+                    variants: &batch.variants[first..first + len],
+                    specs: &batch.specs[first..first + len],
+                    limits: &batch.limits[first..first + len],
+                    method: batch.method,
+                    options: batch.options,
+                };
+                let controllers = controllers[first..first + len].iter().map(|c| match c {
+                    AnyController::Monitoring(m) => m.clone(),
+                    _ => unreachable!("checked above: every controller is the monitoring one"),
+                });
+                outputs.extend(part.general(controllers.collect()));
+            }
+        }
+    }
+    Some(outputs)
+}
+
+/// What [`crate::observe::Metrics`] and [`crate::observe::Divergence`] keep, one value per
+/// lane, and the lanes' inputs.
+struct Group {
+    x: Vec<[f64; LANES]>,
+    steps: u64,
+    /// The last time outside the tolerance, NaN for none (a select per lane, not a branch).
+    last_outside: [f64; LANES],
+    /// The first time inside, NaN for none.
+    first_inside: [f64; LANES],
+    y_lo: [f64; LANES],
+    y_hi: [f64; LANES],
+    x_lo: Vec<[f64; LANES]>,
+    x_hi: Vec<[f64; LANES]>,
+    effort: [f64; LANES],
+    switches: [u64; LANES],
+}
+
+impl Group {
+    /// The whole run of the lanes from `starts`, or `None` at the first step a lane leaves the
+    /// lanes' case.
+    fn run(batch: &Batch<'_>, config: MonitoringConfig, starts: &[&[f64]; LANES]) -> Option<Self> {
+        let s = &batch.variants[0];
+        let n = s.inputs();
+        let steps = s.steps();
+        let dt = s.dt_s;
+        let tail = tail_start(steps, s.metrics.tail_fraction);
+        let tolerance2 = s.metrics.tolerance * s.metrics.tolerance;
+        let optimum = s.plant.optimum.as_deref();
+        let divergence = s.divergence;
+        let mut lanes = MonitoringLanes::<LANES>::new(config).ok()?;
+
+        let mut x = vec![[0.0; LANES]; n];
+        for (j, x0) in starts.iter().enumerate() {
+            for i in 0..n {
+                x[i][j] = x0[i];
+            }
+        }
+        // The divergence bounds: `factor max(1, max_i |x0_i|)`, `factor max(1, |y(0)|)`.
+        let x_bound: [f64; LANES] = std::array::from_fn(|j| {
+            divergence.factor * starts[j].iter().fold(1.0_f64, |m, v| m.max(v.abs()))
+        });
+        let mut y_bound = [f64::NAN; LANES];
+        let mut g = Self {
+            x_lo: vec![[f64::INFINITY; LANES]; n],
+            x_hi: vec![[f64::NEG_INFINITY; LANES]; n],
+            x,
+            steps,
+            last_outside: [f64::NAN; LANES],
+            first_inside: [f64::NAN; LANES],
+            y_lo: [f64::INFINITY; LANES],
+            y_hi: [f64::NEG_INFINITY; LANES],
+            effort: [0.0; LANES],
+            switches: [0; LANES],
+        };
+        let mut y = [0.0; LANES];
+        let mut point = vec![0.0; n];
+        for k in 0..steps {
+            let t = smesc_core::step_time(k, dt);
+            eval(&s.plant.map, &g.x, &mut y, &mut point);
+            if smesc_core::any_not_finite(&y) {
+                return None;
+            }
+            if k == 0 {
+                for j in 0..LANES {
+                    y_bound[j] = divergence.factor * y[j].abs().max(1.0);
+                }
+            }
+            // Metrics::measured, per lane.
+            if let Some(opt) = optimum {
+                let mut d2 = [0.0; LANES];
+                for (col, &o) in g.x.iter().zip(opt) {
+                    for j in 0..LANES {
+                        d2[j] += (col[j] - o) * (col[j] - o);
+                    }
+                }
+                for j in 0..LANES {
+                    let near = d2[j] < tolerance2;
+                    g.last_outside[j] = if near { g.last_outside[j] } else { t };
+                    let first = near && g.first_inside[j].is_nan();
+                    g.first_inside[j] = if first { t } else { g.first_inside[j] };
+                }
+            }
+            if k >= tail {
+                for j in 0..LANES {
+                    g.y_lo[j] = g.y_lo[j].min(y[j]);
+                    g.y_hi[j] = g.y_hi[j].max(y[j]);
+                }
+                for i in 0..n {
+                    for j in 0..LANES {
+                        g.x_lo[i][j] = g.x_lo[i][j].min(g.x[i][j]);
+                        g.x_hi[i][j] = g.x_hi[i][j].max(g.x[i][j]);
+                    }
+                }
+            }
+            let step = lanes.step(&y, &mut g.x).ok()?;
+            // Metrics::stepped: the other inputs' rates are zero.
+            for j in 0..LANES {
+                g.switches[j] += u64::from(step.switched[j]);
+                g.effort[j] += step.u[j].abs();
+            }
+            // Divergence::stepped, on the inputs after the step.
+            if divergence.enabled {
+                let mut outside = false;
+                for j in 0..LANES {
+                    outside |= y[j].abs() > y_bound[j];
+                }
+                for col in &g.x {
+                    for j in 0..LANES {
+                        // NaN counts as outside, as in `Divergence`.
+                        let inside = col[j].abs() <= x_bound[j];
+                        outside |= !inside;
+                    }
+                }
+                if outside {
+                    return None;
+                }
+            }
+        }
+        Some(g)
+    }
+
+    /// Lane `lane`'s report as run `j` of `batch`.
+    fn output(&self, batch: &Batch<'_>, j: usize, lane: usize, wall_time_s: f64) -> RunOutput {
+        let s = &batch.variants[j];
+        let n = s.inputs();
+        let tail = tail_start(self.steps, s.metrics.tail_fraction);
+        let column = |c: &[[f64; LANES]]| c.iter().map(|v| v[lane]).collect::<Vec<f64>>();
+        let time = |t: f64| (!t.is_nan()).then_some(t);
+        let metrics = Metrics::new(n, s.metrics.tolerance, tail).with_measured(
+            time(self.last_outside[lane]),
+            time(self.first_inside[lane]),
+            (self.y_lo[lane], self.y_hi[lane]),
+            (column(&self.x_lo), column(&self.x_hi)),
+            self.effort[lane],
+            self.switches[lane],
+        );
+        let faults = faults(s, &batch.specs[j], true);
+        let ended = Ended {
+            x: column(&self.x),
+            steps: self.steps,
+            stop: StopReason::End,
+            wall_time_s,
+        };
+        batch.output(j, ended, &metrics, &faults, None, None)
+    }
+}
+
+/// `y[j] = h(x_j)` for every lane, from the columns of the inputs.
+#[inline(always)]
+fn eval(map: &MapSpec, x: &[[f64; LANES]], y: &mut [f64; LANES], point: &mut [f64]) {
+    match map {
+        MapSpec::Rosenbrock => {
+            for j in 0..LANES {
+                y[j] = rosenbrock(&[x[0][j], x[1][j]]);
+            }
+        }
+        MapSpec::Expression(e) => {
+            const FEW: usize = 8;
+            if x.len() <= FEW {
+                let mut cols: [&[f64]; FEW] = [&[]; FEW];
+                for (c, col) in cols.iter_mut().zip(x) {
+                    *c = col;
+                }
+                e.eval_batch(&cols[..x.len()], y);
+            } else {
+                let cols: Vec<&[f64]> = x.iter().map(|c| &c[..]).collect();
+                e.eval_batch(&cols, y);
+            }
+        }
+        map => {
+            for j in 0..LANES {
+                for (p, col) in point.iter_mut().zip(x) {
+                    *p = col[j];
+                }
+                y[j] = map.eval(point);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::overrides::parse_assignment;
+    use crate::{RunOptions, Scenario};
+
+    fn scenario(sets: &[&str]) -> Scenario {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenarios/compare-ch2.8.toml"
+        );
+        let s = Scenario::from_file(std::path::Path::new(path)).unwrap();
+        let sets: Vec<_> = sets.iter().map(|a| parse_assignment(a).unwrap()).collect();
+        s.with_overrides(&sets).unwrap()
+    }
+
+    /// The groups the lanes ran through to the end (`Some`) or gave back (`None`), for runs of
+    /// `s` from `x0s`.
+    fn groups(s: &Scenario, x0s: &[[f64; 2]], record: bool) -> Option<Vec<bool>> {
+        let variants: Vec<Scenario> = x0s
+            .iter()
+            .map(|x0| {
+                let mut v = s.clone();
+                v.plant.x0 = x0.to_vec();
+                v
+            })
+            .collect();
+        let specs: Vec<_> = variants
+            .iter()
+            .map(|v| v.controller_spec(Method::Monitoring).unwrap())
+            .collect();
+        let limits = vec![None; variants.len()];
+        let controllers: Vec<_> = specs.iter().map(|sp| sp.build().unwrap()).collect();
+        let batch = Batch {
+            variants: &variants,
+            specs: &specs,
+            limits: &limits,
+            method: Method::Monitoring,
+            options: RunOptions { record },
+        };
+        run(&batch, &controllers)?;
+        let config = match &controllers[0] {
+            AnyController::Monitoring(m) => *m.config(),
+            _ => unreachable!(),
+        };
+        Some(
+            x0s.chunks(LANES)
+                .map(|c| {
+                    let lanes: [&[f64]; LANES] =
+                        std::array::from_fn(|j| &c[j.min(c.len() - 1)][..]);
+                    Group::run(&batch, config, &lanes).is_some()
+                })
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn a_noise_free_sweep_runs_in_lanes_and_a_group_that_diverges_goes_back() {
+        let x0s: Vec<[f64; 2]> = (0..11)
+            .map(|i| [-1.5 + 0.3 * f64::from(i), 1.2 - 0.2 * f64::from(i)])
+            .collect();
+        let s = scenario(&["t_end=1.0"]);
+        assert_eq!(groups(&s, &x0s, false), Some(vec![true, true]));
+        // Keeping the trace is not the lanes' case.
+        assert_eq!(groups(&s, &x0s, true), None);
+        // Noise neither.
+        assert_eq!(
+            groups(&scenario(&["t_end=1.0", "noise.std=0.01"]), &x0s, false),
+            None
+        );
+        // With the bound at 1.1 times the start's scale, a run of the first group (starts
+        // from (-1.5, 1.2) to (0.6, -0.2)) leaves it: that group goes back to the general
+        // batch; the second (from (0.9, -0.4) on) stays inside and in the lanes.
+        let tight = scenario(&["t_end=1.0", "divergence.factor=1.1"]);
+        assert_eq!(groups(&tight, &x0s, false), Some(vec![false, true]));
+    }
+}
