@@ -1,5 +1,6 @@
 //! The sweep's fast path: the runs of a batch of the monitoring-function method on a static map
-//! in structure-of-arrays form, [`LANES`] at a time ([`smesc_core::MonitoringLanes`]), with the
+//! in structure-of-arrays form, [`LANES`] at a time ([`EXPRESSION_LANES`] with an expression
+//! map; [`smesc_core::MonitoringLanes`]), with the
 //! report's observers (reach times, residual, effort, switchings, divergence) kept as arrays
 //! beside them. The map is evaluated for all lanes at once from the columns of their inputs.
 //!
@@ -13,7 +14,7 @@
 
 use std::time::Instant;
 
-use smesc_core::{MonitoringConfig, MonitoringLanes};
+use smesc_core::{MonitoringConfig, MonitoringEsc, MonitoringLanes};
 
 use crate::batch::{Batch, Ended};
 use crate::map::{rosenbrock, MapSpec};
@@ -26,6 +27,9 @@ use crate::StopReason;
 /// Runs stepped together: enough independent chains to hide one chain's latency, and a whole
 /// number of vector registers.
 pub(crate) const LANES: usize = 8;
+
+/// Lanes of a group with an expression map: the batched evaluator's width.
+pub(crate) const EXPRESSION_LANES: usize = 16;
 
 /// The runs' outputs through the lanes, if the batch is in their case; `None` otherwise (and
 /// nothing was run).
@@ -40,10 +44,12 @@ pub(crate) fn run(batch: &Batch<'_>, controllers: &[AnyController]) -> Option<Ve
         return None;
     }
     let mut config = None;
+    let mut monitors = Vec::with_capacity(controllers.len());
     for c in controllers {
         let AnyController::Monitoring(m) = c else {
             return None;
         };
+        monitors.push(m);
         match config {
             None => config = Some(*m.config()),
             Some(first) if first == *m.config() => {}
@@ -51,17 +57,29 @@ pub(crate) fn run(batch: &Batch<'_>, controllers: &[AnyController]) -> Option<Ve
         }
     }
     let config = config?;
-    MonitoringLanes::<LANES>::new(config).ok()?;
+    // An expression's evaluator runs sixteen points per instruction: give it as many.
+    Some(match base.plant.map {
+        MapSpec::Expression(_) => groups::<EXPRESSION_LANES>(batch, &monitors, config)?,
+        _ => groups::<LANES>(batch, &monitors, config)?,
+    })
+}
 
+/// The runs in groups of `K` lanes; `None` if the lanes do not take `config`.
+fn groups<const K: usize>(
+    batch: &Batch<'_>,
+    controllers: &[&MonitoringEsc],
+    config: MonitoringConfig,
+) -> Option<Vec<RunOutput>> {
+    MonitoringLanes::<K>::new(config).ok()?;
     let started = Instant::now();
     let starts: Vec<&[f64]> = batch.variants.iter().map(|s| &s.plant.x0[..]).collect();
-    let mut groups = Vec::with_capacity(starts.len().div_ceil(LANES));
-    for (g, chunk) in starts.chunks(LANES).enumerate() {
+    let mut groups = Vec::with_capacity(starts.len().div_ceil(K));
+    for (g, chunk) in starts.chunks(K).enumerate() {
         // A short last group is filled with copies of its last run, whose results are dropped.
-        let lanes: [&[f64]; LANES] =
+        let lanes: [&[f64]; K] =
             std::array::from_fn(|j| chunk.get(j).copied().unwrap_or(chunk[chunk.len() - 1]));
-        let group = Group::run(batch, config, &lanes);
-        groups.push((g * LANES, chunk.len(), group));
+        let group = Group::<K>::run(batch, config, &lanes);
+        groups.push((g * K, chunk.len(), group));
     }
     let wall_time_s = started.elapsed().as_secs_f64() / starts.len() as f64;
 
@@ -82,10 +100,7 @@ pub(crate) fn run(batch: &Batch<'_>, controllers: &[AnyController]) -> Option<Ve
                     method: batch.method,
                     options: batch.options,
                 };
-                let controllers = controllers[first..first + len].iter().map(|c| match c {
-                    AnyController::Monitoring(m) => m.clone(),
-                    _ => unreachable!("checked above: every controller is the monitoring one"),
-                });
+                let controllers = controllers[first..first + len].iter().map(|&m| m.clone());
                 outputs.extend(part.general(controllers.collect()));
             }
         }
@@ -95,25 +110,25 @@ pub(crate) fn run(batch: &Batch<'_>, controllers: &[AnyController]) -> Option<Ve
 
 /// What [`crate::observe::Metrics`] and [`crate::observe::Divergence`] keep, one value per
 /// lane, and the lanes' inputs.
-struct Group {
-    x: Vec<[f64; LANES]>,
+struct Group<const K: usize> {
+    x: Vec<[f64; K]>,
     steps: u64,
     /// The last time outside the tolerance, NaN for none (a select per lane, not a branch).
-    last_outside: [f64; LANES],
+    last_outside: [f64; K],
     /// The first time inside, NaN for none.
-    first_inside: [f64; LANES],
-    y_lo: [f64; LANES],
-    y_hi: [f64; LANES],
-    x_lo: Vec<[f64; LANES]>,
-    x_hi: Vec<[f64; LANES]>,
-    effort: [f64; LANES],
-    switches: [u64; LANES],
+    first_inside: [f64; K],
+    y_lo: [f64; K],
+    y_hi: [f64; K],
+    x_lo: Vec<[f64; K]>,
+    x_hi: Vec<[f64; K]>,
+    effort: [f64; K],
+    switches: [u64; K],
 }
 
-impl Group {
+impl<const K: usize> Group<K> {
     /// The whole run of the lanes from `starts`, or `None` at the first step a lane leaves the
     /// lanes' case.
-    fn run(batch: &Batch<'_>, config: MonitoringConfig, starts: &[&[f64]; LANES]) -> Option<Self> {
+    fn run(batch: &Batch<'_>, config: MonitoringConfig, starts: &[&[f64]; K]) -> Option<Self> {
         let s = &batch.variants[0];
         let n = s.inputs();
         let steps = s.steps();
@@ -122,32 +137,32 @@ impl Group {
         let tolerance2 = s.metrics.tolerance * s.metrics.tolerance;
         let optimum = s.plant.optimum.as_deref();
         let divergence = s.divergence;
-        let mut lanes = MonitoringLanes::<LANES>::new(config).ok()?;
+        let mut lanes = MonitoringLanes::<K>::new(config).ok()?;
 
-        let mut x = vec![[0.0; LANES]; n];
+        let mut x = vec![[0.0; K]; n];
         for (j, x0) in starts.iter().enumerate() {
             for i in 0..n {
                 x[i][j] = x0[i];
             }
         }
         // The divergence bounds: `factor max(1, max_i |x0_i|)`, `factor max(1, |y(0)|)`.
-        let x_bound: [f64; LANES] = std::array::from_fn(|j| {
+        let x_bound: [f64; K] = std::array::from_fn(|j| {
             divergence.factor * starts[j].iter().fold(1.0_f64, |m, v| m.max(v.abs()))
         });
-        let mut y_bound = [f64::NAN; LANES];
+        let mut y_bound = [f64::NAN; K];
         let mut g = Self {
-            x_lo: vec![[f64::INFINITY; LANES]; n],
-            x_hi: vec![[f64::NEG_INFINITY; LANES]; n],
+            x_lo: vec![[f64::INFINITY; K]; n],
+            x_hi: vec![[f64::NEG_INFINITY; K]; n],
             x,
             steps,
-            last_outside: [f64::NAN; LANES],
-            first_inside: [f64::NAN; LANES],
-            y_lo: [f64::INFINITY; LANES],
-            y_hi: [f64::NEG_INFINITY; LANES],
-            effort: [0.0; LANES],
-            switches: [0; LANES],
+            last_outside: [f64::NAN; K],
+            first_inside: [f64::NAN; K],
+            y_lo: [f64::INFINITY; K],
+            y_hi: [f64::NEG_INFINITY; K],
+            effort: [0.0; K],
+            switches: [0; K],
         };
-        let mut y = [0.0; LANES];
+        let mut y = [0.0; K];
         let mut point = vec![0.0; n];
         for k in 0..steps {
             let t = smesc_core::step_time(k, dt);
@@ -156,19 +171,19 @@ impl Group {
                 return None;
             }
             if k == 0 {
-                for j in 0..LANES {
+                for j in 0..K {
                     y_bound[j] = divergence.factor * y[j].abs().max(1.0);
                 }
             }
             // Metrics::measured, per lane.
             if let Some(opt) = optimum {
-                let mut d2 = [0.0; LANES];
+                let mut d2 = [0.0; K];
                 for (col, &o) in g.x.iter().zip(opt) {
-                    for j in 0..LANES {
+                    for j in 0..K {
                         d2[j] += (col[j] - o) * (col[j] - o);
                     }
                 }
-                for j in 0..LANES {
+                for j in 0..K {
                     let near = d2[j] < tolerance2;
                     g.last_outside[j] = if near { g.last_outside[j] } else { t };
                     let first = near && g.first_inside[j].is_nan();
@@ -176,12 +191,12 @@ impl Group {
                 }
             }
             if k >= tail {
-                for j in 0..LANES {
+                for j in 0..K {
                     g.y_lo[j] = g.y_lo[j].min(y[j]);
                     g.y_hi[j] = g.y_hi[j].max(y[j]);
                 }
                 for i in 0..n {
-                    for j in 0..LANES {
+                    for j in 0..K {
                         g.x_lo[i][j] = g.x_lo[i][j].min(g.x[i][j]);
                         g.x_hi[i][j] = g.x_hi[i][j].max(g.x[i][j]);
                     }
@@ -189,18 +204,18 @@ impl Group {
             }
             let step = lanes.step(&y, &mut g.x).ok()?;
             // Metrics::stepped: the other inputs' rates are zero.
-            for j in 0..LANES {
+            for j in 0..K {
                 g.switches[j] += u64::from(step.switched[j]);
                 g.effort[j] += step.u[j].abs();
             }
             // Divergence::stepped, on the inputs after the step.
             if divergence.enabled {
                 let mut outside = false;
-                for j in 0..LANES {
+                for j in 0..K {
                     outside |= y[j].abs() > y_bound[j];
                 }
                 for col in &g.x {
-                    for j in 0..LANES {
+                    for j in 0..K {
                         // NaN counts as outside, as in `Divergence`.
                         let inside = col[j].abs() <= x_bound[j];
                         outside |= !inside;
@@ -219,7 +234,7 @@ impl Group {
         let s = &batch.variants[j];
         let n = s.inputs();
         let tail = tail_start(self.steps, s.metrics.tail_fraction);
-        let column = |c: &[[f64; LANES]]| c.iter().map(|v| v[lane]).collect::<Vec<f64>>();
+        let column = |c: &[[f64; K]]| c.iter().map(|v| v[lane]).collect::<Vec<f64>>();
         let time = |t: f64| (!t.is_nan()).then_some(t);
         let metrics = Metrics::new(n, s.metrics.tolerance, tail).with_measured(
             time(self.last_outside[lane]),
@@ -242,10 +257,10 @@ impl Group {
 
 /// `y[j] = h(x_j)` for every lane, from the columns of the inputs.
 #[inline(always)]
-fn eval(map: &MapSpec, x: &[[f64; LANES]], y: &mut [f64; LANES], point: &mut [f64]) {
+fn eval<const K: usize>(map: &MapSpec, x: &[[f64; K]], y: &mut [f64; K], point: &mut [f64]) {
     match map {
         MapSpec::Rosenbrock => {
-            for j in 0..LANES {
+            for j in 0..K {
                 y[j] = rosenbrock(&[x[0][j], x[1][j]]);
             }
         }
@@ -263,7 +278,7 @@ fn eval(map: &MapSpec, x: &[[f64; LANES]], y: &mut [f64; LANES], point: &mut [f6
             }
         }
         map => {
-            for j in 0..LANES {
+            for j in 0..K {
                 for (p, col) in point.iter_mut().zip(x) {
                     *p = col[j];
                 }
@@ -323,7 +338,7 @@ mod tests {
                 .map(|c| {
                     let lanes: [&[f64]; LANES] =
                         std::array::from_fn(|j| &c[j.min(c.len() - 1)][..]);
-                    Group::run(&batch, config, &lanes).is_some()
+                    Group::<LANES>::run(&batch, config, &lanes).is_some()
                 })
                 .collect(),
         )
