@@ -1,20 +1,10 @@
 //! `smesc`: run sliding-mode extremum seeking scenarios from the command line.
 
-/// `print!` to standard output through [`output::write_stdout`]: never panics.
-macro_rules! out {
-    ($($arg:tt)*) => {
-        $crate::output::write_stdout(format_args!($($arg)*))
-    };
-}
-
-/// `println!` to standard output through [`output::write_stdout`]: never panics.
+/// `print!` and `println!` to standard output through [`output::write_stdout`]: never panic.
+macro_rules! out { ($($arg:tt)*) => { $crate::output::write_stdout(format_args!($($arg)*)) }; }
 macro_rules! outln {
-    () => {
-        $crate::output::write_stdout(format_args!("\n"))
-    };
-    ($($arg:tt)*) => {
-        $crate::output::write_stdout(format_args!("{}\n", format_args!($($arg)*)))
-    };
+    () => { out!("\n") };
+    ($($arg:tt)*) => { out!("{}\n", format_args!($($arg)*)) };
 }
 
 mod bench_suite_cmd;

@@ -28,11 +28,7 @@ pub(crate) fn write_stdout(args: std::fmt::Arguments<'_>) {
     if let Err(e) = out.write_fmt(args) {
         STDOUT_GONE.store(true, Ordering::Relaxed);
         if e.kind() != std::io::ErrorKind::BrokenPipe {
-            let _ = writeln!(
-                std::io::stderr(),
-                "warning: standard output failed ({e}); the rest of it is dropped, the files \
-                 are still written"
-            );
+            let _ = writeln!(std::io::stderr(), "warning: standard output failed: {e}");
         }
     }
 }
