@@ -34,7 +34,7 @@ fn sgn_select(v: f64) -> f64 {
 #[inline(always)]
 #[must_use]
 #[allow(clippy::eq_op)]
-pub fn any_not_finite(values: &[f64]) -> bool {
+fn any_not_finite(values: &[f64]) -> bool {
     values.iter().fold(false, |bad, v| bad | (v - v != 0.0))
 }
 
@@ -70,11 +70,21 @@ pub struct LaneStep<const K: usize> {
     pub switched: [bool; K],
 }
 
-/// A step refused: the measurement of lane `lane` was not finite. Nothing changed.
+/// Why a step of the lanes was refused. Nothing changed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct NonFiniteLane {
-    /// The first lane whose measurement was not finite.
-    pub lane: usize,
+pub enum LaneError {
+    /// The measurement of lane `lane` (the first such) was not finite.
+    NonFinite {
+        /// The lane.
+        lane: usize,
+    },
+    /// `theta` did not have one column per input.
+    Columns {
+        /// The number of inputs `n`.
+        expected: usize,
+        /// The columns given.
+        got: usize,
+    },
 }
 
 impl<const K: usize> MonitoringLanes<K> {
@@ -134,20 +144,19 @@ impl<const K: usize> MonitoringLanes<K> {
     /// [`MonitoringEsc`]'s step moves it.
     ///
     /// # Errors
-    /// [`NonFiniteLane`] when a measurement is not finite, or `theta` does not have `n` columns
-    /// (as lane 0); nothing changes then.
+    /// [`LaneError::NonFinite`] when a measurement is not finite, [`LaneError::Columns`] when
+    /// `theta` does not have `n` columns; nothing changes then.
     #[inline(always)]
-    pub fn step(
-        &mut self,
-        y: &[f64; K],
-        theta: &mut [[f64; K]],
-    ) -> Result<LaneStep<K>, NonFiniteLane> {
+    pub fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError> {
         if theta.len() != self.clock.n() {
-            return Err(NonFiniteLane { lane: 0 });
+            return Err(LaneError::Columns {
+                expected: self.clock.n(),
+                got: theta.len(),
+            });
         }
         if any_not_finite(y) {
             let lane = y.iter().position(|v| !v.is_finite()).unwrap_or(0);
-            return Err(NonFiniteLane { lane });
+            return Err(LaneError::NonFinite { lane });
         }
         let t_s = self.clock.t();
         let restart_anchor = self.restart_every_direction || self.clock.first_step();
@@ -282,13 +291,19 @@ mod tests {
         let before = lanes.clone();
         assert_eq!(
             lanes.step(&[0.5, f64::NAN], &mut theta),
-            Err(NonFiniteLane { lane: 1 })
+            Err(LaneError::NonFinite { lane: 1 })
         );
         assert_eq!(theta, [[1.0, 2.0], [3.0, 4.0]]);
         assert_eq!(lanes.clock.t(), before.clock.t());
         assert!(!lanes.started);
         // Too few columns: refused too.
-        assert!(lanes.step(&[0.5, 0.5], &mut theta[..1]).is_err());
+        assert_eq!(
+            lanes.step(&[0.5, 0.5], &mut theta[..1]),
+            Err(LaneError::Columns {
+                expected: 2,
+                got: 1
+            })
+        );
     }
 
     #[test]

@@ -21,7 +21,7 @@ mod unit_vector;
 pub use bounded_es::{BoundedEsConfig, BoundedEsc};
 pub use error::{ConfigError, Fault, Slice};
 pub use gradient::{GradientConfig, GradientEsc};
-pub use lanes::{any_not_finite, LaneStep, MonitoringLanes, NonFiniteLane};
+pub use lanes::{LaneError, LaneStep, MonitoringLanes};
 pub use limits::Limits;
 pub use monitoring::{
     MonitoringConfig, MonitoringEsc, MonitoringModulation, Restart, SignMemory,

@@ -169,7 +169,7 @@ pub fn firmware_step_lanes(
     lanes: &mut MonitoringLanes<4>,
     y: &[f64; 4],
     theta: &mut [[f64; 4]; 2],
-) -> Result<LaneStep<4>, NonFiniteLane> {
+) -> Result<LaneStep<4>, LaneError> {
     lanes.step(y, theta)
 }
 

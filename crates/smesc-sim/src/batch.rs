@@ -203,18 +203,7 @@ impl BatchMap for Columns<'_> {
             col.clear();
             col.extend(active.iter().map(|&j| lanes[j].x[i]));
         }
-        // The columns' slices without an allocation per step for up to eight inputs.
-        const FEW: usize = 8;
-        if self.cols.len() <= FEW {
-            let mut refs: [&[f64]; FEW] = [&[]; FEW];
-            for (r, c) in refs.iter_mut().zip(&self.cols) {
-                *r = c;
-            }
-            self.expr.eval_batch(&refs[..self.cols.len()], out);
-        } else {
-            let cols: Vec<&[f64]> = self.cols.iter().map(Vec::as_slice).collect();
-            self.expr.eval_batch(&cols, out);
-        }
+        self.expr.eval_columns(&self.cols, out);
     }
 }
 

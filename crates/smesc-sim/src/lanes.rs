@@ -19,7 +19,7 @@ use smesc_core::{MonitoringConfig, MonitoringEsc, MonitoringLanes};
 use crate::batch::{Batch, Ended};
 use crate::map::{rosenbrock, MapSpec};
 use crate::methods::{AnyController, Method};
-use crate::observe::{tail_start, Metrics};
+use crate::observe::{tail_start, Divergence, Metrics};
 use crate::report::RunOutput;
 use crate::run::faults;
 use crate::StopReason;
@@ -70,7 +70,7 @@ fn groups<const K: usize>(
     controllers: &[&MonitoringEsc],
     config: MonitoringConfig,
 ) -> Option<Vec<RunOutput>> {
-    MonitoringLanes::<K>::new(config).ok()?;
+    let fresh = MonitoringLanes::<K>::new(config).ok()?;
     let started = Instant::now();
     let starts: Vec<&[f64]> = batch.variants.iter().map(|s| &s.plant.x0[..]).collect();
     let mut groups = Vec::with_capacity(starts.len().div_ceil(K));
@@ -78,7 +78,7 @@ fn groups<const K: usize>(
         // A short last group is filled with copies of its last run, whose results are dropped.
         let lanes: [&[f64]; K] =
             std::array::from_fn(|j| chunk.get(j).copied().unwrap_or(chunk[chunk.len() - 1]));
-        let group = Group::<K>::run(batch, config, &lanes);
+        let group = Group::run(batch, fresh.clone(), &lanes);
         groups.push((g * K, chunk.len(), group));
     }
     let wall_time_s = started.elapsed().as_secs_f64() / starts.len() as f64;
@@ -112,7 +112,6 @@ fn groups<const K: usize>(
 /// lane, and the lanes' inputs.
 struct Group<const K: usize> {
     x: Vec<[f64; K]>,
-    steps: u64,
     /// The last time outside the tolerance, NaN for none (a select per lane, not a branch).
     last_outside: [f64; K],
     /// The first time inside, NaN for none.
@@ -126,9 +125,9 @@ struct Group<const K: usize> {
 }
 
 impl<const K: usize> Group<K> {
-    /// The whole run of the lanes from `starts`, or `None` at the first step a lane leaves the
-    /// lanes' case.
-    fn run(batch: &Batch<'_>, config: MonitoringConfig, starts: &[&[f64]; K]) -> Option<Self> {
+    /// The whole run of `lanes` (before their first step) from `starts`, or `None` at the
+    /// first step a lane leaves the lanes' case.
+    fn run(batch: &Batch<'_>, mut lanes: MonitoringLanes<K>, starts: &[&[f64]; K]) -> Option<Self> {
         let s = &batch.variants[0];
         let n = s.inputs();
         let steps = s.steps();
@@ -137,7 +136,6 @@ impl<const K: usize> Group<K> {
         let tolerance2 = s.metrics.tolerance * s.metrics.tolerance;
         let optimum = s.plant.optimum.as_deref();
         let divergence = s.divergence;
-        let mut lanes = MonitoringLanes::<K>::new(config).ok()?;
 
         let mut x = vec![[0.0; K]; n];
         for (j, x0) in starts.iter().enumerate() {
@@ -145,16 +143,13 @@ impl<const K: usize> Group<K> {
                 x[i][j] = x0[i];
             }
         }
-        // The divergence bounds: `factor max(1, max_i |x0_i|)`, `factor max(1, |y(0)|)`.
-        let x_bound: [f64; K] = std::array::from_fn(|j| {
-            divergence.factor * starts[j].iter().fold(1.0_f64, |m, v| m.max(v.abs()))
-        });
+        let x_bound: [f64; K] =
+            std::array::from_fn(|j| Divergence::input_bound(divergence.factor, starts[j]));
         let mut y_bound = [f64::NAN; K];
         let mut g = Self {
             x_lo: vec![[f64::INFINITY; K]; n],
             x_hi: vec![[f64::NEG_INFINITY; K]; n],
             x,
-            steps,
             last_outside: [f64::NAN; K],
             first_inside: [f64::NAN; K],
             y_lo: [f64::INFINITY; K],
@@ -167,12 +162,11 @@ impl<const K: usize> Group<K> {
         for k in 0..steps {
             let t = smesc_core::step_time(k, dt);
             eval(&s.plant.map, &g.x, &mut y, &mut point);
-            if smesc_core::any_not_finite(&y) {
-                return None;
-            }
+            // A non-finite output is refused by the lanes' step below, and the group given back:
+            // what is measured here before it is then dropped.
             if k == 0 {
                 for j in 0..K {
-                    y_bound[j] = divergence.factor * y[j].abs().max(1.0);
+                    y_bound[j] = Divergence::output_bound(divergence.factor, y[j]);
                 }
             }
             // Metrics::measured, per lane.
@@ -233,7 +227,8 @@ impl<const K: usize> Group<K> {
     fn output(&self, batch: &Batch<'_>, j: usize, lane: usize, wall_time_s: f64) -> RunOutput {
         let s = &batch.variants[j];
         let n = s.inputs();
-        let tail = tail_start(self.steps, s.metrics.tail_fraction);
+        let steps = s.steps();
+        let tail = tail_start(steps, s.metrics.tail_fraction);
         let column = |c: &[[f64; K]]| c.iter().map(|v| v[lane]).collect::<Vec<f64>>();
         let time = |t: f64| (!t.is_nan()).then_some(t);
         let metrics = Metrics::new(n, s.metrics.tolerance, tail).with_measured(
@@ -247,7 +242,7 @@ impl<const K: usize> Group<K> {
         let faults = faults(s, &batch.specs[j], true);
         let ended = Ended {
             x: column(&self.x),
-            steps: self.steps,
+            steps,
             stop: StopReason::End,
             wall_time_s,
         };
@@ -264,19 +259,7 @@ fn eval<const K: usize>(map: &MapSpec, x: &[[f64; K]], y: &mut [f64; K], point: 
                 y[j] = rosenbrock(&[x[0][j], x[1][j]]);
             }
         }
-        MapSpec::Expression(e) => {
-            const FEW: usize = 8;
-            if x.len() <= FEW {
-                let mut cols: [&[f64]; FEW] = [&[]; FEW];
-                for (c, col) in cols.iter_mut().zip(x) {
-                    *c = col;
-                }
-                e.eval_batch(&cols[..x.len()], y);
-            } else {
-                let cols: Vec<&[f64]> = x.iter().map(|c| &c[..]).collect();
-                e.eval_batch(&cols, y);
-            }
-        }
+        MapSpec::Expression(e) => e.eval_columns(x, y),
         map => {
             for j in 0..K {
                 for (p, col) in point.iter_mut().zip(x) {
@@ -338,7 +321,8 @@ mod tests {
                 .map(|c| {
                     let lanes: [&[f64]; LANES] =
                         std::array::from_fn(|j| &c[j.min(c.len() - 1)][..]);
-                    Group::<LANES>::run(&batch, config, &lanes).is_some()
+                    let fresh = MonitoringLanes::<LANES>::new(config).unwrap();
+                    Group::run(&batch, fresh, &lanes).is_some()
                 })
                 .collect(),
         )

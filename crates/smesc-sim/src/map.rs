@@ -302,6 +302,23 @@ impl Expression {
     pub fn eval_batch(&self, cols: &[&[f64]], out: &mut [f64]) {
         self.expr.eval_batch(cols, out);
     }
+
+    /// [`Expression::eval_batch`] from owned columns (`Vec`s, arrays), their slices gathered
+    /// without an allocation for up to eight inputs: a batch calls it at every step.
+    #[inline]
+    pub fn eval_columns<C: AsRef<[f64]>>(&self, cols: &[C], out: &mut [f64]) {
+        const FEW: usize = 8;
+        if cols.len() <= FEW {
+            let mut refs: [&[f64]; FEW] = [&[]; FEW];
+            for (r, c) in refs.iter_mut().zip(cols) {
+                *r = c.as_ref();
+            }
+            self.expr.eval_batch(&refs[..cols.len()], out);
+        } else {
+            let refs: Vec<&[f64]> = cols.iter().map(AsRef::as_ref).collect();
+            self.expr.eval_batch(&refs, out);
+        }
+    }
 }
 
 /// The thesis' Rosenbrock-type map, eq. (2.39).

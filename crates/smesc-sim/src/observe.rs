@@ -772,15 +772,26 @@ impl Divergence {
     /// The test of `spec` for a run from `x0`.
     #[must_use]
     pub fn new(spec: DivergenceSpec, x0: &[f64]) -> Self {
-        let scale = x0.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
         Self {
             enabled: spec.enabled,
             factor: spec.factor,
-            x_bound: spec.factor * scale,
+            x_bound: Self::input_bound(spec.factor, x0),
             y_bound: f64::NAN,
             y_true: 0.0,
             found: None,
         }
+    }
+
+    /// The bound on every input of a run from `x0`: `factor max(1, max_i |x0_i|)`.
+    #[must_use]
+    pub(crate) fn input_bound(factor: f64, x0: &[f64]) -> f64 {
+        factor * x0.iter().fold(1.0_f64, |m, v| m.max(v.abs()))
+    }
+
+    /// The bound on the output, from the first finite one `y0`: `factor max(1, |y0|)`.
+    #[must_use]
+    pub(crate) fn output_bound(factor: f64, y0: f64) -> f64 {
+        factor * y0.abs().max(1.0)
     }
 
     /// Where the run diverged, if it did.
@@ -835,7 +846,7 @@ impl Divergence {
         let y = self.y_true;
         if self.y_bound.is_nan() && y.is_finite() {
             // The first finite output: the scale of the output's bound.
-            self.y_bound = self.factor * y.abs().max(1.0);
+            self.y_bound = Self::output_bound(self.factor, y);
         }
         let y_bound = if self.y_bound.is_nan() {
             f64::INFINITY
