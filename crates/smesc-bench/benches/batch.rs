@@ -96,8 +96,8 @@ fn sweep(c: &mut Criterion) {
             .num_threads(threads)
             .build()
             .expect("a pool");
-        // As `smesc sweep` splits its runs: batches of at most 32, at least one per thread.
-        let chunk = 32.min(RUNS.div_ceil(threads));
+        // As `smesc sweep` splits its runs.
+        let chunk = smesc_sim::batch_len(RUNS, threads);
         g.bench_function(format!("batch_threads/{threads}"), |b| {
             b.iter(|| {
                 pool.install(|| {

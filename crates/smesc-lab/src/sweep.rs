@@ -280,13 +280,12 @@ impl Plan {
     /// Runs every job on the current rayon pool, calling `progress` with the number of runs
     /// finished after each; rows come back in job order whatever the threads did.
     ///
-    /// The runs of one method at one grid point go in lockstep batches of at most
-    /// [`Plan::BATCH`] ([`smesc_sim::run_batch`]), each run reporting what it would alone; the
-    /// batches are the parallel jobs.
+    /// The runs of one method at one grid point go in lockstep batches
+    /// ([`smesc_sim::run_batch`], of [`smesc_sim::batch_len`] runs), each run reporting what it
+    /// would alone; the batches are the parallel jobs.
     pub fn run(&self, progress: &(dyn Fn(usize) + Sync)) -> Result<Vec<RunRow>, LabError> {
         let ics = &self.initial_conditions;
-        let batch = Self::BATCH.min(ics.len().div_ceil(rayon::current_num_threads().max(1)));
-        let batch = batch.max(1);
+        let batch = smesc_sim::batch_len(ics.len(), rayon::current_num_threads());
         let jobs: Vec<(usize, Method, usize)> = (0..self.points.len())
             .flat_map(|p| {
                 self.methods.iter().flat_map(move |m| {
@@ -334,8 +333,9 @@ impl Plan {
         Ok(rows.into_iter().flatten().collect())
     }
 
-    /// The most runs a sweep steps in lockstep; fewer when that leaves a core idle.
-    pub const BATCH: usize = 32;
+    /// The most runs a sweep steps in lockstep ([`smesc_sim::MAX_BATCH`]); fewer when that
+    /// leaves a core idle or the cores unbalanced ([`smesc_sim::batch_len`]).
+    pub const BATCH: usize = smesc_sim::MAX_BATCH;
 
     /// [`Plan::run`] on a pool of `threads` workers (0: one per core).
     pub fn run_on(

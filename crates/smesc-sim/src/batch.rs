@@ -67,6 +67,25 @@ impl Start {
     }
 }
 
+/// The most runs a sweep steps in one lockstep batch.
+pub const MAX_BATCH: usize = 32;
+
+/// How many runs each lockstep batch of a sweep of `runs` runs on `threads` workers takes: at
+/// most [`MAX_BATCH`], and at most a `threads`-th of the runs, so that no worker is left idle.
+/// Within that, small enough that each worker has four batches to take, so that a core that runs
+/// faster than the other (a busy or shared core) takes more of them instead of waiting for it;
+/// but not below 16 runs, the widest lane group of the noise-free monitoring path, which a smaller
+/// batch would leave part empty. Which batch a run goes in never changes its result.
+#[must_use]
+pub fn batch_len(runs: usize, threads: usize) -> usize {
+    let threads = threads.max(1);
+    let even = runs.div_ceil(threads);
+    let fine = runs
+        .div_ceil(4 * threads)
+        .max(crate::lanes::EXPRESSION_LANES);
+    MAX_BATCH.min(even).min(fine).max(1)
+}
+
 /// Runs `method` on `scenario` from every start in lockstep; the outputs come back in the
 /// order of `starts`, each what [`run_method`] gives for [`Start::scenario`] (see the module's
 /// doc for the wall-clock fields).
@@ -476,4 +495,31 @@ fn held(step: &Step, before: &[f64], x: &[f64], u: &[f64]) -> bool {
             .iter()
             .zip(x)
             .all(|(a, b)| a.to_bits() == b.to_bits())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{batch_len, MAX_BATCH};
+
+    #[test]
+    fn a_sweep_splits_into_full_lane_groups_with_work_for_every_core() {
+        // 64 runs on two workers: four batches of 16, two for each if the cores are equal.
+        assert_eq!(batch_len(64, 2), 16);
+        assert_eq!(batch_len(64, 1), 16);
+        // Large sweeps in batches of the most, small ones one batch per worker.
+        assert_eq!(batch_len(10_000, 2), MAX_BATCH);
+        assert_eq!(batch_len(20, 2), 10);
+        assert_eq!(batch_len(3, 8), 1);
+        assert_eq!(batch_len(0, 0), 1);
+        for runs in 1..200 {
+            for threads in 1..9 {
+                let b = batch_len(runs, threads);
+                assert!((1..=MAX_BATCH).contains(&b));
+                assert!(
+                    b <= runs.div_ceil(threads),
+                    "{runs} runs, {threads} threads"
+                );
+            }
+        }
+    }
 }

@@ -26,7 +26,7 @@ pub mod run;
 pub mod batch;
 mod lanes;
 
-pub use batch::{run_batch, Start};
+pub use batch::{batch_len, run_batch, Start, MAX_BATCH};
 pub use engine::StopReason;
 pub use error::{KeyError, ScenarioError};
 pub use map::MapSpec;
