@@ -50,6 +50,46 @@ fn scenario_1_from_rest_converges_at_eta_5e_3_with_the_band_rule() {
     assert!(p.y_final > 4.99);
 }
 
+/// Why the search runs away from rest at z0 = (2, 2) (docs/tuning.md, "Chapter 4"). There the
+/// input theta_1 starts at its directional extremum (dy/dtheta_1 = -0.14 through the DC gain),
+/// so the sliding condition fails and the monitoring function switches every
+/// `mu / (eta lambda |e|)` s, about 0.85 s with lambda = 20 and |e| = 12 (the reference
+/// saturated at 10): shorter than the plant's settling time (4 s), so the measured y answers the
+/// direction before the last switching, the sign estimate comes out inverted, and the search walks
+/// downhill. With lambda = 5 the interval is four times as long and the same run converges.
+#[test]
+fn from_2_2_a_switching_interval_shorter_than_the_settling_time_runs_away() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-2405.15879-s2.toml");
+    let base = Scenario::from_file(&path).unwrap();
+    let eta = 2e-3;
+    let run_with = |lambda: f64| {
+        let s = base
+            .with_overrides(&[
+                (
+                    "plant.a".into(),
+                    smesc_sim::overrides::parse_value("[[0.0,1.0],[-4.0,-2.0]]"),
+                ),
+                (
+                    "plant.b".into(),
+                    smesc_sim::overrides::parse_value("[[1.0,0.0],[0.0,1.0]]"),
+                ),
+                ("controller.lambda".into(), toml::Value::Float(lambda)),
+            ])
+            .unwrap();
+        region(&s, &[eta], &[vec![2.0, 2.0]], 5.0, 7.26 * 1.118, 4.0, 60.0).unwrap()[0].clone()
+    };
+    let thesis = run_with(20.0);
+    let slower = run_with(5.0);
+    eprintln!("lambda = 20: {thesis:?}\nlambda = 5: {slower:?}");
+    // Measured: y = -17.24, ||z - z*|| = 4.73 after 30,000 s.
+    assert!(thesis.y_final < -10.0, "{thesis:?}");
+    // Measured: ||z - z*|| = 0.073 and y = 4.995 at the end, first within 0.1 at 10,436 s (it
+    // leaves the 0.1 ball until 29,911 s): as from (3, -1.5) and (-3, 1.5), 0.072 and 0.073.
+    assert!(slower.error_final.unwrap() < 0.1, "{slower:?}");
+    assert!(slower.y_final > 4.98);
+}
+
 /// The region figure draws one line per scenario and initial state, leaves out the runs without
 /// a finite final error, and writes both formats.
 #[test]

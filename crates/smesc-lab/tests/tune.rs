@@ -224,6 +224,62 @@ fn the_rule_s_gains_on_the_ch_2_8_map_against_the_thesis_and_the_dither_methods(
     assert!(steps(&thesis) > 35.0 * all.iter().copied().fold(0.0, f64::max));
 }
 
+/// What holds the rule back from the tuned Newton on ch. 2.8 (docs/tuning.md, "What limits
+/// the speed"). Near x* the periodic switching law stays in a limit cycle whose reach in x is
+/// `A = rho eps / (p + lambda)`, about `12 eps / L` with the rule's `p = rho L / 12`; its speed
+/// there is that of a gradient flow with gain `rho^2 / (p + lambda)`, and the discretization
+/// condition ties `rho` to `eps / (1.25 L dt)`, so the gain is `A / (1.25 L dt)`: a faster
+/// approach needs a wider cycle. Measured with the rule at three bands: the tail's reach is
+/// `A` within 15 %, and the slowest start's steps times `A` stays near 260 (258-276), so
+/// fewer steps than Newton's 3,766 would need `A >= 0.07`, a cycle of 0.07-0.14 (it doubles at
+/// some bands, e.g. 0.116-0.122 at eps = 0.125) against the 0.1 ball.
+#[test]
+fn the_rule_s_speed_is_paid_for_with_the_width_of_its_limit_cycle() {
+    let base = scenario("successors-ch2.8.toml");
+    let p = probe(&base, &[-1.5, -1.5], &[1.5, 1.5], 5, true).unwrap();
+    for eps in [0.05, 0.1, 0.15] {
+        let k = Knowledge {
+            resolution: eps,
+            y0: Some(p.y0),
+            y_best: Some(p.y_best),
+            ..knowledge(-1.5, 1.5, 2, p.grad_max)
+        };
+        let t = tune(Method::PeriodicSwitching, &k).unwrap();
+        let tuned = Scenario::from_toml(&tuned_scenario(&base, &t).unwrap(), "t.toml").unwrap();
+        let a = 12.0 * eps / p.grad_max;
+        let mut slowest: f64 = 0.0;
+        for x0 in ["[-1.5,-1.5]", "[-1.5,1.5]", "[1.5,1.5]"] {
+            let s = with(
+                &tuned,
+                &[("plant.x0", x0), ("t_end", "6.0"), ("record_every", "1")],
+            );
+            let out = run_method(&s, Method::PeriodicSwitching, RunOptions::default()).unwrap();
+            let reach = out
+                .trace
+                .t
+                .iter()
+                .enumerate()
+                .filter(|(_, &t)| t >= 2.0)
+                .fold(0.0f64, |m, (i, _)| {
+                    m.max(out.trace.x[0][i].hypot(out.trace.x[1][i]))
+                });
+            eprintln!(
+                "eps = {eps}, x0 = {x0}: {} steps, tail reach {reach:.4}, A = {a:.4}",
+                steps(&out.summary)
+            );
+            // Measured: 0.026-0.027 (eps 0.05), 0.046-0.051 (0.1), 0.065-0.077 (0.15).
+            assert!(reach > 0.85 * a && reach < 1.15 * a, "reach {reach}, A {a}");
+            slowest = slowest.max(steps(&out.summary));
+        }
+        // Measured: 11,613 x 0.0235 = 273, 5,485 x 0.0471 = 258, 3,903 x 0.0706 = 276.
+        let product = slowest * a;
+        assert!(
+            (240.0..300.0).contains(&product),
+            "{slowest} steps x A = {product}"
+        );
+    }
+}
+
 #[test]
 fn the_rule_with_a_basin_passes_the_local_minimum_of_the_quartic() {
     let base = scenario("multimodal-quartic.toml");
