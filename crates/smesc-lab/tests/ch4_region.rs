@@ -8,6 +8,23 @@ use std::path::Path;
 use smesc_lab::ch4::{region, region_mu};
 use smesc_sim::Scenario;
 
+/// Scenario 1 of the thesis (eq. 4.23) from rest: `scenarios/paper-2405.15879-s2.toml` with
+/// its plant's `A` and `B`, and `sets` over that.
+fn scenario_1(sets: &[(&str, toml::Value)]) -> Scenario {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-2405.15879-s2.toml");
+    let parse = smesc_sim::overrides::parse_value;
+    let mut all = vec![
+        ("plant.a".to_string(), parse("[[0.0,1.0],[-4.0,-2.0]]")),
+        ("plant.b".to_string(), parse("[[1.0,0.0],[0.0,1.0]]")),
+    ];
+    all.extend(sets.iter().map(|(k, v)| ((*k).to_string(), v.clone())));
+    Scenario::from_file(&path)
+        .unwrap()
+        .with_overrides(&all)
+        .unwrap()
+}
+
 #[test]
 fn the_band_rule_is_the_quasi_static_condition() {
     // mu = 1.25 eta rho_0 L T: one settling time of the scaled gain moves y by mu / 1.25.
@@ -17,21 +34,7 @@ fn the_band_rule_is_the_quasi_static_condition() {
 
 #[test]
 fn scenario_1_from_rest_converges_at_eta_5e_3_with_the_band_rule() {
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-2405.15879-s2.toml");
-    let base = Scenario::from_file(&path).unwrap();
-    let s1 = base
-        .with_overrides(&[
-            (
-                "plant.a".into(),
-                smesc_sim::overrides::parse_value("[[0.0,1.0],[-4.0,-2.0]]"),
-            ),
-            (
-                "plant.b".into(),
-                smesc_sim::overrides::parse_value("[[1.0,0.0],[0.0,1.0]]"),
-            ),
-        ])
-        .unwrap();
+    let s1 = scenario_1(&[]);
     // L = |grad h(3, -1.5)| |G column| = 7.26 * 1.118; T = 4 s (poles -1 +- 1.73i).
     let points = region(
         &s1,
@@ -59,24 +62,9 @@ fn scenario_1_from_rest_converges_at_eta_5e_3_with_the_band_rule() {
 /// downhill. With lambda = 5 the interval is four times as long and the same run converges.
 #[test]
 fn from_2_2_a_switching_interval_shorter_than_the_settling_time_runs_away() {
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-2405.15879-s2.toml");
-    let base = Scenario::from_file(&path).unwrap();
     let eta = 2e-3;
     let run_with = |lambda: f64| {
-        let s = base
-            .with_overrides(&[
-                (
-                    "plant.a".into(),
-                    smesc_sim::overrides::parse_value("[[0.0,1.0],[-4.0,-2.0]]"),
-                ),
-                (
-                    "plant.b".into(),
-                    smesc_sim::overrides::parse_value("[[1.0,0.0],[0.0,1.0]]"),
-                ),
-                ("controller.lambda".into(), toml::Value::Float(lambda)),
-            ])
-            .unwrap();
+        let s = scenario_1(&[("controller.lambda", toml::Value::Float(lambda))]);
         region(&s, &[eta], &[vec![2.0, 2.0]], 5.0, 7.26 * 1.118, 4.0, 60.0).unwrap()[0].clone()
     };
     let thesis = run_with(20.0);
