@@ -1,5 +1,6 @@
-//! The ch. 4.5 region of convergence from rest with the band rule of `docs/tuning.md`:
-//! `cargo run --release -p smesc-lab --example ch4_region [-- OUT_DIR]` (default
+//! The ch. 4.5 region of convergence from rest with the gain rule of `docs/tuning.md`
+//! (`smesc_lab::ch4::RegionRule`: `mu` from the plant's lag, `lambda` from the switching
+//! interval): `cargo run --release -p smesc-lab --example ch4_region [-- OUT_DIR]` (default
 //! `out/ch4-region`).
 //!
 //! Runs both thesis scenarios (eq. 4.23 and eq. 4.24) with the monitoring function and the norm
@@ -11,18 +12,20 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use smesc_lab::ch4::{plot_region, region, RegionPoint};
+use smesc_lab::ch4::{plot_region, region, RegionPoint, RegionRule};
 use smesc_sim::overrides::parse_value;
 use smesc_sim::Scenario;
 
 /// The time-scaling factors of the study.
 const ETAS: [f64; 7] = [1e-3, 1.5e-3, 2e-3, 3e-3, 5e-3, 7e-3, 1e-2];
 /// `t_end = HORIZON / eta`.
-const HORIZON: f64 = 60.0;
+const HORIZON: f64 = 240.0;
 /// The thesis' unscaled monitoring gain.
 const RHO0: f64 = 5.0;
 /// `|grad h(3, -1.5)|`.
 const GRAD: f64 = 7.26;
+/// The largest `|y - r|`: the reference's saturation, 10, less the lowest `y` at rest, -7.15.
+const E_MAX: f64 = 17.15;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::env::args()
@@ -38,14 +41,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ("plant.b".into(), parse_value("[[1.0,0.0],[0.0,1.0]]")),
     ])?;
     let z0s = [vec![3.0, -1.5], vec![-3.0, 1.5], vec![2.0, 2.0]];
-    // L = |grad h(z0)| times the largest column norm of the DC gain; T the settling time.
-    let p1 = region(&s1, &ETAS, &z0s, RHO0, GRAD * 1.118, 4.0, HORIZON)?;
-    let p2 = region(&s2, &ETAS, &z0s, RHO0, GRAD * 11.18, 1.8, HORIZON)?;
+    // L = |grad h(z0)| times the largest column norm of the DC gain; tau the slowest time
+    // constant: poles -1 +- 1.73i (scenario 1), -2.25 and -17.75 (scenario 2).
+    let rule = |slope: f64, tau: f64| RegionRule {
+        rho0: RHO0,
+        slope,
+        tau,
+        e_max: E_MAX,
+    };
+    let p1 = region(&s1, &ETAS, &z0s, &rule(GRAD * 1.118, 1.0), HORIZON)?;
+    let p2 = region(&s2, &ETAS, &z0s, &rule(GRAD * 11.18, 1.0 / 2.25), HORIZON)?;
 
     let mut csv = std::fs::File::create(out.join("region.csv"))?;
     writeln!(
         csv,
-        "scenario,eta,z0_1,z0_2,mu,error_final,y_final,first_reach_time,reach_time"
+        "scenario,eta,z0_1,z0_2,mu,error_final,y_final,first_reach_time,reach_time,lambda"
     )?;
     println!(
         "{:<10} {:>7} {:>12} {:>7} {:>10} {:>8} {:>12}",
@@ -63,12 +73,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             } = p;
             writeln!(
                 csv,
-                "{name},{eta},{},{},{mu},{},{y_final},{},{}",
+                "{name},{eta},{},{},{mu},{},{y_final},{},{},{}",
                 z0[0],
                 z0[1],
                 cell(p.error_final),
                 cell(p.first_reach_time),
-                cell(p.reach_time)
+                cell(p.reach_time),
+                p.lambda
             )?;
             println!(
                 "{:<10} {:>7.1e} {:>12} {:>7.3} {:>10.4} {:>8.3} {:>12}",

@@ -263,13 +263,54 @@ mod tests {
     }
 }
 
-/// The band rule of the region study: the monitoring function's `mu` above the jump the plant's
-/// lag adds to `y` over one settling time, `mu = 1.25 eta rho_0 L T_settle` (the quasi-static
-/// condition of `smesc tune`, `docs/tuning.md`, with the time-scaled gain `eta rho_0`), where
-/// `L = |grad h(z0)| |G|` bounds `|dy/dv|` through the DC gain `G` and `T_settle` is the plant's.
+/// The band rule of the region study: the monitoring function's `mu` above the change the
+/// plant's lag lets `y` make, `mu = 1.25 eta rho_0 L tau` (the quasi-static condition of
+/// `smesc tune`, `docs/tuning.md`, with the time-scaled gain `eta rho_0`), where `L` bounds
+/// `|dy/dv|` (e.g. `|grad h(z0)| |G|` through the DC gain `G`) and `tau` is the lag the plant's
+/// `y` trails its input by (its slowest time constant, or its settling time for a bound with more
+/// margin).
 #[must_use]
-pub fn region_mu(eta: f64, rho0: f64, slope: f64, settling_s: f64) -> f64 {
-    1.25 * eta * rho0 * slope * settling_s
+pub fn region_mu(eta: f64, rho0: f64, slope: f64, tau: f64) -> f64 {
+    1.25 * eta * rho0 * slope * tau
+}
+
+/// The gains the region study gives a ch. 4.5 scenario at each `eta`, from what is known of
+/// the plant and the map before the first run (`docs/tuning.md`, "Chapter 4"):
+///
+/// - `mu` by [`region_mu`] with the plant's slowest time constant `tau`;
+/// - `lambda` by the switching-interval condition: where the sliding condition fails (near a
+///   directional extremum) the monitoring function switches every `mu / (eta lambda |e|)` s,
+///   which must not be shorter than `tau`, or `y` answers the direction before the last
+///   switching and the search walks downhill; with `mu` from the band rule this is
+///   `lambda <= 1.25 rho_0 L / |e|_max`, `|e|_max` the largest `|y - r|` (the reference's
+///   saturation less the lowest `y`), and never above the thesis' `lambda = 20`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RegionRule {
+    /// The unscaled monitoring gain `rho_0` (the thesis' 5).
+    pub rho0: f64,
+    /// The bound `L` on `|dy/dv|`.
+    pub slope: f64,
+    /// The plant's slowest time constant (s).
+    pub tau: f64,
+    /// The largest `|e| = |y - r|` the run meets (the saturation less the lowest `y`).
+    pub e_max: f64,
+}
+
+impl RegionRule {
+    /// The largest `lambda` the rule gives: the thesis' ch. 4.5 value.
+    pub const LAMBDA_MAX: f64 = 20.0;
+
+    /// `mu` at `eta`.
+    #[must_use]
+    pub fn mu(&self, eta: f64) -> f64 {
+        region_mu(eta, self.rho0, self.slope, self.tau)
+    }
+
+    /// `lambda` (the same at every `eta`: both sides of its condition scale with `eta`).
+    #[must_use]
+    pub fn lambda(&self) -> f64 {
+        (1.25 * self.rho0 * self.slope / self.e_max).min(Self::LAMBDA_MAX)
+    }
 }
 
 /// One point of the region of convergence.
@@ -281,6 +322,8 @@ pub struct RegionPoint {
     pub z0: Vec<f64>,
     /// The band the rule gave.
     pub mu: f64,
+    /// The `lambda` the rule gave.
+    pub lambda: f64,
     /// Final `||z - z*||`.
     pub error_final: Option<f64>,
     /// Final `y`.
@@ -292,9 +335,8 @@ pub struct RegionPoint {
 }
 
 /// Runs `base` (a ch. 4.5 scenario from rest, `monitoring-observer` or `monitoring`, e.g.
-/// `scenarios/paper-2405.15879-s2.toml`) at every `eta` and `z0`, with `mu` from
-/// [`region_mu`] (`rho0` the scenario's unscaled gain) and `t_end = horizon / eta`, in
-/// parallel.
+/// `scenarios/paper-2405.15879-s2.toml`, with the gains the rule does not set) at every `eta`
+/// and `z0`, with `mu` and `lambda` from `rule` and `t_end = horizon / eta`, in parallel.
 ///
 /// # Errors
 /// The first run that cannot be set up.
@@ -302,9 +344,7 @@ pub fn region(
     base: &Scenario,
     etas: &[f64],
     z0s: &[Vec<f64>],
-    rho0: f64,
-    slope: f64,
-    settling_s: f64,
+    rule: &RegionRule,
     horizon: f64,
 ) -> Result<Vec<RegionPoint>, LabError> {
     use rayon::prelude::*;
@@ -312,14 +352,16 @@ pub fn region(
         .iter()
         .flat_map(|&e| z0s.iter().map(move |z| (e, z.clone())))
         .collect();
+    let lambda = rule.lambda();
     jobs.par_iter()
         .map(|(eta, z0)| {
-            let mu = region_mu(*eta, rho0, slope, settling_s);
+            let mu = rule.mu(*eta);
             let arr =
                 |v: &[f64]| toml::Value::Array(v.iter().map(|x| toml::Value::Float(*x)).collect());
             let sets = vec![
                 ("controller.eta".to_string(), toml::Value::Float(*eta)),
                 ("controller.mu".to_string(), toml::Value::Float(mu)),
+                ("controller.lambda".to_string(), toml::Value::Float(lambda)),
                 ("t_end".to_string(), toml::Value::Float(horizon / eta)),
                 ("plant.z0".to_string(), arr(z0)),
             ];
@@ -329,6 +371,7 @@ pub fn region(
                 eta: *eta,
                 z0: z0.clone(),
                 mu,
+                lambda,
                 error_final: out.error_final,
                 y_final: out.y_final,
                 first_reach_time: out.first_reach_time,
@@ -391,7 +434,7 @@ pub fn plot_region(
         &lines,
         &Axes::new("eta (time scaling)", "final ||z - z*||").log_log(),
         &PlotOptions::titled(
-            "Ch. 4.5 from rest: final distance to z* against eta (band rule mu = 1.25 eta rho0 L T)",
+            "Ch. 4.5 from rest: final distance to z* against eta (the rule of RegionRule)",
         ),
         dir,
         stem,

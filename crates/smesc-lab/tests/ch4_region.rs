@@ -1,12 +1,42 @@
-//! The ch. 4.5 region of convergence with the band rule of `smesc_lab::ch4::region_mu`
+//! The ch. 4.5 region of convergence with the gain rule of `smesc_lab::ch4::RegionRule`
 //! (`docs/tuning.md`, "Chapter 4"): monitoring with the norm observer of arXiv 2405.15879 and
-//! time scaling, from rest, on scenario 1 of the thesis (eq. 4.23), where the thesis' gains
-//! do not converge from rest (`docs/methods.md`: y = -3.77 at eta = 1e-3 after 60,000 s).
+//! time scaling, from rest, on both scenarios of the thesis (eqs 4.23, 4.24), where the thesis'
+//! gains do not converge from rest on scenario 1 (`docs/methods.md`: y = -3.77 at eta = 1e-3
+//! after 60,000 s).
 
 use std::path::Path;
 
-use smesc_lab::ch4::{region, region_mu};
-use smesc_sim::Scenario;
+use smesc_lab::ch4::{region, region_mu, RegionRule};
+use smesc_sim::{run, RunOptions, Scenario};
+
+/// The three initial states of the study, the plant at rest at each.
+const STARTS: [[f64; 2]; 3] = [[3.0, -1.5], [-3.0, 1.5], [2.0, 2.0]];
+
+/// The rule for scenario 1: `L = |grad h(3, -1.5)| |G column| = 7.26 * 1.118`, `tau = 1 s`
+/// (poles -1 +- 1.73i), `|e|_max = 10 + 7.15` (the reference's saturation less the lowest `y`).
+const RULE_1: RegionRule = RegionRule {
+    rho0: 5.0,
+    slope: 7.26 * 1.118,
+    tau: 1.0,
+    e_max: 17.15,
+};
+
+/// The rule for scenario 2: `|G column| = 11.18`, `tau = 1 / 2.25 s` (poles -2.25, -17.75).
+const RULE_2: RegionRule = RegionRule {
+    slope: 7.26 * 11.18,
+    tau: 1.0 / 2.25,
+    ..RULE_1
+};
+
+fn starts() -> Vec<Vec<f64>> {
+    STARTS.iter().map(|z| z.to_vec()).collect()
+}
+
+fn scenario_2() -> Scenario {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-2405.15879-s2.toml");
+    Scenario::from_file(&path).unwrap()
+}
 
 /// Scenario 1 of the thesis (eq. 4.23) from rest: `scenarios/paper-2405.15879-s2.toml` with
 /// its plant's `A` and `B`, and `sets` over that.
@@ -26,46 +56,73 @@ fn scenario_1(sets: &[(&str, toml::Value)]) -> Scenario {
 }
 
 #[test]
-fn the_band_rule_is_the_quasi_static_condition() {
-    // mu = 1.25 eta rho_0 L T: one settling time of the scaled gain moves y by mu / 1.25.
-    let mu = region_mu(5e-3, 5.0, 8.117, 4.0);
-    assert!((mu - 1.25 * 5e-3 * 5.0 * 8.117 * 4.0).abs() < 1e-15);
+fn the_rule_is_the_quasi_static_and_the_switching_interval_conditions() {
+    // mu = 1.25 eta rho_0 L tau: one lag of the scaled gain moves y by mu / 1.25.
+    let mu = region_mu(5e-3, 5.0, 8.117, 1.0);
+    assert!((mu - 1.25 * 5e-3 * 5.0 * 8.117).abs() < 1e-15);
+    assert!((RULE_1.mu(5e-3) - 1.25 * 5e-3 * 5.0 * 7.26 * 1.118).abs() < 1e-15);
+    // lambda = 1.25 rho_0 L / |e|_max, so mu / (eta lambda |e|_max) = tau: 2.958 for scenario 1;
+    // scenario 2's 29.6 is above the thesis' 20, which it keeps.
+    let lambda = RULE_1.lambda();
+    assert!((lambda - 1.25 * 5.0 * 7.26 * 1.118 / 17.15).abs() < 1e-12);
+    let interval = RULE_1.mu(2e-3) / (2e-3 * lambda * RULE_1.e_max);
+    assert!((interval - RULE_1.tau).abs() < 1e-12);
+    assert_eq!(RULE_2.lambda(), RegionRule::LAMBDA_MAX);
 }
 
+/// Scenario 1 from rest with the rule, `t_end = 60 / eta`: every start ends at the same point,
+/// within 0.1 of z* (global convergence), where the band rule with the settling time and the
+/// thesis' `lambda = 20` ran away from (2, 2) at every eta.
 #[test]
-fn scenario_1_from_rest_converges_at_eta_5e_3_with_the_band_rule() {
+fn scenario_1_from_rest_converges_from_every_start_at_eta_5e_3_with_the_rule() {
     let s1 = scenario_1(&[]);
-    // L = |grad h(3, -1.5)| |G column| = 7.26 * 1.118; T = 4 s (poles -1 +- 1.73i).
-    let points = region(
-        &s1,
-        &[5e-3],
-        &[vec![3.0, -1.5]],
-        5.0,
-        7.26 * 1.118,
-        4.0,
-        60.0,
-    )
-    .unwrap();
-    let p = &points[0];
-    eprintln!("{p:?}");
-    // Measured: ||z|| = 0.0095, y = 4.9999, within 0.1 for good from 11,880 s of 12,000 s.
-    assert!(p.error_final.unwrap() < 0.1, "{p:?}");
-    assert!(p.y_final > 4.99);
+    let points = region(&s1, &[5e-3], &starts(), &RULE_1, 60.0).unwrap();
+    for p in &points {
+        eprintln!("{p:?}");
+        // Measured: ||z|| = 0.0463, 0.0468, 0.0460; y = 4.998.
+        assert!(p.error_final.unwrap() < 0.1, "{p:?}");
+        assert!(p.y_final > 4.99, "{p:?}");
+    }
+    let errs: Vec<f64> = points.iter().map(|p| p.error_final.unwrap()).collect();
+    let spread = errs.iter().copied().fold(f64::MIN, f64::max)
+        - errs.iter().copied().fold(f64::MAX, f64::min);
+    assert!(spread < 0.005, "{errs:?}");
 }
 
-/// Why the search runs away from rest at z0 = (2, 2) (docs/tuning.md, "Chapter 4"). There the
-/// input theta_1 starts at its directional extremum (dy/dtheta_1 = -0.14 through the DC gain),
-/// so the sliding condition fails and the monitoring function switches every
-/// `mu / (eta lambda |e|)` s, about 0.85 s with lambda = 20 and |e| = 12 (the reference
-/// saturated at 10): shorter than the plant's settling time (4 s), so the measured y answers the
-/// direction before the last switching, the sign estimate comes out inverted, and the search walks
-/// downhill. With lambda = 5 the interval is four times as long and the same run converges.
+/// Scenario 2 from rest with the rule at eta = 3e-3, `t_end = 240 / eta` (80,000 s): the three
+/// starts end within 0.1 (measured 0.0403, 0.0402, 0.0494). At 60 / eta, (2, 2) is still on its
+/// way (0.257, docs/tuning.md); at 1.5e-3 and 2e-3 the same rule stalls at 0.17-0.25.
+#[test]
+fn scenario_2_from_rest_converges_from_every_start_at_eta_3e_3_with_the_rule() {
+    let points = region(&scenario_2(), &[3e-3], &starts(), &RULE_2, 240.0).unwrap();
+    for p in &points {
+        eprintln!("{p:?}");
+        assert!(p.error_final.unwrap() < 0.1, "{p:?}");
+        assert!(p.y_final > 4.99, "{p:?}");
+    }
+}
+
+/// Why the search runs away from rest at z0 = (2, 2) with the thesis' `lambda = 20`
+/// (docs/tuning.md, "Chapter 4"). There the input theta_1 starts at its directional extremum
+/// (dy/dtheta_1 = -0.14 through the DC gain), so the sliding condition fails and the monitoring
+/// function switches every `mu / (eta lambda |e|)` s, about 0.85 s with lambda = 20, |e| = 12 (the
+/// reference saturated at 10) and the band of the settling time (mu = 0.406 at eta = 2e-3):
+/// shorter than the plant's settling time (4 s), so the measured y answers the direction before
+/// the last switching, the sign estimate comes out inverted, and the search walks downhill. With
+/// lambda = 5 the interval is four times as long and the same run converges.
 #[test]
 fn from_2_2_a_switching_interval_shorter_than_the_settling_time_runs_away() {
     let eta = 2e-3;
+    let mu = region_mu(eta, 5.0, 7.26 * 1.118, 4.0);
     let run_with = |lambda: f64| {
-        let s = scenario_1(&[("controller.lambda", toml::Value::Float(lambda))]);
-        region(&s, &[eta], &[vec![2.0, 2.0]], 5.0, 7.26 * 1.118, 4.0, 60.0).unwrap()[0].clone()
+        let s = scenario_1(&[
+            ("controller.lambda", toml::Value::Float(lambda)),
+            ("controller.eta", toml::Value::Float(eta)),
+            ("controller.mu", toml::Value::Float(mu)),
+            ("t_end", toml::Value::Float(60.0 / eta)),
+            ("plant.z0", smesc_sim::overrides::parse_value("[2.0, 2.0]")),
+        ]);
+        run(&s, RunOptions { record: false }).unwrap().summary
     };
     let thesis = run_with(20.0);
     let slower = run_with(5.0);
@@ -86,7 +143,8 @@ fn the_region_plot_is_written() {
     let point = |eta: f64, z0: [f64; 2], err: Option<f64>| RegionPoint {
         eta,
         z0: z0.to_vec(),
-        mu: region_mu(eta, 5.0, 8.117, 4.0),
+        mu: RULE_1.mu(eta),
+        lambda: RULE_1.lambda(),
         error_final: err,
         y_final: 4.9,
         first_reach_time: None,
