@@ -17,16 +17,7 @@ impl fmt::Display for SummaryText<'_> {
             "{}: {} with n = {}, {} steps ({} s at dt = {} s)",
             s.name, s.method, s.n, s.steps, s.t_end, s.dt
         )?;
-        match (&s.optimum, s.error_final) {
-            (Some(opt), Some(err)) => writeln!(
-                f,
-                "  x_final = {}   x* = {}   ||x - x*|| = {}",
-                fmt_vec(&s.x_final),
-                fmt_vec(opt),
-                fmt_num(err)
-            )?,
-            _ => writeln!(f, "  x_final = {}", fmt_vec(&s.x_final))?,
-        }
+        writeln!(f, "  {}", s.x_final_text())?;
         match (s.y_optimum, s.y_error_final) {
             (Some(ys), Some(ey)) => writeln!(
                 f,

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 
 use serde::Serialize;
+use smesc_sim::numfmt::{fmt_num, fmt_vec};
 use smesc_sim::{StopReason, Summary};
 
 /// `summary.json` of a loop.
@@ -130,38 +131,24 @@ impl LoopSummary {
 impl fmt::Display for LoopSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let (r, d) = (&self.run, &self.details);
-        let num = |v: f64| format!("{v:.6}");
-        let vec = |v: &[f64]| {
-            let parts: Vec<String> = v.iter().map(|x| format!("{x:.5}")).collect();
-            format!("[{}]", parts.join(", "))
-        };
         writeln!(
             f,
             "{}: {} with n = {} on {} ({}), {} samples ({} s at dt = {} s)",
             r.name, r.method, r.n, d.endpoint, d.pacing, r.steps, r.t_end, r.dt
         )?;
         writeln!(f, "  stopped: {} ({})", r.stop_reason.name(), d.stop_detail)?;
-        match (&r.optimum, r.error_final) {
-            (Some(opt), Some(err)) => writeln!(
-                f,
-                "  x_final = {}   x* = {}   ||x - x*|| = {}",
-                vec(&r.x_final),
-                vec(opt),
-                num(err)
-            )?,
-            _ => writeln!(f, "  x_final = {}", vec(&r.x_final))?,
-        }
+        writeln!(f, "  {}", r.x_final_text())?;
         let y = if d.final_measured {
-            num(r.y_final)
+            fmt_num(r.y_final)
         } else {
             format!(
                 "not measured (last y = {})",
-                d.last_y.map_or("-".into(), num)
+                d.last_y.map_or("-".into(), fmt_num)
             )
         };
         writeln!(f, "  y_final = {y}")?;
         if let (Some(y), Some(x)) = (d.best_y, &d.best_x) {
-            writeln!(f, "  best y = {} at {}", num(y), vec(x))?;
+            writeln!(f, "  best y = {} at {}", fmt_num(y), fmt_vec(x))?;
         }
         if d.faults_total == 0 {
             writeln!(f, "  faults: none")?;
@@ -185,11 +172,16 @@ impl fmt::Display for LoopSummary {
             )?;
         }
         match &d.stop_error {
-            None => writeln!(f, "  plant left at {} ({})", vec(&d.stop_inputs), d.on_stop),
+            None => writeln!(
+                f,
+                "  plant left at {} ({})",
+                fmt_vec(&d.stop_inputs),
+                d.on_stop
+            ),
             Some(e) => writeln!(
                 f,
                 "  plant NOT told to go to {} ({}): {e}",
-                vec(&d.stop_inputs),
+                fmt_vec(&d.stop_inputs),
                 d.on_stop
             ),
         }

@@ -570,6 +570,24 @@ pub struct Summary {
     pub tracking: Option<Tracking>,
 }
 
+impl Summary {
+    /// The final input in words, as every printed summary gives it: `x_final = [..]`, and with a
+    /// known optimum `   x* = [..]   ||x - x*|| = ..` after it ([`crate::numfmt::fmt_num`]).
+    #[must_use]
+    pub fn x_final_text(&self) -> String {
+        use crate::numfmt::{fmt_num, fmt_vec};
+        match (&self.optimum, self.error_final) {
+            (Some(opt), Some(err)) => format!(
+                "x_final = {}   x* = {}   ||x - x*|| = {}",
+                fmt_vec(&self.x_final),
+                fmt_vec(opt),
+                fmt_num(err)
+            ),
+            _ => format!("x_final = {}", fmt_vec(&self.x_final)),
+        }
+    }
+}
+
 /// A finished run: the trace and the summary.
 #[derive(Clone, Debug)]
 pub struct RunOutput {
