@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use smesc_lab::shard::ShardManifest;
+use smesc_lab::shard::{ShardManifest, SweepDefinition};
 use smesc_lab::sweep::{
     parse_box, parse_grid, statistics, write_rows_csv, Plan, Shard, StatsTable,
 };
@@ -131,7 +131,12 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
         let manifest = ShardManifest::new(
             &plan,
             &scenario,
-            (&bounds, args.samples, args.seed, &args.grid),
+            &SweepDefinition {
+                bounds: &bounds,
+                samples: args.samples,
+                seed: args.seed,
+                grid: &args.grid,
+            },
             sh,
             rows.len(),
         );

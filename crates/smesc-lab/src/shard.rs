@@ -40,17 +40,29 @@ pub struct ShardManifest {
     pub grid: Vec<String>,
 }
 
+/// What a sweep draws and varies beyond its scenario and methods, as `smesc sweep` was asked.
+#[derive(Clone, Copy, Debug)]
+pub struct SweepDefinition<'a> {
+    /// The box the initial conditions are drawn from, `(min, max)` per input.
+    pub bounds: &'a [(f64, f64)],
+    /// How many initial conditions are drawn.
+    pub samples: usize,
+    /// The seed they are drawn with.
+    pub seed: u64,
+    /// The grid flags (`--grid KEY=VALUES`), as given.
+    pub grid: &'a [String],
+}
+
 /// FNV-1a (64 bits) of the sweep's definition, as 16 hex digits: the same on every machine
 /// for the same scenario text, methods, box, samples, seed and grid flags.
 #[must_use]
-pub fn sweep_id(
-    scenario: &Scenario,
-    methods: &[Method],
-    bounds: &[(f64, f64)],
-    samples: usize,
-    seed: u64,
-    grid: &[String],
-) -> String {
+pub fn sweep_id(scenario: &Scenario, methods: &[Method], definition: &SweepDefinition) -> String {
+    let SweepDefinition {
+        bounds,
+        samples,
+        seed,
+        grid,
+    } = *definition;
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |bytes: &[u8]| {
         for &b in bytes.iter().chain(&[0xff]) {
@@ -75,26 +87,26 @@ pub fn sweep_id(
 }
 
 impl ShardManifest {
-    /// The manifest of `shard` of `plan` (a sweep of `scenario` from `samples` initial conditions
-    /// in `bounds` drawn with `seed`, over the grid flags `grid`), which ran `shard_runs` runs.
+    /// The manifest of `shard` of `plan` (a sweep of `scenario` as `definition` says), which ran
+    /// `shard_runs` runs.
     #[must_use]
     pub fn new(
         plan: &Plan,
         scenario: &Scenario,
-        (bounds, samples, seed, grid): (&[(f64, f64)], usize, u64, &[String]),
+        definition: &SweepDefinition,
         shard: Shard,
         shard_runs: usize,
     ) -> Self {
         Self {
-            sweep_id: sweep_id(scenario, &plan.methods, bounds, samples, seed, grid),
+            sweep_id: sweep_id(scenario, &plan.methods, definition),
             scenario: scenario.name.clone(),
             shard: shard.index,
             shards: shard.count,
             runs: plan.runs(),
             shard_runs,
             n: scenario.inputs(),
-            samples,
-            seed,
+            samples: definition.samples,
+            seed: definition.seed,
             methods: plan.methods.iter().map(|m| m.name().to_string()).collect(),
             grid: plan.points.iter().map(|(label, _)| label.clone()).collect(),
         }

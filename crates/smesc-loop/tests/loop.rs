@@ -43,7 +43,10 @@ fn lockstep_over_stdio_is_smesc_run_bit_for_bit() {
     assert!(err < 0.1, "||x - x*|| = {err}");
     // The loop's summary in words gives the final input as `smesc run`'s does, same numbers.
     let words = report.summary.to_string();
-    assert!(words.contains(&format!("  {}\n", sim.x_final_text())), "{words}");
+    assert!(
+        words.contains(&format!("  {}\n", sim.x_final_text())),
+        "{words}"
+    );
     let d = &report.summary.details;
     // 80 000 samples and the final measurement at x(8 s), all answered.
     assert_eq!((d.samples, d.answered, d.faults_total), (80_001, 80_001, 0));
