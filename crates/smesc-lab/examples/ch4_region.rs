@@ -7,7 +7,8 @@
 //! observer of arXiv 2405.15879 (`scenarios/paper-2405.15879-s2.toml`, scenario 1 through
 //! overrides of `plant.a` and `plant.b`) at every `eta` from 1e-3 to 1e-2 and from the three
 //! initial states, for `60 / eta` s each; writes `region.csv` (one row per run) and
-//! `region.png` / `region.svg` (final `||z - z*||` against `eta`), and prints the table.
+//! `region.png` / `region.svg` (the largest `||z - z*||` over the last fifth of each run against
+//! `eta`), and prints the table.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -55,11 +56,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut csv = std::fs::File::create(out.join("region.csv"))?;
     writeln!(
         csv,
-        "scenario,eta,z0_1,z0_2,mu,error_final,y_final,first_reach_time,reach_time,lambda"
+        "scenario,eta,z0_1,z0_2,mu,error_final,y_final,first_reach_time,reach_time,lambda,tail_max"
     )?;
     println!(
-        "{:<10} {:>7} {:>12} {:>7} {:>10} {:>8} {:>12}",
-        "scenario", "eta", "z0", "mu", "|z - z*|", "y_end", "reach (s)"
+        "{:<10} {:>7} {:>12} {:>7} {:>10} {:>10} {:>8} {:>12}",
+        "scenario", "eta", "z0", "mu", "|z - z*|", "tail max", "y_end", "reach (s)"
     );
     let cell = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
     for (name, points) in [("1", &p1), ("2", &p2)] {
@@ -73,21 +74,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             } = p;
             writeln!(
                 csv,
-                "{name},{eta},{},{},{mu},{},{y_final},{},{},{}",
+                "{name},{eta},{},{},{mu},{},{y_final},{},{},{},{}",
                 z0[0],
                 z0[1],
                 cell(p.error_final),
                 cell(p.first_reach_time),
                 cell(p.reach_time),
-                p.lambda
+                p.lambda,
+                cell(p.tail_max)
             )?;
             println!(
-                "{:<10} {:>7.1e} {:>12} {:>7.3} {:>10.4} {:>8.3} {:>12}",
+                "{:<10} {:>7.1e} {:>12} {:>7.3} {:>10.4} {:>10.4} {:>8.3} {:>12}",
                 name,
                 eta,
                 format!("({}, {})", z0[0], z0[1]),
                 mu,
                 p.error_final.unwrap_or(f64::NAN),
+                p.tail_max.unwrap_or(f64::NAN),
                 y_final,
                 p.reach_time.map_or("-".into(), |t| format!("{t:.0}"))
             );

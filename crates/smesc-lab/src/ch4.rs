@@ -324,8 +324,11 @@ pub struct RegionPoint {
     pub mu: f64,
     /// The `lambda` the rule gave.
     pub lambda: f64,
-    /// Final `||z - z*||`.
+    /// Final `||z - z*||`: one point of the limit cycle the run ends in.
     pub error_final: Option<f64>,
+    /// The largest `||z - z*||` over the last fifth of the run, from the recorded trace: the
+    /// reach of the limit cycle, what "stays within" is judged by.
+    pub tail_max: Option<f64>,
     /// Final `y`.
     pub y_final: f64,
     /// First time within the tolerance.
@@ -366,13 +369,16 @@ pub fn region(
                 ("plant.z0".to_string(), arr(z0)),
             ];
             let s = base.with_overrides(&sets)?;
-            let out = run(&s, RunOptions { record: false })?.summary;
+            let run_out = run(&s, RunOptions { record: true })?;
+            let tail_max = tail_reach(&run_out.trace, run_out.summary.optimum.as_deref(), 0.8);
+            let out = run_out.summary;
             Ok(RegionPoint {
                 eta: *eta,
                 z0: z0.clone(),
                 mu,
                 lambda,
                 error_final: out.error_final,
+                tail_max,
                 y_final: out.y_final,
                 first_reach_time: out.first_reach_time,
                 reach_time: out.reach_time,
@@ -381,11 +387,32 @@ pub fn region(
         .collect()
 }
 
-/// Draws the region of convergence into `dir/{stem}.png` and `.svg`: the final `||z - z*||`
-/// against `eta` (both axes logarithmic), one line with markers for each scenario and initial
-/// state of `studies` (a label and the points [`region`] returned), and the tolerance
-/// `tolerance` as a dashed line: a point below it ended within it. Runs whose final error is not
-/// finite are left out of their line.
+/// The largest distance of the trace's position (`z` for an LTI plant, `x` for a static map)
+/// to `optimum` over the samples from `from` (a fraction of the trace's time span) on; `None`
+/// without an optimum or a sample there.
+fn tail_reach(trace: &smesc_sim::Trace, optimum: Option<&[f64]>, from: f64) -> Option<f64> {
+    let opt = optimum?;
+    let t_last = *trace.t.last()?;
+    let start = trace.t.iter().position(|&t| t >= from * t_last)?;
+    (start..trace.t.len())
+        .map(|k| {
+            trace
+                .position
+                .iter()
+                .zip(opt)
+                .map(|(col, o)| (col[k] - o).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .reduce(f64::max)
+}
+
+/// Draws the region of convergence into `dir/{stem}.png` and `.svg`: the largest `||z - z*||`
+/// over the last fifth of each run ([`RegionPoint::tail_max`], or the final error where there is
+/// none) against `eta` (both axes logarithmic), one line with markers for each scenario and
+/// initial state of `studies` (a label and the points [`region`] returned), and the tolerance
+/// `tolerance` as a dashed line: a point below it stayed within it. Runs without a finite value
+/// are left out of their line.
 ///
 /// # Errors
 /// [`LabError::Plot`] when the figure cannot be drawn or written.
@@ -408,7 +435,11 @@ pub fn plot_region(
                     series.len() - 1
                 }
             };
-            if let Some(err) = p.error_final.filter(|e| e.is_finite() && *e > 0.0) {
+            if let Some(err) = p
+                .tail_max
+                .or(p.error_final)
+                .filter(|e| e.is_finite() && *e > 0.0)
+            {
                 series[i].1.push(p.eta);
                 series[i].2.push(err);
             }
@@ -432,10 +463,8 @@ pub fn plot_region(
     }
     plot_lines(
         &lines,
-        &Axes::new("eta (time scaling)", "final ||z - z*||").log_log(),
-        &PlotOptions::titled(
-            "Ch. 4.5 from rest: final distance to z* against eta (the rule of RegionRule)",
-        ),
+        &Axes::new("eta (time scaling)", "largest ||z - z*||, last fifth").log_log(),
+        &PlotOptions::titled("Ch. 4.5 from rest: distance to z* at the end against eta"),
         dir,
         stem,
     )

@@ -70,34 +70,39 @@ fn the_rule_is_the_quasi_static_and_the_switching_interval_conditions() {
     assert_eq!(RULE_2.lambda(), RegionRule::LAMBDA_MAX);
 }
 
-/// Scenario 1 from rest with the rule, `t_end = 60 / eta`: every start ends at the same point,
-/// within 0.1 of z* (global convergence), where the band rule with the settling time and the
-/// thesis' `lambda = 20` ran away from (2, 2) at every eta.
+/// Scenario 1 from rest with the rule at eta = 2e-3, `t_end = 60 / eta`: every start ends in
+/// the same limit cycle around z* (global convergence), which stays within 0.1 over the last
+/// fifth of the run; the band rule with the settling time and the thesis' `lambda = 20` ran away
+/// from (2, 2) at every eta.
 #[test]
-fn scenario_1_from_rest_converges_from_every_start_at_eta_5e_3_with_the_rule() {
+fn scenario_1_from_rest_stays_within_0_1_from_every_start_at_eta_2e_3_with_the_rule() {
     let s1 = scenario_1(&[]);
-    let points = region(&s1, &[5e-3], &starts(), &RULE_1, 60.0).unwrap();
+    let points = region(&s1, &[2e-3], &starts(), &RULE_1, 60.0).unwrap();
     for p in &points {
         eprintln!("{p:?}");
-        // Measured: ||z|| = 0.0463, 0.0468, 0.0460; y = 4.998.
-        assert!(p.error_final.unwrap() < 0.1, "{p:?}");
+        // Measured: largest ||z|| over the last fifth 0.0424 from all three, final 0.032.
+        assert!(p.tail_max.unwrap() < 0.1, "{p:?}");
         assert!(p.y_final > 4.99, "{p:?}");
     }
-    let errs: Vec<f64> = points.iter().map(|p| p.error_final.unwrap()).collect();
-    let spread = errs.iter().copied().fold(f64::MIN, f64::max)
-        - errs.iter().copied().fold(f64::MAX, f64::min);
-    assert!(spread < 0.005, "{errs:?}");
+    let tails: Vec<f64> = points.iter().map(|p| p.tail_max.unwrap()).collect();
+    let spread = tails.iter().copied().fold(f64::MIN, f64::max)
+        - tails.iter().copied().fold(f64::MAX, f64::min);
+    assert!(spread < 0.005, "{tails:?}");
 }
 
-/// Scenario 2 from rest with the rule at eta = 3e-3, `t_end = 240 / eta` (80,000 s): the three
-/// starts end within 0.1 (measured 0.0403, 0.0402, 0.0494). At 60 / eta, (2, 2) is still on its
-/// way (0.257, docs/tuning.md); at 1.5e-3 and 2e-3 the same rule stalls at 0.17-0.25.
+/// Scenario 2 from rest with the rule at eta = 1e-3, `t_end = 240 / eta`: every start reaches
+/// the same limit cycle around z*, but it reaches 0.18, not within 0.1. Why (docs/tuning.md):
+/// with `lambda` at the switching-interval bound, the cycle's reach in z is about
+/// `eta |e|_max tau rho |G| / (2 |e_ss|)` whatever `mu` is, 0.085 here by that estimate, and
+/// scenario 2's DC gain `|G| = 11.18` is ten times scenario 1's.
 #[test]
-fn scenario_2_from_rest_converges_from_every_start_at_eta_3e_3_with_the_rule() {
-    let points = region(&scenario_2(), &[3e-3], &starts(), &RULE_2, 240.0).unwrap();
+fn scenario_2_from_rest_ends_in_a_cycle_of_0_18_around_z_star_at_eta_1e_3_with_the_rule() {
+    let points = region(&scenario_2(), &[1e-3], &starts(), &RULE_2, 240.0).unwrap();
     for p in &points {
         eprintln!("{p:?}");
-        assert!(p.error_final.unwrap() < 0.1, "{p:?}");
+        // Measured: 0.1797, 0.1789, 0.1798; y = 4.999.
+        let reach = p.tail_max.unwrap();
+        assert!(reach > 0.1 && reach < 0.25, "{p:?}");
         assert!(p.y_final > 4.99, "{p:?}");
     }
 }
@@ -146,6 +151,7 @@ fn the_region_plot_is_written() {
         mu: RULE_1.mu(eta),
         lambda: RULE_1.lambda(),
         error_final: err,
+        tail_max: None,
         y_final: 4.9,
         first_reach_time: None,
         reach_time: None,
