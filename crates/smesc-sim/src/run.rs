@@ -468,52 +468,33 @@ mod tests {
     use super::*;
     use std::sync::Arc;
 
-    const CH2_8: &str = r#"
-name = "ch2.8"
-t_end = 20.0
-dt = 1e-4
+    /// A shipped scenario, with `sets` over it.
+    fn shipped(name: &str, sets: &[(&str, &str)]) -> Scenario {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenarios")
+            .join(name);
+        let sets: Vec<_> = sets
+            .iter()
+            .map(|(k, v)| ((*k).to_string(), crate::overrides::parse_value(v)))
+            .collect();
+        Scenario::from_file(&path)
+            .unwrap()
+            .with_overrides(&sets)
+            .unwrap()
+    }
 
-[plant]
-kind = "static"
-map = "rosenbrock"
-x0 = [-1.5, -1.5]
-optimum = [0.0, 0.0]
-
-[controller]
-method = "monitoring"
-period = 1.0
-ramp = 3.0
-ramp_limit = 5.0
-lambda = 1.0
-mu = 0.1
-rho = 5.0
-"#;
+    /// The thesis' ch. 2.8 example: 200,000 steps.
+    fn ch2_8() -> Scenario {
+        shipped("thesis-fig-2.8.toml", &[])
+    }
 
     /// Fig. 4.1's LTI plant (with its open loop), 600 s of 1e-4 s steps: 6e6 steps.
-    const LTI: &str = r#"
-name = "lti"
-t_end = 600.0
-dt = 1e-4
-record_every = 1000000000
-
-[plant]
-kind = "lti"
-a = [[0.0, 1.0], [-4.0, -2.0]]
-b = [[1.0, 0.0], [0.0, 1.0]]
-z0 = [-2.0, 2.0]
-initial = "zero"
-objective = "5 - (z1^2 + z2^2 - 2*0.1*z1*z2)"
-optimum = [0.0, 0.0]
-
-[controller]
-method = "monitoring"
-period = 1.0
-ramp = 5.0
-ramp_limit = 10.0
-lambda = 20.0
-mu = 0.1
-rho = 5.0
-"#;
+    fn lti() -> Scenario {
+        shipped(
+            "fig-4.1-ic1.toml",
+            &[("t_end", "600.0"), ("record_every", "1000000000")],
+        )
+    }
 
     /// Runs the scenario's own method, recorded, watching `flag`.
     fn watched(s: &Scenario, flag: &AtomicBool) -> RunOutput {
@@ -522,7 +503,7 @@ rho = 5.0
 
     #[test]
     fn a_flag_never_raised_changes_nothing() {
-        let s = Scenario::from_toml(CH2_8, "ch2.8.toml").unwrap();
+        let s = ch2_8();
         let plain = run(&s, RunOptions::default()).unwrap();
         let watched = watched(&s, &AtomicBool::new(false));
         assert_eq!(watched.summary.steps, 200_000);
@@ -537,7 +518,7 @@ rho = 5.0
 
     #[test]
     fn a_flag_raised_before_the_run_stops_it_after_its_first_step() {
-        let s = Scenario::from_toml(CH2_8, "ch2.8.toml").unwrap();
+        let s = ch2_8();
         let out = watched(&s, &AtomicBool::new(true));
         // The flag is read after each step: the first step is taken, no other.
         assert_eq!(out.summary.steps, 1);
@@ -547,7 +528,7 @@ rho = 5.0
 
     #[test]
     fn a_flag_raised_by_another_thread_stops_a_long_run_and_skips_its_open_loop() {
-        let s = Scenario::from_toml(LTI, "lti.toml").unwrap();
+        let s = lti();
         let flag = Arc::new(AtomicBool::new(false));
         let raise = Arc::clone(&flag);
         let raiser = std::thread::spawn(move || {

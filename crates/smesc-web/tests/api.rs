@@ -13,7 +13,7 @@ use tokio::net::TcpStream;
 #[tokio::test]
 async fn a_bad_scenario_gives_the_command_line_message_and_its_key() {
     let addr = start(20_000_000, 2).await;
-    let bad = CH2_8.replace("mu = 0.1", "mu = -0.1");
+    let bad = ch2_8().replace("mu = 0.1", "mu = -0.1");
     let cli_message = smesc_sim::Scenario::from_toml(&bad, "ch2.8.toml")
         .unwrap_err()
         .to_string();
@@ -27,7 +27,7 @@ async fn a_bad_scenario_gives_the_command_line_message_and_its_key() {
     }
 
     // A key the file format does not know: the TOML reader's message, with the line.
-    let typo = CH2_8.replace("t_end = 20.0", "t_edn = 20.0");
+    let typo = ch2_8().replace("t_end = 20.0", "t_edn = 20.0");
     let r = call(
         addr,
         "POST",
@@ -49,7 +49,7 @@ async fn a_bad_scenario_gives_the_command_line_message_and_its_key() {
         addr,
         "POST",
         "/api/check",
-        Some(run_body(CH2_8, &["simplex"], false)),
+        Some(run_body(&ch2_8(), &["simplex"], false)),
     )
     .await;
     assert_eq!(r.status, 422);
@@ -59,7 +59,7 @@ async fn a_bad_scenario_gives_the_command_line_message_and_its_key() {
         addr,
         "POST",
         "/api/check",
-        Some(run_body(CH2_8, &[], false)),
+        Some(run_body(&ch2_8(), &[], false)),
     )
     .await;
     assert_eq!(r.status, 200, "{}", r.body);
@@ -76,7 +76,7 @@ async fn runs_over_the_step_cap_are_refused() {
         addr,
         "POST",
         "/api/check",
-        Some(run_body(CH2_8, &["monitoring"], false)),
+        Some(run_body(&ch2_8(), &["monitoring"], false)),
     )
     .await;
     assert_eq!(r.status, 200, "{}", r.body);
@@ -85,7 +85,7 @@ async fn runs_over_the_step_cap_are_refused() {
         "POST",
         "/api/run",
         Some(run_body(
-            CH2_8,
+            &ch2_8(),
             &["monitoring", "periodic-switching"],
             false,
         )),
@@ -106,7 +106,11 @@ async fn a_run_streams_its_samples_and_its_trace_downloads() {
         addr,
         "POST",
         "/api/run",
-        Some(run_body(CH2_8, &["monitoring", "salamah-ozguner"], false)),
+        Some(run_body(
+            &ch2_8(),
+            &["monitoring", "salamah-ozguner"],
+            false,
+        )),
     )
     .await;
     assert_eq!(r.status, 200, "{}", r.body);
@@ -181,7 +185,7 @@ async fn concurrent_runs_are_capped_and_a_run_whose_page_left_is_cancelled() {
         .write_all(&request_bytes(
             "POST",
             "/api/run",
-            Some(&run_body(CH2_8, &["monitoring"], true)),
+            Some(&run_body(&ch2_8(), &["monitoring"], true)),
         ))
         .await
         .unwrap();
@@ -198,7 +202,13 @@ async fn concurrent_runs_are_capped_and_a_run_whose_page_left_is_cancelled() {
     let limits = call(addr, "GET", "/api/limits", None).await.json();
     assert_eq!(limits["runs_in_progress"], 1);
 
-    let r = call(addr, "POST", "/api/run", Some(run_body(CH2_8, &[], false))).await;
+    let r = call(
+        addr,
+        "POST",
+        "/api/run",
+        Some(run_body(&ch2_8(), &[], false)),
+    )
+    .await;
     assert_eq!(r.status, 429, "{}", r.body);
     let msg = r.json()["error"].as_str().unwrap().to_string();
     assert!(
@@ -220,7 +230,13 @@ async fn concurrent_runs_are_capped_and_a_run_whose_page_left_is_cancelled() {
         );
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    let r = call(addr, "POST", "/api/run", Some(run_body(CH2_8, &[], false))).await;
+    let r = call(
+        addr,
+        "POST",
+        "/api/run",
+        Some(run_body(&ch2_8(), &[], false)),
+    )
+    .await;
     assert_eq!(r.status, 200, "{}", r.body);
 }
 
@@ -257,7 +273,7 @@ async fn shipped_scenarios_are_listed_and_nothing_else_is_served() {
 #[tokio::test]
 async fn the_level_set_grid_evaluates_the_map() {
     let addr = start(20_000_000, 2).await;
-    let body = json!({ "toml": CH2_8, "bounds": [-1.0, 1.0, -1.0, 1.0], "nx": 4, "ny": 4 });
+    let body = json!({ "toml": ch2_8(), "bounds": [-1.0, 1.0, -1.0, 1.0], "nx": 4, "ny": 4 });
     let r = call(addr, "POST", "/api/grid", Some(body)).await;
     assert_eq!(r.status, 200, "{}", r.body);
     let v = r.json();

@@ -96,7 +96,13 @@ async fn a_run_that_records_nothing_is_cancelled_within_100_ms_of_its_client_lea
     );
 
     // The slot is free for the next run.
-    let r = call(addr, "POST", "/api/run", Some(run_body(CH2_8, &[], false))).await;
+    let r = call(
+        addr,
+        "POST",
+        "/api/run",
+        Some(run_body(&ch2_8(), &[], false)),
+    )
+    .await;
     assert_eq!(r.status, 200, "{}", r.body);
 }
 
@@ -237,7 +243,7 @@ async fn an_oversized_body_is_refused() {
 }
 
 async fn call_with_type(addr: std::net::SocketAddr, content_type: &str) -> Reply {
-    let body = run_body(CH2_8, &[], false).to_string();
+    let body = run_body(&ch2_8(), &[], false).to_string();
     let req = format!(
         "POST /api/check HTTP/1.1\r\nhost: x\r\nconnection: close\r\ncontent-type: {content_type}\r\ncontent-length: {}\r\n\r\n{body}",
         body.len()
@@ -341,7 +347,7 @@ async fn at_the_connection_cap_with_every_connection_served_a_new_one_gets_503()
     // A paced run is being served on the only connection.
     let mut run = send(
         addr,
-        &keep_alive_request("POST", "/api/run", &run_body(CH2_8, &[], true)),
+        &keep_alive_request("POST", "/api/run", &run_body(&ch2_8(), &[], true)),
     )
     .await;
     read_until(&mut run, "event: start", Duration::from_secs(20)).await;
@@ -363,7 +369,7 @@ async fn at_the_connection_cap_with_every_connection_served_a_new_one_gets_503()
 
 /// A static scenario on the objective `expr`.
 fn objective_scenario(expr: &str) -> String {
-    CH2_8.replace("map = \"rosenbrock\"", &format!("objective = \"{expr}\""))
+    ch2_8().replace("map = \"rosenbrock\"", &format!("objective = \"{expr}\""))
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -415,7 +421,7 @@ async fn huge_expressions_get_a_clear_422_and_the_server_stays_up() {
         addr,
         "POST",
         "/api/check",
-        Some(run_body(CH2_8, &[], false)),
+        Some(run_body(&ch2_8(), &[], false)),
     )
     .await;
     assert_eq!(r.status, 200, "{}", r.body);

@@ -11,28 +11,17 @@ use smesc_web::{ServeOptions, Server};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
 
-/// The thesis ch. 2.8 example on the built-in map of eq. (2.39), so that it runs whatever maps
-/// the expression parser knows.
-pub const CH2_8: &str = r#"
-name = "ch2.8-builtin"
-t_end = 20.0
-dt = 1e-4
-
-[plant]
-kind = "static"
-map = "rosenbrock"
-x0 = [-1.5, -1.5]
-optimum = [0.0, 0.0]
-
-[controller]
-method = "monitoring"
-period = 1.0
-ramp = 3.0
-ramp_limit = 5.0
-lambda = 1.0
-mu = 0.1
-rho = 5.0
-"#;
+/// The thesis ch. 2.8 example (`scenarios/thesis-fig-2.8.toml`) on the built-in map of
+/// eq. (2.39) instead of its expression, so that it runs whatever maps the expression parser
+/// knows.
+pub fn ch2_8() -> String {
+    std::fs::read_to_string(scenarios_dir().join("thesis-fig-2.8.toml"))
+        .expect("the shipped ch. 2.8 scenario")
+        .replace(
+            "objective = \"-(x1^2 + (x2 - x1^2)^2)\"",
+            "map = \"rosenbrock\"",
+        )
+}
 
 pub fn scenarios_dir() -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios"))
