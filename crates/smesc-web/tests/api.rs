@@ -28,13 +28,7 @@ async fn a_bad_scenario_gives_the_command_line_message_and_its_key() {
 
     // A key the file format does not know: the TOML reader's message, with the line.
     let typo = ch2_8().replace("t_end = 20.0", "t_edn = 20.0");
-    let r = call(
-        addr,
-        "POST",
-        "/api/check",
-        Some(run_body(&typo, &[], false)),
-    )
-    .await;
+    let r = post(addr, "/api/check", run_body(&typo, &[], false)).await;
     assert_eq!(r.status, 422);
     let v = r.json();
     assert_eq!(
@@ -45,23 +39,11 @@ async fn a_bad_scenario_gives_the_command_line_message_and_its_key() {
             .as_str()
     );
 
-    let r = call(
-        addr,
-        "POST",
-        "/api/check",
-        Some(run_body(&ch2_8(), &["simplex"], false)),
-    )
-    .await;
+    let r = post(addr, "/api/check", run_body(&ch2_8(), &["simplex"], false)).await;
     assert_eq!(r.status, 422);
     assert_eq!(r.json()["key"], "methods");
 
-    let r = call(
-        addr,
-        "POST",
-        "/api/check",
-        Some(run_body(&ch2_8(), &[], false)),
-    )
-    .await;
+    let r = post(addr, "/api/check", run_body(&ch2_8(), &[], false)).await;
     assert_eq!(r.status, 200, "{}", r.body);
     let v = r.json();
     assert_eq!(v["n"], 2);
@@ -72,11 +54,10 @@ async fn a_bad_scenario_gives_the_command_line_message_and_its_key() {
 async fn runs_over_the_step_cap_are_refused() {
     let addr = start(300_000, 2).await;
     // 2e5 steps fit; twice that (two methods) do not.
-    let r = call(
+    let r = post(
         addr,
-        "POST",
         "/api/check",
-        Some(run_body(&ch2_8(), &["monitoring"], false)),
+        run_body(&ch2_8(), &["monitoring"], false),
     )
     .await;
     assert_eq!(r.status, 200, "{}", r.body);
@@ -202,13 +183,7 @@ async fn concurrent_runs_are_capped_and_a_run_whose_page_left_is_cancelled() {
     let limits = call(addr, "GET", "/api/limits", None).await.json();
     assert_eq!(limits["runs_in_progress"], 1);
 
-    let r = call(
-        addr,
-        "POST",
-        "/api/run",
-        Some(run_body(&ch2_8(), &[], false)),
-    )
-    .await;
+    let r = post(addr, "/api/run", run_body(&ch2_8(), &[], false)).await;
     assert_eq!(r.status, 429, "{}", r.body);
     let msg = r.json()["error"].as_str().unwrap().to_string();
     assert!(
@@ -230,13 +205,7 @@ async fn concurrent_runs_are_capped_and_a_run_whose_page_left_is_cancelled() {
         );
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    let r = call(
-        addr,
-        "POST",
-        "/api/run",
-        Some(run_body(&ch2_8(), &[], false)),
-    )
-    .await;
+    let r = post(addr, "/api/run", run_body(&ch2_8(), &[], false)).await;
     assert_eq!(r.status, 200, "{}", r.body);
 }
 
@@ -274,7 +243,7 @@ async fn shipped_scenarios_are_listed_and_nothing_else_is_served() {
 async fn the_level_set_grid_evaluates_the_map() {
     let addr = start(20_000_000, 2).await;
     let body = json!({ "toml": ch2_8(), "bounds": [-1.0, 1.0, -1.0, 1.0], "nx": 4, "ny": 4 });
-    let r = call(addr, "POST", "/api/grid", Some(body)).await;
+    let r = post(addr, "/api/grid", body).await;
     assert_eq!(r.status, 200, "{}", r.body);
     let v = r.json();
     let values: Vec<f64> = v["values"]

@@ -96,13 +96,7 @@ async fn a_run_that_records_nothing_is_cancelled_within_100_ms_of_its_client_lea
     );
 
     // The slot is free for the next run.
-    let r = call(
-        addr,
-        "POST",
-        "/api/run",
-        Some(run_body(&ch2_8(), &[], false)),
-    )
-    .await;
+    let r = post(addr, "/api/run", run_body(&ch2_8(), &[], false)).await;
     assert_eq!(r.status, 200, "{}", r.body);
 }
 
@@ -279,7 +273,7 @@ async fn costly_checks_do_not_hold_up_other_requests() {
     let checks: Vec<_> = (0..2)
         .map(|_| {
             let body = body.clone();
-            tokio::spawn(async move { call(addr, "POST", "/api/check", Some(body)).await })
+            tokio::spawn(async move { post(addr, "/api/check", body).await })
         })
         .collect();
     // While both are checked, the limits answer promptly, again and again.
@@ -324,7 +318,7 @@ async fn work_past_its_budget_is_answered_and_the_server_stays_up() {
     .await;
     let body = json!({ "toml": costly_lti(1500), "file": "big.toml" });
     let t = Instant::now();
-    let r = call(addr, "POST", "/api/check", Some(body)).await;
+    let r = post(addr, "/api/check", body).await;
     let took = t.elapsed();
     assert_eq!(r.status, 422, "{}", r.body);
     let msg = r.json()["error"].as_str().unwrap().to_string();
@@ -417,13 +411,7 @@ async fn huge_expressions_get_a_clear_422_and_the_server_stays_up() {
         }
     }
     // Still serving.
-    let r = call(
-        addr,
-        "POST",
-        "/api/check",
-        Some(run_body(&ch2_8(), &[], false)),
-    )
-    .await;
+    let r = post(addr, "/api/check", run_body(&ch2_8(), &[], false)).await;
     assert_eq!(r.status, 200, "{}", r.body);
 }
 
@@ -500,7 +488,7 @@ async fn a_scenario_whose_step_outlasts_the_step_cap_is_refused_naming_substeps(
     }
     // One sub-step a step (6 400 multiply-adds) is far under the cap, and runs.
     let quick = json!({ "toml": wide_lti(40, 1), "file": "wide.toml" });
-    let r = call(addr, "POST", "/api/check", Some(quick)).await;
+    let r = post(addr, "/api/check", quick).await;
     assert_eq!(r.status, 200, "{}", r.body);
     let r = call(addr, "GET", "/api/limits", None).await;
     assert_eq!(r.json()["max_step_time_s"], 0.002);

@@ -102,6 +102,11 @@ pub fn dechunk(mut s: &str) -> String {
     out
 }
 
+/// `POST path` with a JSON body.
+pub async fn post(addr: SocketAddr, path: &str, body: Value) -> Reply {
+    call(addr, "POST", path, Some(body)).await
+}
+
 pub async fn call(addr: SocketAddr, method: &str, path: &str, body: Option<Value>) -> Reply {
     let mut stream = TcpStream::connect(addr).await.unwrap();
     stream
