@@ -4,8 +4,9 @@
 //! is written as a scenario and run through the simulator; `examples/ch4.rs` prints the table.
 
 use smesc_core::{PeriodRule, Restart, SignMemory};
-use smesc_sim::{run, run::run_open_loop, RunOptions, Scenario, Summary};
+use smesc_sim::{run, run::run_open_loop, RunOptions, RunOutput, Scenario, Summary};
 
+use crate::tune::DISCRETIZATION_MARGIN;
 use crate::LabError;
 
 /// Which plant of ch. 4.5.
@@ -271,7 +272,7 @@ mod tests {
 /// margin).
 #[must_use]
 pub fn region_mu(eta: f64, rho0: f64, slope: f64, tau: f64) -> f64 {
-    1.25 * eta * rho0 * slope * tau
+    DISCRETIZATION_MARGIN * eta * rho0 * slope * tau
 }
 
 /// The gains the region study gives a ch. 4.5 scenario at each `eta`, from what is known of
@@ -309,7 +310,7 @@ impl RegionRule {
     /// `lambda` (the same at every `eta`: both sides of its condition scale with `eta`).
     #[must_use]
     pub fn lambda(&self) -> f64 {
-        (1.25 * self.rho0 * self.slope / self.e_max).min(Self::LAMBDA_MAX)
+        (DISCRETIZATION_MARGIN * self.rho0 * self.slope / self.e_max).min(Self::LAMBDA_MAX)
     }
 }
 
@@ -369,9 +370,15 @@ pub fn region(
                 ("plant.z0".to_string(), arr(z0)),
             ];
             let s = base.with_overrides(&sets)?;
-            let run_out = run(&s, RunOptions { record: true })?;
-            let tail_max = tail_reach(&run_out.trace, run_out.summary.optimum.as_deref(), 0.8);
-            let out = run_out.summary;
+            let RunOutput {
+                trace,
+                summary: out,
+                ..
+            } = run(&s, RunOptions { record: true })?;
+            let tail_max = match (out.optimum.as_deref(), trace.t.last()) {
+                (Some(opt), Some(&t_last)) => trace.largest_distance(opt, 0.8 * t_last),
+                _ => None,
+            };
             Ok(RegionPoint {
                 eta: *eta,
                 z0: z0.clone(),
@@ -385,26 +392,6 @@ pub fn region(
             })
         })
         .collect()
-}
-
-/// The largest distance of the trace's position (`z` for an LTI plant, `x` for a static map)
-/// to `optimum` over the samples from `from` (a fraction of the trace's time span) on; `None`
-/// without an optimum or a sample there.
-fn tail_reach(trace: &smesc_sim::Trace, optimum: Option<&[f64]>, from: f64) -> Option<f64> {
-    let opt = optimum?;
-    let t_last = *trace.t.last()?;
-    let start = trace.t.iter().position(|&t| t >= from * t_last)?;
-    (start..trace.t.len())
-        .map(|k| {
-            trace
-                .position
-                .iter()
-                .zip(opt)
-                .map(|(col, o)| (col[k] - o).powi(2))
-                .sum::<f64>()
-                .sqrt()
-        })
-        .reduce(f64::max)
 }
 
 /// Draws the region of convergence into `dir/{stem}.png` and `.svg`: the largest `||z - z*||`

@@ -41,18 +41,13 @@ fn scenario_2() -> Scenario {
 /// Scenario 1 of the thesis (eq. 4.23) from rest: `scenarios/paper-2405.15879-s2.toml` with
 /// its plant's `A` and `B`, and `sets` over that.
 fn scenario_1(sets: &[(&str, toml::Value)]) -> Scenario {
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-2405.15879-s2.toml");
     let parse = smesc_sim::overrides::parse_value;
     let mut all = vec![
         ("plant.a".to_string(), parse("[[0.0,1.0],[-4.0,-2.0]]")),
         ("plant.b".to_string(), parse("[[1.0,0.0],[0.0,1.0]]")),
     ];
     all.extend(sets.iter().map(|(k, v)| ((*k).to_string(), v.clone())));
-    Scenario::from_file(&path)
-        .unwrap()
-        .with_overrides(&all)
-        .unwrap()
+    scenario_2().with_overrides(&all).unwrap()
 }
 
 #[test]

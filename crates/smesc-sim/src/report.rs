@@ -137,6 +137,29 @@ impl Trace {
 }
 
 impl Trace {
+    /// The largest distance from `optimum` of the recorded position (the inputs `x` for a
+    /// static map) over the samples from `from_t` on: the reach of the cycle a run ends in.
+    /// `None` without a sample there.
+    #[must_use]
+    pub fn largest_distance(&self, optimum: &[f64], from_t: f64) -> Option<f64> {
+        let columns = if self.position.is_empty() {
+            &self.x
+        } else {
+            &self.position
+        };
+        let start = self.t.iter().position(|&t| t >= from_t)?;
+        (start..self.t.len())
+            .map(|k| {
+                columns
+                    .iter()
+                    .zip(optimum)
+                    .map(|(col, o)| (col[k] - o).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .reduce(f64::max)
+    }
+
     /// The columns of this trace.
     #[must_use]
     pub fn layout(&self) -> TraceLayout {
