@@ -12,6 +12,7 @@ use smesc_sim::{with_controller, ControllerSpec, Method};
 
 use crate::convert::table_of;
 use crate::errors::{config_error, key_error, snapshot_error};
+use crate::keys;
 use crate::scenario::load;
 
 /// Bounds on the plant inputs, owned; lent to the core as [`Limits`] at each step.
@@ -47,6 +48,8 @@ impl Bounds {
 pub struct PyController {
     method: Method,
     spec: ControllerSpec,
+    /// The `[controller]` keys it was built from, defaults filled in (`config`).
+    keys: toml::Table,
     controller: AnyController,
     dt: f64,
     x0: Vec<f64>,
@@ -88,12 +91,14 @@ impl PyController {
             ));
         }
         let spec = table.spec(method, x0.len(), dt).map_err(key_error)?;
-        Self::from_spec(method, spec, x0, dt, bounds)
+        let keys = keys::resolved(table, method, x0.len(), dt).map_err(key_error)?;
+        Self::from_spec(method, spec, keys, x0, dt, bounds)
     }
 
     fn from_spec(
         method: Method,
         spec: ControllerSpec,
+        keys: toml::Table,
         x0: Vec<f64>,
         dt: f64,
         bounds: BoundArgs<'_, '_>,
@@ -104,6 +109,7 @@ impl PyController {
         Ok(Self {
             method,
             spec,
+            keys,
             controller,
             dt,
             x: x0.clone(),
@@ -382,9 +388,12 @@ impl PyController {
         let spec = s
             .controller_spec(method)
             .map_err(crate::errors::scenario_error)?;
+        let keys = keys::resolved(&s.controller, method, s.plant.x0.len(), s.dt_s)
+            .map_err(|e| crate::errors::scenario_error(e.in_file(&s.file)))?;
         Self::from_spec(
             method,
             spec,
+            keys,
             s.plant.x0.clone(),
             s.dt_s,
             BoundArgs {
@@ -633,10 +642,20 @@ impl PyController {
         self.last = None;
     }
 
-    /// The resolved configuration, every default filled in (the core's own ``Debug`` form).
+    /// The ``[controller]`` keys the controller was built from, every default filled in, as a
+    /// new dict: ``{"method": "monitoring", "goal": "max", "period": 1.0, ...}`` (floats as
+    /// floats, lists as lists, nested tables as dicts; keys without a value, such as an unset
+    /// ``ramp_limit``, and the input bounds are left out). ``Controller.from_table(c.config,
+    /// c.x0, c.dt)`` builds the same controller.
     #[getter]
-    fn config(&self) -> String {
-        format!("{:?}", self.spec)
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for k in std::iter::once("method").chain(self.method.keys().iter().copied()) {
+            if let Some(v) = self.keys.get(k) {
+                d.set_item(k, keys::to_py(py, v)?)?;
+            }
+        }
+        Ok(d)
     }
 
     fn __repr__(&self) -> String {
@@ -776,6 +795,35 @@ impl PyStep {
             self.fault_kind()
         )
     }
+}
+
+/// `(key, default)` pairs, `None` for a key without a default value.
+type Defaults<'py> = Vec<(&'static str, Option<Bound<'py, PyAny>>)>;
+
+/// The keys of ``method`` with the value each takes when a ``[controller]`` table leaves it out,
+/// for ``n`` inputs sampled every ``dt`` s, in the registry's order: ``[(key, default), ...]``,
+/// ``None`` for a key without a default value (an unset ``ramp_limit``, the bounds).
+#[pyfunction]
+#[pyo3(signature = (method, n = 2, dt = 1e-4))]
+pub fn defaults<'py>(py: Python<'py>, method: &str, n: usize, dt: f64) -> PyResult<Defaults<'py>> {
+    let m = Method::parse(method).map_err(|e| config_error(Some("controller.method"), e))?;
+    if n == 0 {
+        return Err(config_error(
+            Some("n"),
+            "`n` is the number of inputs, at least 1".into(),
+        ));
+    }
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(config_error(
+            Some("dt"),
+            format!("key `dt`: must be a finite time > 0 s, got {dt}"),
+        ));
+    }
+    keys::defaults(m, n, dt)
+        .map_err(key_error)?
+        .into_iter()
+        .map(|(k, v)| Ok((k, v.map(|v| keys::to_py(py, &v)).transpose()?)))
+        .collect()
 }
 
 /// The methods the registry knows, each with its trace signal and its keys:

@@ -6,6 +6,7 @@
 mod controller;
 mod convert;
 mod errors;
+mod keys;
 mod scenario;
 
 use pyo3::prelude::*;
@@ -17,6 +18,7 @@ fn _smesc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyController>()?;
     m.add_class::<controller::PyStep>()?;
     m.add_function(wrap_pyfunction!(controller::methods, m)?)?;
+    m.add_function(wrap_pyfunction!(controller::defaults, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::run, m)?)?;
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("SnapshotError", py.get_type::<errors::SnapshotError>())?;

@@ -3,6 +3,7 @@ ask/tell interface."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -105,19 +106,141 @@ def test_a_table_selects_the_method_and_its_own_keys_win():
     }
     mon = smesc.Controller.from_table(table, [-1.5, -1.5])
     ps = smesc.Controller.from_table(table, [-1.5, -1.5], method="periodic-switching")
-    assert mon.method == "monitoring" and "Constant(5.0)" in mon.config
-    assert ps.method == "periodic-switching" and "Constant(9.3)" in ps.config
-    assert "epsilon: 0.02" in ps.config
+    assert mon.method == "monitoring" and mon.config["rho"] == 5.0
+    assert ps.method == "periodic-switching" and ps.config["rho"] == 9.3
+    assert ps.config["epsilon"] == 0.02 and "mu" not in ps.config
 
 
 def test_numpy_values_are_taken_as_numbers():
     c = smesc.Controller(
         "gradient", np.array([0.5, -0.5]), np.float64(1e-4), amplitudes=np.array([0.05, 0.05])
     )
-    assert "amplitude: [0.05, 0.05]" in c.config
+    assert c.config["amplitudes"] == [0.05, 0.05]
     c.step(np.float64(-1.0))
     c.step(np.int64(-1))
     assert c.k == 2
+
+
+# -- keys as keywords, the configuration, the defaults ------------------------------------------
+
+
+def same_config(a: smesc.Controller, b: smesc.Controller) -> bool:
+    """Two controllers of the same configuration: a snapshot carries the core's fingerprint of
+    every configuration field, and one controller takes the other's snapshot only when they
+    agree."""
+    try:
+        b.restore(a.snapshot())
+    except smesc.SnapshotError:
+        return False
+    return a.snapshot() == b.snapshot()
+
+
+def test_config_is_the_scenario_keys_as_a_dict():
+    """The ch. 2.8 scenario's [controller] table, every value as written in the file (floats
+    as floats), and the defaults of the keys it leaves out."""
+    import tomllib
+
+    c = smesc.Controller.from_scenario(CH28)
+    cfg = c.config
+    assert isinstance(cfg, dict) and json.loads(json.dumps(cfg, allow_nan=False)) == cfg
+    with open(CH28, "rb") as f:
+        written = tomllib.load(f)["controller"]
+    for key, value in written.items():
+        assert cfg[key] == value and type(cfg[key]) is type(value), key
+    assert cfg["method"] == "monitoring" and cfg["lambda"] == 1.0 and cfg["mu"] == 0.1
+    assert cfg["initial_sign"] == -1.0 and type(cfg["rho"]) is float
+    # Left out: the reader's defaults.
+    assert cfg["restart"] is True and cfg["sign_memory"] == "shared"
+    assert cfg["eta"] == 1.0 and cfg["period_rule"] == "divide"
+    assert list(cfg) == ["method"] + [k for k in smesc.methods()["monitoring"].keys if k in cfg]
+    # A fresh dict each time: changing it changes nothing.
+    cfg["mu"] = 7.0
+    assert c.config["mu"] == 0.1
+
+
+def test_config_holds_nested_tables_lists_and_the_time_scaling_as_given():
+    m = smesc.Controller(
+        "monitoring", [0.5, -0.5], modulation={"lh": 1.0, "gamma": 0.5}, eta=0.5,
+        period_rule="multiply", ramp_limit=4,
+    )
+    cfg = m.config
+    assert cfg["modulation"] == {"lh": 1.0, "gamma": 0.5} and "rho" not in cfg
+    # The keys as given, not the scaled configuration they make: period 1 s, eta 0.5.
+    assert (cfg["period"], cfg["eta"], cfg["period_rule"]) == (1.0, 0.5, "multiply")
+    assert cfg["ramp_limit"] == 4.0 and type(cfg["ramp_limit"]) is float
+    g = smesc.Controller("newton", [0.5, -0.5, 1.0], frequencies=[900, 1250, 1700])
+    assert g.config["frequencies"] == [900.0, 1250.0, 1700.0]
+    assert g.config["amplitudes"] == [0.05, 0.05, 0.05]
+    assert "lambda" not in smesc.Controller("salamah-ozguner", [0.0]).config
+
+
+@pytest.mark.parametrize("method", list(smesc.methods()))
+def test_config_builds_the_same_controller_again(method):
+    c = smesc.Controller(method, [0.5, -0.5], dt=2e-4)
+    cfg = c.config
+    assert cfg["method"] == method and set(cfg) - {"method"} <= set(smesc.methods()[method].keys)
+    json.dumps(cfg, allow_nan=False)
+    for key, value in cfg.items():
+        assert isinstance(value, (float, str, bool, list, dict)), (key, value)
+        if isinstance(value, list):
+            assert all(type(v) is float for v in value), key
+    again = smesc.Controller.from_table(cfg, c.x0, c.dt)
+    assert again.config == cfg and same_config(c, again)
+    a, _ = run_python(c, 3_000)
+    b, _ = run_python(again, 3_000)
+    assert a.tobytes() == b.tobytes()
+
+
+def test_methods_with_their_defaults():
+    """`methods(defaults=True)`: every key of every method with the value the scenario reader
+    gives it when left out, for n inputs at dt; `methods()` is unchanged."""
+    info = smesc.methods()
+    assert all(isinstance(i, smesc.MethodInfo) for i in info.values())
+    d = smesc.methods(defaults=True)
+    assert list(d) == list(info)
+    for name, keys in d.items():
+        assert tuple(keys) == info[name].keys, name
+    mon = d["monitoring"]
+    # Thesis ch. 2.8's values; the reference starts at y(0), unsaturated, the inputs unbounded.
+    assert (mon["period"], mon["ramp"], mon["lambda"], mon["mu"], mon["rho"]) == (
+        1.0, 3.0, 1.0, 0.1, 5.0)
+    assert (mon["goal"], mon["initial_sign"], mon["eta"]) == ("max", 1.0, 1.0)
+    assert mon["ramp_start"] is None and mon["ramp_limit"] is None and mon["lower"] is None
+    assert mon["modulation"] is None
+    # Thesis ch. 3.4's, but for the reference, which starts at y(0), unsaturated, unless told.
+    ps = d["periodic-switching"]
+    assert (ps["epsilon"], ps["rho"], ps["lambda"], ps["period"]) == (0.02, 9.3, 5.0, 0.5)
+    assert ps["ramp_start"] is None and ps["ramp_limit"] is None
+    assert d["salamah-ozguner"]["lambda"] is None
+    assert d["gradient"]["frequencies"] == [100.0, 130.0]
+    assert d["newton"]["frequencies"] == [1000.0, 1300.0] and d["newton"]["lowpass"] == 0.0
+    assert len(smesc.methods(defaults=True, n=3)["gradient"]["amplitudes"]) == 3
+    # The bounded ES lays its dithers out from dt: ten steps per period of the fastest.
+    slow = smesc.methods(defaults=True, dt=0.01)
+    b = slow["bounded-es"]
+    assert b["frequency_high"] == pytest.approx(2 * math.pi / (10 * 0.01), rel=1e-15)
+    # Newton's default dithers (1000 rad/s) lie above pi / dt = 314 rad/s: no defaults there.
+    assert slow["newton"] is None and slow["gradient"]["frequencies"] == [100.0, 130.0]
+    # The dither baselines are built for 1 to 8 inputs; the sliding-mode methods for any n.
+    many = smesc.methods(defaults=True, n=9)
+    assert many["gradient"] is None and many["monitoring"]["mu"] == 0.1
+    with pytest.raises(smesc.ConfigError, match="number of inputs") as e:
+        smesc.methods(defaults=True, n=0)
+    assert e.value.key == "n"
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.methods(defaults=True, dt=-1.0)
+    assert e.value.key == "dt"
+
+
+@pytest.mark.parametrize("method", list(smesc.methods()))
+def test_the_defaults_are_the_readers(method):
+    """Every default written out as a key builds the controller a table without keys
+    builds, configuration field for field."""
+    given = {k: v for k, v in smesc.methods(defaults=True, n=3, dt=1e-3)[method].items()
+             if v is not None}
+    written = smesc.Controller.from_table({"method": method, **given}, [0.1, 0.2, 0.3], 1e-3)
+    bare = smesc.Controller(method, [0.1, 0.2, 0.3], 1e-3)
+    assert same_config(bare, written) and bare.config == written.config
 
 
 # -- steps --------------------------------------------------------------------------------------

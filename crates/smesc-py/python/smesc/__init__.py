@@ -40,6 +40,7 @@ from ._smesc import (
     Step,
     __version__,
 )
+from ._smesc import defaults as _defaults
 from ._smesc import methods as _methods
 from ._smesc import run as _run
 
@@ -67,9 +68,36 @@ class MethodInfo(NamedTuple):
     keys: Tuple[str, ...]
 
 
-def methods() -> Dict[str, MethodInfo]:
-    """The controller methods smesc knows, by name, in the order scenario tables list them."""
-    return {name: MethodInfo(name, signal, tuple(keys)) for name, signal, keys in _methods()}
+def methods(
+    defaults: bool = False, *, n: int = 2, dt: float = 1e-4
+) -> Union[Dict[str, MethodInfo], Dict[str, Optional[Dict[str, Any]]]]:
+    """The controller methods smesc knows, by name, in the order scenario tables list them.
+
+    With ``defaults=True``, each method's keys instead, in the same order, with the value
+    the scenario reader gives each key a table leaves out, for ``n`` inputs sampled every
+    ``dt`` s (the dither arrays have one value per input, the bounded ES lays its dithers out
+    from ``dt``): ``{"monitoring": {"goal": "max", "period": 1.0, ..., "mu": 0.1, ...}, ...}``.
+    A key without a default value (an unset ``ramp_limit``, the bounds) is ``None``. The
+    values come from the reader itself, not from a copy of its defaults. A method whose
+    defaults the reader refuses at this ``n`` and ``dt`` (the dither baselines' frequencies
+    above the Nyquist frequency ``pi / dt``, or more inputs than they are built for) is
+    ``None``: such a controller needs its keys given.
+    """
+    if not defaults:
+        return {name: MethodInfo(name, signal, tuple(keys)) for name, signal, keys in _methods()}
+    if not (isinstance(n, int) and n >= 1):
+        err = ConfigError(f"`n` is the number of inputs, at least 1, got {n!r}")
+        err.key = "n"
+        raise err
+    out: Dict[str, Optional[Dict[str, Any]]] = {}
+    for name, _, _ in _methods():
+        try:
+            out[name] = dict(_defaults(name, n, dt))
+        except ConfigError as e:
+            if e.key == "dt":
+                raise
+            out[name] = None
+    return out
 
 
 Scenario = Union[str, "os.PathLike[str]"]

@@ -168,11 +168,14 @@ class Controller:
     def reset(self) -> None:
         """Back to the state before the first step, at ``x0``."""
     @property
-    def config(self) -> str:
-        """The resolved configuration, defaults filled in."""
+    def config(self) -> dict[str, Any]:
+        """The ``[controller]`` keys it was built from, defaults filled in (a new dict)."""
 
 def methods() -> List[Tuple[str, str, List[str]]]:
     """``[(name, signal, keys), ...]`` of every registered method."""
+
+def defaults(method: str, n: int = 2, dt: float = 1e-4) -> List[Tuple[str, Any]]:
+    """``[(key, default), ...]`` of every key of ``method`` (``None``: no default value)."""
 
 def run(
     scenario: _Scenario,
