@@ -39,11 +39,12 @@ impl Bounds {
 ///
 /// ``Controller(method, x0, dt=1e-4, *, lower=None, upper=None, max_rate=None, **keys)``:
 /// ``keys`` are the scenario file's ``[controller]`` keys (``mu=0.1``, ``rho=5.0``,
-/// ``modulation={"lh": 1.0, "gamma": 0.5}``, per-method tables such as
-/// ``newton={"gain": 2.0}``); keys left out take the method's defaults, exactly as in a
-/// scenario file. ``lower``, ``upper`` (a number for every input or one per input; ``-inf`` /
-/// ``inf`` leave a side open) and ``max_rate`` (> 0, the largest ``|dx_i/dt|``) bound the
-/// inputs: every step then keeps each input in its box and within its rate.
+/// ``lambda_=1.0`` for the key ``lambda``, a Python keyword, ``modulation={"lh": 1.0,
+/// "gamma": 0.5}``, per-method tables such as ``newton={"gain": 2.0}``); keys left out take
+/// the method's defaults, exactly as in a scenario file (``config`` lists them all).
+/// ``lower``, ``upper`` (a number for every input or one per input; ``-inf`` / ``inf`` leave a
+/// side open) and ``max_rate`` (> 0, the largest ``|dx_i/dt|``) bound the inputs: every step
+/// then keeps each input in its box and within its rate.
 #[pyclass(module = "smesc._smesc", name = "Controller")]
 pub struct PyController {
     method: Method,
@@ -310,10 +311,20 @@ impl PyController {
         max_rate: Option<&Bound<'_, PyAny>>,
         keys: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let table = match keys {
+        let mut table = match keys {
             Some(k) => table_of(k.as_any(), "controller", 0)?,
             None => toml::Table::new(),
         };
+        // `lambda` is a Python keyword: `lambda_=` names the same key.
+        if let Some(v) = table.remove("lambda_") {
+            if table.contains_key("lambda") {
+                return Err(config_error(
+                    Some("controller.lambda"),
+                    "`lambda_=` and `lambda` name the same key; give it once".into(),
+                ));
+            }
+            table.insert("lambda".into(), v);
+        }
         if table.contains_key("method") {
             return Err(config_error(
                 Some("controller.method"),

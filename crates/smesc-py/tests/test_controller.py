@@ -135,6 +135,27 @@ def same_config(a: smesc.Controller, b: smesc.Controller) -> bool:
     return a.snapshot() == b.snapshot()
 
 
+@pytest.mark.parametrize("method", ["monitoring", "periodic-switching", "monitoring-observer"])
+def test_lambda_is_a_keyword_as_lambda_(method):
+    """`lambda` is a Python keyword: `lambda_=` names the scenario key `lambda`, and the
+    dict form still works."""
+    a = smesc.Controller(method, [0.5, -0.5], lambda_=2.5)
+    b = smesc.Controller(method, [0.5, -0.5], **{"lambda": 2.5})
+    c = smesc.Controller.from_table({"method": method, "lambda": 2.5}, [0.5, -0.5])
+    default = smesc.Controller(method, [0.5, -0.5])
+    assert a.config["lambda"] == b.config["lambda"] == 2.5 != default.config["lambda"]
+    assert same_config(a, b) and same_config(a, c) and not same_config(a, default)
+    ta, _ = run_python(a, 2_000)
+    tc, _ = run_python(c, 2_000)
+    assert ta.tobytes() == tc.tobytes()
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller(method, [0.0], lambda_=1.0, **{"lambda": 2.0})
+    assert e.value.key == "controller.lambda" and "once" in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller(method, [0.0], lambda_=-1.0)
+    assert e.value.key == "controller.lambda" and "> 0" in str(e.value)
+
+
 def test_config_is_the_scenario_keys_as_a_dict():
     """The ch. 2.8 scenario's [controller] table, every value as written in the file (floats
     as floats), and the defaults of the keys it leaves out."""

@@ -79,7 +79,8 @@ class Controller:
         upper: _Bound = None,
         max_rate: _Bound = None,
         **keys: Any,
-    ) -> None: ...
+    ) -> None:
+        """``keys``: the ``[controller]`` keys; ``lambda_=`` stands for ``lambda``."""
     @classmethod
     def from_table(
         cls,
