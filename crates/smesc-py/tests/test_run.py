@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -59,16 +60,35 @@ def test_run_reproduces_smesc_run_on_ch2_8(smesc_bin, tmp_path):
     assert s["trace_rows"] == 200_000 // 10 + 1
 
 
+def assert_same_bits(frame, exact) -> None:
+    """Every value of a DataFrame is the Rust-written one, to the bit (NaN included)."""
+    assert list(frame.columns) == list(exact)
+    for name, want in exact.items():
+        got = frame[name].tolist()
+        assert len(got) == len(want), name
+        bad = [i for i, (a, b) in enumerate(zip(got, want)) if bits(float(a)) != bits(float(b))]
+        assert not bad, f"{name}: row {bad[0]} is {got[bad[0]]!r}, trace.csv has {want[bad[0]]!r}"
+
+
 def test_the_trace_is_trace_csv_as_pandas_reads_it(smesc_bin, tmp_path):
-    cli_run(smesc_bin, CH28, tmp_path, "t_end=2.0")
-    summary, trace = smesc.run(CH28, {"t_end": 2.0})
-    # pandas' default float parser may be one ulp off; "round_trip" is exact.
-    csv = pd.read_csv(tmp_path / "trace.csv", float_precision="round_trip")
-    pd.testing.assert_frame_equal(trace, csv, check_exact=True)
+    """The whole ch. 2.8 trace (20,001 rows of shortest round-trip decimals) read back by pandas
+    as docs/python.md says, bit for bit and without a warning."""
+    cli_run(smesc_bin, CH28, tmp_path)
+    summary, trace = smesc.run(CH28)
+    exact = read_csv_exact(tmp_path / "trace.csv")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        read = smesc.read_trace(tmp_path / "trace.csv")
+        if int(pd.__version__.split(".")[0]) >= 3:
+            plain = pd.read_csv(tmp_path / "trace.csv")
+            assert_same_bits(plain, exact)
+    assert_same_bits(read, exact)
+    assert_same_bits(trace, exact)
+    pd.testing.assert_frame_equal(trace, read, check_exact=True)
     assert list(trace.columns) == ["t", "y", "r", "e", "x1", "x2", "u1", "u2", "phi", "direction"]
     assert trace["direction"].dtype == np.int64
     assert np.isnan(trace["r"].iloc[-1]) and trace["direction"].iloc[-1] == 0
-    assert summary["t_end"] == 2.0
+    assert summary["t_end"] == 20.0 and len(trace) == summary["trace_rows"] == 20_001
 
 
 @pytest.mark.parametrize(

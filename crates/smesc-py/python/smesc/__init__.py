@@ -6,7 +6,8 @@
 - :class:`AskTell`: the same controller behind ``ask() -> x`` / ``tell(y)``, as optimizer
   generators expose.
 - :func:`run`: a scenario run as ``smesc run`` makes it, its summary as a dict and its trace as
-  a pandas DataFrame.
+  a pandas DataFrame; :func:`read_trace` reads a ``trace.csv`` or ``trace.parquet`` back to
+  the bit.
 - :mod:`smesc.plant`: the plant side of smesc's plant protocol, so a plant in Python is a few
   lines (``smesc.plant.serve(measure, inputs=[...])``).
 
@@ -54,6 +55,7 @@ __all__ = [
     "Step",
     "__version__",
     "methods",
+    "read_trace",
     "run",
 ]
 
@@ -171,6 +173,23 @@ def run(
     """
     summary_json, cols, warnings = _run(scenario, overrides, method=method, record=record)
     return RunResult(json.loads(summary_json), dict(cols), list(warnings))
+
+
+def read_trace(path: Union[str, "os.PathLike[str]"]) -> Any:
+    """A trace written by ``smesc run`` (``trace.csv``, or ``trace.parquet`` by its suffix) as a
+    ``pandas.DataFrame``, every value the one written, to the bit, with the columns and types
+    of :attr:`RunResult.trace`.
+
+    pandas 3 parses floats exactly by default (and deprecates ``float_precision``); earlier
+    versions need ``float_precision="round_trip"``, which this passes only to them.
+    """
+    import pandas as pd
+
+    if os.fspath(path).endswith(".parquet"):
+        return pd.read_parquet(path)
+    if int(pd.__version__.split(".")[0]) >= 3:
+        return pd.read_csv(path)
+    return pd.read_csv(path, float_precision="round_trip")
 
 
 class AskTell:
