@@ -10,9 +10,10 @@ in a row raise `smesc.plant.PlantError` (the IOC is gone).
 
 from __future__ import annotations
 
+import math
 import threading
 import time
-from typing import List, Optional, Tuple
+from typing import List, Optional, TextIO, Tuple
 
 from caproto import ChannelType
 from caproto.threading.client import Context
@@ -131,3 +132,38 @@ class CaPlant:
             self.context.disconnect()
         except Exception:
             pass
+
+
+class Progress:
+    """A line every `every` seconds of wall-clock time while a loop runs (0: none): the samples
+    taken, the sample's time t, the last measurement y, and the best so far with its input.
+    A failed sample counts, with no y."""
+
+    def __init__(self, every: float, out: TextIO, label: str, total: Optional[int] = None,
+                 goal: str = "max") -> None:
+        self.every, self.out, self.label, self.total = every, out, label, total
+        self.sense = 1.0 if goal == "max" else -1.0
+        self.samples = self.failed = 0
+        self.best: Optional[Tuple[float, List[float]]] = None
+        self._next = time.monotonic() + every
+
+    def update(self, t: float, y: Optional[float], x: List[float]) -> None:
+        self.samples += 1
+        if y is None or not math.isfinite(y):
+            self.failed += 1
+        elif self.best is None or self.sense * y > self.sense * self.best[0]:
+            self.best = (y, list(x))
+        now = time.monotonic()
+        if self.every > 0 and now >= self._next:
+            self._next = now + self.every
+            self.line(t, y)
+
+    def line(self, t: float, y: Optional[float]) -> None:
+        of = f"/{self.total}" if self.total else ""
+        last = "-" if y is None or not math.isfinite(y) else f"{y:.4f}"
+        best = "-" if self.best is None else (
+            f"{self.best[0]:.4f} at ({', '.join(f'{v:.4f}' for v in self.best[1])})"
+        )
+        failed = f", {self.failed} failed" if self.failed else ""
+        print(f"{self.label}: sample {self.samples}{of}{failed}, t = {t:.2f} s, y = {last}, "
+              f"best y = {best}", file=self.out, flush=True)

@@ -14,6 +14,12 @@ PVs (with the prefix, `SIM:` by default):
 `--log FILE` appends every accepted put (time, PV, value) as CSV, flushed at once.
 `--lifetime S` ends the IOC after S seconds whatever happens (a bounded test fixture).
 
+The IOC announces itself with beacons to EPICS_CAS_BEACON_ADDR_LIST on the repeater port
+(EPICS_CA_REPEATER_PORT, 5065 by default), where a CA repeater passes them on to the clients of
+the host. As an EPICS IOC does at start, it starts a repeater on 127.0.0.1 when none runs (in a
+thread of its own); without one the beacons go to a closed port and caproto logs a traceback
+for each. `--no-repeater` leaves the repeater to someone else.
+
 Serve on loopback only, without broadcasts, e.g.:
 
     EPICS_CAS_INTF_ADDR_LIST=127.0.0.1 EPICS_CAS_BEACON_ADDR_LIST=127.0.0.1 \\
@@ -25,6 +31,7 @@ import bisect
 import os
 import random
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -106,6 +113,25 @@ def beamline(h0: float, v0: float, scan: float):
     return Beamline
 
 
+def start_repeater() -> bool:
+    """Starts a CA repeater on 127.0.0.1 at EPICS_CA_REPEATER_PORT in a daemon thread, unless
+    the port is taken (a repeater runs already); returns whether it started one. The port is
+    bound before this returns, so the IOC's first beacon finds it."""
+    import caproto
+    from caproto.sync import repeater
+
+    port = caproto.get_environment_variables()["EPICS_CA_REPEATER_PORT"]
+    address = ("127.0.0.1", port)
+    try:
+        sock = repeater.check_for_running_repeater(address)
+    except repeater.RepeaterAlreadyRunning:
+        return False
+    threading.Thread(
+        target=repeater._run_repeater, args=(sock, address), name="ca-repeater", daemon=True
+    ).start()
+    return True
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--prefix", default="SIM:")
@@ -117,7 +143,14 @@ def main():
     ap.add_argument("--v0", type=float, default=0.7)
     ap.add_argument("--log", help="append every accepted put to this CSV file")
     ap.add_argument("--lifetime", type=float, default=600.0, help="exit after this many s")
+    ap.add_argument(
+        "--no-repeater", action="store_true",
+        help="do not start a CA repeater on 127.0.0.1 when none runs",
+    )
     args = ap.parse_args()
+
+    if not args.no_repeater:
+        start_repeater()
 
     group = beamline(args.h0, args.v0, args.scan)
     ioc = group(

@@ -10,7 +10,8 @@ lockstep (or `--samples`), and stops early after `--max-faults` failed samples i
 is gone) or on Ctrl-C. On every stop the magnets are put to the configured input: `last`, `best`
 (the input of the best signal measured) or `initial`. Every sample is appended to DIR/trace.csv
 as it happens (smesc's trace columns and a `fault` column) and flushed; DIR/summary.json is
-written at the stop.
+written at the stop. While it runs it prints a line every `--progress` seconds (0: none): the
+samples taken, the sample's time t, the last signal and the best one with its input.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import smesc  # noqa: E402
 import smesc.plant as sp  # noqa: E402
-from caplant import CaPlant, check_loopback_only  # noqa: E402
+from caplant import CaPlant, Progress, check_loopback_only  # noqa: E402
 
 
 def main() -> int:
@@ -43,6 +44,7 @@ def main() -> int:
     ap.add_argument("--max-faults", type=int, default=3, help="failed samples in a row")
     ap.add_argument("--settle", type=float, default=0.01)
     ap.add_argument("--timeout", type=float, default=0.5)
+    ap.add_argument("--progress", type=float, default=1.0, help="s between progress lines")
     args = ap.parse_args()
 
     check_loopback_only()
@@ -79,6 +81,9 @@ def main() -> int:
     signal.signal(signal.SIGINT, lambda *_: interrupted.append("SIGINT"))
 
     faults, in_a_row, reason, taken = {}, 0, "end", 0
+    progress = Progress(args.progress, sys.stdout, "pyloop", total=samples, goal=controller.goal)
+    print(f"pyloop: {samples} samples at dt = {controller.dt} s from "
+          f"({', '.join(f'{v:.4f}' for v in x0)}), {controller.method} ESC", flush=True)
     started = time.time()
     with open(out / "trace.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -97,6 +102,7 @@ def main() -> int:
                 print(f"pyloop: sample {k}: {e}", file=sys.stderr)
             step = opt.tell(y)
             taken = k + 1
+            progress.update(k * controller.dt, y, x.tolist())
             w.writerow(
                 [repr(k * controller.dt), repr(math.nan if y is None else y),
                  repr(step.reference), repr(step.e)]
@@ -146,6 +152,9 @@ def main() -> int:
         "wall_time_s": time.time() - started,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"pyloop: stopped ({reason}) after {taken} samples in {summary['wall_time_s']:.1f} s, "
+          f"best y = {opt.best_y}, magnets left at {left_at} ({args.on_stop}"
+          f"{'' if applied else ', not applied'})", flush=True)
     plant.close()
     return 0 if reason == "end" else 3
 

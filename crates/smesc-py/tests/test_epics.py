@@ -12,6 +12,7 @@ import csv
 import json
 import math
 import os
+import re
 import socket
 import subprocess
 import time
@@ -74,21 +75,31 @@ class Ioc:
     """The beamline IOC as a child process, with its log of accepted puts."""
 
     def __init__(self, env, tmp_path: Path, lifetime: float = 240.0):
-        self.log = tmp_path / "puts.csv"
+        self.tmp_path = tmp_path
+        self.put_log = tmp_path / "puts.csv"
         self.proc = subprocess.Popen(
             [PYTHON, str(EPICS / "ioc.py"), "--prefix", "SIM:", "--delay", "0.01",
-             "--noise", "0.02", "--seed", "7", "--log", str(self.log),
+             "--noise", "0.02", "--seed", "7", "--log", str(self.put_log),
              "--lifetime", str(lifetime)],
             env=env, stdout=subprocess.PIPE, stderr=open(tmp_path / "ioc.err", "w"), text=True,
         )
         line = self.proc.stdout.readline()  # "ready" once it serves (or EOF if it died)
         assert line.strip() == "ready", (tmp_path / "ioc.err").read_text()
 
+    def log(self) -> str:
+        """What the IOC wrote to stderr."""
+        return (self.tmp_path / "ioc.err").read_text()
+
+    def assert_clean_log(self) -> None:
+        """No traceback: the beacons reach a repeater, every put is served."""
+        log = self.log()
+        assert "Traceback" not in log and "Failed to send" not in log, log[:2000]
+
     def puts(self):
         """Every accepted put: (time, pv, value)."""
-        if not self.log.exists():
+        if not self.put_log.exists():
             return []
-        with open(self.log) as f:
+        with open(self.put_log) as f:
             return [(float(t), pv, float(v)) for t, pv, v in csv.reader(f)]
 
     def kill(self):
@@ -167,14 +178,53 @@ def pyloop(env, out: Path, *extra):
     )
 
 
+PROGRESS = re.compile(
+    r"(pyloop|bridge): sample (\d+)(?:/(\d+))?(?:, (\d+) failed)?, t = ([-\d.]+) s, "
+    r"y = ([-\d.]+), best y = ([-\d.]+) at \(([-\d., ]+)\)$"
+)
+
+
+def progress_lines(text: str, who: str):
+    """The progress lines of `who` in `text`: (sample, total, failed, t, y, best y, best x)."""
+    out = []
+    for line in text.splitlines():
+        m = PROGRESS.match(line)
+        if m and m.group(1) == who:
+            _, k, total, failed, t, y, best, x = m.groups()
+            out.append((int(k), total and int(total), int(failed or 0), float(t), float(y),
+                        float(best), [float(v) for v in x.split(",")]))
+    return out
+
+
+def assert_progress(lines, total=None):
+    """A run of about 30 s reports every second or so: samples counted up, each line's t the
+    sample's, the best signal never falling and never below the last one."""
+    assert len(lines) >= 5, lines
+    ks = [k for k, *_ in lines]
+    assert ks == sorted(ks) and len(set(ks)) == len(ks) and ks[-1] <= SAMPLES
+    for k, tot, failed, t, y, best, x in lines:
+        assert tot == total and failed == 0
+        assert t == pytest.approx((k - 1) * DT, abs=0.006)
+        assert best >= y - 1e-4 and len(x) == 2
+    bests = [b for *_, b, _ in lines]
+    assert bests == sorted(bests)
+
+
 def test_ask_tell_finds_the_beam_over_channel_access(ca_env, ioc, tmp_path):
     """From (-0.6, 0.7) A, where the signal is 1.83, to the peak of 10 at (0.8, -0.5) A, within
     the box [-1, 0.95] x [-0.8, 0.72] A and 0.8 A/s; the magnets are left at the best input."""
     out = tmp_path / "run"
     p = pyloop(ca_env, out, "--on-stop", "best")
-    _, err = p.communicate(timeout=600)
+    stdout, err = p.communicate(timeout=600)
     assert p.returncode == 0, err
+    assert "Traceback" not in err, err
     s = json.loads((out / "summary.json").read_text())
+    # It said what it was doing while it ran, and how it ended.
+    lines = progress_lines(stdout, "pyloop")
+    assert_progress(lines, total=SAMPLES)
+    assert lines[-1][5] <= s["best_y"]
+    assert stdout.splitlines()[-1].startswith(f"pyloop: stopped (end) after {SAMPLES} samples")
+    ioc.assert_clean_log()
     assert s["stop_reason"] == "end" and s["samples"] == SAMPLES and s["faults"] == {}
     # The optimum, in numbers: the input ends within 0.2 A of the peak, where the noise-free
     # signal is within 2 % of it (10 exp(-0.2^2 / 2) = 9.80).
@@ -212,6 +262,7 @@ def test_ask_tell_stops_safely_when_the_ioc_dies(ca_env, ioc, tmp_path):
     out = tmp_path / "run"
     p = pyloop(ca_env, out, "--on-stop", "initial", "--max-faults", "3", "--timeout", "0.5")
     wait_for_rows(out / "trace.csv", 120, timeout=300)
+    ioc.assert_clean_log()
     ioc.kill()
     _, err = p.communicate(timeout=120)
     assert p.returncode == 3, err
@@ -246,6 +297,12 @@ def test_smesc_link_drives_the_ioc_through_the_bridge(drive_plant_bin, ca_env, i
     p, record = drive(drive_plant_bin, ca_env, tmp_path)
     out, err = p.communicate(timeout=600)
     assert p.returncode == 0, err
+    assert "Traceback" not in err, err
+    ioc.assert_clean_log()
+    # The bridge's progress, on stderr (stdout carries the protocol).
+    lines = progress_lines(err, "bridge")
+    assert_progress(lines)
+    assert f"bridge: session stopped after {SAMPLES} samples (0 failed)" in err
     report = json.loads(out)
     hello = report["hello"]["inputs"]
     # The loop starts from the IOC's setpoints, and knows their control limits and units.
@@ -280,6 +337,7 @@ def test_the_bridge_reports_a_dead_ioc_and_the_link_stops(drive_plant_bin, ca_en
     deadline = time.monotonic() + 300
     while len(ioc.puts()) < 2 * 100 and time.monotonic() < deadline:
         time.sleep(0.05)
+    ioc.assert_clean_log()
     ioc.kill()
     out, err = p.communicate(timeout=120)
     assert p.returncode == 0, err
