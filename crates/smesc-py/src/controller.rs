@@ -1,6 +1,10 @@
 //! `smesc.Controller`: any method of the registry, built from a `[controller]`-like table, with
 //! the plant input and the rates owned by the object, the core's step (limited when bounds are
 //! set), and snapshots of the whole state.
+//!
+//! A controller built from a table or a scenario is held to the table's own bounds (`lower`,
+//! `upper`, `max_rate`, read by the scenario reader's [`ControllerTable::limits`]): bounds given
+//! in Python, at construction or later, can only narrow them.
 
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
@@ -8,27 +12,12 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use smesc_core::{Controller as _, Fault, Goal, Limits, Step};
 use smesc_sim::methods::{AnyController, ControllerTable};
-use smesc_sim::{with_controller, ControllerSpec, Method};
+use smesc_sim::{with_controller, ControllerSpec, InputLimits, Method};
 
 use crate::convert::table_of;
 use crate::errors::{config_error, key_error, snapshot_error};
 use crate::keys;
 use crate::scenario::load;
-
-/// Bounds on the plant inputs, owned; lent to the core as [`Limits`] at each step.
-#[derive(Clone, Debug, PartialEq)]
-struct Bounds {
-    lower: Vec<f64>,
-    upper: Vec<f64>,
-    max_rate: Option<Vec<f64>>,
-}
-
-impl Bounds {
-    fn limits(&self) -> Limits<'_> {
-        Limits::new(&self.lower, &self.upper, self.max_rate.as_deref())
-            .expect("checked by Limits::new when set")
-    }
-}
 
 /// An extremum seeking controller of any method that smesc's method registry knows
 /// (`smesc.methods()`), built from the keys of a scenario's ``[controller]`` table.
@@ -44,7 +33,9 @@ impl Bounds {
 /// the method's defaults, exactly as in a scenario file (``config`` lists them all).
 /// ``lower``, ``upper`` (a number for every input or one per input; ``-inf`` / ``inf`` leave a
 /// side open) and ``max_rate`` (> 0, the largest ``|dx_i/dt|``) bound the inputs: every step
-/// then keeps each input in its box and within its rate.
+/// then keeps each input in its box and within its rate. A controller built from a table or a
+/// scenario keeps that table's ``lower``, ``upper`` and ``max_rate``; bounds given in Python can
+/// only narrow them.
 #[pyclass(module = "smesc._smesc", name = "Controller")]
 pub struct PyController {
     method: Method,
@@ -58,7 +49,11 @@ pub struct PyController {
     u: Vec<f64>,
     k: u64,
     last: Option<Step>,
-    bounds: Option<Bounds>,
+    /// The bounds in force: `table_bounds` narrowed by the ones given in Python.
+    bounds: Option<InputLimits>,
+    /// The bounds of the table or scenario it was built from, which no bound given in Python
+    /// widens.
+    table_bounds: Option<InputLimits>,
 }
 
 impl PyController {
@@ -92,8 +87,9 @@ impl PyController {
             ));
         }
         let spec = table.spec(method, x0.len(), dt).map_err(key_error)?;
+        let table_bounds = table.limits(method, x0.len()).map_err(key_error)?;
         let keys = keys::resolved(table, method, x0.len(), dt).map_err(key_error)?;
-        Self::from_spec(method, spec, keys, x0, dt, bounds)
+        Self::from_spec(method, spec, keys, x0, dt, table_bounds, bounds)
     }
 
     fn from_spec(
@@ -102,11 +98,12 @@ impl PyController {
         keys: toml::Table,
         x0: Vec<f64>,
         dt: f64,
+        table_bounds: Option<InputLimits>,
         bounds: BoundArgs<'_, '_>,
     ) -> PyResult<Self> {
         let controller = spec.build().map_err(key_error)?;
         let n = x0.len();
-        let bounds = bounds.read(n)?;
+        let bounds = narrow(table_bounds.as_ref(), bounds.read(n)?)?;
         Ok(Self {
             method,
             spec,
@@ -119,6 +116,7 @@ impl PyController {
             k: 0,
             last: None,
             bounds,
+            table_bounds,
         })
     }
 
@@ -156,7 +154,7 @@ impl PyController {
     }
 
     fn set_bounds(&mut self, b: BoundArgs<'_, '_>) -> PyResult<()> {
-        self.bounds = b.read(self.inputs())?;
+        self.bounds = narrow(self.table_bounds.as_ref(), b.read(self.inputs())?)?;
         Ok(())
     }
 
@@ -201,13 +199,13 @@ impl<'py> OwnedBoundArgs<'py> {
 impl<'a, 'py> BoundArgs<'a, 'py> {
     /// Checked bounds for `n` inputs, or `None` when none is given. A side left out is open,
     /// a rate left out free.
-    fn read(&self, n: usize) -> PyResult<Option<Bounds>> {
+    fn read(&self, n: usize) -> PyResult<Option<InputLimits>> {
         let given = |v: Option<&'a Bound<'py, PyAny>>| v.filter(|v| !v.is_none());
         let (lower, upper, rate) = (given(self.lower), given(self.upper), given(self.max_rate));
         if lower.is_none() && upper.is_none() && rate.is_none() {
             return Ok(None);
         }
-        let bounds = Bounds {
+        let bounds = InputLimits {
             lower: per_input(lower, "lower", n, f64::NEG_INFINITY)?,
             upper: per_input(upper, "upper", n, f64::INFINITY)?,
             max_rate: rate
@@ -224,6 +222,39 @@ impl<'a, 'py> BoundArgs<'a, 'py> {
         }
         Ok(Some(bounds))
     }
+}
+
+/// The bounds `given` in Python within the table's own: each box the intersection of the two,
+/// each rate the smaller. A side or rate that is not given is the table's.
+fn narrow(
+    table: Option<&InputLimits>,
+    given: Option<InputLimits>,
+) -> PyResult<Option<InputLimits>> {
+    let (Some(table), Some(given)) = (table, given.as_ref()) else {
+        return Ok(given.or_else(|| table.cloned()));
+    };
+    let mut out = table.intersect(&given.lower, &given.upper).map_err(|i| {
+        let (lo, hi) = (table.lower[i], table.upper[i]);
+        let (key, value, side, bound, at) = if given.upper[i] < lo {
+            ("upper", given.upper[i], "below", "lower", lo)
+        } else {
+            ("lower", given.lower[i], "above", "upper", hi)
+        };
+        config_error(
+            Some(key),
+            format!(
+                "`{key}` for input {} = {value} is {side} the table's `controller.{bound}` = \
+                 {at}: bounds given here can only narrow the table's [{lo}, {hi}] (to widen \
+                 it, change the table, or the scenario with an override)",
+                i + 1,
+            ),
+        )
+    })?;
+    out.max_rate = match (&table.max_rate, &given.max_rate) {
+        (Some(a), Some(b)) => Some(a.iter().zip(b).map(|(a, b)| a.min(*b)).collect()),
+        (a, b) => a.clone().or_else(|| b.clone()),
+    };
+    Ok(Some(out))
 }
 
 /// One number for every input, or one per input.
@@ -347,7 +378,8 @@ impl PyController {
     /// Builds a controller from a ``[controller]`` table given as a mapping, as a scenario file
     /// holds it: ``{"method": "monitoring", "mu": 0.1, "periodic-switching": {...}}``.
     /// ``method`` runs another method than the table names, with that method's keys from the
-    /// table (as ``smesc compare`` does).
+    /// table (as ``smesc compare`` does). The table's ``lower``, ``upper`` and ``max_rate``
+    /// bound the inputs; the arguments of the same names can only narrow them.
     #[classmethod]
     #[pyo3(signature = (table, x0, dt = 1e-4, *, method = None, lower = None, upper = None, max_rate = None))]
     #[allow(clippy::too_many_arguments)]
@@ -378,7 +410,8 @@ impl PyController {
     /// Builds the controller of a scenario (a path, or TOML text when the string holds a
     /// newline), with ``overrides`` applied as ``smesc run --set`` would: its ``x0`` is the
     /// plant's ``x0``, its ``dt`` the scenario's. ``method`` runs another method than the file
-    /// selects.
+    /// selects. The scenario's ``controller.lower``, ``upper`` and ``max_rate`` bound the
+    /// inputs, as in ``smesc run``; the arguments of the same names can only narrow them.
     #[classmethod]
     #[pyo3(signature = (scenario, overrides = None, *, method = None, lower = None, upper = None, max_rate = None))]
     #[allow(clippy::too_many_arguments)]
@@ -399,6 +432,9 @@ impl PyController {
         let spec = s
             .controller_spec(method)
             .map_err(crate::errors::scenario_error)?;
+        let table_bounds = s
+            .input_limits(method)
+            .map_err(crate::errors::scenario_error)?;
         let keys = keys::resolved(&s.controller, method, s.plant.x0.len(), s.dt_s)
             .map_err(|e| crate::errors::scenario_error(e.in_file(&s.file)))?;
         Self::from_spec(
@@ -407,6 +443,7 @@ impl PyController {
             keys,
             s.plant.x0.clone(),
             s.dt_s,
+            table_bounds,
             BoundArgs {
                 lower,
                 upper,
@@ -505,7 +542,8 @@ impl PyController {
     }
 
     /// Lower bounds of the inputs, or ``None`` without bounds. Set to a number, a sequence or
-    /// ``None`` (the other limits stay).
+    /// ``None`` (the other limits stay). A controller built from a table or scenario stays
+    /// within that table's bounds: a wider value is narrowed to them, ``None`` returns to them.
     #[getter]
     fn lower<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.bounds
@@ -555,7 +593,8 @@ impl PyController {
     }
 
     /// Replaces all three limits at once (each ``None``, a number or one per input); with all
-    /// ``None`` the inputs are unbounded.
+    /// ``None`` the inputs are unbounded, or held to the bounds of the table or scenario the
+    /// controller was built from.
     #[pyo3(signature = (lower = None, upper = None, max_rate = None))]
     fn set_limits(
         &mut self,
@@ -656,13 +695,28 @@ impl PyController {
     /// The ``[controller]`` keys the controller was built from, every default filled in, as a
     /// new dict: ``{"method": "monitoring", "goal": "max", "period": 1.0, ...}`` (floats as
     /// floats, lists as lists, nested tables as dicts; keys without a value, such as an unset
-    /// ``ramp_limit``, and the input bounds are left out). ``Controller.from_table(c.config,
-    /// c.x0, c.dt)`` builds the same controller.
+    /// ``ramp_limit``, are left out). The input bounds in force are ``lower``, ``upper`` and
+    /// ``max_rate``, one value per input, each left out when open on every input.
+    /// ``Controller.from_table(c.config, c.x0, c.dt)`` builds the same controller, bounds
+    /// included.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
+        let bound = |k: &str| -> Option<&[f64]> {
+            let b = self.bounds.as_ref()?;
+            let v = match k {
+                "lower" => &b.lower,
+                "upper" => &b.upper,
+                _ => b.max_rate.as_ref()?,
+            };
+            v.iter().any(|v| v.is_finite()).then_some(v.as_slice())
+        };
         for k in std::iter::once("method").chain(self.method.keys().iter().copied()) {
-            if let Some(v) = self.keys.get(k) {
+            if keys::BOUNDS.contains(&k) {
+                if let Some(v) = bound(k) {
+                    d.set_item(k, v.to_vec())?;
+                }
+            } else if let Some(v) = self.keys.get(k) {
                 d.set_item(k, keys::to_py(py, v)?)?;
             }
         }

@@ -20,9 +20,9 @@ use toml::{Table, Value};
 /// the configuration the reader builds holds only their product.
 const SCALING: [&str; 2] = ["eta", "period_rule"];
 
-/// The input bounds: properties of the Python controller of their own (`lower`, `upper`,
-/// `max_rate`), not part of its configuration.
-const BOUNDS: [&str; 3] = ["lower", "upper", "max_rate"];
+/// The input bounds: held by the Python controller apart from the rest of its configuration
+/// (`lower`, `upper`, `max_rate`), as bounds given in Python narrow them.
+pub(crate) const BOUNDS: [&str; 3] = ["lower", "upper", "max_rate"];
 
 /// `eta` when the table gives none: no scaling (the time scaling by 1 is the identity).
 const UNSCALED: f64 = 1.0;

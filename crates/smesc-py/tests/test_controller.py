@@ -399,6 +399,140 @@ def test_bounds_are_checked_and_can_change():
     assert c.lower is None and c.max_rate is None
 
 
+# -- a scenario's own bounds ---------------------------------------------------------------------
+
+# The ch. 2.8 controller with bounds close around x0 = (-1.5, -1.5) and rate limits below
+# rho = 5: the map below pushes both inputs outward, onto the box within a few hundred steps.
+SCENARIO_LIMITS = {"lower": [-1.52, -1.6], "upper": [-1.45, -1.4], "max_rate": [2.0, 3.0]}
+
+
+def outward(x) -> float:
+    """y = x1^2 + x2^2, maximised: every input is pushed away from the origin, without end."""
+    return x[0] * x[0] + x[1] * x[1]
+
+
+def bounded_ch28(tmp_path, **limits):
+    """The ch. 2.8 scenario file with `limits` added to its [controller] table."""
+    text = CH28.read_text()
+    extra = "".join(f"{k} = {json.dumps(v)}\n" for k, v in limits.items())
+    path = tmp_path / "bounded.toml"
+    path.write_text(text.replace("[controller]\n", "[controller]\n" + extra))
+    return path
+
+
+def assert_held_to(c: smesc.Controller, lower, upper, rate, steps: int = 1_000):
+    """`steps` steps of the outward map never leave [lower, upper] nor move an input by more
+    than rate * dt; and the limits were reached, so they were tested."""
+    xs = [c.x]
+    for _ in range(steps):
+        xs.append(c.step(outward(c.x)))
+    xs = np.array(xs)
+    lower, upper, rate = np.array(lower), np.array(upper), np.array(rate)
+    assert (xs >= lower).all() and (xs <= upper).all()
+    moves = np.abs(np.diff(xs, axis=0))
+    assert (moves <= rate * c.dt * (1 + 1e-12)).all()
+    assert moves[:, 0].max() == pytest.approx(rate[0] * c.dt, rel=1e-9)
+    assert (xs[:, 0] == lower[0]).any()  # the outward push reached the box
+
+
+def test_a_scenarios_bounds_are_the_controllers(tmp_path):
+    """lower / upper / max_rate in the scenario's [controller] table bound the controller
+    from_scenario builds, as they bound `smesc run`."""
+    c = smesc.Controller.from_scenario(bounded_ch28(tmp_path, **SCENARIO_LIMITS))
+    assert c.lower.tolist() == SCENARIO_LIMITS["lower"]
+    assert c.upper.tolist() == SCENARIO_LIMITS["upper"]
+    assert c.max_rate.tolist() == SCENARIO_LIMITS["max_rate"]
+    assert_held_to(c, **{"rate" if k == "max_rate" else k: v for k, v in SCENARIO_LIMITS.items()})
+
+
+def test_a_tables_bounds_are_the_controllers():
+    """The same through from_table, one number for every input and a method's own table."""
+    table = {"method": "monitoring", "mu": 0.1, "rho": 5.0, "initial_sign": -1.0,
+             "lower": -1.52, "upper": [-1.45, -1.4], "monitoring": {"max_rate": [2.0, 3.0]}}
+    c = smesc.Controller.from_table(table, [-1.5, -1.5], 1e-4)
+    assert c.lower.tolist() == [-1.52, -1.52]
+    assert c.upper.tolist() == [-1.45, -1.4] and c.max_rate.tolist() == [2.0, 3.0]
+    assert_held_to(c, [-1.52, -1.52], [-1.45, -1.4], [2.0, 3.0])
+
+
+def test_config_carries_the_bounds_and_builds_them_again(tmp_path):
+    c = smesc.Controller.from_scenario(bounded_ch28(tmp_path, **SCENARIO_LIMITS))
+    cfg = c.config
+    assert {k: cfg[k] for k in SCENARIO_LIMITS} == SCENARIO_LIMITS
+    assert list(cfg) == ["method"] + [k for k in smesc.methods()["monitoring"].keys if k in cfg]
+    again = smesc.Controller.from_table(cfg, c.x0, c.dt)
+    assert again.config == cfg and same_config(c, again)
+    for k in SCENARIO_LIMITS:
+        assert getattr(again, k).tolist() == SCENARIO_LIMITS[k]
+    a = [c.step(outward(c.x)).tolist() for _ in range(1_000)]
+    b = [again.step(outward(again.x)).tolist() for _ in range(1_000)]
+    assert a == b
+    # A side open on every input is left out, as the reader reads a key left out; set ones stay.
+    half = smesc.Controller.from_table({"method": "monitoring", "upper": [math.inf, 2.0]},
+                                       [0.0, 0.0])
+    assert "lower" not in half.config and "max_rate" not in half.config
+    assert half.config["upper"] == [math.inf, 2.0]
+    assert smesc.Controller.from_table(half.config, [0.0, 0.0]).upper.tolist() == [math.inf, 2.0]
+    assert not {"lower", "upper", "max_rate"} & set(smesc.Controller.from_scenario(CH28).config)
+
+
+def test_arguments_only_tighten_a_scenarios_bounds(tmp_path):
+    """An argument narrows the scenario's box and lowers its rates; a wider one changes
+    nothing. Setting a limit later is held to the scenario's the same way, and None returns
+    to the scenario's."""
+    path = bounded_ch28(tmp_path, **SCENARIO_LIMITS)
+    c = smesc.Controller.from_scenario(path, lower=[-1.51, -10.0], upper=0.0, max_rate=2.5)
+    assert c.lower.tolist() == [-1.51, -1.6] and c.upper.tolist() == [-1.45, -1.4]
+    assert c.max_rate.tolist() == [2.0, 2.5]
+    assert_held_to(c, [-1.51, -1.6], [-1.45, -1.4], [2.0, 2.5])
+    wide = smesc.Controller.from_scenario(path, lower=-math.inf, upper=math.inf,
+                                          max_rate=math.inf)
+    assert wide.lower.tolist() == [-1.52, -1.6] and wide.max_rate.tolist() == [2.0, 3.0]
+    c.lower = -100.0
+    assert c.lower.tolist() == [-1.52, -1.6]
+    c.max_rate = [1.0, 100.0]
+    assert c.max_rate.tolist() == [1.0, 3.0]
+    c.set_limits()
+    for k, v in SCENARIO_LIMITS.items():
+        assert getattr(c, k).tolist() == v, k
+    c.upper = None
+    assert c.upper.tolist() == [-1.45, -1.4]
+    # The same for from_table, and an override widens as `smesc run --set` does.
+    t = smesc.Controller.from_table({"method": "monitoring", "max_rate": 2.0}, [0.0, 0.0],
+                                    max_rate=[1.0, 5.0])
+    assert t.max_rate.tolist() == [1.0, 2.0] and t.lower.tolist() == [-math.inf, -math.inf]
+    o = smesc.Controller.from_scenario(path, {"controller.lower": -2.0})
+    assert o.lower.tolist() == [-2.0, -2.0]
+
+
+def test_bounds_that_do_not_meet_the_scenarios_are_refused(tmp_path):
+    path = bounded_ch28(tmp_path, **SCENARIO_LIMITS)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller.from_scenario(path, upper=[-1.55, 0.0])
+    assert e.value.key == "upper" and "input 1" in str(e.value) and "-1.52" in str(e.value)
+    c = smesc.Controller.from_scenario(path)
+    with pytest.raises(smesc.ConfigError) as e:
+        c.set_limits(lower=[0.0, 0.0])
+    assert e.value.key == "lower" and "input 1" in str(e.value) and "-1.45" in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        c.lower = [0.0, 0.0]  # above the upper bounds in force
+    assert e.value.key == "lower"
+    assert c.lower.tolist() == [-1.52, -1.6]  # nothing changed
+
+
+def test_a_tables_bounds_are_checked_as_in_a_scenario_file():
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller.from_table({"method": "monitoring", "lower": [0.0, 1.0],
+                                     "upper": [1.0, 0.5]}, [0.5, 0.5])
+    assert e.value.key == "controller.lower" and "input 2" in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller.from_table({"method": "gradient", "max_rate": 0.0}, [0.5, 0.5])
+    assert e.value.key == "controller.max_rate"
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller.from_table({"method": "newton", "upper": [1.0, 2.0, 3.0]}, [0.5, 0.5])
+    assert e.value.key == "controller.upper" and "one per input" in str(e.value)
+
+
 # -- snapshots ----------------------------------------------------------------------------------
 
 

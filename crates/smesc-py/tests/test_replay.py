@@ -66,6 +66,23 @@ def test_monitoring_ch2_8_replays_bit_for_bit(smesc_bin, tmp_path):
     assert replay(c, trace) == 200_000 == round(20.0 / 1e-4)
 
 
+def test_a_scenarios_bounds_replay_bit_for_bit(smesc_bin, tmp_path):
+    """The scenario's own lower / upper / max_rate, given to `smesc run` and to
+    from_scenario alike (no bound passed in Python): the bounded run's first 2 s, with the
+    box (x1 <= -1.4) and both rate limits (below rho = 5) active."""
+    sets = {"controller.lower": [-2.0, -2.0], "controller.upper": [-1.4, 2.0],
+            "controller.max_rate": [2.0, 3.0], "t_end": 2.0}
+    cli_run(smesc_bin, CH28, tmp_path, "record_every=1",
+            *(f"{k}={v}" for k, v in sets.items()))
+    trace = read_csv_exact(tmp_path / "trace.csv")
+    assert max(trace["x1"]) == -1.4  # the bound was reached
+    moves = [abs(b - a) for a, b in zip(trace["x1"], trace["x1"][1:])]
+    assert max(moves) == pytest.approx(2.0 * 1e-4, rel=1e-9)  # and the rate limit
+    c = smesc.Controller.from_scenario(CH28, sets)
+    assert c.upper.tolist() == [-1.4, 2.0] and c.max_rate.tolist() == [2.0, 3.0]
+    assert replay(c, trace) == round(2.0 / 1e-4)
+
+
 @pytest.mark.parametrize("method", list(smesc.methods()))
 def test_every_method_replays_bit_for_bit(smesc_bin, tmp_path, method):
     """Every registered method on the five-method comparison of the ch. 2.8 map (Fig 2.12's),

@@ -94,7 +94,9 @@ class Controller:
         max_rate: _Bound = None,
     ) -> "Controller":
         """From a ``[controller]`` table as a mapping (``{"method": ..., keys...,
-        "<method>": {...}}``); ``method`` runs another method than the table names."""
+        "<method>": {...}}``); ``method`` runs another method than the table names. The
+        table's ``lower``/``upper``/``max_rate`` bound the inputs; the arguments only narrow
+        them."""
     @classmethod
     def from_scenario(
         cls,
@@ -106,7 +108,8 @@ class Controller:
         upper: _Bound = None,
         max_rate: _Bound = None,
     ) -> "Controller":
-        """The controller of a scenario (path or TOML text), its ``x0`` and ``dt``."""
+        """The controller of a scenario (path or TOML text), its ``x0``, ``dt`` and bounds
+        (``controller.lower``/``upper``/``max_rate``); the arguments only narrow the bounds."""
     def step(self, y: Optional[float], /) -> np.ndarray:
         """One measurement at the current input; returns the input to apply next."""
     def step_report(self, y: Optional[float], /) -> Step:
@@ -157,7 +160,8 @@ class Controller:
     def set_limits(
         self, lower: _Bound = None, upper: _Bound = None, max_rate: _Bound = None
     ) -> None:
-        """Replaces all three limits; all ``None`` removes them."""
+        """Replaces all three limits, within the table's bounds of a controller built from a
+        table or scenario; all ``None`` removes them (back to the table's bounds)."""
     @property
     def state_len(self) -> int:
         """Words of the core's state snapshot."""
@@ -170,7 +174,8 @@ class Controller:
         """Back to the state before the first step, at ``x0``."""
     @property
     def config(self) -> dict[str, Any]:
-        """The ``[controller]`` keys it was built from, defaults filled in (a new dict)."""
+        """The ``[controller]`` keys it was built from, defaults filled in, and the bounds in
+        force (a new dict)."""
 
 def methods() -> List[Tuple[str, str, List[str]]]:
     """``[(name, signal, keys), ...]`` of every registered method."""
