@@ -3,6 +3,7 @@ ask/tell interface."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -105,19 +106,162 @@ def test_a_table_selects_the_method_and_its_own_keys_win():
     }
     mon = smesc.Controller.from_table(table, [-1.5, -1.5])
     ps = smesc.Controller.from_table(table, [-1.5, -1.5], method="periodic-switching")
-    assert mon.method == "monitoring" and "Constant(5.0)" in mon.config
-    assert ps.method == "periodic-switching" and "Constant(9.3)" in ps.config
-    assert "epsilon: 0.02" in ps.config
+    assert mon.method == "monitoring" and mon.config["rho"] == 5.0
+    assert ps.method == "periodic-switching" and ps.config["rho"] == 9.3
+    assert ps.config["epsilon"] == 0.02 and "mu" not in ps.config
 
 
 def test_numpy_values_are_taken_as_numbers():
     c = smesc.Controller(
         "gradient", np.array([0.5, -0.5]), np.float64(1e-4), amplitudes=np.array([0.05, 0.05])
     )
-    assert "amplitude: [0.05, 0.05]" in c.config
+    assert c.config["amplitudes"] == [0.05, 0.05]
     c.step(np.float64(-1.0))
     c.step(np.int64(-1))
     assert c.k == 2
+
+
+# -- keys as keywords, the configuration, the defaults ------------------------------------------
+
+
+def same_config(a: smesc.Controller, b: smesc.Controller) -> bool:
+    """Two controllers of the same configuration: a snapshot carries the core's fingerprint of
+    every configuration field, and one controller takes the other's snapshot only when they
+    agree."""
+    try:
+        b.restore(a.snapshot())
+    except smesc.SnapshotError:
+        return False
+    return a.snapshot() == b.snapshot()
+
+
+@pytest.mark.parametrize("method", ["monitoring", "periodic-switching", "monitoring-observer"])
+def test_lambda_is_a_keyword_as_lambda_(method):
+    """`lambda` is a Python keyword: `lambda_=` names the scenario key `lambda`, and the
+    dict form still works."""
+    a = smesc.Controller(method, [0.5, -0.5], lambda_=2.5)
+    b = smesc.Controller(method, [0.5, -0.5], **{"lambda": 2.5})
+    c = smesc.Controller.from_table({"method": method, "lambda": 2.5}, [0.5, -0.5])
+    default = smesc.Controller(method, [0.5, -0.5])
+    assert a.config["lambda"] == b.config["lambda"] == 2.5 != default.config["lambda"]
+    assert same_config(a, b) and same_config(a, c) and not same_config(a, default)
+    ta, _ = run_python(a, 2_000)
+    tc, _ = run_python(c, 2_000)
+    assert ta.tobytes() == tc.tobytes()
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller(method, [0.0], lambda_=1.0, **{"lambda": 2.0})
+    assert e.value.key == "controller.lambda" and "once" in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller(method, [0.0], lambda_=-1.0)
+    assert e.value.key == "controller.lambda" and "> 0" in str(e.value)
+
+
+def test_config_is_the_scenario_keys_as_a_dict():
+    """The ch. 2.8 scenario's [controller] table, every value as written in the file (floats
+    as floats), and the defaults of the keys it leaves out."""
+    import tomllib
+
+    c = smesc.Controller.from_scenario(CH28)
+    cfg = c.config
+    assert isinstance(cfg, dict) and json.loads(json.dumps(cfg, allow_nan=False)) == cfg
+    with open(CH28, "rb") as f:
+        written = tomllib.load(f)["controller"]
+    for key, value in written.items():
+        assert cfg[key] == value and type(cfg[key]) is type(value), key
+    assert cfg["method"] == "monitoring" and cfg["lambda"] == 1.0 and cfg["mu"] == 0.1
+    assert cfg["initial_sign"] == -1.0 and type(cfg["rho"]) is float
+    # Left out: the reader's defaults.
+    assert cfg["restart"] is True and cfg["sign_memory"] == "shared"
+    assert cfg["eta"] == 1.0 and cfg["period_rule"] == "divide"
+    assert list(cfg) == ["method"] + [k for k in smesc.methods()["monitoring"].keys if k in cfg]
+    # A fresh dict each time: changing it changes nothing.
+    cfg["mu"] = 7.0
+    assert c.config["mu"] == 0.1
+
+
+def test_config_holds_nested_tables_lists_and_the_time_scaling_as_given():
+    m = smesc.Controller(
+        "monitoring", [0.5, -0.5], modulation={"lh": 1.0, "gamma": 0.5}, eta=0.5,
+        period_rule="multiply", ramp_limit=4,
+    )
+    cfg = m.config
+    assert cfg["modulation"] == {"lh": 1.0, "gamma": 0.5} and "rho" not in cfg
+    # The keys as given, not the scaled configuration they make: period 1 s, eta 0.5.
+    assert (cfg["period"], cfg["eta"], cfg["period_rule"]) == (1.0, 0.5, "multiply")
+    assert cfg["ramp_limit"] == 4.0 and type(cfg["ramp_limit"]) is float
+    g = smesc.Controller("newton", [0.5, -0.5, 1.0], frequencies=[900, 1250, 1700])
+    assert g.config["frequencies"] == [900.0, 1250.0, 1700.0]
+    assert g.config["amplitudes"] == [0.05, 0.05, 0.05]
+    assert "lambda" not in smesc.Controller("salamah-ozguner", [0.0]).config
+
+
+@pytest.mark.parametrize("method", list(smesc.methods()))
+def test_config_builds_the_same_controller_again(method):
+    c = smesc.Controller(method, [0.5, -0.5], dt=2e-4)
+    cfg = c.config
+    assert cfg["method"] == method and set(cfg) - {"method"} <= set(smesc.methods()[method].keys)
+    json.dumps(cfg, allow_nan=False)
+    for key, value in cfg.items():
+        assert isinstance(value, (float, str, bool, list, dict)), (key, value)
+        if isinstance(value, list):
+            assert all(type(v) is float for v in value), key
+    again = smesc.Controller.from_table(cfg, c.x0, c.dt)
+    assert again.config == cfg and same_config(c, again)
+    a, _ = run_python(c, 3_000)
+    b, _ = run_python(again, 3_000)
+    assert a.tobytes() == b.tobytes()
+
+
+def test_methods_with_their_defaults():
+    """`methods(defaults=True)`: every key of every method with the value the scenario reader
+    gives it when left out, for n inputs at dt; `methods()` is unchanged."""
+    info = smesc.methods()
+    assert all(isinstance(i, smesc.MethodInfo) for i in info.values())
+    d = smesc.methods(defaults=True)
+    assert list(d) == list(info)
+    for name, keys in d.items():
+        assert tuple(keys) == info[name].keys, name
+    mon = d["monitoring"]
+    # Thesis ch. 2.8's values; the reference starts at y(0), unsaturated, the inputs unbounded.
+    assert (mon["period"], mon["ramp"], mon["lambda"], mon["mu"], mon["rho"]) == (
+        1.0, 3.0, 1.0, 0.1, 5.0)
+    assert (mon["goal"], mon["initial_sign"], mon["eta"]) == ("max", 1.0, 1.0)
+    assert mon["ramp_start"] is None and mon["ramp_limit"] is None and mon["lower"] is None
+    assert mon["modulation"] is None
+    # Thesis ch. 3.4's, but for the reference, which starts at y(0), unsaturated, unless told.
+    ps = d["periodic-switching"]
+    assert (ps["epsilon"], ps["rho"], ps["lambda"], ps["period"]) == (0.02, 9.3, 5.0, 0.5)
+    assert ps["ramp_start"] is None and ps["ramp_limit"] is None
+    assert d["salamah-ozguner"]["lambda"] is None
+    assert d["gradient"]["frequencies"] == [100.0, 130.0]
+    assert d["newton"]["frequencies"] == [1000.0, 1300.0] and d["newton"]["lowpass"] == 0.0
+    assert len(smesc.methods(defaults=True, n=3)["gradient"]["amplitudes"]) == 3
+    # The bounded ES lays its dithers out from dt: ten steps per period of the fastest.
+    slow = smesc.methods(defaults=True, dt=0.01)
+    b = slow["bounded-es"]
+    assert b["frequency_high"] == pytest.approx(2 * math.pi / (10 * 0.01), rel=1e-15)
+    # Newton's default dithers (1000 rad/s) lie above pi / dt = 314 rad/s: no defaults there.
+    assert slow["newton"] is None and slow["gradient"]["frequencies"] == [100.0, 130.0]
+    # The dither baselines are built for 1 to 8 inputs; the sliding-mode methods for any n.
+    many = smesc.methods(defaults=True, n=9)
+    assert many["gradient"] is None and many["monitoring"]["mu"] == 0.1
+    with pytest.raises(smesc.ConfigError, match="number of inputs") as e:
+        smesc.methods(defaults=True, n=0)
+    assert e.value.key == "n"
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.methods(defaults=True, dt=-1.0)
+    assert e.value.key == "dt"
+
+
+@pytest.mark.parametrize("method", list(smesc.methods()))
+def test_the_defaults_are_the_readers(method):
+    """Every default written out as a key builds the controller a table without keys
+    builds, configuration field for field."""
+    given = {k: v for k, v in smesc.methods(defaults=True, n=3, dt=1e-3)[method].items()
+             if v is not None}
+    written = smesc.Controller.from_table({"method": method, **given}, [0.1, 0.2, 0.3], 1e-3)
+    bare = smesc.Controller(method, [0.1, 0.2, 0.3], 1e-3)
+    assert same_config(bare, written) and bare.config == written.config
 
 
 # -- steps --------------------------------------------------------------------------------------
@@ -253,6 +397,140 @@ def test_bounds_are_checked_and_can_change():
     assert c.x.tolist() == [-1.6, -1.6]
     c.set_limits()
     assert c.lower is None and c.max_rate is None
+
+
+# -- a scenario's own bounds ---------------------------------------------------------------------
+
+# The ch. 2.8 controller with bounds close around x0 = (-1.5, -1.5) and rate limits below
+# rho = 5: the map below pushes both inputs outward, onto the box within a few hundred steps.
+SCENARIO_LIMITS = {"lower": [-1.52, -1.6], "upper": [-1.45, -1.4], "max_rate": [2.0, 3.0]}
+
+
+def outward(x) -> float:
+    """y = x1^2 + x2^2, maximised: every input is pushed away from the origin, without end."""
+    return x[0] * x[0] + x[1] * x[1]
+
+
+def bounded_ch28(tmp_path, **limits):
+    """The ch. 2.8 scenario file with `limits` added to its [controller] table."""
+    text = CH28.read_text()
+    extra = "".join(f"{k} = {json.dumps(v)}\n" for k, v in limits.items())
+    path = tmp_path / "bounded.toml"
+    path.write_text(text.replace("[controller]\n", "[controller]\n" + extra))
+    return path
+
+
+def assert_held_to(c: smesc.Controller, lower, upper, rate, steps: int = 1_000):
+    """`steps` steps of the outward map never leave [lower, upper] nor move an input by more
+    than rate * dt; and the limits were reached, so they were tested."""
+    xs = [c.x]
+    for _ in range(steps):
+        xs.append(c.step(outward(c.x)))
+    xs = np.array(xs)
+    lower, upper, rate = np.array(lower), np.array(upper), np.array(rate)
+    assert (xs >= lower).all() and (xs <= upper).all()
+    moves = np.abs(np.diff(xs, axis=0))
+    assert (moves <= rate * c.dt * (1 + 1e-12)).all()
+    assert moves[:, 0].max() == pytest.approx(rate[0] * c.dt, rel=1e-9)
+    assert (xs[:, 0] == lower[0]).any()  # the outward push reached the box
+
+
+def test_a_scenarios_bounds_are_the_controllers(tmp_path):
+    """lower / upper / max_rate in the scenario's [controller] table bound the controller
+    from_scenario builds, as they bound `smesc run`."""
+    c = smesc.Controller.from_scenario(bounded_ch28(tmp_path, **SCENARIO_LIMITS))
+    assert c.lower.tolist() == SCENARIO_LIMITS["lower"]
+    assert c.upper.tolist() == SCENARIO_LIMITS["upper"]
+    assert c.max_rate.tolist() == SCENARIO_LIMITS["max_rate"]
+    assert_held_to(c, **{"rate" if k == "max_rate" else k: v for k, v in SCENARIO_LIMITS.items()})
+
+
+def test_a_tables_bounds_are_the_controllers():
+    """The same through from_table, one number for every input and a method's own table."""
+    table = {"method": "monitoring", "mu": 0.1, "rho": 5.0, "initial_sign": -1.0,
+             "lower": -1.52, "upper": [-1.45, -1.4], "monitoring": {"max_rate": [2.0, 3.0]}}
+    c = smesc.Controller.from_table(table, [-1.5, -1.5], 1e-4)
+    assert c.lower.tolist() == [-1.52, -1.52]
+    assert c.upper.tolist() == [-1.45, -1.4] and c.max_rate.tolist() == [2.0, 3.0]
+    assert_held_to(c, [-1.52, -1.52], [-1.45, -1.4], [2.0, 3.0])
+
+
+def test_config_carries_the_bounds_and_builds_them_again(tmp_path):
+    c = smesc.Controller.from_scenario(bounded_ch28(tmp_path, **SCENARIO_LIMITS))
+    cfg = c.config
+    assert {k: cfg[k] for k in SCENARIO_LIMITS} == SCENARIO_LIMITS
+    assert list(cfg) == ["method"] + [k for k in smesc.methods()["monitoring"].keys if k in cfg]
+    again = smesc.Controller.from_table(cfg, c.x0, c.dt)
+    assert again.config == cfg and same_config(c, again)
+    for k in SCENARIO_LIMITS:
+        assert getattr(again, k).tolist() == SCENARIO_LIMITS[k]
+    a = [c.step(outward(c.x)).tolist() for _ in range(1_000)]
+    b = [again.step(outward(again.x)).tolist() for _ in range(1_000)]
+    assert a == b
+    # A side open on every input is left out, as the reader reads a key left out; set ones stay.
+    half = smesc.Controller.from_table({"method": "monitoring", "upper": [math.inf, 2.0]},
+                                       [0.0, 0.0])
+    assert "lower" not in half.config and "max_rate" not in half.config
+    assert half.config["upper"] == [math.inf, 2.0]
+    assert smesc.Controller.from_table(half.config, [0.0, 0.0]).upper.tolist() == [math.inf, 2.0]
+    assert not {"lower", "upper", "max_rate"} & set(smesc.Controller.from_scenario(CH28).config)
+
+
+def test_arguments_only_tighten_a_scenarios_bounds(tmp_path):
+    """An argument narrows the scenario's box and lowers its rates; a wider one changes
+    nothing. Setting a limit later is held to the scenario's the same way, and None returns
+    to the scenario's."""
+    path = bounded_ch28(tmp_path, **SCENARIO_LIMITS)
+    c = smesc.Controller.from_scenario(path, lower=[-1.51, -10.0], upper=0.0, max_rate=2.5)
+    assert c.lower.tolist() == [-1.51, -1.6] and c.upper.tolist() == [-1.45, -1.4]
+    assert c.max_rate.tolist() == [2.0, 2.5]
+    assert_held_to(c, [-1.51, -1.6], [-1.45, -1.4], [2.0, 2.5])
+    wide = smesc.Controller.from_scenario(path, lower=-math.inf, upper=math.inf,
+                                          max_rate=math.inf)
+    assert wide.lower.tolist() == [-1.52, -1.6] and wide.max_rate.tolist() == [2.0, 3.0]
+    c.lower = -100.0
+    assert c.lower.tolist() == [-1.52, -1.6]
+    c.max_rate = [1.0, 100.0]
+    assert c.max_rate.tolist() == [1.0, 3.0]
+    c.set_limits()
+    for k, v in SCENARIO_LIMITS.items():
+        assert getattr(c, k).tolist() == v, k
+    c.upper = None
+    assert c.upper.tolist() == [-1.45, -1.4]
+    # The same for from_table, and an override widens as `smesc run --set` does.
+    t = smesc.Controller.from_table({"method": "monitoring", "max_rate": 2.0}, [0.0, 0.0],
+                                    max_rate=[1.0, 5.0])
+    assert t.max_rate.tolist() == [1.0, 2.0] and t.lower.tolist() == [-math.inf, -math.inf]
+    o = smesc.Controller.from_scenario(path, {"controller.lower": -2.0})
+    assert o.lower.tolist() == [-2.0, -2.0]
+
+
+def test_bounds_that_do_not_meet_the_scenarios_are_refused(tmp_path):
+    path = bounded_ch28(tmp_path, **SCENARIO_LIMITS)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller.from_scenario(path, upper=[-1.55, 0.0])
+    assert e.value.key == "upper" and "input 1" in str(e.value) and "-1.52" in str(e.value)
+    c = smesc.Controller.from_scenario(path)
+    with pytest.raises(smesc.ConfigError) as e:
+        c.set_limits(lower=[0.0, 0.0])
+    assert e.value.key == "lower" and "input 1" in str(e.value) and "-1.45" in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        c.lower = [0.0, 0.0]  # above the upper bounds in force
+    assert e.value.key == "lower"
+    assert c.lower.tolist() == [-1.52, -1.6]  # nothing changed
+
+
+def test_a_tables_bounds_are_checked_as_in_a_scenario_file():
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller.from_table({"method": "monitoring", "lower": [0.0, 1.0],
+                                     "upper": [1.0, 0.5]}, [0.5, 0.5])
+    assert e.value.key == "controller.lower" and "input 2" in str(e.value)
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller.from_table({"method": "gradient", "max_rate": 0.0}, [0.5, 0.5])
+    assert e.value.key == "controller.max_rate"
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.Controller.from_table({"method": "newton", "upper": [1.0, 2.0, 3.0]}, [0.5, 0.5])
+    assert e.value.key == "controller.upper" and "one per input" in str(e.value)
 
 
 # -- snapshots ----------------------------------------------------------------------------------

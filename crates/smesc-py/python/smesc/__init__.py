@@ -6,7 +6,8 @@
 - :class:`AskTell`: the same controller behind ``ask() -> x`` / ``tell(y)``, as optimizer
   generators expose.
 - :func:`run`: a scenario run as ``smesc run`` makes it, its summary as a dict and its trace as
-  a pandas DataFrame.
+  a pandas DataFrame; :func:`read_trace` reads a ``trace.csv`` or ``trace.parquet`` back to
+  the bit.
 - :mod:`smesc.plant`: the plant side of smesc's plant protocol, so a plant in Python is a few
   lines (``smesc.plant.serve(measure, inputs=[...])``).
 
@@ -40,6 +41,7 @@ from ._smesc import (
     Step,
     __version__,
 )
+from ._smesc import defaults as _defaults
 from ._smesc import methods as _methods
 from ._smesc import run as _run
 
@@ -53,6 +55,7 @@ __all__ = [
     "Step",
     "__version__",
     "methods",
+    "read_trace",
     "run",
 ]
 
@@ -67,9 +70,36 @@ class MethodInfo(NamedTuple):
     keys: Tuple[str, ...]
 
 
-def methods() -> Dict[str, MethodInfo]:
-    """The controller methods smesc knows, by name, in the order scenario tables list them."""
-    return {name: MethodInfo(name, signal, tuple(keys)) for name, signal, keys in _methods()}
+def methods(
+    defaults: bool = False, *, n: int = 2, dt: float = 1e-4
+) -> Union[Dict[str, MethodInfo], Dict[str, Optional[Dict[str, Any]]]]:
+    """The controller methods smesc knows, by name, in the order scenario tables list them.
+
+    With ``defaults=True``, each method's keys instead, in the same order, with the value
+    the scenario reader gives each key a table leaves out, for ``n`` inputs sampled every
+    ``dt`` s (the dither arrays have one value per input, the bounded ES lays its dithers out
+    from ``dt``): ``{"monitoring": {"goal": "max", "period": 1.0, ..., "mu": 0.1, ...}, ...}``.
+    A key without a default value (an unset ``ramp_limit``, the bounds) is ``None``. The
+    values come from the reader itself, not from a copy of its defaults. A method whose
+    defaults the reader refuses at this ``n`` and ``dt`` (the dither baselines' frequencies
+    above the Nyquist frequency ``pi / dt``, or more inputs than they are built for) is
+    ``None``: such a controller needs its keys given.
+    """
+    if not defaults:
+        return {name: MethodInfo(name, signal, tuple(keys)) for name, signal, keys in _methods()}
+    if not (isinstance(n, int) and n >= 1):
+        err = ConfigError(f"`n` is the number of inputs, at least 1, got {n!r}")
+        err.key = "n"
+        raise err
+    out: Dict[str, Optional[Dict[str, Any]]] = {}
+    for name, _, _ in _methods():
+        try:
+            out[name] = dict(_defaults(name, n, dt))
+        except ConfigError as e:
+            if e.key == "dt":
+                raise
+            out[name] = None
+    return out
 
 
 Scenario = Union[str, "os.PathLike[str]"]
@@ -143,6 +173,23 @@ def run(
     """
     summary_json, cols, warnings = _run(scenario, overrides, method=method, record=record)
     return RunResult(json.loads(summary_json), dict(cols), list(warnings))
+
+
+def read_trace(path: Union[str, "os.PathLike[str]"]) -> Any:
+    """A trace written by ``smesc run`` (``trace.csv``, or ``trace.parquet`` by its suffix) as a
+    ``pandas.DataFrame``, every value the one written, to the bit, with the columns and types
+    of :attr:`RunResult.trace`.
+
+    pandas 3 parses floats exactly by default (and deprecates ``float_precision``); earlier
+    versions need ``float_precision="round_trip"``, which this passes only to them.
+    """
+    import pandas as pd
+
+    if os.fspath(path).endswith(".parquet"):
+        return pd.read_parquet(path)
+    if int(pd.__version__.split(".")[0]) >= 3:
+        return pd.read_csv(path)
+    return pd.read_csv(path, float_precision="round_trip")
 
 
 class AskTell:
