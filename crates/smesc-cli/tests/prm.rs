@@ -182,7 +182,7 @@ fn compare_sim_agrees_with_the_map() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// Issue 11: a 10^15-point grid used to be accepted and run for ever. The size is now capped,
+/// A 10^15-point grid used to be accepted and run for ever. The size is now capped,
 /// per axis and in total, before anything is allocated; the error names the flags, the size
 /// asked for and the cap, and exits 2.
 #[test]

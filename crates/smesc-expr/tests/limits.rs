@@ -1,4 +1,4 @@
-//! Caps on expression size (issue 11): inputs that used to overflow the stack
+//! Caps on expression size: inputs that used to overflow the stack
 //! and abort the process, each rejected with the error for its cap, and
 //! inputs just under every cap parsed, evaluated and differentiated, all on a
 //! thread with a 256 KiB stack (an eighth of the 2 MiB default for spawned

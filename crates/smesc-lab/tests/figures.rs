@@ -41,7 +41,7 @@ fn numbers(s: &str) -> Vec<String> {
     out
 }
 
-/// Issue 9: every number in what the index says a figure shows and how it compares with the
+/// Every number in what the index says a figure shows and how it compares with the
 /// thesis is either in one of the facts the drawing measured, or a reference (an equation or
 /// figure number) or a thesis' number the template cites; and the facts follow the runs.
 #[test]

@@ -1,6 +1,6 @@
 //! The tuning rule of `smesc tune` (docs/tuning.md): its arithmetic, and what its gains do on
 //! the thesis' ch. 2.8 map and on the quartic with a local minimum, measured against the
-//! thesis' own tuning and the numbers the issue quotes for tuned dither methods.
+//! thesis' own tuning and the step counts `docs/tuning.md` quotes for tuned dither methods.
 
 use std::path::{Path, PathBuf};
 
@@ -153,8 +153,8 @@ fn the_probe_finds_the_steepest_corner_of_the_ch_2_8_box() {
     assert!((p.y0 - -(2.25 + 3.75f64.powi(2))).abs() < 1e-12);
 }
 
-/// The issue's yardsticks, in steps at dt = 1e-4 until within 0.1 of x* for good, over the
-/// three ch. 2.8 starting points: smesc's tuned Newton and a Rust peer's tuned gradient.
+/// The yardsticks of `docs/tuning.md`, in steps at dt = 1e-4 until within 0.1 of x* for good,
+/// over the three ch. 2.8 starting points: smesc's tuned Newton and a tuned gradient ESC.
 const NEWTON_STEPS: [f64; 2] = [3766.0, 4153.0];
 const PEER_GRADIENT_STEPS: [f64; 2] = [6901.0, 10577.0];
 

@@ -57,10 +57,10 @@ fn thesis_figs_2_6_to_2_11_monitoring_from_three_initial_conditions() {
     }
 }
 
-/// Fig 2.8(b) and ALGORITHMS.md: with the reference saturated, each restart of the monitoring
-/// function at a direction change begins a transient of about mu * rho / (lambda * |e|) in x,
-/// so ||x - x*|| leaves the 0.1 band briefly in every sub-interval: the thesis' O(mu^2) residual
-/// is not what the saturated run shows. Measured from (-1.5, -1.5): first below 0.1 at 5.4 s,
+/// Fig 2.8(b) and `docs/algorithms.md`: with the reference saturated, each restart of the
+/// monitoring function at a direction change begins a transient of about mu * rho / (lambda *
+/// |e|) in x, so ||x - x*|| leaves the 0.1 band briefly in every sub-interval: the thesis'
+/// O(mu^2) residual is not what the saturated run shows. Measured from (-1.5, -1.5): first below 0.1 at 5.4 s,
 /// below it for good only from 19.5 s; y peak-to-peak over the last 4 s 0.0133, x 0.163.
 #[test]
 fn thesis_fig_2_8_residual_oscillation_is_linear_in_mu_with_saturation() {

@@ -150,7 +150,7 @@ fn successors_on_the_ch_2_8_map_from_the_three_initial_conditions() {
     }
 }
 
-/// The quartic with a local minimum, from u0 = -2 and -1.5 (the test of the local
+/// The quartic with a local minimum, from u0 = -2 and -1.5 (a test of the local
 /// extrema), with the gains of `successors-quartic.toml`. Measured u(30) (global minimum at 1,
 /// local at -1): monitoring-observer -1.00 and -0.99, gradient-unit-vector -1.00, newton-unit-
 /// vector -1.04, all stopped at the local minimum as the thesis' methods do; bounded-es 0.96

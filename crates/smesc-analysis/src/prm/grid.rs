@@ -474,7 +474,7 @@ mod tests {
         assert_eq!(c.abs_chi, [10.0 * 1e-6, 10.0]);
     }
 
-    /// Issue 11: a grid over the cap is refused before any point is evaluated.
+    /// A grid over the cap is refused before any point is evaluated.
     #[test]
     fn oversized_grid_is_refused_by_analyse() {
         let mut grid = SectorGrid::standard();

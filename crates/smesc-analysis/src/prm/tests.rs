@@ -417,7 +417,7 @@ fn axis_spec_errors_say_what_is_wrong() {
         assert_eq!(e, want, "{spec}");
         assert_eq!(e.to_string(), text, "{spec}");
     }
-    // Issue 11: the per-axis cap, before anything is allocated; the cap itself is allowed.
+    // The per-axis cap, before anything is allocated; the cap itself is allowed.
     let at_cap = format!("1:2:{MAX_AXIS_POINTS}");
     assert_eq!(
         Axis::parse_spec(&at_cap, Spacing::Log).unwrap().n,
@@ -437,7 +437,7 @@ fn axis_spec_errors_say_what_is_wrong() {
     );
 }
 
-/// Issue 11: the caps on grid size, at and just past the limit.
+/// The caps on grid size, at and just past the limit.
 #[test]
 fn grid_size_caps() {
     use super::sector::{MAX_AXIS_POINTS, MAX_GRID_POINTS};

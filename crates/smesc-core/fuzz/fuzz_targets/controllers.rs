@@ -1,6 +1,6 @@
 //! Builds a controller of each kind from fuzzed parameters (those `new` accepts), optionally
 //! with fuzzed limits, feeds it a fuzzed measurement stream (NaN, +-inf, 1e308 and subnormals
-//! included) and checks after every step the invariants of the design notes:
+//! included) and checks after every step the invariants the controllers promise:
 //!
 //! - a non-finite measurement moves nothing: `theta` unchanged, `u = 0`, the fault reported,
 //!   and the dither estimate unchanged;

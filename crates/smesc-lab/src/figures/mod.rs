@@ -242,7 +242,7 @@ fn names(paths: &[PathBuf]) -> Vec<String> {
 mod tests {
     use super::*;
 
-    /// Issue 9: the captions stated measured numbers typed into the source beside the live
+    /// The captions once stated measured numbers typed into the source beside the live
     /// "Measured:" line. No template may hold a number of its own now, except references and
     /// the thesis' numbers in sentences that say so.
     #[test]

@@ -245,7 +245,7 @@ mod tests {
 
     #[test]
     fn typed_measurements_are_found_and_references_are_not() {
-        // Issue 9: the value the run measured was typed into the caption.
+        // A value the run measured, typed into the caption.
         assert_eq!(
             typed_numbers("This run ends at y = 4.942 with ||z|| = 0.236, the open loop at {y}"),
             ["4.942", "0.236"]
