@@ -187,3 +187,119 @@ fn help_teaches() {
         "{help}"
     );
 }
+
+/// The message after `error: ` says each of its parts once: a library error that quotes its
+/// cause and also returns it as its source is not printed as `X: X`.
+fn assert_said_once(err: &str) {
+    let line = err
+        .lines()
+        .find_map(|l| l.strip_prefix("error: "))
+        .unwrap_or_else(|| panic!("no error line: {err}"));
+    let parts: Vec<&str> = line.split(": ").map(str::trim).collect();
+    for (i, part) in parts.iter().enumerate() {
+        assert!(
+            part.len() < 4 || !parts[i + 1..].contains(part),
+            "`{part}` is said twice: {line}"
+        );
+    }
+}
+
+#[test]
+fn scenario_errors_say_each_cause_once() {
+    let dir = tmp("once-scenario");
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    let good = std::fs::read_to_string(repo().join("scenarios/thesis-fig-2.8.toml")).unwrap();
+    std::fs::write(&bad, good.replace("mu = 0.1", "mu = -0.1")).unwrap();
+    let bad = bad.to_str().unwrap();
+    let o_dir = dir.join("o");
+    let o_dir = o_dir.to_str().unwrap();
+    for args in [
+        &["run", bad, "--out", o_dir][..],
+        &["run", "no/such/file.toml"][..],
+        &["compare", bad, "--out", o_dir][..],
+        &[
+            "loop",
+            bad,
+            "--plant-cmd",
+            "python3 -c pass",
+            "--out",
+            o_dir,
+        ][..],
+        &[
+            "loop",
+            "no/such/file.toml",
+            "--plant-cmd",
+            "python3 -c pass",
+        ][..],
+    ] {
+        let o = smesc(args);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_said_once(&err);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A plant with two inputs for a scenario of one: the handshake refuses it, saying so once.
+#[test]
+fn a_plant_of_the_wrong_size_is_said_once() {
+    let dir = tmp("once-loop");
+    std::fs::create_dir_all(&dir).unwrap();
+    let one = dir.join("one.toml");
+    std::fs::write(
+        &one,
+        "name = \"one\"\nt_end = 0.01\n[plant]\nkind = \"static\"\nobjective = \"-(x1^2)\"\n\
+         x0 = [0.5]\n[controller]\nmethod = \"monitoring\"\n",
+    )
+    .unwrap();
+    let plant = format!(
+        "python3 {}",
+        repo().join("examples/plants/ch28_plant.py").display()
+    );
+    let o = smesc(&[
+        "loop",
+        one.to_str().unwrap(),
+        "--plant-cmd",
+        &plant,
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("the plant has 2 inputs (x1, x2); the scenario expects 1"),
+        "{err}"
+    );
+    assert_said_once(&err);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `smesc serve` on a port another socket holds: one message naming the address and the reason.
+#[test]
+fn serve_on_a_busy_port_is_said_once() {
+    let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = busy.local_addr().unwrap().port().to_string();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_smesc"))
+        .args(["serve", "--host", "127.0.0.1", "--port", &port])
+        .current_dir(repo())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the smesc binary runs");
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > std::time::Duration::from_secs(20) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("smesc serve listened on a port already taken");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let o = child.wait_with_output().unwrap();
+    let err = text(&o.stderr);
+    assert_ne!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains(&format!("127.0.0.1:{port}")), "{err}");
+    assert_said_once(&err);
+    drop(busy);
+}
