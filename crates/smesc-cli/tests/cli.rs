@@ -303,3 +303,99 @@ fn serve_on_a_busy_port_is_said_once() {
     assert_said_once(&err);
     drop(busy);
 }
+
+/// A misspelt key, method, plant kind or word: the message leads with the nearest right one,
+/// and still lists what is allowed.
+#[test]
+fn a_misspelling_gets_the_nearest_word() {
+    let dir = tmp("nearest");
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("typo.toml");
+    let good = std::fs::read_to_string(repo().join("scenarios/thesis-fig-2.8.toml")).unwrap();
+    for (from, to, key, hint, list) in [
+        (
+            "mu = 0.1",
+            "muu = 0.1",
+            "controller.muu",
+            "did you mean `controller.mu`?",
+            "ramp_limit",
+        ),
+        (
+            "method = \"monitoring\"",
+            "method = \"monitorng\"",
+            "controller.method",
+            "did you mean \"monitoring\"?",
+            "\"bounded-es\"",
+        ),
+        (
+            "kind = \"static\"",
+            "kind = \"statc\"",
+            "plant.kind",
+            "did you mean \"static\"?",
+            "\"chemostat\"",
+        ),
+        (
+            "goal = \"max\"",
+            "goal = \"maxx\"",
+            "controller.goal",
+            "did you mean \"max\"?",
+            "\"min\"",
+        ),
+        (
+            "dt = 1e-4",
+            "dtt = 1e-4",
+            "dtt",
+            "did you mean `dt`?",
+            "`divergence`",
+        ),
+        (
+            "objective = ",
+            "objectiv = ",
+            "plant.objectiv",
+            "did you mean `plant.objective`?",
+            "x0",
+        ),
+    ] {
+        assert!(good.contains(from), "{from}");
+        std::fs::write(&bad, good.replacen(from, to, 1)).unwrap();
+        let o = smesc(&[
+            "run",
+            bad.to_str().unwrap(),
+            "--out",
+            dir.join("o").to_str().unwrap(),
+        ]);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{to}: {err}");
+        let at = err
+            .find(&format!("key `{key}`: "))
+            .unwrap_or_else(|| panic!("{to}: no key `{key}`: {err}"));
+        let at_hint = err
+            .find(hint)
+            .unwrap_or_else(|| panic!("{to}: no `{hint}`: {err}"));
+        let at_list = err
+            .rfind(list)
+            .unwrap_or_else(|| panic!("{to}: no list with {list}: {err}"));
+        assert!(
+            at < at_hint && at_hint < at_list,
+            "{to}: the hint leads: {err}"
+        );
+    }
+    // Nothing near enough: no guess, the list alone.
+    std::fs::write(&bad, good.replace("mu = 0.1", "zzzzqq = 0.1")).unwrap();
+    let o = smesc(&["run", bad.to_str().unwrap()]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(!err.contains("did you mean"), "{err}");
+    assert!(err.contains("ramp_limit"), "{err}");
+    // An override is read as the file is.
+    let o = smesc(&[
+        "run",
+        "scenarios/thesis-fig-2.8.toml",
+        "--set",
+        "controller.rhoo=3",
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("did you mean `controller.rho`?"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

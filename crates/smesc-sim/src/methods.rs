@@ -25,7 +25,9 @@ use smesc_core::{
 };
 
 use crate::error::{Checked, KeyError};
-use crate::spec::{field_names, typed, GoalKey, OneOrMany, PeriodRuleKey, SignMemoryKey};
+use crate::spec::{
+    did_you_mean, field_names, typed, GoalKey, OneOrMany, PeriodRuleKey, SignMemoryKey,
+};
 
 /// The controller methods a scenario can name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -116,7 +118,15 @@ impl Method {
         Self::ALL
             .into_iter()
             .find(|m| m.name() == s)
-            .ok_or_else(|| format!("unknown method \"{s}\"; expected one of {}", Self::list()))
+            .ok_or_else(|| {
+                let hint = did_you_mean(s, Self::ALL.iter().map(|m| m.name()), |m| {
+                    format!("\"{m}\"")
+                });
+                format!(
+                    "unknown method \"{s}\"; {hint}expected one of {}",
+                    Self::list()
+                )
+            })
     }
 
     /// `"monitoring", "periodic-switching", ...` for messages.
@@ -401,10 +411,12 @@ impl ControllerTable {
             }
             for k in t.keys() {
                 if !m.keys().contains(&k.as_str()) {
+                    let hint =
+                        did_you_mean(k, m.keys().iter().copied(), |n| format!("`{key}.{n}`"));
                     return Err(KeyError::new(
                         format!("{key}.{k}"),
                         format!(
-                            "not a key of the {m} method; its keys are {}",
+                            "not a key of the {m} method; {hint}its keys are {}",
                             m.keys().join(", ")
                         ),
                     ));
@@ -418,10 +430,13 @@ impl ControllerTable {
                     Method::ALL.iter().flat_map(|m| m.keys()).copied().collect();
                 all.sort_unstable();
                 all.dedup();
+                let tables = Method::ALL.iter().map(|m| m.name());
+                let words = all.iter().copied().chain(["method"]).chain(tables);
+                let hint = did_you_mean(k, words, |n| format!("`controller.{n}`"));
                 return Err(KeyError::new(
                     format!("controller.{k}"),
                     format!(
-                        "unknown key; the controller keys are method, {} and the per-method tables [controller.<method>]",
+                        "unknown key; {hint}the controller keys are method, {} and the per-method tables [controller.<method>]",
                         all.join(", ")
                     ),
                 ));

@@ -193,10 +193,13 @@ pub fn typed<T: DeserializeOwned>(table: toml::Table, prefix: &str) -> Checked<T
                 }
                 key.push_str(field);
             }
+            let table = &key[..key.len() - field.len()];
+            let message = with_hint(&message, field, |near| format!("`{table}{near}`"));
             return KeyError::new(key, message);
         }
-        if message.starts_with("unknown variant") {
+        if let Some(word) = quoted_after(&message, "unknown variant ") {
             // serde quotes words with backticks; the scenario file writes them in quotes.
+            let message = with_hint(&message, word, |near| format!("`{near}`"));
             return KeyError::new(key, message.replace('`', "\""));
         }
         KeyError::new(key, message)
@@ -207,6 +210,55 @@ pub fn typed<T: DeserializeOwned>(table: toml::Table, prefix: &str) -> Checked<T
 fn quoted_after<'a>(message: &'a str, prefix: &str) -> Option<&'a str> {
     let rest = message.strip_prefix(prefix)?.strip_prefix('`')?;
     rest.split('`').next()
+}
+
+/// serde's `unknown field `x`, expected one of `a`, `b`` (or `unknown variant ...`) with the
+/// nearest expected word, as `quote` writes it, put before the list: `unknown field `x`; did
+/// you mean `a`? Expected one of ...`. Unchanged when no word is near.
+fn with_hint(message: &str, word: &str, quote: impl Fn(&str) -> String) -> String {
+    let Some((head, list)) = message.split_once(", expected ") else {
+        return message.to_string();
+    };
+    let expected = list.split('`').skip(1).step_by(2);
+    match nearest(word, expected) {
+        Some(near) => format!("{head}; did you mean {}? Expected {list}", quote(near)),
+        None => message.to_string(),
+    }
+}
+
+/// The word of `candidates` nearest to `word`, when it is near enough to be what was meant (a
+/// letter missing, doubled, swapped or changed, another case, a word cut short); `None`
+/// otherwise, or for a word too long to be a misspelling of any.
+#[must_use]
+pub fn nearest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    /// Past this many bytes a word is not compared: the cost grows with the square of its length.
+    const MAX_WORD: usize = 64;
+    /// Jaro-Winkler similarity from which a candidate counts as meant.
+    const NEAR: f64 = 0.8;
+    if word.is_empty() || word.len() > MAX_WORD {
+        return None;
+    }
+    let word = word.to_lowercase();
+    let mut best: Option<(f64, &str)> = None;
+    for c in candidates {
+        let score = strsim::jaro_winkler(&word, c);
+        if score >= NEAR && best.map_or(true, |(b, _)| score > b) {
+            best = Some((score, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}
+
+/// `did you mean X? ` for the word of `candidates` nearest to `word` ([`nearest`]), `X` as
+/// `quote` writes it; empty when none is near.
+pub(crate) fn did_you_mean<'a>(
+    word: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+    quote: impl Fn(&str) -> String,
+) -> String {
+    nearest(word, candidates).map_or_else(String::new, |near| {
+        format!("did you mean {}? ", quote(near))
+    })
 }
 
 /// Whether a [`typed`] error is serde's refusal of an unknown key.
@@ -306,6 +358,62 @@ mod tests {
         let e = read("goal = 'maximum'").unwrap_err();
         assert_eq!(e.key, "plant.goal");
         assert!(e.message.contains("\"min\""), "{e}");
+    }
+
+    #[test]
+    fn a_misspelt_key_or_word_gets_the_nearest_one_first() {
+        let e = read("moduls = 3").unwrap_err();
+        assert_eq!(e.key, "plant.moduls");
+        assert!(is_unknown_key(&e), "{e}");
+        assert!(
+            e.message
+                .starts_with("unknown field `moduls`; did you mean `plant.modules`? Expected "),
+            "{e}"
+        );
+        assert!(e.message.contains("`schedule`"), "the list stays: {e}");
+        let e = read("[[schedule]]\nt = 1.0\nwind_sped = 3.0").unwrap_err();
+        assert!(
+            e.message
+                .contains("did you mean `plant.schedule[1].wind_speed`?"),
+            "{e}"
+        );
+        let e = read("goal = 'Maxx'").unwrap_err();
+        assert!(
+            e.message
+                .starts_with("unknown variant \"Maxx\"; did you mean \"max\"? Expected "),
+            "{e}"
+        );
+        // Nothing near: serde's message as it was.
+        let e = read("qqqq = 1").unwrap_err();
+        assert!(!e.message.contains("did you mean"), "{e}");
+        assert!(e.message.contains("expected one of"), "{e}");
+    }
+
+    #[test]
+    fn nearest_takes_typos_not_strangers() {
+        let words = [
+            "monitoring",
+            "periodic-switching",
+            "salamah-ozguner",
+            "gradient",
+        ];
+        assert_eq!(nearest("monitorng", words), Some("monitoring"));
+        assert_eq!(nearest("Monitoring", words), Some("monitoring"));
+        assert_eq!(
+            nearest("periodic_switching", words),
+            Some("periodic-switching")
+        );
+        assert_eq!(nearest("salamah", words), Some("salamah-ozguner"));
+        assert_eq!(nearest("gradeint", words), Some("gradient"));
+        assert_eq!(nearest("newtonian", words), None);
+        assert_eq!(nearest("", words), None);
+        // A hostile word of a megabyte is not compared at all.
+        assert_eq!(nearest(&"m".repeat(1 << 20), words), None);
+        assert_eq!(
+            did_you_mean("mu", ["mu", "rho"], |w| format!("<{w}>")),
+            "did you mean <mu>? "
+        );
+        assert_eq!(did_you_mean("zz", ["mu", "rho"], |w| w.to_string()), "");
     }
 
     #[test]

@@ -13,7 +13,7 @@ use super::lti::LtiKeys;
 use super::model::{finite_vec, inputs_or, plant_error, positive, KindKeys, Model, Parts};
 use crate::error::{Checked, KeyError};
 use crate::map::{BuiltinMap, MapSpec, ObjectiveKeys};
-use crate::spec::{field_names, is_unknown_key, typed, words, OneOrMany};
+use crate::spec::{did_you_mean, field_names, is_unknown_key, typed, words, OneOrMany};
 
 macro_rules! kinds {
     ($($(#[$meta:meta])* $word:literal => $variant:ident($keys:ty)),+ $(,)?) => {
@@ -69,8 +69,12 @@ impl Kind {
     fn keys_struct<T: DeserializeOwned>(self, table: toml::Table) -> Checked<T> {
         typed(table, "plant").map_err(|mut e| {
             if is_unknown_key(&e) {
+                let field = e.key.strip_prefix("plant.").unwrap_or_default();
+                let hint = did_you_mean(field, self.keys().iter().copied(), |k| {
+                    format!("`plant.{k}`")
+                });
                 e.message = format!(
-                    "does not apply to kind = \"{self}\"; its keys are kind, {}",
+                    "does not apply to kind = \"{self}\"; {hint}its keys are kind, {}",
                     self.keys().join(", ")
                 );
             }

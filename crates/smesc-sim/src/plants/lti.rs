@@ -124,12 +124,13 @@ impl KindKeys for LtiKeys {
             Some(InitialKey::Name(s)) if s == "rest" => InitialInput::Rest,
             Some(InitialKey::Name(s)) if s == "zero" => InitialInput::Zero,
             Some(InitialKey::Name(s)) => {
+                let hint = crate::spec::did_you_mean(&s, ["rest", "zero"], |w| format!("\"{w}\""));
                 return Err(KeyError::new(
                     "plant.initial",
                     format!(
-                        "unknown initial input \"{s}\"; expected \"rest\", \"zero\" or a list of inputs"
+                        "unknown initial input \"{s}\"; {hint}expected \"rest\", \"zero\" or a list of inputs"
                     ),
-                ))
+                ));
             }
             Some(InitialKey::Given(v)) => {
                 finite_vec("initial", &v)?;

@@ -74,10 +74,12 @@ pub(crate) fn read(mut table: toml::Table) -> Checked<PlantSpec> {
             .copied()
             .find(|k| k.name() == s)
             .ok_or_else(|| {
+                let names = Kind::ALL.iter().map(|k| k.name());
+                let hint = crate::spec::did_you_mean(&s, names, |k| format!("\"{k}\""));
                 KeyError::new(
                     "plant.kind",
                     format!(
-                        "unknown plant kind \"{s}\"; expected one of {}",
+                        "unknown plant kind \"{s}\"; {hint}expected one of {}",
                         Kind::list()
                     ),
                 )
