@@ -53,7 +53,7 @@ pub(crate) struct LoopArgs {
     /// Override a scenario key, e.g. --set loop.pacing=realtime or --set controller.upper=1
     /// (repeatable); checked as if written in the file. With --resume, changes the run's copy
     /// (e.g. --set loop.t_end=40 to run longer).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
     set: Vec<String>,
 }
 

@@ -40,18 +40,29 @@ use crate::InputError;
 #[derive(Debug, Args)]
 pub(crate) struct PrmArgs {
     /// beta = b / (rho c^2) values, MIN:MAX:N[:log|:lin].
-    #[arg(long, value_name = "MIN:MAX:N", default_value = "0.1:10:100")]
+    #[arg(
+        long,
+        value_name = "MIN:MAX:N",
+        default_value = "0.1:10:100",
+        allow_hyphen_values = true
+    )]
     beta: String,
     /// mu' = mu / c^2 values, MIN:MAX:N[:log|:lin].
     #[arg(
         long = "mu-prime",
         value_name = "MIN:MAX:N",
-        default_value = "0.001:1:100"
+        default_value = "0.001:1:100",
+        allow_hyphen_values = true
     )]
     mu_prime: String,
     /// chi values, MIN:MAX:N[:log|:lin]; each is also tested with the opposite sign unless
     /// --positive-chi-only.
-    #[arg(long, value_name = "MIN:MAX:N", default_value = "1e-6:10:75")]
+    #[arg(
+        long,
+        value_name = "MIN:MAX:N",
+        default_value = "1e-6:10:75",
+        allow_hyphen_values = true
+    )]
     chi: String,
     /// Spacing of the axes that do not give their own: log or linear.
     #[arg(long, value_name = "log|linear", default_value = "log", value_parser = Words::<SpacingArg>::new())]

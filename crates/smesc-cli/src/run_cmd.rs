@@ -90,7 +90,7 @@ impl TraceFormat {
 pub(crate) struct Sets {
     /// Override a scenario key, e.g. --set controller.mu=0.2 or --set dt=5e-5 (repeatable).
     /// The value is checked exactly as if it were written in the file.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
     pub set: Vec<String>,
 }
 

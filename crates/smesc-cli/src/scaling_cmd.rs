@@ -33,7 +33,13 @@ pub(crate) struct ScalingArgs {
     #[arg(long, value_name = "NAME")]
     param: String,
     /// Comma-separated values of the parameter (at least two, all > 0).
-    #[arg(long, value_name = "V1,V2,...", value_delimiter = ',', num_args = 1..)]
+    #[arg(
+        long,
+        value_name = "V1,V2,...",
+        value_delimiter = ',',
+        num_args = 1..,
+        allow_negative_numbers = true
+    )]
     values: Vec<f64>,
     /// The reference's saturation: as-written (the scenario's), off (controller.ramp_limit
     /// removed), or both.

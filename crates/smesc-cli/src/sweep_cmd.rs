@@ -43,12 +43,12 @@ pub(crate) struct SweepArgs {
     #[arg(long, default_value_t = 200)]
     samples: usize,
     /// The box of initial conditions: MIN:MAX for every input, or one MIN:MAX per input,
-    /// comma-separated (e.g. --box=-3:3 or --box=-3:3,-1:1). Write it with `=` when it starts
-    /// with a minus sign.
+    /// comma-separated (e.g. --box -3:3 or --box -3:3,-1:1).
     #[arg(
         long = "box",
         value_name = "MIN:MAX[,MIN:MAX...]",
-        default_value = "-3:3"
+        default_value = "-3:3",
+        allow_hyphen_values = true
     )]
     bounds: String,
     /// Seed of the initial-condition generator.
@@ -56,7 +56,7 @@ pub(crate) struct SweepArgs {
     seed: u64,
     /// A grid over a controller key, KEY=V1,V2,... (KEY may omit the `controller.` prefix);
     /// repeat the flag for a Cartesian product.
-    #[arg(long, value_name = "KEY=V1,V2,...")]
+    #[arg(long, value_name = "KEY=V1,V2,...", allow_hyphen_values = true)]
     grid: Vec<String>,
     /// Worker threads [default: all cores].
     #[arg(long)]

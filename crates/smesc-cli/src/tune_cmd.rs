@@ -29,9 +29,9 @@ pub(crate) struct TuneArgs {
     /// monitoring-observer [default: periodic-switching; monitoring with --basin].
     #[arg(long)]
     method: Option<Method>,
-    /// The input box, MIN:MAX for every input or MIN:MAX,MIN:MAX,... one per input (write it
-    /// with `=`, as --box=-2:2) [default: the scenario's controller lower/upper].
-    #[arg(long = "box", value_name = "MIN:MAX")]
+    /// The input box, MIN:MAX for every input or MIN:MAX,MIN:MAX,... one per input (e.g.
+    /// --box -2:2) [default: the scenario's controller lower/upper].
+    #[arg(long = "box", value_name = "MIN:MAX", allow_hyphen_values = true)]
     bounds: Option<String>,
     /// A bound L on |dh/dx_i| over the box; without it the map is probed.
     #[arg(long, value_name = "L")]

@@ -399,3 +399,72 @@ fn a_misspelling_gets_the_nearest_word() {
     assert!(err.contains("did you mean `controller.rho`?"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Values that start with a minus sign are taken as values, with or without `=`.
+#[test]
+fn negative_values_need_no_equals_sign() {
+    let out = tmp("negative");
+    let sweep = smesc_json(&[
+        "sweep",
+        "scenarios/thesis-fig-2.8.toml",
+        "--box",
+        "-2:2",
+        "--samples",
+        "2",
+        "--t-end",
+        "0.5",
+        "--threads",
+        "1",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let with_equals = smesc_json(&[
+        "sweep",
+        "scenarios/thesis-fig-2.8.toml",
+        "--box=-2:2",
+        "--samples",
+        "2",
+        "--t-end",
+        "0.5",
+        "--threads",
+        "1",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(sweep, with_equals);
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert_eq!(runs.lines().count(), 3, "{runs}");
+    // The initial conditions come from the box given, not the default -3:3.
+    for row in runs.lines().skip(1) {
+        let cells: Vec<&str> = row.split(',').collect();
+        for x0 in &cells[3..5] {
+            let x0: f64 = x0.parse().unwrap();
+            assert!((-2.0..=2.0).contains(&x0), "{row}");
+        }
+    }
+    let tune = smesc(&[
+        "tune",
+        "scenarios/thesis-fig-2.8.toml",
+        "--box",
+        "-2:2",
+        "--json",
+    ]);
+    assert!(tune.status.success(), "{}", text(&tune.stderr));
+    // A negative value reaches the study's own check, which names the flag and the range.
+    let o = smesc(&[
+        "scaling",
+        "scenarios/thesis-fig-2.8.toml",
+        "--param",
+        "mu",
+        "--values",
+        "-0.1",
+        "0.2",
+        "--json",
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--values: -0.1 is not > 0"), "{err}");
+    let _ = std::fs::remove_dir_all(&out);
+}
