@@ -187,3 +187,284 @@ fn help_teaches() {
         "{help}"
     );
 }
+
+/// The message after `error: ` says each of its parts once: a library error that quotes its
+/// cause and also returns it as its source is not printed as `X: X`.
+fn assert_said_once(err: &str) {
+    let line = err
+        .lines()
+        .find_map(|l| l.strip_prefix("error: "))
+        .unwrap_or_else(|| panic!("no error line: {err}"));
+    let parts: Vec<&str> = line.split(": ").map(str::trim).collect();
+    for (i, part) in parts.iter().enumerate() {
+        assert!(
+            part.len() < 4 || !parts[i + 1..].contains(part),
+            "`{part}` is said twice: {line}"
+        );
+    }
+}
+
+#[test]
+fn scenario_errors_say_each_cause_once() {
+    let dir = tmp("once-scenario");
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    let good = std::fs::read_to_string(repo().join("scenarios/thesis-fig-2.8.toml")).unwrap();
+    std::fs::write(&bad, good.replace("mu = 0.1", "mu = -0.1")).unwrap();
+    let bad = bad.to_str().unwrap();
+    let o_dir = dir.join("o");
+    let o_dir = o_dir.to_str().unwrap();
+    for args in [
+        &["run", bad, "--out", o_dir][..],
+        &["run", "no/such/file.toml"][..],
+        &["compare", bad, "--out", o_dir][..],
+        &[
+            "loop",
+            bad,
+            "--plant-cmd",
+            "python3 -c pass",
+            "--out",
+            o_dir,
+        ][..],
+        &[
+            "loop",
+            "no/such/file.toml",
+            "--plant-cmd",
+            "python3 -c pass",
+        ][..],
+    ] {
+        let o = smesc(args);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_said_once(&err);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A plant with two inputs for a scenario of one: the handshake refuses it, saying so once.
+#[test]
+fn a_plant_of_the_wrong_size_is_said_once() {
+    let dir = tmp("once-loop");
+    std::fs::create_dir_all(&dir).unwrap();
+    let one = dir.join("one.toml");
+    std::fs::write(
+        &one,
+        "name = \"one\"\nt_end = 0.01\n[plant]\nkind = \"static\"\nobjective = \"-(x1^2)\"\n\
+         x0 = [0.5]\n[controller]\nmethod = \"monitoring\"\n",
+    )
+    .unwrap();
+    let plant = format!(
+        "python3 {}",
+        repo().join("examples/plants/ch28_plant.py").display()
+    );
+    let o = smesc(&[
+        "loop",
+        one.to_str().unwrap(),
+        "--plant-cmd",
+        &plant,
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("the plant has 2 inputs (x1, x2); the scenario expects 1"),
+        "{err}"
+    );
+    assert_said_once(&err);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `smesc serve` on a port another socket holds: one message naming the address and the reason.
+#[test]
+fn serve_on_a_busy_port_is_said_once() {
+    let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = busy.local_addr().unwrap().port().to_string();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_smesc"))
+        .args(["serve", "--host", "127.0.0.1", "--port", &port])
+        .current_dir(repo())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the smesc binary runs");
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > std::time::Duration::from_secs(20) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("smesc serve listened on a port already taken");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let o = child.wait_with_output().unwrap();
+    let err = text(&o.stderr);
+    assert_ne!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains(&format!("127.0.0.1:{port}")), "{err}");
+    assert_said_once(&err);
+    drop(busy);
+}
+
+/// A misspelt key, method, plant kind or word: the message leads with the nearest right one,
+/// and still lists what is allowed.
+#[test]
+fn a_misspelling_gets_the_nearest_word() {
+    let dir = tmp("nearest");
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("typo.toml");
+    let good = std::fs::read_to_string(repo().join("scenarios/thesis-fig-2.8.toml")).unwrap();
+    for (from, to, key, hint, list) in [
+        (
+            "mu = 0.1",
+            "muu = 0.1",
+            "controller.muu",
+            "did you mean `controller.mu`?",
+            "ramp_limit",
+        ),
+        (
+            "method = \"monitoring\"",
+            "method = \"monitorng\"",
+            "controller.method",
+            "did you mean \"monitoring\"?",
+            "\"bounded-es\"",
+        ),
+        (
+            "kind = \"static\"",
+            "kind = \"statc\"",
+            "plant.kind",
+            "did you mean \"static\"?",
+            "\"chemostat\"",
+        ),
+        (
+            "goal = \"max\"",
+            "goal = \"maxx\"",
+            "controller.goal",
+            "did you mean \"max\"?",
+            "\"min\"",
+        ),
+        (
+            "dt = 1e-4",
+            "dtt = 1e-4",
+            "dtt",
+            "did you mean `dt`?",
+            "`divergence`",
+        ),
+        (
+            "objective = ",
+            "objectiv = ",
+            "plant.objectiv",
+            "did you mean `plant.objective`?",
+            "x0",
+        ),
+    ] {
+        assert!(good.contains(from), "{from}");
+        std::fs::write(&bad, good.replacen(from, to, 1)).unwrap();
+        let o = smesc(&[
+            "run",
+            bad.to_str().unwrap(),
+            "--out",
+            dir.join("o").to_str().unwrap(),
+        ]);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{to}: {err}");
+        let at = err
+            .find(&format!("key `{key}`: "))
+            .unwrap_or_else(|| panic!("{to}: no key `{key}`: {err}"));
+        let at_hint = err
+            .find(hint)
+            .unwrap_or_else(|| panic!("{to}: no `{hint}`: {err}"));
+        let at_list = err
+            .rfind(list)
+            .unwrap_or_else(|| panic!("{to}: no list with {list}: {err}"));
+        assert!(
+            at < at_hint && at_hint < at_list,
+            "{to}: the hint leads: {err}"
+        );
+    }
+    // Nothing near enough: no guess, the list alone.
+    std::fs::write(&bad, good.replace("mu = 0.1", "zzzzqq = 0.1")).unwrap();
+    let o = smesc(&["run", bad.to_str().unwrap()]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(!err.contains("did you mean"), "{err}");
+    assert!(err.contains("ramp_limit"), "{err}");
+    // An override is read as the file is.
+    let o = smesc(&[
+        "run",
+        "scenarios/thesis-fig-2.8.toml",
+        "--set",
+        "controller.rhoo=3",
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("did you mean `controller.rho`?"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Values that start with a minus sign are taken as values, with or without `=`.
+#[test]
+fn negative_values_need_no_equals_sign() {
+    let out = tmp("negative");
+    let sweep = smesc_json(&[
+        "sweep",
+        "scenarios/thesis-fig-2.8.toml",
+        "--box",
+        "-2:2",
+        "--samples",
+        "2",
+        "--t-end",
+        "0.5",
+        "--threads",
+        "1",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let with_equals = smesc_json(&[
+        "sweep",
+        "scenarios/thesis-fig-2.8.toml",
+        "--box=-2:2",
+        "--samples",
+        "2",
+        "--t-end",
+        "0.5",
+        "--threads",
+        "1",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(sweep, with_equals);
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert_eq!(runs.lines().count(), 3, "{runs}");
+    // The initial conditions come from the box given, not the default -3:3.
+    for row in runs.lines().skip(1) {
+        let cells: Vec<&str> = row.split(',').collect();
+        for x0 in &cells[3..5] {
+            let x0: f64 = x0.parse().unwrap();
+            assert!((-2.0..=2.0).contains(&x0), "{row}");
+        }
+    }
+    let tune = smesc(&[
+        "tune",
+        "scenarios/thesis-fig-2.8.toml",
+        "--box",
+        "-2:2",
+        "--json",
+    ]);
+    assert!(tune.status.success(), "{}", text(&tune.stderr));
+    // A negative value reaches the study's own check, which names the flag and the range.
+    let o = smesc(&[
+        "scaling",
+        "scenarios/thesis-fig-2.8.toml",
+        "--param",
+        "mu",
+        "--values",
+        "-0.1",
+        "0.2",
+        "--json",
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--values: -0.1 is not > 0"), "{err}");
+    let _ = std::fs::remove_dir_all(&out);
+}
