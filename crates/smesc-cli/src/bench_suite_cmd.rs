@@ -2,9 +2,14 @@
 
 use std::path::PathBuf;
 
+use std::io::Write;
+
+use anyhow::anyhow;
 use clap::Args;
-use smesc_lab::benchmarks::{markdown, read_suite, run_suite, suite_methods, Horizon};
+use smesc_lab::benchmarks::{markdown, read_suite, run_suite, suite_methods, write_table, Horizon};
 use smesc_sim::Method;
+
+use crate::output::write_with;
 
 /// Run every method on every problem of a benchmark folder and print a leaderboard.
 ///
@@ -13,6 +18,7 @@ use smesc_sim::Method;
 /// tunings. Per problem and method: success (final error below the scenario's tolerance) over
 /// the starting points, steps until within the tolerance for good (median, 90th percentile over
 /// the successes), the median final error, and the tracking loss |y* - y| over the last fifth.
+/// A run stopped at the divergence bound fails, and has no tracking loss.
 ///
 /// Example: smesc bench-suite --horizon short --methods monitoring,periodic-switching,bounded-es
 #[derive(Debug, Args)]
@@ -30,15 +36,41 @@ pub(crate) struct BenchSuiteArgs {
     /// Print the leaderboard as JSON on stdout instead of the Markdown table.
     #[arg(long)]
     json: bool,
+    /// Also write the Markdown table into this page, between its `<!-- bench-suite table`
+    /// line and `<!-- end of the bench-suite table -->` (docs/benchmarks.md).
+    #[arg(long, value_name = "FILE")]
+    write_docs: Option<PathBuf>,
 }
 
 pub(crate) fn run(args: &BenchSuiteArgs) -> anyhow::Result<()> {
     let problems = read_suite(&args.dir).map_err(|e| crate::InputError(e.into()))?;
+    // The page is read and its markers checked before the suite runs.
+    let page = match &args.write_docs {
+        Some(path) => {
+            let bad =
+                |m: String| crate::InputError(anyhow!("--write-docs {}: {m}", path.display()));
+            let doc =
+                std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read it: {e}")))?;
+            write_table(&doc, "", args.horizon).map_err(bad)?;
+            Some((path, doc))
+        }
+        None => None,
+    };
     let entries = run_suite(&problems, &suite_methods(&args.methods), args.horizon);
+    let table = markdown(&entries);
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&entries)?);
     } else {
-        out!("{}", markdown(&entries));
+        out!("{table}");
+    }
+    if let Some((path, doc)) = page {
+        let text = write_table(&doc, &table, args.horizon).map_err(|m| anyhow!(m))?;
+        write_with(path, |w| Ok(w.write_all(text.as_bytes())?))?;
+        eprintln!(
+            "wrote the table ({} rows) into {}",
+            entries.len(),
+            path.display()
+        );
     }
     Ok(())
 }

@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use smesc_core::Controller;
 use smesc_plants::Plant;
-use smesc_sim::engine::{simulate, Flow, Measurement, Observer, Setup, Stepped};
+use smesc_sim::engine::{simulate, Flow, Measurement, Observer, Setup, Stepped, StopReason};
 use smesc_sim::observe::tail_start;
 use smesc_sim::overrides::parse_value;
 use smesc_sim::{run_method, MapSpec, Method, RunOptions, Scenario};
@@ -206,11 +206,22 @@ impl Problem {
 pub struct Outcome {
     /// Steps until within the tolerance of the optimum for good.
     pub reach_steps: Option<u64>,
-    /// Final distance from the optimum.
+    /// Final distance from the optimum (where the run stopped, if it stopped early).
     pub error_final: f64,
-    /// Mean of `|y* - y|` over the tail (the last fifth) for a moving optimum; NaN for a fixed
-    /// one.
-    pub tracking_loss: f64,
+    /// Mean of `|y* - y|` over the tail (the last fifth) for a moving optimum; `None` for a
+    /// fixed one, and for a run that stopped before the end (it has no whole tail).
+    pub tracking_loss: Option<f64>,
+    /// Why the run ended: `end`, or `diverged` when it left the divergence bound (a failure,
+    /// whatever its error at that step).
+    pub stop: StopReason,
+}
+
+impl Outcome {
+    /// Whether the run ran to its end and ended within `tolerance` of the optimum.
+    #[must_use]
+    pub fn success(&self, tolerance: f64) -> bool {
+        self.stop == StopReason::End && self.error_final < tolerance
+    }
 }
 
 /// One cell of the leaderboard.
@@ -222,16 +233,19 @@ pub struct Entry {
     pub method: String,
     /// Runs made.
     pub runs: usize,
-    /// Runs that ended within the tolerance.
+    /// Runs that ran to the end and ended within the tolerance.
     pub successes: usize,
+    /// Runs that stopped at the divergence bound before the end (failures).
+    pub diverged: usize,
     /// Median steps to the tolerance for good, over the successes.
     pub steps_median: Option<f64>,
     /// 90th percentile of those.
     pub steps_p90: Option<f64>,
     /// Median final error over all runs.
     pub error_median: f64,
-    /// Mean tracking loss over the runs (`|y* - y|` over the tail).
-    pub tracking_loss: f64,
+    /// Mean tracking loss (`|y* - y|` over the tail) over the runs that reached the end;
+    /// `None` for a fixed optimum or when no run did.
+    pub tracking_loss: Option<f64>,
     /// Why the method could not run, if it could not.
     pub error: Option<String>,
 }
@@ -361,28 +375,34 @@ fn run_one(problem: &Problem, method: Method, x0: &[f64], t_end: f64) -> Result<
                 drive(&mut c, &mut plant, &setup, &mut follow)
             });
             let error = follow.dist2(&end.x, end.t_end).sqrt();
+            let whole = end.stop == StopReason::End;
             Ok(Outcome {
-                reach_steps: (error < tol && end.y.is_finite())
+                reach_steps: (whole && error < tol && end.y.is_finite())
                     .then(|| follow.last_outside.map_or(0, |k| k + 1)),
                 error_final: error,
-                tracking_loss: if follow.count > 0 {
-                    follow.loss / follow.count as f64
-                } else {
-                    f64::NAN
-                },
+                tracking_loss: (whole && follow.count > 0)
+                    .then(|| follow.loss / follow.count as f64),
+                stop: end.stop,
             })
         }
         _ => {
             let out = run_method(&s, method, RunOptions { record: false })?.summary;
             let error = out.error_final.unwrap_or(f64::NAN);
+            let whole = out.stop_reason == StopReason::End;
             Ok(Outcome {
-                reach_steps: out.reach_time.map(|t| (t / s.dt_s).round() as u64),
+                reach_steps: out
+                    .reach_time
+                    .filter(|_| whole)
+                    .map(|t| (t / s.dt_s).round() as u64),
                 error_final: error,
-                // A fixed optimum has no tracking loss to speak of; a model's moving one does.
+                // A fixed optimum has no tracking loss to speak of; a model's moving one does,
+                // over a tail the run reached: a run stopped early scores none.
                 tracking_loss: out
                     .tracking
                     .as_ref()
-                    .map_or(f64::NAN, |t| t.tail_mean_loss.abs()),
+                    .filter(|_| whole)
+                    .map(|t| t.tail_mean_loss.abs()),
+                stop: out.stop_reason,
             })
         }
     }
@@ -444,7 +464,7 @@ pub fn run_suite(problems: &[Problem], methods: &[Method], horizon: Horizon) -> 
                 let tol = p.scenario.metrics.tolerance;
                 let mut steps: Vec<f64> = ok
                     .iter()
-                    .filter(|o| o.error_final < tol)
+                    .filter(|o| o.success(tol))
                     .filter_map(|o| o.reach_steps.map(|s| s as f64))
                     .collect();
                 steps.sort_by(f64::total_cmp);
@@ -454,14 +474,15 @@ pub fn run_suite(problems: &[Problem], methods: &[Method], horizon: Horizon) -> 
                     problem: p.keys.name.clone(),
                     method: m.name().to_string(),
                     runs: ok.len(),
-                    successes: ok.iter().filter(|o| o.error_final < tol).count(),
+                    successes: ok.iter().filter(|o| o.success(tol)).count(),
+                    diverged: ok.iter().filter(|o| o.stop == StopReason::Diverged).count(),
                     steps_median: percentile(&steps, 0.5),
                     steps_p90: percentile(&steps, 0.9),
                     error_median: percentile(&errs, 0.5).unwrap_or(f64::NAN),
-                    tracking_loss: if ok.is_empty() {
-                        f64::NAN
-                    } else {
-                        ok.iter().map(|o| o.tracking_loss).sum::<f64>() / ok.len() as f64
+                    tracking_loss: {
+                        let losses: Vec<f64> = ok.iter().filter_map(|o| o.tracking_loss).collect();
+                        (!losses.is_empty())
+                            .then(|| losses.iter().sum::<f64>() / losses.len() as f64)
                     },
                     error,
                 }
@@ -511,23 +532,75 @@ pub fn markdown(entries: &[Entry]) -> String {
                 continue;
             }
         }
+        let diverged = if e.diverged > 0 {
+            format!(" ({} diverged)", e.diverged)
+        } else {
+            String::new()
+        };
         out.push_str(&format!(
-            "| {} | {} | {}/{} | {} | {} | {} | {} |\n",
+            "| {} | {} | {}/{}{} | {} | {} | {} | {} |\n",
             e.problem,
             e.method,
             e.successes,
             e.runs,
+            diverged,
             f(e.steps_median),
             f(e.steps_p90),
             num(e.error_median),
-            if e.tracking_loss.is_finite() {
-                num(e.tracking_loss)
-            } else {
-                "-".to_string()
-            }
+            e.tracking_loss.map_or_else(|| "-".to_string(), num)
         ));
     }
     out
+}
+
+/// The first words of the comment line that opens the leaderboard in a Markdown page
+/// ([`write_table`]); the rest of the line names the horizon it was made with.
+pub const TABLE_BEGIN: &str = "<!-- bench-suite table";
+/// The comment line that closes it.
+pub const TABLE_END: &str = "<!-- end of the bench-suite table -->";
+
+fn table_bounds(doc: &str) -> Option<(usize, usize, usize)> {
+    let begin = doc
+        .match_indices(TABLE_BEGIN)
+        .find(|(i, _)| *i == 0 || doc.as_bytes()[i - 1] == b'\n')?
+        .0;
+    let body = begin + doc[begin..].find('\n')? + 1;
+    let end = body + doc[body..].find(TABLE_END)?;
+    Some((begin, body, end))
+}
+
+/// The comment line that opens a leaderboard made on `horizon`.
+#[must_use]
+pub fn table_begin(horizon: Horizon) -> String {
+    let h = match horizon {
+        Horizon::Short => "short",
+        Horizon::Full => "full",
+    };
+    format!("{TABLE_BEGIN} (--horizon {h}): written by smesc bench-suite --write-docs -->")
+}
+
+/// The leaderboard a Markdown page holds between its [`TABLE_BEGIN`] line and [`TABLE_END`],
+/// with the opening line.
+#[must_use]
+pub fn documented_table(doc: &str) -> Option<(&str, &str)> {
+    let (begin, body, end) = table_bounds(doc)?;
+    Some((doc[begin..body].trim_end(), &doc[body..end]))
+}
+
+/// `doc` with the leaderboard between its markers replaced by `table`, made on `horizon`.
+///
+/// # Errors
+/// A message naming the markers when `doc` lacks them.
+pub fn write_table(doc: &str, table: &str, horizon: Horizon) -> Result<String, String> {
+    let (begin, _, end) = table_bounds(doc).ok_or_else(|| {
+        format!("has no leaderboard to replace: a line starting `{TABLE_BEGIN}` and, after it, `{TABLE_END}`")
+    })?;
+    Ok(format!(
+        "{}{}\n{table}{}",
+        &doc[..begin],
+        table_begin(horizon),
+        &doc[end..]
+    ))
 }
 
 #[cfg(test)]
@@ -555,5 +628,26 @@ mod tests {
         std::fs::remove_dir_all(&dir).ok();
         let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../benchmarks");
         assert!(!read_suite(&shipped).unwrap().is_empty());
+    }
+
+    #[test]
+    fn the_table_between_the_markers_is_replaced_and_the_rest_kept() {
+        let doc = format!(
+            "# t\n\ntext\n{} (--horizon short): old -->\n| a |\n| b |\n{TABLE_END}\n\nafter\n",
+            TABLE_BEGIN
+        );
+        let new = write_table(&doc, "| c |\n", Horizon::Full).unwrap();
+        assert_eq!(
+            new,
+            format!(
+                "# t\n\ntext\n{}\n| c |\n{TABLE_END}\n\nafter\n",
+                table_begin(Horizon::Full)
+            )
+        );
+        let (begin, table) = documented_table(&new).unwrap();
+        assert_eq!(begin, table_begin(Horizon::Full));
+        assert_eq!(table, "| c |\n");
+        let e = write_table("# no markers\n", "| c |\n", Horizon::Full).unwrap_err();
+        assert!(e.contains(TABLE_END), "{e}");
     }
 }

@@ -4,7 +4,9 @@
 
 use std::path::Path;
 
-use smesc_lab::benchmarks::{read_dir, run_suite, Horizon};
+use smesc_lab::benchmarks::{
+    documented_table, markdown, read_dir, run_suite, table_begin, Horizon,
+};
 use smesc_sim::Method;
 
 #[test]
@@ -47,8 +49,8 @@ fn the_suite_runs_every_method_on_every_problem_on_the_short_horizon() {
     // A moving optimum has a tracking loss, a fixed one none.
     assert!(cell("brunton-kutz-moving", Method::Newton)
         .tracking_loss
-        .is_finite());
-    assert!(cell("brunton-kutz", Method::Newton).tracking_loss.is_nan());
+        .is_some_and(f64::is_finite));
+    assert!(cell("brunton-kutz", Method::Newton).tracking_loss.is_none());
     // Two starts per problem with a box, one without.
     assert_eq!(cell("oxictl", Method::Monitoring).runs, 2);
     assert_eq!(cell("pv-kc200gt", Method::Monitoring).runs, 1);
@@ -69,4 +71,21 @@ fn a_bad_problem_file_names_the_key() {
         .to_string();
     assert!(err.contains("optimum"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// docs/benchmarks.md's leaderboard is the one the suite prints on the full horizon with every
+/// method (about 6 s on two cores): regenerate it with `smesc bench-suite --write-docs
+/// docs/benchmarks.md` when a change moves a number.
+#[test]
+fn the_documented_table_is_the_full_horizon_leaderboard() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let doc = std::fs::read_to_string(root.join("docs/benchmarks.md")).unwrap();
+    let (begin, table) = documented_table(&doc).expect("the page marks its table");
+    assert_eq!(begin, table_begin(Horizon::Full));
+    let problems = read_dir(&root.join("benchmarks")).unwrap();
+    let now = markdown(&run_suite(&problems, &Method::ALL, Horizon::Full));
+    assert!(
+        table == now,
+        "docs/benchmarks.md's table is stale; run `smesc bench-suite --write-docs docs/benchmarks.md`. The suite prints:\n{now}"
+    );
 }
