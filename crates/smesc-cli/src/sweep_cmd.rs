@@ -158,7 +158,7 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let Some(stats) = write_sweep(&out, &rows, scenario.inputs(), args.json)? else {
+    let Some(stats) = write_sweep(&out, &rows, scenario.inputs(), args.json, Some(&plan))? else {
         return Ok(());
     };
     outln!(
@@ -172,6 +172,12 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
         wall
     );
     out!("{}", StatsTable(&stats));
+    for (method, keys, ran, points) in plan.skipped() {
+        outln!(
+            "  {method} does not read {}: run at {ran} of the {points} grid points, once per value of the keys it reads",
+            keys.join(", ")
+        );
+    }
     outln!(
         "  success: ||x(t_end) - x*|| < {}; reach: below it from then on (s); first: first time below it (s)",
         scenario.metrics.tolerance
@@ -187,8 +193,12 @@ pub(crate) fn write_sweep(
     rows: &[smesc_lab::sweep::RunRow],
     n: usize,
     json: bool,
+    plan: Option<&Plan>,
 ) -> anyhow::Result<Option<Vec<smesc_lab::sweep::Stats>>> {
-    let stats = statistics(rows);
+    let mut stats = statistics(rows);
+    if let Some(plan) = plan {
+        plan.note_ignored(&mut stats);
+    }
     write_with(&out.join("runs.csv"), |w| Ok(write_rows_csv(rows, n, w)?))?;
     write_json(&out.join("stats.json"), &stats)?;
     if json {

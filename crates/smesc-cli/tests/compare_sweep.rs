@@ -188,9 +188,75 @@ fn sweep_results_do_not_depend_on_the_thread_count() {
     let one = run("1", "t1");
     let two = run("2", "t2");
     assert_eq!(one, two);
-    // 16 initial conditions x 2 methods x 2 grid points, plus the header.
-    assert_eq!(one.lines().count(), 65);
+    // 16 initial conditions x (monitoring at 2 grid points + gradient, which has no mu, once),
+    // plus the header.
+    assert_eq!(one.lines().count(), 49);
     assert!(one.contains("controller.mu=0.05") && one.contains("controller.mu=0.2"));
+}
+
+#[test]
+fn a_grid_key_a_method_does_not_read_runs_that_method_once() {
+    let out = tmp("grid-skip");
+    let stats = smesc(&[
+        "sweep",
+        "scenarios/thesis-fig-2.8.toml",
+        "--samples",
+        "4",
+        "--box=-2:2",
+        "--methods",
+        "monitoring,gradient",
+        "--t-end",
+        "1",
+        "--grid",
+        "mu=0.05,0.1,0.2",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let rows = stats.as_array().unwrap();
+    let of = |m: &str| rows.iter().filter(|r| r["method"] == m).collect::<Vec<_>>();
+    // monitoring reads mu: three grid points, three rows.
+    let mon = of("monitoring");
+    assert_eq!(mon.len(), 3, "{stats}");
+    assert!(mon
+        .iter()
+        .all(|r| r["ignored_grid_keys"] == serde_json::json!([])));
+    assert!(mon.iter().all(|r| r["grid_points"] == 1 && r["runs"] == 4));
+    // gradient does not: one row, standing for the three points, its grid naming no key.
+    let grad = of("gradient");
+    assert_eq!(grad.len(), 1, "{stats}");
+    assert_eq!(grad[0]["grid"], "", "{stats}");
+    assert_eq!(grad[0]["runs"], 4);
+    assert_eq!(grad[0]["grid_points"], 3);
+    assert_eq!(
+        grad[0]["ignored_grid_keys"],
+        serde_json::json!(["controller.mu"])
+    );
+    // The text report says so.
+    let o = common::smesc(&[
+        "sweep",
+        "scenarios/thesis-fig-2.8.toml",
+        "--samples",
+        "2",
+        "--box=-2:2",
+        "--methods",
+        "monitoring,gradient",
+        "--t-end",
+        "1",
+        "--grid",
+        "mu=0.05,0.1,0.2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let text = common::text(&o.stdout);
+    assert!(
+        text.contains(
+            "gradient does not read controller.mu: run at 1 of the 3 grid points, once per value of the keys it reads"
+        ),
+        "{text}"
+    );
+    assert!(text.contains(": 8 runs ("), "{text}");
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 /// Where (A2), a unique extremum, fails: the quartic u^4 + u^3 - 2u^2 - 3u, minimum sought,

@@ -58,6 +58,11 @@ pub struct Stats {
     pub first_reach_time_median: Option<f64>,
     /// Largest final error over all runs (NaN counts as infinite).
     pub worst_error: f64,
+    /// The `--grid` keys this method does not read: it ran once for the grid points that
+    /// differ only in them, and `grid` names only the keys it reads ([`Plan::note_ignored`]).
+    pub ignored_grid_keys: Vec<String>,
+    /// How many grid points this row stands for (1 when the method reads every grid key).
+    pub grid_points: usize,
 }
 
 /// The box of initial conditions, one `(min, max)` per input.
@@ -209,6 +214,29 @@ pub struct Plan {
     pub methods: Vec<Method>,
     /// The initial conditions.
     pub initial_conditions: Vec<Vec<f64>>,
+    /// Per method (in the order of `methods`), the grid points it runs at and their labels
+    /// restricted to the keys it reads: one point per distinct combination of those keys, the
+    /// first in grid order. A method runs at every point when it reads every grid key.
+    pub runs_of: Vec<Vec<(usize, String)>>,
+    /// Per method, the grid keys it does not read.
+    pub ignored_keys: Vec<Vec<String>>,
+    /// Per method and grid point, the point's label restricted to the keys the method reads.
+    pub labels: Vec<Vec<String>>,
+}
+
+/// Whether `method` reads the scenario key `key` (a dotted key as `--grid` gives it): every
+/// key outside `[controller]` is read by every method; `controller.K` when `K` is one of the
+/// method's keys ([`Method::keys`]); `controller.<m>.K` when `m` is this method.
+#[must_use]
+pub fn method_reads(method: Method, key: &str) -> bool {
+    let Some(rest) = key.strip_prefix("controller.") else {
+        return true;
+    };
+    let first = rest.split('.').next().unwrap_or(rest);
+    if let Some(other) = Method::ALL.iter().find(|m| m.name() == first) {
+        return *other == method;
+    }
+    method.keys().contains(&first)
 }
 
 impl Plan {
@@ -253,7 +281,36 @@ impl Plan {
             ));
         }
         let mut points = Vec::with_capacity(n_points);
-        for combo in combinations(grid) {
+        let combos = combinations(grid);
+        let mut runs_of = Vec::with_capacity(methods.len());
+        let mut ignored_keys = Vec::with_capacity(methods.len());
+        let mut labels = Vec::with_capacity(methods.len());
+        for &m in methods {
+            let mut seen = std::collections::HashSet::new();
+            let mut mine = Vec::new();
+            let mut all = Vec::with_capacity(combos.len());
+            for (p, combo) in combos.iter().enumerate() {
+                let read: Vec<(String, toml::Value)> = combo
+                    .iter()
+                    .filter(|(k, _)| method_reads(m, k))
+                    .cloned()
+                    .collect();
+                let label = describe(&read);
+                if seen.insert(label.clone()) {
+                    mine.push((p, label.clone()));
+                }
+                all.push(label);
+            }
+            runs_of.push(mine);
+            labels.push(all);
+            ignored_keys.push(
+                grid.iter()
+                    .filter(|(k, _)| !method_reads(m, k))
+                    .map(|(k, _)| k.clone())
+                    .collect(),
+            );
+        }
+        for combo in combos {
             let s = if combo.is_empty() {
                 scenario.clone()
             } else {
@@ -268,13 +325,78 @@ impl Plan {
             points,
             methods: methods.to_vec(),
             initial_conditions: initial_conditions(bounds, samples, seed),
+            runs_of,
+            ignored_keys,
+            labels,
         })
     }
 
     /// Number of runs.
     #[must_use]
     pub fn runs(&self) -> usize {
-        self.points.len() * self.methods.len() * self.initial_conditions.len()
+        self.runs_of.iter().map(Vec::len).sum::<usize>() * self.initial_conditions.len()
+    }
+
+    /// The `(grid point, method, label)` combinations that run, point by point and within a
+    /// point in the order of the methods; a method skips the points that differ from an earlier
+    /// one only in keys it does not read.
+    #[must_use]
+    pub fn point_methods(&self) -> Vec<(usize, Method, &str)> {
+        let mut out = Vec::new();
+        let mut next = vec![0; self.methods.len()];
+        for p in 0..self.points.len() {
+            for (mi, m) in self.methods.iter().enumerate() {
+                if let Some((q, label)) = self.runs_of[mi].get(next[mi]) {
+                    if *q == p {
+                        out.push((p, *m, label.as_str()));
+                        next[mi] += 1;
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The methods that ignore some grid keys: `(method, ignored keys, grid points it ran at,
+    /// grid points in all)`, for the sweep's report.
+    #[must_use]
+    pub fn skipped(&self) -> Vec<(Method, &[String], usize, usize)> {
+        self.methods
+            .iter()
+            .enumerate()
+            .filter(|(mi, _)| !self.ignored_keys[*mi].is_empty())
+            .map(|(mi, m)| {
+                (
+                    *m,
+                    self.ignored_keys[mi].as_slice(),
+                    self.runs_of[mi].len(),
+                    self.points.len(),
+                )
+            })
+            .collect()
+    }
+
+    /// Fills in the statistics' [`Stats::ignored_grid_keys`] and [`Stats::grid_points`] from
+    /// this plan.
+    pub fn note_ignored(&self, stats: &mut [Stats]) {
+        let counts: Vec<std::collections::HashMap<&str, usize>> = self
+            .labels
+            .iter()
+            .map(|labels| {
+                let mut c = std::collections::HashMap::new();
+                for l in labels {
+                    *c.entry(l.as_str()).or_insert(0) += 1;
+                }
+                c
+            })
+            .collect();
+        for st in stats.iter_mut() {
+            let Some(mi) = self.methods.iter().position(|m| m.name() == st.method) else {
+                continue;
+            };
+            st.ignored_grid_keys.clone_from(&self.ignored_keys[mi]);
+            st.grid_points = counts[mi].get(st.grid.as_str()).copied().unwrap_or(0);
+        }
     }
 
     /// Runs every job on the current rayon pool, calling `progress` with the number of runs
@@ -286,20 +408,20 @@ impl Plan {
     pub fn run(&self, progress: &(dyn Fn(usize) + Sync)) -> Result<Vec<RunRow>, LabError> {
         let ics = &self.initial_conditions;
         let batch = smesc_sim::batch_len(ics.len(), rayon::current_num_threads());
-        let jobs: Vec<(usize, Method, usize)> = (0..self.points.len())
-            .flat_map(|p| {
-                self.methods.iter().flat_map(move |m| {
-                    (0..ics.len())
-                        .step_by(batch)
-                        .map(move |first| (p, *m, first))
-                })
+        let jobs: Vec<(usize, Method, &str, usize)> = self
+            .point_methods()
+            .into_iter()
+            .flat_map(|(p, m, label)| {
+                (0..ics.len())
+                    .step_by(batch)
+                    .map(move |first| (p, m, label, first))
             })
             .collect();
         let finished = std::sync::atomic::AtomicUsize::new(0);
         let rows: Vec<Vec<RunRow>> = jobs
             .par_iter()
-            .map(|&(p, method, first)| {
-                let (label, base) = &self.points[p];
+            .map(|&(p, method, label, first)| {
+                let base = &self.points[p].1;
                 let samples = first..(first + batch).min(ics.len());
                 let starts: Vec<Start> = samples
                     .clone()
@@ -316,7 +438,7 @@ impl Plan {
                         let sm = out.summary;
                         RunRow {
                             method: method.name().to_string(),
-                            grid: label.clone(),
+                            grid: label.to_string(),
                             sample: i,
                             x0: ics[i].clone(),
                             success: sm.error_final.is_some_and(|e| e < base.metrics.tolerance),
@@ -400,12 +522,9 @@ impl Plan {
     #[must_use]
     pub fn shard_jobs(&self, shard: Shard) -> Vec<(usize, Method, usize)> {
         let ics = self.initial_conditions.len();
-        (0..self.points.len())
-            .flat_map(|p| {
-                self.methods
-                    .iter()
-                    .flat_map(move |m| (0..ics).map(move |i| (p, *m, i)))
-            })
+        self.point_methods()
+            .into_iter()
+            .flat_map(|(p, m, _)| (0..ics).map(move |i| (p, m, i)))
             .enumerate()
             .filter_map(|(k, job)| shard.owns(k).then_some(job))
             .collect()
@@ -424,7 +543,9 @@ impl Plan {
         let ics = &self.initial_conditions;
         let finished = std::sync::atomic::AtomicUsize::new(0);
         let one = |&(p, method, i): &(usize, Method, usize)| -> Result<RunRow, LabError> {
-            let (label, base) = &self.points[p];
+            let base = &self.points[p].1;
+            let mi = self.methods.iter().position(|m| *m == method).unwrap_or(0);
+            let label = &self.labels[mi][p];
             let start = Start {
                 x0: ics[i].clone(),
                 noise_seed: base.noise.map(|n| n.seed.wrapping_add(i as u64)),
@@ -538,6 +659,8 @@ pub fn statistics(rows: &[RunRow]) -> Vec<Stats> {
                 worst_error,
                 method,
                 grid,
+                ignored_grid_keys: Vec::new(),
+                grid_points: 1,
             }
         })
         .collect()
@@ -579,6 +702,17 @@ pub fn write_rows_csv(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_method_reads_its_own_keys_and_every_key_outside_the_controller() {
+        assert!(method_reads(Method::Monitoring, "controller.mu"));
+        assert!(!method_reads(Method::Gradient, "controller.mu"));
+        assert!(method_reads(Method::Gradient, "controller.gain"));
+        assert!(method_reads(Method::Gradient, "controller.gradient.gain"));
+        assert!(!method_reads(Method::Newton, "controller.gradient.gain"));
+        assert!(method_reads(Method::Gradient, "t_end"));
+        assert!(method_reads(Method::Gradient, "noise.std"));
+    }
 
     #[test]
     fn boxes_and_grids_parse() {
