@@ -18,7 +18,10 @@ use crate::run_cmd::{load, Sets};
 /// the noise (8 sigma), rho keeps rho |dh/dx_i| tau below the band (tau = dt, or the settling
 /// time of a plant with dynamics), the ramp keeps the sliding condition over most of the box,
 /// the period lets each input cross half the box; with --basin, the ramp is slowed so the
-/// monitoring function's oscillation stays wider than a local basin. docs/tuning.md.
+/// monitoring function's oscillation stays wider than a local basin. The settings are checked
+/// against every condition before they are printed (a tuning that fails one exits 2 with the
+/// condition and its numbers); the file's other keys are listed as kept or removed (a
+/// ramp_limit the probe contradicts, a modulation, a time scaling). docs/tuning.md.
 ///
 /// Example: smesc tune scenarios/successors-ch2.8.toml --box=-1.5:1.5 --probe 5 --write tuned.toml
 #[derive(Debug, Args)]
@@ -37,7 +40,8 @@ pub(crate) struct TuneArgs {
     #[arg(long, value_name = "L")]
     grad_bound: Option<f64>,
     /// Probe the map on this many points per input (corners included), two more measurements
-    /// per input at each for the central differences [default: 5 when no --grad-bound].
+    /// per input at each for the central differences [default: 5 when no --grad-bound, up to
+    /// five inputs; from six on, a Latin hypercube of 3125 points].
     #[arg(long, value_name = "POINTS")]
     probe: Option<usize>,
     /// Standard deviation of the measurement noise [default: the scenario's noise.std, or 0].

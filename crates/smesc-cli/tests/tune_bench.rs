@@ -84,3 +84,172 @@ fn bench_suite_prints_a_leaderboard() {
         .iter()
         .all(|r| r["method"] == "newton" || r["method"] == "monitoring"));
 }
+
+#[test]
+fn a_run_stopped_by_divergence_has_no_tracking_loss_and_fails() {
+    // Newton's Riccati filter diverges on the PV plant at 11.36 s of 30: the run never reaches
+    // the last fifth, so it has no tail to score, and it counts as a failure.
+    let v = smesc_json(&[
+        "bench-suite",
+        "--horizon",
+        "full",
+        "--methods",
+        "newton",
+        "--json",
+    ]);
+    let pv = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["problem"] == "pv-kc200gt")
+        .unwrap();
+    assert_eq!(pv["runs"], 1, "{pv}");
+    assert_eq!(pv["successes"], 0, "{pv}");
+    assert_eq!(pv["diverged"], 1, "{pv}");
+    assert!(pv["tracking_loss"].is_null(), "{pv}");
+}
+
+#[test]
+fn tune_on_a_plant_with_dynamics_emits_only_settings_its_own_conditions_accept() {
+    // The ch. 4 LTI plant, |dh/dz_i| <= 12 over the box, settling in 0.4 s: rho is small
+    // (0.0167), so the ch. 3.4 lambda = 5 would make sliding need |dh/dx_i| > 301.
+    let v = smesc_json(&[
+        "tune",
+        "scenarios/thesis-ch4-s1.toml",
+        "--box=-4:4",
+        "--grad-bound",
+        "12",
+        "--settling-time",
+        "0.4",
+        "--json",
+    ]);
+    let value = |key: &str| {
+        v["choices"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["key"] == key)
+            .unwrap_or_else(|| panic!("no {key}: {v}"))["value"]
+            .as_f64()
+            .unwrap()
+    };
+    let (rho, p, lambda) = (value("rho"), value("ramp"), value("lambda"));
+    assert!((rho - 0.1 / (1.25 * 12.0 * 0.4)).abs() < 1e-9, "{v}");
+    // The sliding condition holds where |dh/dx_i| > (p + lambda) / rho, at most L / 2 = 6.
+    assert!((p + lambda) / rho <= 6.0, "{v}");
+    assert!(lambda <= p, "{v}");
+    let checks = v["checks"].as_array().expect("the self-check");
+    let names: Vec<&str> = checks
+        .iter()
+        .map(|c| c["condition"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "noise band",
+            "discretization band",
+            "sliding condition",
+            "switching interval",
+            "sub-interval"
+        ]
+    );
+    assert!(checks.iter().all(|c| c["holds"] == true), "{v}");
+    // The monitoring function on a steeper map: its switchings would come faster than the
+    // plant settles, and tune refuses, naming the condition and its numbers.
+    let o = smesc(&[
+        "tune",
+        "scenarios/thesis-ch4-s1.toml",
+        "--method",
+        "monitoring",
+        "--box=-4:4",
+        "--grad-bound",
+        "100",
+        "--settling-time",
+        "0.4",
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("switching interval"), "{err}");
+    assert!(err.contains(">= the lag tau = 0.4 s"), "{err}");
+    assert!(
+        o.stdout.is_empty(),
+        "no settings are printed: {}",
+        text(&o.stdout)
+    );
+}
+
+#[test]
+fn tune_removes_a_ramp_limit_its_probe_contradicts_and_says_so() {
+    let dir = tmp("tune-limit");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("limit.toml");
+    // A maximum of 2.05 at (0.5, -0.3), and a reference saturated at 0.
+    std::fs::write(
+        &file,
+        "name = \"limited\"\nt_end = 3.0\n[plant]\nkind = \"static\"\nobjective = \"2.05 - (x1 - 0.5)^2 - (x2 + 0.3)^2\"\nx0 = [-1.5, 1.5]\noptimum = [0.5, -0.3]\n[controller]\nmethod = \"monitoring\"\ngoal = \"max\"\nramp_limit = 0.0\ninitial_sign = 1.0\n",
+    )
+    .unwrap();
+    let tuned = dir.join("tuned.toml");
+    let o = smesc(&[
+        "tune",
+        file.to_str().unwrap(),
+        "--box=-2:2",
+        "--write",
+        tuned.to_str().unwrap(),
+    ]);
+    let out = text(&o.stdout);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        out.contains("removed ramp_limit = 0.0: the reference would saturate at 0, below the best y the probe measured (1.710 at [0, 0]); the written scenario does not saturate it"),
+        "{out}"
+    );
+    assert!(
+        out.contains("kept goal = \"max\": not a value the rule sets"),
+        "{out}"
+    );
+    let written = std::fs::read_to_string(&tuned).unwrap();
+    assert!(!written.contains("ramp_limit"), "{written}");
+    let run = smesc_json(&[
+        "run",
+        tuned.to_str().unwrap(),
+        "--json",
+        "--out",
+        dir.join("run").to_str().unwrap(),
+    ]);
+    assert!(run["error_final"].as_f64().unwrap() < 0.1, "{run}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn tune_probes_ten_inputs_on_a_latin_hypercube_and_names_the_flags_when_a_grid_is_too_big() {
+    let dir = tmp("tune-ten");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("ten.toml");
+    let terms: Vec<String> = (1..=10).map(|i| format!("(x{i} - 0.5)^2")).collect();
+    std::fs::write(
+        &file,
+        format!(
+            "name = \"ten\"\n[plant]\nkind = \"static\"\nobjective = \"{}\"\nx0 = [{}]\noptimum = [{}]\n[controller]\nmethod = \"periodic-switching\"\ngoal = \"min\"\n",
+            terms.join(" + "),
+            vec!["-1.0"; 10].join(", "),
+            vec!["0.5"; 10].join(", ")
+        ),
+    )
+    .unwrap();
+    let v = smesc_json(&["tune", file.to_str().unwrap(), "--box=-2:2", "--json"]);
+    assert_eq!(v["probe"]["design"], "latin-hypercube", "{v}");
+    assert_eq!(v["probe"]["points"], 3125);
+    assert_eq!(v["probe"]["measurements"], 1 + 3125 * 21);
+    // |dh/dx_i| = 2 |x_i - 0.5| is 5 at x_i = -2; the slice nearest the edge is 4 / 6250 away.
+    let l = v["probe"]["grad_max"].as_f64().unwrap();
+    assert!((4.99..=5.0).contains(&l), "{l}");
+    let o = smesc(&["tune", file.to_str().unwrap(), "--box=-2:2", "--probe", "5"]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--probe 3 (at most 3 points per input over 10 inputs)"),
+        "{err}"
+    );
+    assert!(err.contains("--grad-bound L"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

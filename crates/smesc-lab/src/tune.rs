@@ -14,7 +14,9 @@
 //! 3. `p = rho L / 12`: the sliding condition `rho |dh/dx_i| > p + lambda` (eqs 2.15, 3.11)
 //!    holds wherever `|dh/dx_i| > L / 12 + lambda / rho`, so `y` follows the ramp except near a
 //!    directional extremum;
-//! 4. `lambda = 5` (the ch. 3.4 value): the integral term of eq. 3.2, small against `p`;
+//! 4. `lambda = min(5, p)` (5 is the ch. 3.4 value): the integral term of eq. 3.2, no larger than
+//!    `p`, so `lambda / rho <= L / 12` and the sliding condition still holds where
+//!    `|dh/dx_i| > L / 6` when a long lag makes `rho` small;
 //! 5. `Ts = n max(D / (2 rho), 100 tau)`: in one sub-interval the input can cross half the box
 //!    (`D` its widest side), and each sub-interval lasts at least a hundred lags;
 //! 6. with `basin = W` (monitoring only, the successors' rule for local extrema, arXiv
@@ -25,6 +27,11 @@
 //! The predicted reach time is the time the ramp needs to climb from `y(x0)` to the best `y`
 //! known (the probe's, or the bound `L D_1 / 2` with `D_1` the sum of the box widths), plus
 //! one period.
+//!
+//! Before the settings are given out, [`self_check`] tests them against every condition above
+//! (the noise band, the discretization band, the sliding condition against the bound `L`, the
+//! switching interval and the sub-interval against the lag); a tuning that fails one is refused
+//! with the condition and its numbers.
 
 use std::fmt;
 use std::path::PathBuf;
@@ -52,6 +59,14 @@ pub const DEFAULT_RESOLUTION: f64 = 0.1;
 pub const DEFAULT_DT: f64 = 1e-4;
 /// Default probe grid (points per input) when no bound on `|dh/dx_i|` is given.
 pub const DEFAULT_PROBE_POINTS: usize = 5;
+/// The most points a probe grid may have.
+pub const MAX_PROBE_POINTS: usize = 100_000;
+/// Without `--probe`, a map whose default grid would exceed this many points is probed at this
+/// many points of a Latin hypercube instead (one point in each of as many slices of every input's
+/// range), so the probe grows with `n` only through its central differences.
+pub const LATIN_HYPERCUBE_POINTS: usize = 3125;
+/// The sliding condition must hold wherever `|dh/dx_i|` exceeds this fraction of `L` at most.
+pub const SLIDING_FRACTION: f64 = 0.5;
 
 /// What is known before the first run.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -89,6 +104,31 @@ pub struct Choice {
     pub condition: String,
 }
 
+/// One condition of the rule, tested on the settings given out.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Check {
+    /// The condition's name.
+    pub condition: &'static str,
+    /// Whether the settings meet it.
+    pub holds: bool,
+    /// The condition with the settings' numbers.
+    pub detail: String,
+}
+
+/// A key of the scenario's controller table the rule does not set, as the written scenario has
+/// it: kept from the file, or removed because the probe or the tuned gains contradict it.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Kept {
+    /// The key, as `[controller]` or `[controller.<method>]` names it.
+    pub key: String,
+    /// Its value in the file.
+    pub value: String,
+    /// `true` when it is left out of the written scenario.
+    pub removed: bool,
+    /// Why it was kept or removed, with the numbers.
+    pub reason: String,
+}
+
 /// The tuned gains of one method.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Tuning {
@@ -98,8 +138,20 @@ pub struct Tuning {
     pub knowledge: Knowledge,
     /// The chosen values, in the rule's order.
     pub choices: Vec<Choice>,
+    /// The rule's conditions tested on the chosen values ([`self_check`]): all hold.
+    pub checks: Vec<Check>,
+    /// The scenario's other controller keys for this method, kept or removed
+    /// ([`tune_scenario`]; empty from [`tune`] alone).
+    pub kept: Vec<Kept>,
     /// The predicted reach time (s).
     pub predicted_reach_s: f64,
+    /// The switching laws' bound on the final distance from `x*`: their limit cycle reaches
+    /// `A = rho b / (p + lambda)` along each input, so at most `sqrt(n) A` in all; `None` for
+    /// the monitoring function.
+    pub predicted_final_error: Option<f64>,
+    /// What to change when that bound exceeds the scenario's tolerance (the band it allows, and
+    /// the noise level under which that band is above the noise band); `None` when it does not.
+    pub advice: Option<String>,
     /// How the prediction was made.
     pub prediction: String,
 }
@@ -115,6 +167,10 @@ impl Tuning {
 /// What a probe of the map found.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Probe {
+    /// How the points were placed: `grid` (every combination of `per_axis` values) or
+    /// `latin-hypercube` ([`LATIN_HYPERCUBE_POINTS`] points, each input's range cut in as many
+    /// slices with one point in each).
+    pub design: &'static str,
     /// Points measured (each partial derivative costs two more).
     pub points: usize,
     /// Measurements taken in all.
@@ -145,6 +201,67 @@ pub fn probe(
     per_axis: usize,
     maximize: bool,
 ) -> Result<Probe, LabError> {
+    if scenario.plant.model.is_some() || matches!(scenario.plant.map, MapSpec::PlantOutput(_)) {
+        return probe_points(scenario, lower, upper, Design::Grid(2), maximize);
+    }
+    let n = scenario.inputs();
+    check_box(lower, upper, n)?;
+    if per_axis < 2 {
+        return Err(LabError::option(
+            "--probe",
+            format!("needs at least 2 points per input, got {per_axis}"),
+        ));
+    }
+    let points = (per_axis as f64).powi(n as i32);
+    if points > MAX_PROBE_POINTS as f64 {
+        let most = (MAX_PROBE_POINTS as f64).powf(1.0 / n as f64).floor() as usize;
+        let fewer = if most >= 2 {
+            format!("--probe {most} (at most {most} points per input over {n} inputs), ")
+        } else {
+            String::new()
+        };
+        return Err(LabError::option(
+            "--probe",
+            format!(
+                "{per_axis} points per input over {n} inputs is {points:.0} points, above the cap of {MAX_PROBE_POINTS}: give {fewer}a bound on |dh/dx_i| over the box with --grad-bound L (then no probe runs), or leave --probe out for the Latin-hypercube probe of {LATIN_HYPERCUBE_POINTS} points"
+            ),
+        ));
+    }
+    probe_points(scenario, lower, upper, Design::Grid(per_axis), maximize)
+}
+
+/// How [`probe_points`] places its points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Design {
+    /// Every combination of this many values per input, corners included.
+    Grid(usize),
+    /// A Latin hypercube of this many points, seeded: each input's range is cut in as many
+    /// slices, and every slice holds one point at its centre.
+    LatinHypercube(usize),
+}
+
+/// The default probe of a map with `n` inputs: the [`DEFAULT_PROBE_POINTS`] grid while it
+/// has at most [`LATIN_HYPERCUBE_POINTS`] points, a Latin hypercube of that many beyond.
+#[must_use]
+pub fn default_design(n: usize) -> Design {
+    if (DEFAULT_PROBE_POINTS as f64).powi(n as i32) <= LATIN_HYPERCUBE_POINTS as f64 {
+        Design::Grid(DEFAULT_PROBE_POINTS)
+    } else {
+        Design::LatinHypercube(LATIN_HYPERCUBE_POINTS)
+    }
+}
+
+/// [`probe`] on the points of `design`.
+///
+/// # Errors
+/// As [`probe`]: a plant that is not a static map, a box that does not fit.
+pub fn probe_points(
+    scenario: &Scenario,
+    lower: &[f64],
+    upper: &[f64],
+    design: Design,
+    maximize: bool,
+) -> Result<Probe, LabError> {
     let map = &scenario.plant.map;
     if scenario.plant.model.is_some() || matches!(map, MapSpec::PlantOutput(_)) {
         return Err(LabError::option(
@@ -157,23 +274,30 @@ pub fn probe(
     }
     let n = scenario.inputs();
     check_box(lower, upper, n)?;
-    if per_axis < 2 {
-        return Err(LabError::option(
-            "--probe",
-            format!("needs at least 2 points per input, got {per_axis}"),
-        ));
-    }
-    let points = (per_axis as f64).powi(n as i32);
-    if points > 1e5 {
-        return Err(LabError::option(
-            "--probe",
-            format!("{per_axis} points per input over {n} inputs is {points:.0} points, above the cap of 100000"),
-        ));
-    }
-    let points = points as usize;
+    let (points, name) = match design {
+        Design::Grid(per_axis) => (per_axis.pow(n as u32), "grid"),
+        Design::LatinHypercube(m) => (m, "latin-hypercube"),
+    };
+    // The hypercube's slices: for each input, a seeded permutation of 0..m.
+    let slices: Vec<Vec<usize>> = match design {
+        Design::Grid(_) => Vec::new(),
+        Design::LatinHypercube(m) => {
+            use rand::seq::SliceRandom;
+            use rand::SeedableRng;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+            (0..n)
+                .map(|_| {
+                    let mut v: Vec<usize> = (0..m).collect();
+                    v.shuffle(&mut rng);
+                    v
+                })
+                .collect()
+        }
+    };
     let sense = if maximize { 1.0 } else { -1.0 };
     let y0 = map.eval(&scenario.plant.x0);
     let mut out = Probe {
+        design: name,
         points,
         measurements: 1,
         grad_max: 0.0,
@@ -184,11 +308,21 @@ pub fn probe(
     };
     let mut x = vec![0.0; n];
     for k in 0..points {
-        let mut rest = k;
-        for i in 0..n {
-            let j = rest % per_axis;
-            rest /= per_axis;
-            x[i] = lower[i] + (upper[i] - lower[i]) * j as f64 / (per_axis - 1) as f64;
+        match design {
+            Design::Grid(per_axis) => {
+                let mut rest = k;
+                for i in 0..n {
+                    let j = rest % per_axis;
+                    rest /= per_axis;
+                    x[i] = lower[i] + (upper[i] - lower[i]) * j as f64 / (per_axis - 1) as f64;
+                }
+            }
+            Design::LatinHypercube(m) => {
+                for i in 0..n {
+                    let u = (slices[i][k] as f64 + 0.5) / m as f64;
+                    x[i] = lower[i] + (upper[i] - lower[i]) * u;
+                }
+            }
         }
         let y = map.eval(&x);
         out.measurements += 1 + 2 * n;
@@ -349,8 +483,10 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
             rho * l * tau
         ),
     });
-    let lambda = LAMBDA;
     let mut p = rho * l / RAMP_FRACTION;
+    // With a long lag rho is small, and the ch. 3.4 lambda would dominate the sliding
+    // condition (lambda / rho > L): lambda is capped at p.
+    let lambda = LAMBDA.min(p);
     let d_max = k
         .lower
         .iter()
@@ -380,10 +516,17 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
     choices.push(Choice {
         key: "lambda",
         value: lambda,
-        condition: format!(
-            "the ch. 3.4 value; lambda / rho = {:.4} adds little to the sliding condition",
-            lambda / rho
-        ),
+        condition: if lambda < LAMBDA {
+            format!(
+                "p = rho L / {RAMP_FRACTION}, below the ch. 3.4 value {LAMBDA}: lambda / rho = {:.4} <= L / {RAMP_FRACTION} keeps the sliding condition",
+                lambda / rho
+            )
+        } else {
+            format!(
+                "the ch. 3.4 value; lambda / rho = {:.4} adds little to the sliding condition",
+                lambda / rho
+            )
+        },
     });
     choices.push(Choice {
         key: "period",
@@ -413,13 +556,99 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
             )
         }
     };
-    Ok(Tuning {
+    let mut tuning = Tuning {
         method: method.name().to_string(),
         knowledge: k.clone(),
         choices,
+        checks: Vec::new(),
+        kept: Vec::new(),
+        predicted_final_error: (band_key == "epsilon")
+            .then(|| (n as f64).sqrt() * rho * band / (p + lambda)),
+        advice: None,
         predicted_reach_s: climb / p + period,
         prediction,
-    })
+    };
+    tuning.checks = self_check(&tuning, tau);
+    if let Some(c) = tuning.checks.iter().find(|c| !c.holds) {
+        return Err(LabError::option(
+            "smesc tune",
+            format!(
+                "the tuned settings fail the {}: {}; give a tighter --grad-bound, a shorter --settling-time or a wider --resolution",
+                c.condition, c.detail
+            ),
+        ));
+    }
+    Ok(tuning)
+}
+
+/// Tests `tuning`'s values against every condition the rule states, with `tau` the lag (one
+/// sample, or the settling time): the band above the noise (`b >= 8 sigma`), the
+/// discretization band (`rho L tau <= b / 1.25`), the sliding condition against the bound
+/// (`(p + lambda) / rho <= L / 2`: sliding holds over the steeper half of the slopes at
+/// least), the switching interval against the lag (periodic switching: a band crossed in
+/// `b / (p + lambda) >= tau`; monitoring: a switching every `mu n / (lambda p Ts) >= tau`, with
+/// `|e|` at most the ramp's climb `p Ts / n` over a sub-interval) and the sub-interval
+/// (`Ts / n >= 100 tau`).
+#[must_use]
+pub fn self_check(t: &Tuning, tau: f64) -> Vec<Check> {
+    let k = &t.knowledge;
+    let v = |key: &str| t.value(key).unwrap_or(f64::NAN);
+    let monitoring = t.value("mu").is_some();
+    let b = if monitoring { v("mu") } else { v("epsilon") };
+    let (rho, p, lambda, period) = (v("rho"), v("ramp"), v("lambda"), v("period"));
+    let (l, n) = (k.grad_bound, k.lower.len() as f64);
+    let slack = 1.0 + 1e-9;
+    let mut out = Vec::new();
+    let noise = NOISE_SPAN * k.noise_std;
+    out.push(Check {
+        condition: "noise band",
+        holds: b * slack >= noise,
+        detail: format!("band {b:.4} >= {NOISE_SPAN} sigma = {noise:.4}"),
+    });
+    let moved = rho * l * tau;
+    out.push(Check {
+        condition: "discretization band",
+        holds: moved <= b / DISCRETIZATION_MARGIN * slack,
+        detail: format!(
+            "rho L tau = {rho:.4} * {l:.4} * {tau} = {moved:.4} <= band / {DISCRETIZATION_MARGIN} = {:.4}",
+            b / DISCRETIZATION_MARGIN
+        ),
+    });
+    let needs = (p + lambda) / rho;
+    out.push(Check {
+        condition: "sliding condition",
+        holds: needs <= SLIDING_FRACTION * l * slack,
+        detail: format!(
+            "sliding needs |dh/dx_i| > (p + lambda) / rho = ({p:.4} + {lambda:.4}) / {rho:.4} = {needs:.4}, at most {SLIDING_FRACTION} L = {:.4} (L = {l:.4})",
+            SLIDING_FRACTION * l
+        ),
+    });
+    let (interval, how) = if monitoring {
+        (
+            b * n / (lambda * p * period),
+            format!("mu n / (lambda p Ts) = {b:.4} * {n} / ({lambda:.4} * {p:.4} * {period:.4})"),
+        )
+    } else {
+        (
+            b / (p + lambda),
+            format!("band / (p + lambda) = {b:.4} / ({p:.4} + {lambda:.4})"),
+        )
+    };
+    out.push(Check {
+        condition: "switching interval",
+        holds: interval * slack >= tau,
+        detail: format!("{how} = {interval:.4e} s >= the lag tau = {tau} s"),
+    });
+    let sub = period / n;
+    out.push(Check {
+        condition: "sub-interval",
+        holds: sub * slack >= MIN_LAGS_PER_DIRECTION * tau,
+        detail: format!(
+            "Ts / n = {sub:.4e} s >= {MIN_LAGS_PER_DIRECTION} tau = {:.4e} s",
+            MIN_LAGS_PER_DIRECTION * tau
+        ),
+    });
+    out
 }
 
 /// What is asked of the rule about one scenario (the options of `smesc tune`). Each `None` is
@@ -495,10 +724,14 @@ pub fn tune_scenario(scenario: &Scenario, request: &Request) -> Result<Report, L
     let maximize = scenario.controller_spec(method)?.goal().sense() > 0.0;
     let probed = match (request.grad_bound, request.probe) {
         (Some(_), None) => None,
-        (_, per_axis) => {
-            let per_axis = per_axis.unwrap_or(DEFAULT_PROBE_POINTS);
-            Some(probe(scenario, &lower, &upper, per_axis, maximize)?)
-        }
+        (_, Some(per_axis)) => Some(probe(scenario, &lower, &upper, per_axis, maximize)?),
+        (None, None) => Some(probe_points(
+            scenario,
+            &lower,
+            &upper,
+            default_design(scenario.inputs()),
+            maximize,
+        )?),
     };
     let knowledge = Knowledge {
         lower,
@@ -514,12 +747,141 @@ pub fn tune_scenario(scenario: &Scenario, request: &Request) -> Result<Report, L
         y0: probed.as_ref().map(|p| p.y0),
         y_best: probed.as_ref().map(|p| p.y_best),
     };
+    let mut tuning = tune(method, &knowledge)?;
+    tuning.kept = kept_keys(scenario, &tuning, probed.as_ref(), maximize);
+    tuning.advice = advice(&tuning, scenario.metrics.tolerance);
     Ok(Report {
         scenario: scenario.name.clone(),
-        tuning: tune(method, &knowledge)?,
+        tuning,
         probe: probed,
         wrote: None,
     })
+}
+
+/// When the switching law's limit cycle may end farther from `x*` than `tolerance`
+/// ([`Tuning::predicted_final_error`]): the band that keeps it within, `b_tol = tolerance L /
+/// (12 sqrt(n))` (from `A <= 12 b / L` with the rule's `p = rho L / 12`), and, when the noise
+/// band `8 sigma` is wider than that, the noise level it needs (`sigma <= b_tol / 8`).
+#[must_use]
+pub fn advice(t: &Tuning, tolerance: f64) -> Option<String> {
+    let e = t.predicted_final_error?;
+    if e.is_nan() || e <= tolerance {
+        return None;
+    }
+    let k = &t.knowledge;
+    let n = k.lower.len() as f64;
+    let b_tol = tolerance * k.grad_bound / (RAMP_FRACTION * n.sqrt());
+    let noise_band = NOISE_SPAN * k.noise_std;
+    Some(if noise_band > b_tol {
+        let sigma = b_tol / NOISE_SPAN;
+        format!(
+            "the limit cycle may end up to {} from x*, above the tolerance {tolerance}: that needs a band of at most tolerance L / ({RAMP_FRACTION} sqrt(n)) = {}, below the noise band {NOISE_SPAN} sigma = {}; filter or average the measurement to a noise std of at most {} and tune with --noise {} --resolution {}",
+            fmt_num(e),
+            fmt_num(b_tol),
+            fmt_num(noise_band),
+            fmt_num(sigma),
+            round_sig(sigma),
+            round_sig(b_tol)
+        )
+    } else {
+        format!(
+            "the limit cycle may end up to {} from x*, above the tolerance {tolerance}: tune with --resolution {} (tolerance L / ({RAMP_FRACTION} sqrt(n)))",
+            fmt_num(e),
+            round_sig(b_tol)
+        )
+    })
+}
+
+/// The scenario's controller keys for `tuning`'s method that the rule does not set, each kept
+/// or removed with the reason: `ramp_limit` on the wrong side of the best `y` the probe
+/// measured (the reference would saturate before the search gets there), a
+/// `[controller.modulation]` table (it replaces the tuned constant `rho`), and a time scaling
+/// (`eta` other than 1, `period_rule`), which rescales the tuned gains, are removed; the others
+/// are kept.
+fn kept_keys(
+    scenario: &Scenario,
+    tuning: &Tuning,
+    probed: Option<&Probe>,
+    maximize: bool,
+) -> Vec<Kept> {
+    let Ok(method) = Method::parse(&tuning.method) else {
+        return Vec::new();
+    };
+    let tuned: Vec<&str> = tuning.choices.iter().map(|c| c.key).collect();
+    let mut out = Vec::new();
+    for (key, value) in scenario.controller.merged(method) {
+        if tuned.contains(&key.as_str()) {
+            continue;
+        }
+        let text = value.to_string();
+        let (removed, reason) = match key.as_str() {
+            "ramp_limit" => match (
+                value.as_float().or(value.as_integer().map(|i| i as f64)),
+                probed,
+            ) {
+                (Some(limit), Some(p)) => {
+                    let short = if maximize {
+                        limit < p.y_best
+                    } else {
+                        limit > p.y_best
+                    };
+                    if short {
+                        (
+                            true,
+                            format!(
+                                "the reference would saturate at {limit}, {} the best y the probe measured ({} at {}); the written scenario does not saturate it",
+                                if maximize { "below" } else { "above" },
+                                fmt_num(p.y_best),
+                                fmt_vec(&p.y_best_at)
+                            ),
+                        )
+                    } else {
+                        (
+                            false,
+                            format!(
+                                "{} the best y the probe measured ({})",
+                                if maximize { "above" } else { "below" },
+                                fmt_num(p.y_best)
+                            ),
+                        )
+                    }
+                }
+                _ => (
+                    false,
+                    "unchecked: without a probe the best y is not known".to_string(),
+                ),
+            },
+            "modulation" => (
+                true,
+                "a modulated rho would replace the tuned constant rho".to_string(),
+            ),
+            "eta" if value.as_float() == Some(1.0) || value.as_integer() == Some(1) => {
+                (false, "no time scaling: kept".to_string())
+            }
+            "eta" | "period_rule" => (
+                true,
+                "a time scaling would rescale the tuned gains and period".to_string(),
+            ),
+            "ramp_start" => (
+                false,
+                match probed {
+                    Some(p) => format!(
+                        "the reference starts there instead of at y(x0) = {}: kept",
+                        fmt_num(p.y0)
+                    ),
+                    None => "the reference starts there instead of at y(x0): kept".to_string(),
+                },
+            ),
+            _ => (false, "not a value the rule sets".to_string()),
+        };
+        out.push(Kept {
+            key,
+            value: text,
+            removed,
+            reason,
+        });
+    }
+    out
 }
 
 impl fmt::Display for Report {
@@ -555,12 +917,39 @@ impl fmt::Display for Report {
                 c.condition
             )?;
         }
+        let names: Vec<&str> = t.checks.iter().map(|c| c.condition).collect();
+        writeln!(
+            f,
+            "  self-check: the {} conditions hold ({})",
+            t.checks.len(),
+            names.join(", ")
+        )?;
+        for k in &t.kept {
+            writeln!(
+                f,
+                "  {} {} = {}: {}",
+                if k.removed { "removed" } else { "kept" },
+                k.key,
+                k.value,
+                k.reason
+            )?;
+        }
         writeln!(
             f,
             "  predicted reach time: {} s ({})",
             fmt_num(t.predicted_reach_s),
             t.prediction
         )?;
+        if let Some(e) = t.predicted_final_error {
+            writeln!(
+                f,
+                "  predicted final error: at most {} (the limit cycle, sqrt(n) rho band / (p + lambda))",
+                fmt_num(e)
+            )?;
+        }
+        if let Some(a) = &t.advice {
+            writeln!(f, "  advice: {a}")?;
+        }
         match &self.wrote {
             Some(path) => writeln!(f, "  wrote {}", path.display()),
             None => Ok(()),
@@ -603,6 +992,17 @@ pub fn tuned_scenario(scenario: &Scenario, tuning: &Tuning) -> Result<String, La
     for c in &tuning.choices {
         if c.key != "dt" {
             own.insert(c.key.into(), toml::Value::Float(round_sig(c.value)));
+        }
+    }
+    for k in tuning.kept.iter().filter(|k| k.removed) {
+        own.remove(&k.key);
+    }
+    if let Some(shared) = table
+        .get_mut("controller")
+        .and_then(toml::Value::as_table_mut)
+    {
+        for k in tuning.kept.iter().filter(|k| k.removed) {
+            shared.remove(&k.key);
         }
     }
     if let Some(dt) = tuning.value("dt") {
@@ -705,7 +1105,23 @@ mod tests {
         r.wrote = Some(PathBuf::from("tuned.toml"));
         let text = r.to_string();
         let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines.len(), 1 + 1 + r.tuning.choices.len() + 1 + 1);
+        // Title, probe, the choices, the self-check, the kept keys, the reach time, the final
+        // error, any advice, the file.
+        assert_eq!(
+            lines.len(),
+            1 + 1
+                + r.tuning.choices.len()
+                + 1
+                + r.tuning.kept.len()
+                + 1
+                + 1
+                + usize::from(r.tuning.advice.is_some())
+                + 1
+        );
+        assert!(
+            lines.contains(&"  self-check: the 5 conditions hold (noise band, discretization band, sliding condition, switching interval, sub-interval)"),
+            "{text}"
+        );
         assert_eq!(
             lines[0],
             format!(

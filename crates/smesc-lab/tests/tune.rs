@@ -324,3 +324,92 @@ fn the_rule_with_a_basin_passes_the_local_minimum_of_the_quartic() {
         assert!(out.summary.first_reach_time.unwrap() < 5.0);
     }
 }
+
+/// Ten inputs, `y = -sum (x_i - 0.5)^2`, noise std 0.01: the noise band `8 sigma = 0.08` keeps
+/// the switching law's limit cycle wider than the tolerance 0.1 (it ends 0.14-0.17 away). The
+/// tuning says how far it may end (`sqrt(n) rho b / (p + lambda)`), which the run keeps to, and
+/// what to change to end within the tolerance, which a run with those settings does.
+#[test]
+fn the_noise_advice_is_kept_by_the_runs_that_follow_it() {
+    use smesc_lab::tune::{tune_scenario, Request, DEFAULT_RESOLUTION};
+    let terms: Vec<String> = (1..=10).map(|i| format!("(x{i} - 0.5)^2")).collect();
+    let text = format!(
+        "name = \"quadratic-10\"\nt_end = 20.0\n[plant]\nkind = \"static\"\nobjective = \"-({})\"\nx0 = [{}]\noptimum = [{}]\n[controller]\nmethod = \"periodic-switching\"\ngoal = \"max\"\n[noise]\nstd = 0.01\nseed = 7\n",
+        terms.join(" + "),
+        vec!["-1.0"; 10].join(", "),
+        vec!["0.5"; 10].join(", ")
+    );
+    let s = Scenario::from_toml(&text, "quadratic-10").unwrap();
+    let request = Request {
+        method: None,
+        bounds: Some("-2:2".into()),
+        grad_bound: None,
+        probe: None,
+        noise: None,
+        settling_time: 0.0,
+        free_dt: false,
+        resolution: DEFAULT_RESOLUTION,
+        basin: None,
+    };
+    let run = |r: &smesc_lab::tune::Report, noise: f64, seed: i64| {
+        let tuned = Scenario::from_toml(&tuned_scenario(&s, &r.tuning).unwrap(), "tuned").unwrap();
+        let tuned = with(
+            &tuned,
+            &[
+                ("noise.std", &noise.to_string()),
+                ("noise.seed", &seed.to_string()),
+            ],
+        );
+        run_method(
+            &tuned,
+            Method::PeriodicSwitching,
+            RunOptions { record: false },
+        )
+        .unwrap()
+        .summary
+        .error_final
+        .unwrap()
+    };
+    // The band at the noise band, epsilon = 8 sigma = 0.08, the remedy the discretization
+    // warning names.
+    let request = Request {
+        resolution: 0.08,
+        ..request
+    };
+    let r = tune_scenario(&s, &request).unwrap();
+    assert!(close(r.tuning.value("epsilon").unwrap(), 0.08));
+    let bound = r.tuning.predicted_final_error.unwrap();
+    for seed in [7, 8] {
+        let e = run(&r, 0.01, seed);
+        assert!(e > 0.1 && e <= bound, "seed {seed}: {e} against {bound}");
+    }
+    let l = r.tuning.knowledge.grad_bound;
+    let b_tol = 0.1 * l / (12.0 * 10f64.sqrt());
+    let advice = r.tuning.advice.as_deref().expect("advice");
+    let sigma = b_tol / 8.0;
+    // Six significant digits, as the advice prints them.
+    let round6 = |v: f64| {
+        let scale = 10f64.powi(5 - v.abs().log10().floor() as i32);
+        format!("{}", (v * scale).round() / scale)
+    };
+    assert!(
+        advice.contains(&format!(
+            "--noise {} --resolution {}",
+            round6(sigma),
+            round6(b_tol)
+        )),
+        "{advice}"
+    );
+    let advised = Request {
+        noise: Some(sigma),
+        resolution: b_tol,
+        ..request.clone()
+    };
+    let r = tune_scenario(&s, &advised).unwrap();
+    assert!(r.tuning.predicted_final_error.unwrap() <= 0.1);
+    assert!(r.tuning.advice.is_none());
+    for seed in [7, 8, 9] {
+        let e = run(&r, sigma, seed);
+        assert!(e < 0.1, "seed {seed}: {e}");
+    }
+}
