@@ -216,7 +216,12 @@ fn tune_removes_a_ramp_limit_its_probe_contradicts_and_says_so() {
         "--out",
         dir.join("run").to_str().unwrap(),
     ]);
-    assert!(run["error_final"].as_f64().unwrap() < 0.1, "{run}");
+    // With the limit at 0 it stalled at y = -0.21, 1.5 from x*; without it y ends within 0.05
+    // of 2.05, the rest of the distance being the switching law's limit cycle (its bound,
+    // sqrt(2) * 12 * 0.1 / 5 = 0.34, is in the report).
+    assert!(run["y_error_final"].as_f64().unwrap() < 0.05, "{run}");
+    assert!(run["error_final"].as_f64().unwrap() < 0.34, "{run}");
+    assert!(out.contains("predicted final error: at most 0.3"), "{out}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -229,10 +234,10 @@ fn tune_probes_ten_inputs_on_a_latin_hypercube_and_names_the_flags_when_a_grid_i
     std::fs::write(
         &file,
         format!(
-            "name = \"ten\"\n[plant]\nkind = \"static\"\nobjective = \"{}\"\nx0 = [{}]\noptimum = [{}]\n[controller]\nmethod = \"periodic-switching\"\ngoal = \"min\"\n",
+            "name = \"ten\"\nt_end = 1.0\n[plant]\nkind = \"static\"\nobjective = \"{}\"\nx0 = [{}]\noptimum = [{}]\n[controller]\nmethod = \"periodic-switching\"\ngoal = \"min\"\n",
             terms.join(" + "),
-            vec!["-1.0"; 10].join(", "),
-            vec!["0.5"; 10].join(", ")
+            ["-1.0"; 10].join(", "),
+            ["0.5"; 10].join(", ")
         ),
     )
     .unwrap();

@@ -336,8 +336,8 @@ fn the_noise_advice_is_kept_by_the_runs_that_follow_it() {
     let text = format!(
         "name = \"quadratic-10\"\nt_end = 20.0\n[plant]\nkind = \"static\"\nobjective = \"-({})\"\nx0 = [{}]\noptimum = [{}]\n[controller]\nmethod = \"periodic-switching\"\ngoal = \"max\"\n[noise]\nstd = 0.01\nseed = 7\n",
         terms.join(" + "),
-        vec!["-1.0"; 10].join(", "),
-        vec!["0.5"; 10].join(", ")
+        ["-1.0"; 10].join(", "),
+        ["0.5"; 10].join(", ")
     );
     let s = Scenario::from_toml(&text, "quadratic-10").unwrap();
     let request = Request {
