@@ -39,7 +39,7 @@ pub(crate) fn run(args: &MergeArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", first.scenario)));
     ensure_dir(&out)?;
-    let Some(stats) = write_sweep(&out, &rows, first.n, args.json, None)? else {
+    let Some(stats) = write_sweep(&out, &rows, first.n, args.json, &first.grid_notes)? else {
         return Ok(());
     };
     outln!(

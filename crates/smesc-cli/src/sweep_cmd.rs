@@ -158,7 +158,14 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let Some(stats) = write_sweep(&out, &rows, scenario.inputs(), args.json, Some(&plan))? else {
+    let Some(stats) = write_sweep(
+        &out,
+        &rows,
+        scenario.inputs(),
+        args.json,
+        &plan.grid_notes(),
+    )?
+    else {
         return Ok(());
     };
     outln!(
@@ -193,12 +200,10 @@ pub(crate) fn write_sweep(
     rows: &[smesc_lab::sweep::RunRow],
     n: usize,
     json: bool,
-    plan: Option<&Plan>,
+    notes: &[smesc_lab::sweep::GridNote],
 ) -> anyhow::Result<Option<Vec<smesc_lab::sweep::Stats>>> {
     let mut stats = statistics(rows);
-    if let Some(plan) = plan {
-        plan.note_ignored(&mut stats);
-    }
+    smesc_lab::sweep::apply_grid_notes(&mut stats, notes);
     write_with(&out.join("runs.csv"), |w| Ok(write_rows_csv(rows, n, w)?))?;
     write_json(&out.join("stats.json"), &stats)?;
     if json {

@@ -181,18 +181,19 @@ fn merged_shards_are_the_single_machine_sweep_row_for_row() {
     let dir = tmp("shards");
     let whole = dir.join("whole");
     sweep(&[], &whole);
-    // 7 samples x 2 methods x 2 grid points = 28 runs in 3 shards: 10, 9 and 9 rows.
+    // 7 samples x (monitoring at 2 grid points + gradient, which has no mu, once) = 21 runs in
+    // 3 shards: 7 rows each.
     let shard_dirs: Vec<_> = (0..3).map(|i| dir.join(format!("shard{i}"))).collect();
     for (i, d) in shard_dirs.iter().enumerate() {
         sweep(&["--shard", &format!("{i}/3"), "--threads", "1"], d);
         let rows = read(&d.join("runs.csv")).lines().count() - 1;
-        assert_eq!(rows, [10, 9, 9][i]);
+        assert_eq!(rows, 7);
         let m: serde_json::Value = serde_json::from_str(&read(&d.join("shard.json"))).unwrap();
         assert_eq!(
             (m["shard"].as_u64(), m["shards"].as_u64()),
             (Some(i as u64), Some(3))
         );
-        assert_eq!(m["runs"], 28);
+        assert_eq!(m["runs"], 21);
     }
     let merged = dir.join("merged");
     // Given in any order.
@@ -209,7 +210,7 @@ fn merged_shards_are_the_single_machine_sweep_row_for_row() {
         read(&whole.join("runs.csv")),
         read(&merged.join("runs.csv")),
     );
-    assert_eq!(a.lines().count(), 29);
+    assert_eq!(a.lines().count(), 22);
     for (k, (ra, rb)) in a.lines().zip(b.lines()).enumerate() {
         assert_eq!(ra, rb, "row {k}");
     }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use smesc_sim::{Method, Scenario};
 
-use crate::sweep::{Plan, RunRow, Shard};
+use crate::sweep::{GridNote, Plan, RunRow, Shard};
 use crate::LabError;
 
 /// What a shard folder's `shard.json` says: which sweep, which shard of how many.
@@ -38,6 +38,9 @@ pub struct ShardManifest {
     pub methods: Vec<String>,
     /// The grid points' labels, in the sweep's order.
     pub grid: Vec<String>,
+    /// The rows of methods that skip grid keys they do not read ([`Plan::grid_notes`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub grid_notes: Vec<GridNote>,
 }
 
 /// What a sweep draws and varies beyond its scenario and methods, as `smesc sweep` was asked.
@@ -109,6 +112,7 @@ impl ShardManifest {
             seed: definition.seed,
             methods: plan.methods.iter().map(|m| m.name().to_string()).collect(),
             grid: plan.points.iter().map(|(label, _)| label.clone()).collect(),
+            grid_notes: plan.grid_notes(),
         }
     }
 }

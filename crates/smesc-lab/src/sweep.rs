@@ -7,7 +7,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use smesc_sim::overrides::{describe, parse_value};
 use smesc_sim::{run_batch, Method, RunOptions, Scenario, Start};
 
@@ -224,6 +224,33 @@ pub struct Plan {
     pub labels: Vec<Vec<String>>,
 }
 
+/// A row of a method that skipped grid keys ([`Plan::grid_notes`]).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
+pub struct GridNote {
+    /// The method.
+    pub method: String,
+    /// The row's grid label (the keys the method reads).
+    pub grid: String,
+    /// The grid keys the method does not read.
+    pub ignored_grid_keys: Vec<String>,
+    /// How many grid points the row stands for.
+    pub grid_points: usize,
+}
+
+/// Sets [`Stats::ignored_grid_keys`] and [`Stats::grid_points`] of the rows `notes` name.
+pub fn apply_grid_notes(stats: &mut [Stats], notes: &[GridNote]) {
+    let by_row: std::collections::HashMap<(&str, &str), &GridNote> = notes
+        .iter()
+        .map(|n| ((n.method.as_str(), n.grid.as_str()), n))
+        .collect();
+    for st in stats.iter_mut() {
+        if let Some(n) = by_row.get(&(st.method.as_str(), st.grid.as_str())) {
+            st.ignored_grid_keys.clone_from(&n.ignored_grid_keys);
+            st.grid_points = n.grid_points;
+        }
+    }
+}
+
 /// Whether `method` reads the scenario key `key` (a dotted key as `--grid` gives it): every
 /// key outside `[controller]` is read by every method; `controller.K` when `K` is one of the
 /// method's keys ([`Method::keys`]); `controller.<m>.K` when `m` is this method.
@@ -376,27 +403,37 @@ impl Plan {
             .collect()
     }
 
-    /// Fills in the statistics' [`Stats::ignored_grid_keys`] and [`Stats::grid_points`] from
-    /// this plan.
-    pub fn note_ignored(&self, stats: &mut [Stats]) {
-        let counts: Vec<std::collections::HashMap<&str, usize>> = self
-            .labels
-            .iter()
-            .map(|labels| {
-                let mut c = std::collections::HashMap::new();
-                for l in labels {
-                    *c.entry(l.as_str()).or_insert(0) += 1;
-                }
-                c
-            })
-            .collect();
-        for st in stats.iter_mut() {
-            let Some(mi) = self.methods.iter().position(|m| m.name() == st.method) else {
+    /// For each method that does not read some grid keys, one note per row it makes: the grid
+    /// point's label (the keys it reads), the keys it skipped and how many grid points the row
+    /// stands for. A shard's manifest carries them, so that merged statistics say the same.
+    #[must_use]
+    pub fn grid_notes(&self) -> Vec<GridNote> {
+        let mut out = Vec::new();
+        for (mi, m) in self.methods.iter().enumerate() {
+            if self.ignored_keys[mi].is_empty() {
                 continue;
-            };
-            st.ignored_grid_keys.clone_from(&self.ignored_keys[mi]);
-            st.grid_points = counts[mi].get(st.grid.as_str()).copied().unwrap_or(0);
+            }
+            let mut counts: std::collections::HashMap<&str, usize> =
+                std::collections::HashMap::new();
+            for l in &self.labels[mi] {
+                *counts.entry(l.as_str()).or_insert(0) += 1;
+            }
+            for (_, label) in &self.runs_of[mi] {
+                out.push(GridNote {
+                    method: m.name().to_string(),
+                    grid: label.clone(),
+                    ignored_grid_keys: self.ignored_keys[mi].clone(),
+                    grid_points: counts.get(label.as_str()).copied().unwrap_or(0),
+                });
+            }
         }
+        out
+    }
+
+    /// Fills in the statistics' [`Stats::ignored_grid_keys`] and [`Stats::grid_points`] from
+    /// this plan ([`Plan::grid_notes`], [`apply_grid_notes`]).
+    pub fn note_ignored(&self, stats: &mut [Stats]) {
+        apply_grid_notes(stats, &self.grid_notes());
     }
 
     /// Runs every job on the current rayon pool, calling `progress` with the number of runs
