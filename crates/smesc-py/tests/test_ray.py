@@ -55,13 +55,14 @@ def test_a_ray_sweep_is_the_single_machine_sweep(local_ray, smesc_bin: Path, tmp
     stats = smesc.ray.sweep(CH28, out=out, shards=3, smesc_bin=str(smesc_bin), timeout=120,
                             **SWEEP)
     assert stats == single
-    # 5 samples x 2 methods x 2 grid points = 20 runs, dealt to 3 shards: 7, 7 and 6.
+    # 5 samples x (monitoring at 2 grid points + gradient, which has no mu, once) = 15 runs,
+    # dealt to 3 shards: 5 each.
     shard_rows = [len((out / "shards" / str(i) / "runs.csv").read_text().splitlines()) - 1
                   for i in range(3)]
-    assert shard_rows == [7, 7, 6]
+    assert shard_rows == [5, 5, 5]
     assert (out / "runs.csv").read_text() == (whole / "runs.csv").read_text()
     assert (out / "stats.json").read_text() == (whole / "stats.json").read_text()
-    assert len((out / "runs.csv").read_text().splitlines()) == 1 + 20
+    assert len((out / "runs.csv").read_text().splitlines()) == 1 + 15
 
 
 def test_a_failing_shard_names_itself(local_ray, smesc_bin: Path, tmp_path: Path) -> None:
