@@ -2,14 +2,11 @@
 
 use std::path::PathBuf;
 
-use std::io::Write;
-
-use anyhow::anyhow;
 use clap::Args;
-use smesc_lab::benchmarks::{markdown, read_suite, run_suite, suite_methods, write_table, Horizon};
+use smesc_lab::benchmarks::{
+    markdown, read_page, read_suite, run_suite, suite_methods, write_page, Horizon,
+};
 use smesc_sim::Method;
-
-use crate::output::write_with;
 
 /// Run every method on every problem of a benchmark folder and print a leaderboard.
 ///
@@ -43,19 +40,15 @@ pub(crate) struct BenchSuiteArgs {
 }
 
 pub(crate) fn run(args: &BenchSuiteArgs) -> anyhow::Result<()> {
-    let problems = read_suite(&args.dir).map_err(|e| crate::InputError(e.into()))?;
+    let input = |e: smesc_lab::LabError| crate::InputError(e.into());
+    let problems = read_suite(&args.dir).map_err(input)?;
     // The page is read and its markers checked before the suite runs.
-    let page = match &args.write_docs {
-        Some(path) => {
-            let bad =
-                |m: String| crate::InputError(anyhow!("--write-docs {}: {m}", path.display()));
-            let doc =
-                std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read it: {e}")))?;
-            write_table(&doc, "", args.horizon).map_err(bad)?;
-            Some((path, doc))
-        }
-        None => None,
-    };
+    let page = args
+        .write_docs
+        .as_deref()
+        .map(read_page)
+        .transpose()
+        .map_err(input)?;
     let entries = run_suite(&problems, &suite_methods(&args.methods), args.horizon);
     let table = markdown(&entries);
     if args.json {
@@ -63,9 +56,8 @@ pub(crate) fn run(args: &BenchSuiteArgs) -> anyhow::Result<()> {
     } else {
         out!("{table}");
     }
-    if let Some((path, doc)) = page {
-        let text = write_table(&doc, &table, args.horizon).map_err(|m| anyhow!(m))?;
-        write_with(path, |w| Ok(w.write_all(text.as_bytes())?))?;
+    if let (Some(path), Some(doc)) = (&args.write_docs, page) {
+        write_page(path, &doc, &table, args.horizon)?;
         eprintln!(
             "wrote the table ({} rows) into {}",
             entries.len(),

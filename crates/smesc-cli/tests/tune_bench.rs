@@ -258,3 +258,44 @@ fn tune_probes_ten_inputs_on_a_latin_hypercube_and_names_the_flags_when_a_grid_i
     assert!(err.contains("--grad-bound L"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn bench_suite_writes_its_table_between_the_page_s_markers() {
+    let dir = tmp("write-docs");
+    std::fs::create_dir_all(&dir).unwrap();
+    let page = dir.join("page.md");
+    std::fs::write(
+        &page,
+        "# before\n<!-- bench-suite table (--horizon full): old -->\n| stale |\n<!-- end of the bench-suite table -->\nafter\n",
+    )
+    .unwrap();
+    let args = [
+        "bench-suite",
+        "--horizon",
+        "short",
+        "--methods",
+        "newton",
+        "--write-docs",
+        page.to_str().unwrap(),
+    ];
+    let o = smesc(&args);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let table = text(&o.stdout);
+    assert_eq!(
+        std::fs::read_to_string(&page).unwrap(),
+        format!("# before\n<!-- bench-suite table (--horizon short): written by smesc bench-suite --write-docs -->\n{table}<!-- end of the bench-suite table -->\nafter\n")
+    );
+    std::fs::write(&page, "# no markers\n").unwrap();
+    let o = smesc(&args);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains(&format!(
+            "--write-docs {}: has no leaderboard",
+            page.display()
+        )),
+        "{}",
+        text(&o.stderr)
+    );
+    assert!(o.stdout.is_empty());
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -603,6 +603,29 @@ pub fn write_table(doc: &str, table: &str, horizon: Horizon) -> Result<String, S
     ))
 }
 
+/// Reads the Markdown page `path` that [`write_page`] will write the leaderboard into, refusing
+/// one without the markers before anything runs.
+///
+/// # Errors
+/// [`LabError::Option`] naming `--write-docs PATH` when the page cannot be read or lacks them.
+pub fn read_page(path: &Path) -> Result<String, LabError> {
+    let bad = |m: String| LabError::option(format!("--write-docs {}", path.display()), m);
+    let doc = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read it: {e}")))?;
+    write_table(&doc, "", Horizon::Full).map_err(bad)?;
+    Ok(doc)
+}
+
+/// Writes `doc` (read by [`read_page`]) back to `path` with `table`, made on `horizon`, between
+/// its markers.
+///
+/// # Errors
+/// [`LabError::File`] when the page cannot be written.
+pub fn write_page(path: &Path, doc: &str, table: &str, horizon: Horizon) -> Result<(), LabError> {
+    let text = write_table(doc, table, horizon)
+        .map_err(|m| LabError::option(format!("--write-docs {}", path.display()), m))?;
+    std::fs::write(path, text).map_err(LabError::io(path.display().to_string()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
