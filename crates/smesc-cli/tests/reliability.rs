@@ -344,3 +344,53 @@ fn divergence_bound_is_set_by_the_scenario() {
     assert!(err.contains("1.5e0"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Runs `smesc ARGS` for at most `limit`: a command that is still going then is killed, and
+/// `None` says it hung.
+fn smesc_within(limit: std::time::Duration, args: &[&str]) -> Option<Output> {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_smesc"))
+        .args(args)
+        .current_dir(common::repo())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the smesc binary runs");
+    let start = std::time::Instant::now();
+    while start.elapsed() < limit {
+        if child.try_wait().expect("wait").is_some() {
+            return Some(child.wait_with_output().expect("output"));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
+}
+
+/// A FIFO nobody writes to would hold `smesc run` in `open` for ever: it is refused as not a
+/// regular file, naming it, at once; so is a folder.
+#[cfg(unix)]
+#[test]
+fn a_scenario_that_is_not_a_regular_file_is_refused_without_waiting() {
+    let dir = tmp("fifo");
+    std::fs::create_dir_all(&dir).unwrap();
+    let fifo = dir.join("pipe.toml");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    for cmd in ["run", "sweep", "compare"] {
+        let o = smesc_within(
+            std::time::Duration::from_secs(30),
+            &[cmd, fifo.to_str().unwrap()],
+        )
+        .unwrap_or_else(|| panic!("smesc {cmd} of a FIFO hung"));
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("pipe.toml: is a FIFO"), "{err}");
+        assert!(err.contains("must be a regular file"), "{err}");
+    }
+    assert_input_error(&["run", dir.to_str().unwrap()], "is a folder");
+    let _ = std::fs::remove_dir_all(&dir);
+}

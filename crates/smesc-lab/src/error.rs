@@ -92,7 +92,8 @@ impl LabError {
             Self::Scenario(
                 ScenarioError::Invalid { .. }
                 | ScenarioError::Parse { .. }
-                | ScenarioError::TooLarge { .. },
+                | ScenarioError::TooLarge { .. }
+                | ScenarioError::NotAFile { .. },
             )
             | Self::Option { .. }
             | Self::File { .. }

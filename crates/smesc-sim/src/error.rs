@@ -94,6 +94,17 @@ pub enum ScenarioError {
         /// The limit (bytes).
         limit: u64,
     },
+    /// The path is not a regular file (a folder, a FIFO, a device): it is refused without
+    /// opening it, since opening a FIFO waits for a writer.
+    #[error("{file}: is {what}; a scenario must be a regular file (of at most {limit} bytes)")]
+    NotAFile {
+        /// The scenario file.
+        file: String,
+        /// What it is instead.
+        what: &'static str,
+        /// The size limit (bytes), as for [`ScenarioError::TooLarge`].
+        limit: u64,
+    },
     /// The file is not valid TOML.
     #[error("{file}: {message}")]
     Parse {

@@ -137,7 +137,9 @@ impl Default for DivergenceSpec {
 }
 
 impl Scenario {
-    /// Reads and checks a scenario file of at most [`MAX_SCENARIO_BYTES`].
+    /// Reads and checks a scenario file of at most [`MAX_SCENARIO_BYTES`]. Anything but a
+    /// regular file (a folder, a FIFO, a device) is refused before it is opened: opening a
+    /// FIFO waits for a writer, and a device may never end.
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
         use std::io::Read;
         let file = path.display().to_string();
@@ -145,6 +147,14 @@ impl Scenario {
             file: file.clone(),
             source,
         };
+        let meta = std::fs::metadata(path).map_err(io)?;
+        if !meta.is_file() {
+            return Err(ScenarioError::NotAFile {
+                file,
+                what: file_type_name(&meta.file_type()),
+                limit: MAX_SCENARIO_BYTES,
+            });
+        }
         let mut bytes = Vec::new();
         std::fs::File::open(path)
             .map_err(io)?
@@ -394,6 +404,31 @@ pub fn folder_safe(text: &str) -> String {
         "_".repeat(safe.len().max(1))
     } else {
         safe
+    }
+}
+
+/// What a file that is not a regular file is, in words.
+fn file_type_name(t: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() {
+        "a folder"
+    } else {
+        "not a regular file"
     }
 }
 

@@ -102,8 +102,59 @@ fn scenario_files_over_the_cap_are_refused() {
         "{e}"
     );
     assert!(e.to_string().contains("big.toml"));
+    // A device that never ends is not a regular file: refused before it is read.
     let e = Scenario::from_file(std::path::Path::new("/dev/zero")).unwrap_err();
-    assert!(matches!(e, ScenarioError::TooLarge { .. }), "{e}");
+    assert!(
+        matches!(e, ScenarioError::NotAFile { limit, .. } if limit == MAX_SCENARIO_BYTES),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A FIFO with no writer would block the reader in `open` for ever: it is refused from its
+/// metadata, naming the file, in no time.
+#[cfg(unix)]
+#[test]
+fn a_fifo_is_refused_without_waiting_for_a_writer() {
+    let dir = std::env::temp_dir().join(format!("smesc-sim-fifo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fifo = dir.join("pipe.toml");
+    let _ = std::fs::remove_file(&fifo);
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let (tx, rx) = std::sync::mpsc::channel();
+    let path = fifo.clone();
+    std::thread::spawn(move || {
+        let _ = tx.send(
+            Scenario::from_file(&path)
+                .map(|_| ())
+                .map_err(|e| e.to_string()),
+        );
+    });
+    let got = rx.recv_timeout(std::time::Duration::from_secs(10));
+    if got.is_err() {
+        // The reader is stuck in `open`: a writer lets it go, so the test can end.
+        let _ = std::fs::OpenOptions::new().write(true).open(&fifo);
+    }
+    let err = got.expect("the read returns without a writer").unwrap_err();
+    assert!(err.contains("pipe.toml"), "{err}");
+    assert!(err.contains("FIFO"), "{err}");
+    assert!(err.contains("regular file"), "{err}");
+    // A folder is refused the same way.
+    let e = Scenario::from_file(&dir).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ScenarioError::NotAFile {
+                what: "a folder",
+                ..
+            }
+        ),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
