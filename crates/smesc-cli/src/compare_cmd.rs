@@ -6,7 +6,9 @@ use clap::Args;
 use smesc_lab::compare::{compare, write_csv, Row};
 use smesc_sim::Method;
 
-use crate::output::{default_out, ensure_dir, fmt_num, write_json, write_with};
+use crate::output::{
+    check_trace_size, default_out, ensure_dir, fmt_num, write_json, write_with, TraceCap,
+};
 use crate::run_cmd::{load, write_run, Sets};
 
 /// Run several methods on one scenario's plant and tabulate how each did.
@@ -14,7 +16,9 @@ use crate::run_cmd::{load, write_run, Sets};
 /// Each method takes its own keys from the scenario's [controller] table and its defaults for
 /// the rest (the thesis values for the sliding-mode methods; for `gradient` and `newton`, tuned
 /// defaults that work on the thesis' Rosenbrock-type map). Writes DIR/compare.csv,
-/// DIR/compare.json and DIR/<method>/{trace.csv,summary.json}.
+/// DIR/compare.json and DIR/<method>/{trace.csv,summary.json}. Traces that would take more
+/// than --max-trace-bytes together, or more than the free space where DIR is, are refused
+/// before the first run (exit code 2).
 ///
 /// Example: smesc compare scenarios/thesis-fig-2.8.toml --methods monitoring,gradient,newton
 #[derive(Debug, Args)]
@@ -31,6 +35,8 @@ pub(crate) struct CompareArgs {
     /// Print the table as JSON (an array of rows) on stdout instead of the text table.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    cap: TraceCap,
     #[command(flatten)]
     sets: Sets,
 }
@@ -57,6 +63,13 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| default_out(&scenario, "-compare"));
     ensure_dir(&out)?;
+    check_trace_size(
+        &scenario,
+        methods.len(),
+        smesc_sim::scenario::TraceEstimate::CSV_BYTES_PER_VALUE,
+        &out,
+        args.cap,
+    )?;
     let rows = compare(&scenario, &methods, |m, output, rows| {
         write_run(output, &out.join(m.name()))?;
         // Keep what exists so far on disk, whatever happens to the next method.

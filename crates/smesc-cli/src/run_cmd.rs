@@ -10,7 +10,9 @@ use smesc_sim::{CsvSink, RunOptions, RunOutput, Scenario, TraceSink};
 
 use smesc_plot::Formats;
 
-use crate::output::{default_out, ensure_dir, print_wrote, write_json, write_with};
+use crate::output::{
+    check_trace_size, default_out, ensure_dir, print_wrote, write_json, write_with, TraceCap,
+};
 use crate::words::Words;
 use crate::{Diverged, InputError};
 use smesc_sim::parquet::ParquetSink;
@@ -32,6 +34,10 @@ use smesc_sim::parquet::ParquetSink;
 /// A run whose inputs or output leave the scenario's divergence bound (`[divergence]`: by
 /// default non-finite, or beyond 1e9 times the initial scale) stops there with
 /// stop_reason = "diverged"; its summary and trace so far are written and the exit code is 3.
+///
+/// A run whose trace would take more than --max-trace-bytes (4 GB unless told), or more than
+/// the free space where DIR is, is refused before it starts, with exit code 2: raise
+/// record_every or the flag.
 ///
 /// Example: smesc run scenarios/thesis-fig-2.8.toml
 #[derive(Debug, Args)]
@@ -55,6 +61,8 @@ pub(crate) struct RunArgs {
     #[arg(long, value_name = "FORMAT", value_enum, default_value_t = TraceFormat::Csv)]
     trace_format: TraceFormat,
     #[command(flatten)]
+    cap: TraceCap,
+    #[command(flatten)]
     sets: Sets,
 }
 
@@ -73,6 +81,15 @@ impl TraceFormat {
         match self {
             Self::Csv => "trace.csv",
             Self::Parquet => "trace.parquet",
+        }
+    }
+
+    /// About how many bytes one value of a trace takes in this format.
+    pub(crate) fn bytes_per_value(self) -> u64 {
+        use smesc_sim::scenario::TraceEstimate;
+        match self {
+            Self::Csv => TraceEstimate::CSV_BYTES_PER_VALUE,
+            Self::Parquet => TraceEstimate::PARQUET_BYTES_PER_VALUE,
         }
     }
 
@@ -121,6 +138,13 @@ pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| default_out(&scenario, ""));
     // A folder that cannot be written is found before the run, not after it.
     ensure_dir(&out_dir)?;
+    check_trace_size(
+        &scenario,
+        1,
+        args.trace_format.bytes_per_value(),
+        &out_dir,
+        args.cap,
+    )?;
     let (output, written) = if let Some(formats) = args.plot {
         // The plots need the whole trace in memory.
         let output =

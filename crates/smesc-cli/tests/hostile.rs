@@ -334,6 +334,11 @@ fn corpus() -> Vec<Case> {
         ("--set record_every=0", "record_every"),
         ("--set divergence.factor=0.5", "divergence.factor"),
         ("--set divergence.bogus=1", "divergence.bogus"),
+        ("--max-trace-bytes abc", "--max-trace-bytes"),
+        ("--max-trace-bytes 1X", "--max-trace-bytes"),
+        ("--max-trace-bytes 99999999999T", "--max-trace-bytes"),
+        ("--max-trace-bytes 1k", "record_every"),
+        ("--set record_every=1 --set t_end=1e6", "record_every"),
         ("--bogus", "--bogus"),
     ] {
         cases.push(Case {
@@ -371,6 +376,7 @@ fn corpus() -> Vec<Case> {
     }
     for (f, needle) in [
         ("compare scenario.toml --methods nonsense", "--methods"),
+        ("compare scenario.toml --max-trace-bytes 1k", "record_every"),
         (
             "compare scenario.toml --set controller.rho=nan",
             "controller.rho",

@@ -394,3 +394,101 @@ fn a_scenario_that_is_not_a_regular_file_is_refused_without_waiting() {
     assert_input_error(&["run", dir.to_str().unwrap()], "is a folder");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A run of 10^9 steps recording every step would write a trace of some 160 GB: it is refused
+/// before it starts, naming record_every, the estimate and the flag, and writes no trace.
+#[test]
+fn a_trace_that_would_fill_the_disk_is_refused_before_the_run() {
+    let dir = tmp("tracecap");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("long.toml");
+    let long = quadratic("long", "")
+        .replace("t_end = 0.2", "t_end = 1e5")
+        .replace("dt = 1e-3", "dt = 1e-4\nrecord_every = 1");
+    std::fs::write(&path, long).unwrap();
+    let out = dir.join("o");
+    for cmd in ["run", "compare"] {
+        let o = smesc_within(
+            std::time::Duration::from_secs(60),
+            &[cmd, path.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        )
+        .expect("refused at once, not run");
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
+        assert!(err.contains("record_every = 1"), "{err}");
+        // 10^9 + 1 rows of 10 values at 16 bytes each.
+        assert!(err.contains("about 160.0 GB"), "{err}");
+        assert!(err.contains("1000000001 rows of 10 values"), "{err}");
+        assert!(!out.join("trace.csv").exists() && !out.join("monitoring").exists());
+    }
+    // A short run over a cap set low names the cap and the flag; at a cap it fits, it runs.
+    let short = dir.join("short.toml");
+    std::fs::write(&short, quadratic("short", "")).unwrap();
+    let o = smesc(&[
+        "run",
+        short.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--max-trace-bytes",
+        "2k",
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    // 200 steps at record_every = 10: 21 rows of 10 values.
+    assert!(err.contains("21 rows of 10 values"), "{err}");
+    assert!(err.contains("cap of 2000 bytes"), "{err}");
+    assert!(err.contains("--max-trace-bytes"), "{err}");
+    let o = smesc(&[
+        "run",
+        short.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--max-trace-bytes",
+        "4k",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 22);
+    assert!(
+        csv.len() <= 4000,
+        "the estimate bounds the file: {} bytes",
+        csv.len()
+    );
+    // A cap raised past the disk still stops at the free space of the output's file system:
+    // 2 x 10^10 rows of 22 values are some 7 TB.
+    let wide = dir.join("wide.toml");
+    let x8 = (1..=8)
+        .map(|i| format!("x{i}^2"))
+        .collect::<Vec<_>>()
+        .join(" + ");
+    std::fs::write(
+        &wide,
+        quadratic("wide", "")
+            .replace("-(x1^2 + x2^2)", &format!("-({x8})"))
+            .replace("[-1.0, 1.0]", "[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]")
+            .replace(
+                "optimum = [0.0, 0.0]",
+                "optimum = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+            )
+            .replace("t_end = 0.2", "t_end = 2e6")
+            .replace("dt = 1e-3", "dt = 1e-4\nrecord_every = 1"),
+    )
+    .unwrap();
+    let o = smesc_within(
+        std::time::Duration::from_secs(60),
+        &[
+            "run",
+            wide.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--max-trace-bytes",
+            "1000T",
+        ],
+    )
+    .expect("refused at once, not run");
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("free on the file system of"), "{err}");
+    assert!(err.contains("about 7.0 TB"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -116,6 +116,37 @@ pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 /// `factor * max(1, max_i |x0_i|)` or the output leaves `factor * max(1, |y(0)|)`.
 pub const DEFAULT_DIVERGENCE_FACTOR: f64 = 1e9;
 
+/// A trace's size before the run ([`Scenario::trace_estimate`]), so that a run whose trace
+/// would fill the disk can be refused before it starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TraceEstimate {
+    /// Rows after the header: the recorded samples and the end state.
+    pub rows: u64,
+    /// Values in a row.
+    pub columns: usize,
+}
+
+impl TraceEstimate {
+    /// Bytes a CSV value takes with its comma, allowed for: the shortest round-trip form of a
+    /// float of a long run, `-0.0123456789012345` or `1234.567890123`, is 13 to 20 (the
+    /// shipped scenarios' traces average 13).
+    pub const CSV_BYTES_PER_VALUE: u64 = 16;
+    /// Bytes a Parquet value takes: a 64-bit value, which Snappy hardly shrinks.
+    pub const PARQUET_BYTES_PER_VALUE: u64 = 8;
+
+    /// The values of the trace, `rows * columns`.
+    #[must_use]
+    pub fn values(&self) -> u64 {
+        self.rows.saturating_mul(self.columns as u64)
+    }
+
+    /// About how many bytes the trace's file takes: [`Self::values`] at `bytes_per_value`.
+    #[must_use]
+    pub fn bytes(&self, bytes_per_value: u64) -> u64 {
+        self.values().saturating_mul(bytes_per_value)
+    }
+}
+
 /// When a run counts as diverged (the `[divergence]` table): it stops there, with
 /// `stop_reason = "diverged"`, and keeps the trace so far.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -290,6 +321,22 @@ impl Scenario {
     #[must_use]
     pub fn steps(&self) -> u64 {
         (self.t_end_s / self.dt_s).round() as u64
+    }
+
+    /// The size of this scenario's trace, known before the run: its rows (every
+    /// `record_every`-th step and the end state) and its columns (those of any method: each
+    /// has one signal column).
+    #[must_use]
+    pub fn trace_estimate(&self) -> TraceEstimate {
+        let n = self.inputs();
+        let position = self.plant.model.as_ref().map_or(0, |m| {
+            m.build(&self.plant.x0)
+                .map_or(n, |p| smesc_plants::Plant::position_dim(&*p))
+        });
+        TraceEstimate {
+            rows: self.steps().div_ceil(self.record_every as u64) + 1,
+            columns: 6 + usize::from(self.noise.is_some()) + 2 * n + position,
+        }
     }
 
     fn spec_checked(&self, method: Method) -> Checked<ControllerSpec> {
