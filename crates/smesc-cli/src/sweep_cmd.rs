@@ -58,9 +58,10 @@ pub(crate) struct SweepArgs {
     /// repeat the flag for a Cartesian product.
     #[arg(long, value_name = "KEY=V1,V2,...")]
     grid: Vec<String>,
-    /// Worker threads [default: all cores].
-    #[arg(long)]
-    threads: Option<usize>,
+    /// Worker threads, 1 to 1024 (0: all cores) [default: all cores]. The results are the
+    /// same whatever the count.
+    #[arg(long, value_parser = clap::value_parser!(u16).range(0..=MAX_THREADS))]
+    threads: Option<u16>,
     /// Override the scenario's t_end (s), e.g. to shorten a large sweep.
     #[arg(long)]
     t_end: Option<f64>,
@@ -77,6 +78,10 @@ pub(crate) struct SweepArgs {
     #[command(flatten)]
     sets: Sets,
 }
+
+/// The most worker threads a sweep starts: far past any core count, and far below the
+/// threads a system lets one process start (more only wait for a core, and their pool fails).
+const MAX_THREADS: i64 = 1024;
 
 pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let mut sets = args.sets.clone();
@@ -117,7 +122,7 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
     );
     let started = std::time::Instant::now();
     let on_done = |done: usize| progress.set_position(done as u64);
-    let threads = args.threads.unwrap_or(0);
+    let threads = usize::from(args.threads.unwrap_or(0));
     let rows = match shard {
         Some(sh) => plan.run_shard_on(threads, sh, &on_done)?,
         None => plan.run_on(threads, &on_done)?,

@@ -492,3 +492,31 @@ fn a_trace_that_would_fill_the_disk_is_refused_before_the_run() {
     assert!(err.contains("about 7.0 TB"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Worker threads far past the machine are refused as a bad --threads, with the range, before
+/// any thread starts.
+#[test]
+fn sweep_refuses_thread_counts_past_its_limit() {
+    for n in ["1025", "100000", "18446744073709551616"] {
+        let o = smesc_within(
+            std::time::Duration::from_secs(30),
+            &[
+                "sweep",
+                "scenarios/thesis-fig-2.8.toml",
+                "--samples",
+                "2",
+                "--threads",
+                n,
+                "--out",
+                tmp("threads").to_str().unwrap(),
+            ],
+        )
+        .expect("refused at once");
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{n}: {err}");
+        assert!(err.contains("--threads"), "{err}");
+        if n.len() < 10 {
+            assert!(err.contains("0..=1024"), "the allowed range: {err}");
+        }
+    }
+}
