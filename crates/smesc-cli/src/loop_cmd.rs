@@ -67,6 +67,9 @@ fn input(e: LoopError) -> anyhow::Error {
 
 pub(crate) fn run(args: &LoopArgs) -> anyhow::Result<()> {
     let sets = parse_sets(&args.set).map_err(input)?;
+    if let Some(out) = &args.out {
+        crate::output::refuse_non_folder(out)?;
+    }
     let endpoint = endpoint(args.plant_cmd.as_deref(), args.connect.as_deref()).map_err(input)?;
     let options = LoopOptions {
         out: args.out.clone(),

@@ -33,6 +33,9 @@ pub(crate) struct MergeArgs {
 }
 
 pub(crate) fn run(args: &MergeArgs) -> anyhow::Result<()> {
+    if let Some(out) = &args.out {
+        crate::output::refuse_non_folder(out)?;
+    }
     let (first, rows) = merge_dirs(&args.shards)?;
     let out = args
         .out

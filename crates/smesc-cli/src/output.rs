@@ -50,6 +50,19 @@ pub(crate) fn ensure_dir(dir: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `--out` naming something that is there and is not a folder (a file) is bad input, found
+/// before anything starts; for commands whose library makes the folder itself.
+pub(crate) fn refuse_non_folder(dir: &Path) -> anyhow::Result<()> {
+    match std::fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => Err(InputError(anyhow::anyhow!(
+            "--out {}: is not a folder (a file is in the way); name a folder, new or existing",
+            dir.display()
+        ))
+        .into()),
+        _ => Ok(()),
+    }
+}
+
 /// `--max-trace-bytes`, shared by the commands that write a run's trace.
 #[derive(Debug, Clone, Copy, clap::Args)]
 pub(crate) struct TraceCap {

@@ -248,6 +248,8 @@ fn corpus() -> Vec<Case> {
         "prm --compare-sim no/such/file.toml --out outdir",
         "compare no/such.toml",
         "sweep /dev/zero",
+        "figures --quick --scenarios . --out scenario.toml",
+        "loop scenario.toml --plant-cmd true --out scenario.toml",
     ] {
         let args = words(p);
         let needle = args

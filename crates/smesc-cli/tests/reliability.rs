@@ -520,3 +520,37 @@ fn sweep_refuses_thread_counts_past_its_limit() {
         }
     }
 }
+
+/// `--out` naming a file is a bad --out for every command that takes one: exit code 2, the
+/// flag named, the reason said once.
+#[test]
+fn an_out_that_is_a_file_is_a_bad_out_for_every_command() {
+    let dir = tmp("outfile");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("a-file");
+    std::fs::write(&file, "in the way").unwrap();
+    let f = file.to_str().unwrap();
+    let s = "scenarios/thesis-fig-2.8.toml";
+    let commands: Vec<Vec<&str>> = vec![
+        vec!["run", s, "--out", f],
+        vec!["compare", s, "--out", f],
+        vec!["sweep", s, "--samples", "2", "--out", f],
+        vec!["scaling", s, "--param", "mu", "--values", "0.1", "--out", f],
+        vec!["prm", "--out", f],
+        vec!["figures", "--quick", "--out", f],
+        vec!["merge", "scenarios", "--out", f],
+        vec!["loop", s, "--plant-cmd", "true", "--out", f],
+    ];
+    for args in commands {
+        let o = smesc(&args);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(&format!("--out {f}")), "{args:?}: {err}");
+        assert!(err.lines().count() == 1, "{args:?}: {err}");
+        assert!(
+            err.matches("File exists").count() <= 1 && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -128,8 +128,14 @@ pub fn generate(
         ));
     }
     let out = &opts.out;
-    let what = || format!("cannot create the output folder {}", out.display());
-    std::fs::create_dir_all(out).map_err(LabError::io(what()))?;
+    // An output folder that cannot be made (a file in its place, a read-only place) is a bad
+    // `--out`, found before any figure is drawn.
+    std::fs::create_dir_all(out).map_err(|e| {
+        LabError::option(
+            format!("--out {}", out.display()),
+            format!("cannot create the output folder: {e}"),
+        )
+    })?;
     let mut ctx = Ctx::new(opts);
     let mut figures = Vec::new();
     for spec in SPECS {
@@ -267,6 +273,29 @@ mod tests {
         unique.dedup();
         assert_eq!(ids.len(), unique.len());
         assert!(SPECS.iter().all(|s| !s.scenarios.is_empty()));
+    }
+
+    #[test]
+    fn an_out_folder_that_cannot_be_made_is_a_bad_out() {
+        let file =
+            std::env::temp_dir().join(format!("smesc-lab-figures-out-file-{}", std::process::id()));
+        std::fs::write(&file, "in the way").unwrap();
+        let opts = FiguresOptions {
+            out: file.clone(),
+            scenarios: std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios"),
+            quick: true,
+            formats: Formats::Svg,
+        };
+        let e = generate(&opts, |_| {}).unwrap_err();
+        let m = e.to_string();
+        assert!(e.is_input(), "{m}");
+        assert!(
+            m.starts_with("--out ") && m.contains("smesc-lab-figures-out-file"),
+            "{m}"
+        );
+        // The reason once, not the error and its source twice.
+        assert_eq!(m.matches("exists").count(), 1, "{m}");
+        let _ = std::fs::remove_file(&file);
     }
 
     #[test]
