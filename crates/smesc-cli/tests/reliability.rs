@@ -554,3 +554,35 @@ fn an_out_that_is_a_file_is_a_bad_out_for_every_command() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A trace that cannot be created (a folder in its place) does not lose the run: the summary
+/// is written, and the exit code says the trace was not.
+#[test]
+fn the_summary_is_written_when_the_trace_cannot_be_created() {
+    for format in ["csv", "parquet"] {
+        let out = tmp(&format!("tracedir-{format}"));
+        std::fs::create_dir_all(out.join(format!("trace.{format}"))).unwrap();
+        let o = smesc(&[
+            "run",
+            "scenarios/thesis-fig-2.8.toml",
+            "--out",
+            out.to_str().unwrap(),
+            "--trace-format",
+            format,
+        ]);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("the summary was written; the trace was not"),
+            "{err}"
+        );
+        assert!(err.contains(&format!("trace.{format}")), "{err}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["steps"], 200_000);
+        assert_eq!(summary["trace_rows"], 0);
+        assert!(summary["error_final"].as_f64().unwrap() < 0.1);
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
