@@ -111,8 +111,17 @@ pub(crate) struct Sets {
     pub set: Vec<String>,
 }
 
-/// Reads a scenario and applies the `--set` overrides.
+/// Reads a scenario and applies the `--set` overrides; the scenario's warnings (a table of a
+/// method that is not run and would not pass its checks) go to standard error.
 pub(crate) fn load(path: &Path, sets: &Sets) -> anyhow::Result<Scenario> {
+    let scenario = read(path, sets)?;
+    for w in &scenario.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(scenario)
+}
+
+fn read(path: &Path, sets: &Sets) -> anyhow::Result<Scenario> {
     let scenario = Scenario::from_file(path).map_err(|e| InputError(e.into()))?;
     if sets.set.is_empty() {
         return Ok(scenario);

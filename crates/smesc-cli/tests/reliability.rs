@@ -586,3 +586,32 @@ fn the_summary_is_written_when_the_trace_cannot_be_created() {
         let _ = std::fs::remove_dir_all(&out);
     }
 }
+
+/// A `[controller.gradient]` table with equal frequencies in a file that runs `monitoring`:
+/// the run goes on, and says on standard error that the gradient method would not run.
+#[test]
+fn a_table_of_a_method_not_run_that_would_fail_warns() {
+    let dir = tmp("warn-table");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("w.toml");
+    std::fs::write(
+        &path,
+        quadratic("w", "[controller.gradient]\nfrequencies = [50.0, 50.0]\n"),
+    )
+    .unwrap();
+    for cmd in [&["run"][..], &["sweep", "--samples", "2"][..]] {
+        let mut args = cmd.to_vec();
+        let out = dir.join("o");
+        args.extend([path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let o = smesc(&args);
+        let err = text(&o.stderr);
+        assert!(o.status.success(), "{err}");
+        assert!(
+            err.contains("warning: ")
+                && err.contains("the gradient method would not run")
+                && err.contains("`controller.gradient.frequencies`"),
+            "{cmd:?}: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -472,6 +472,39 @@ mu = 0.1
         assert!(e.contains("`controller.newton.frequencies`"), "{e}");
     }
 
+    /// Two equal gradient frequencies in a file that runs another method: it still runs, and
+    /// its warnings name the key under the method's table (what `smesc` prints).
+    #[test]
+    fn equal_gradient_frequencies_in_a_method_not_run_warn() {
+        let text = format!("{OK}[controller.gradient]\nfrequencies = [50.0, 50.0]\n");
+        let s = Scenario::from_toml(&text, "g.toml").unwrap();
+        assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+        let w = &s.warnings[0];
+        assert!(
+            w.starts_with("g.toml: the gradient method would not run"),
+            "{w}"
+        );
+        assert!(w.contains("`controller.gradient.frequencies`"), "{w}");
+        run(&s, RunOptions { record: false }).unwrap();
+        let e = smesc_sim::run_method(
+            &s,
+            smesc_sim::Method::Gradient,
+            RunOptions { record: false },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("controller.") && e.contains("frequencies"),
+            "{e}"
+        );
+        // Distinct frequencies: no warning.
+        let text = format!("{OK}[controller.gradient]\nfrequencies = [50.0, 70.0]\n");
+        assert!(Scenario::from_toml(&text, "g.toml")
+            .unwrap()
+            .warnings
+            .is_empty());
+    }
+
     /// The discretization warning reads the band width of the method that ran: a per-method
     /// `epsilon` gives the band and the suggested step (the shared key once did).
     #[test]
