@@ -407,7 +407,7 @@ fn a_trace_that_would_fill_the_disk_is_refused_before_the_run() {
         .replace("dt = 1e-3", "dt = 1e-4\nrecord_every = 1");
     std::fs::write(&path, long).unwrap();
     let out = dir.join("o");
-    for cmd in ["run", "compare"] {
+    for (cmd, size) in [("run", "160.0 GB"), ("compare", "800.0 GB for 5 methods")] {
         let o = smesc_within(
             std::time::Duration::from_secs(60),
             &[cmd, path.to_str().unwrap(), "--out", out.to_str().unwrap()],
@@ -416,8 +416,8 @@ fn a_trace_that_would_fill_the_disk_is_refused_before_the_run() {
         let err = text(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
         assert!(err.contains("record_every = 1"), "{err}");
-        // 10^9 + 1 rows of 10 values at 16 bytes each.
-        assert!(err.contains("about 160.0 GB"), "{err}");
+        // 10^9 + 1 rows of 10 values at 16 bytes each, for each method compared.
+        assert!(err.contains(&format!("about {size}")), "{err}");
         assert!(err.contains("1000000001 rows of 10 values"), "{err}");
         assert!(!out.join("trace.csv").exists() && !out.join("monitoring").exists());
     }
@@ -525,7 +525,7 @@ fn sweep_refuses_thread_counts_past_its_limit() {
 /// flag named, the reason said once.
 #[test]
 fn an_out_that_is_a_file_is_a_bad_out_for_every_command() {
-    let dir = tmp("outfile");
+    let dir = tmp("out-is-a-file");
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("a-file");
     std::fs::write(&file, "in the way").unwrap();
