@@ -10,7 +10,9 @@ use smesc_sim::{CsvSink, RunOptions, RunOutput, Scenario, TraceSink};
 
 use smesc_plot::Formats;
 
-use crate::output::{default_out, ensure_dir, print_wrote, write_json, write_with};
+use crate::output::{
+    check_trace_size, default_out, ensure_dir, print_wrote, write_json, write_with, TraceCap,
+};
 use crate::words::Words;
 use crate::{Diverged, InputError};
 use smesc_sim::parquet::ParquetSink;
@@ -32,6 +34,10 @@ use smesc_sim::parquet::ParquetSink;
 /// A run whose inputs or output leave the scenario's divergence bound (`[divergence]`: by
 /// default non-finite, or beyond 1e9 times the initial scale) stops there with
 /// stop_reason = "diverged"; its summary and trace so far are written and the exit code is 3.
+///
+/// A run whose trace would take more than --max-trace-bytes (4 GB unless told), or more than
+/// the free space where DIR is, is refused before it starts, with exit code 2: raise
+/// record_every or the flag.
 ///
 /// Example: smesc run scenarios/thesis-fig-2.8.toml
 #[derive(Debug, Args)]
@@ -55,6 +61,8 @@ pub(crate) struct RunArgs {
     #[arg(long, value_name = "FORMAT", value_enum, default_value_t = TraceFormat::Csv)]
     trace_format: TraceFormat,
     #[command(flatten)]
+    cap: TraceCap,
+    #[command(flatten)]
     sets: Sets,
 }
 
@@ -76,6 +84,15 @@ impl TraceFormat {
         }
     }
 
+    /// About how many bytes one value of a trace takes in this format.
+    pub(crate) fn bytes_per_value(self) -> u64 {
+        use smesc_sim::scenario::TraceEstimate;
+        match self {
+            Self::Csv => TraceEstimate::CSV_BYTES_PER_VALUE,
+            Self::Parquet => TraceEstimate::PARQUET_BYTES_PER_VALUE,
+        }
+    }
+
     /// A sink writing this format into `file`.
     fn sink(self, file: File) -> Box<dyn TraceSink> {
         match self {
@@ -94,8 +111,17 @@ pub(crate) struct Sets {
     pub set: Vec<String>,
 }
 
-/// Reads a scenario and applies the `--set` overrides.
+/// Reads a scenario and applies the `--set` overrides; the scenario's warnings (a table of a
+/// method that is not run and would not pass its checks) go to standard error.
 pub(crate) fn load(path: &Path, sets: &Sets) -> anyhow::Result<Scenario> {
+    let scenario = read(path, sets)?;
+    for w in &scenario.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(scenario)
+}
+
+fn read(path: &Path, sets: &Sets) -> anyhow::Result<Scenario> {
     let scenario = Scenario::from_file(path).map_err(|e| InputError(e.into()))?;
     if sets.set.is_empty() {
         return Ok(scenario);
@@ -121,6 +147,13 @@ pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| default_out(&scenario, ""));
     // A folder that cannot be written is found before the run, not after it.
     ensure_dir(&out_dir)?;
+    check_trace_size(
+        &scenario,
+        1,
+        args.trace_format.bytes_per_value(),
+        &out_dir,
+        args.cap,
+    )?;
     let (output, written) = if let Some(formats) = args.plot {
         // The plots need the whole trace in memory.
         let output =
@@ -165,9 +198,12 @@ fn stream_run(
 ) -> anyhow::Result<(RunOutput, Vec<PathBuf>)> {
     ensure_dir(dir)?;
     let trace_path = dir.join(format.file_name());
-    let file = File::create(&trace_path)
-        .with_context(|| format!("cannot create {}", trace_path.display()))?;
-    let mut sink = format.sink(file);
+    // A trace that cannot be created (a folder in its place) does not stop the run: its
+    // summary is still written, and the error then says the trace was not.
+    let mut sink = match File::create(&trace_path) {
+        Ok(file) => format.sink(file),
+        Err(e) => Box::new(Unwritable(Some(e))),
+    };
     let streamed = smesc_sim::run_streamed(scenario, scenario.method, &mut *sink)
         .map_err(|e| InputError(e.into()))?;
     let summary = write_json(&dir.join("summary.json"), &streamed.output.summary)?;
@@ -177,6 +213,25 @@ fn stream_run(
             .context("the summary was written; the trace was not"));
     }
     Ok((streamed.output, vec![trace_path, summary]))
+}
+
+/// The sink of a trace file that could not be created: it fails at once with that error, and
+/// the run goes on without a trace.
+struct Unwritable(Option<std::io::Error>);
+
+impl TraceSink for Unwritable {
+    fn begin(&mut self, _: &smesc_sim::TraceLayout) -> std::io::Result<()> {
+        Err(self
+            .0
+            .take()
+            .unwrap_or_else(|| std::io::Error::other("the trace file was not created")))
+    }
+    fn row(&mut self, _: &smesc_sim::TraceRow<'_>) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn finish(&mut self, _: &smesc_sim::EndState) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 /// Writes `trace.csv` and `summary.json` into `dir`. The summary is written first: it is small

@@ -248,6 +248,8 @@ fn corpus() -> Vec<Case> {
         "prm --compare-sim no/such/file.toml --out outdir",
         "compare no/such.toml",
         "sweep /dev/zero",
+        "figures --quick --scenarios . --out scenario.toml",
+        "loop scenario.toml --plant-cmd true --out scenario.toml",
     ] {
         let args = words(p);
         let needle = args
@@ -293,6 +295,9 @@ fn corpus() -> Vec<Case> {
         ("--grid rho=-1", "controller.rho"),
         ("--methods nonsense", "--methods"),
         ("--threads abc", "--threads"),
+        ("--threads 100000", "--threads"),
+        ("--threads 18446744073709551616", "--threads"),
+        ("--threads=-1", "--threads"),
         ("--seed=-1", "--seed"),
         ("--t-end=-1", "t_end"),
         ("--t-end abc", "--t-end"),
@@ -334,6 +339,11 @@ fn corpus() -> Vec<Case> {
         ("--set record_every=0", "record_every"),
         ("--set divergence.factor=0.5", "divergence.factor"),
         ("--set divergence.bogus=1", "divergence.bogus"),
+        ("--max-trace-bytes abc", "--max-trace-bytes"),
+        ("--max-trace-bytes 1X", "--max-trace-bytes"),
+        ("--max-trace-bytes 99999999999T", "--max-trace-bytes"),
+        ("--max-trace-bytes 1k", "record_every"),
+        ("--set record_every=1 --set t_end=1e6", "record_every"),
         ("--bogus", "--bogus"),
     ] {
         cases.push(Case {
@@ -371,6 +381,7 @@ fn corpus() -> Vec<Case> {
     }
     for (f, needle) in [
         ("compare scenario.toml --methods nonsense", "--methods"),
+        ("compare scenario.toml --max-trace-bytes 1k", "record_every"),
         (
             "compare scenario.toml --set controller.rho=nan",
             "controller.rho",

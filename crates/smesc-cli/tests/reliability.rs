@@ -344,3 +344,274 @@ fn divergence_bound_is_set_by_the_scenario() {
     assert!(err.contains("1.5e0"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Runs `smesc ARGS` for at most `limit`: a command that is still going then is killed, and
+/// `None` says it hung.
+fn smesc_within(limit: std::time::Duration, args: &[&str]) -> Option<Output> {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_smesc"))
+        .args(args)
+        .current_dir(common::repo())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the smesc binary runs");
+    let start = std::time::Instant::now();
+    while start.elapsed() < limit {
+        if child.try_wait().expect("wait").is_some() {
+            return Some(child.wait_with_output().expect("output"));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
+}
+
+/// A FIFO nobody writes to would hold `smesc run` in `open` for ever: it is refused as not a
+/// regular file, naming it, at once; so is a folder.
+#[cfg(unix)]
+#[test]
+fn a_scenario_that_is_not_a_regular_file_is_refused_without_waiting() {
+    let dir = tmp("fifo");
+    std::fs::create_dir_all(&dir).unwrap();
+    let fifo = dir.join("pipe.toml");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    for cmd in ["run", "sweep", "compare"] {
+        let o = smesc_within(
+            std::time::Duration::from_secs(30),
+            &[cmd, fifo.to_str().unwrap()],
+        )
+        .unwrap_or_else(|| panic!("smesc {cmd} of a FIFO hung"));
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("pipe.toml: is a FIFO"), "{err}");
+        assert!(err.contains("must be a regular file"), "{err}");
+    }
+    assert_input_error(&["run", dir.to_str().unwrap()], "is a folder");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A run of 10^9 steps recording every step would write a trace of some 160 GB: it is refused
+/// before it starts, naming record_every, the estimate and the flag, and writes no trace.
+#[test]
+fn a_trace_that_would_fill_the_disk_is_refused_before_the_run() {
+    let dir = tmp("tracecap");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("long.toml");
+    let long = quadratic("long", "")
+        .replace("t_end = 0.2", "t_end = 1e5")
+        .replace("dt = 1e-3", "dt = 1e-4\nrecord_every = 1");
+    std::fs::write(&path, long).unwrap();
+    let out = dir.join("o");
+    for (cmd, size) in [("run", "160.0 GB"), ("compare", "800.0 GB for 5 methods")] {
+        let o = smesc_within(
+            std::time::Duration::from_secs(60),
+            &[cmd, path.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        )
+        .expect("refused at once, not run");
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
+        assert!(err.contains("record_every = 1"), "{err}");
+        // 10^9 + 1 rows of 10 values at 16 bytes each, for each method compared.
+        assert!(err.contains(&format!("about {size}")), "{err}");
+        assert!(err.contains("1000000001 rows of 10 values"), "{err}");
+        assert!(!out.join("trace.csv").exists() && !out.join("monitoring").exists());
+    }
+    // A short run over a cap set low names the cap and the flag; at a cap it fits, it runs.
+    let short = dir.join("short.toml");
+    std::fs::write(&short, quadratic("short", "")).unwrap();
+    let o = smesc(&[
+        "run",
+        short.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--max-trace-bytes",
+        "2k",
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    // 200 steps at record_every = 10: 21 rows of 10 values.
+    assert!(err.contains("21 rows of 10 values"), "{err}");
+    assert!(err.contains("cap of 2000 bytes"), "{err}");
+    assert!(err.contains("--max-trace-bytes"), "{err}");
+    let o = smesc(&[
+        "run",
+        short.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--max-trace-bytes",
+        "4k",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 22);
+    assert!(
+        csv.len() <= 4000,
+        "the estimate bounds the file: {} bytes",
+        csv.len()
+    );
+    // A cap raised past the disk still stops at the free space of the output's file system:
+    // 2 x 10^10 rows of 22 values are some 7 TB.
+    let wide = dir.join("wide.toml");
+    let x8 = (1..=8)
+        .map(|i| format!("x{i}^2"))
+        .collect::<Vec<_>>()
+        .join(" + ");
+    std::fs::write(
+        &wide,
+        quadratic("wide", "")
+            .replace("-(x1^2 + x2^2)", &format!("-({x8})"))
+            .replace("[-1.0, 1.0]", "[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]")
+            .replace(
+                "optimum = [0.0, 0.0]",
+                "optimum = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+            )
+            .replace("t_end = 0.2", "t_end = 2e6")
+            .replace("dt = 1e-3", "dt = 1e-4\nrecord_every = 1"),
+    )
+    .unwrap();
+    let o = smesc_within(
+        std::time::Duration::from_secs(60),
+        &[
+            "run",
+            wide.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--max-trace-bytes",
+            "1000T",
+        ],
+    )
+    .expect("refused at once, not run");
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("free on the file system of"), "{err}");
+    assert!(err.contains("about 7.0 TB"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Worker threads far past the machine are refused as a bad --threads, with the range, before
+/// any thread starts.
+#[test]
+fn sweep_refuses_thread_counts_past_its_limit() {
+    for n in ["1025", "100000", "18446744073709551616"] {
+        let o = smesc_within(
+            std::time::Duration::from_secs(30),
+            &[
+                "sweep",
+                "scenarios/thesis-fig-2.8.toml",
+                "--samples",
+                "2",
+                "--threads",
+                n,
+                "--out",
+                tmp("threads").to_str().unwrap(),
+            ],
+        )
+        .expect("refused at once");
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{n}: {err}");
+        assert!(err.contains("--threads"), "{err}");
+        if n.len() < 10 {
+            assert!(err.contains("0..=1024"), "the allowed range: {err}");
+        }
+    }
+}
+
+/// `--out` naming a file is a bad --out for every command that takes one: exit code 2, the
+/// flag named, the reason said once.
+#[test]
+fn an_out_that_is_a_file_is_a_bad_out_for_every_command() {
+    let dir = tmp("out-is-a-file");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("a-file");
+    std::fs::write(&file, "in the way").unwrap();
+    let f = file.to_str().unwrap();
+    let s = "scenarios/thesis-fig-2.8.toml";
+    let commands: Vec<Vec<&str>> = vec![
+        vec!["run", s, "--out", f],
+        vec!["compare", s, "--out", f],
+        vec!["sweep", s, "--samples", "2", "--out", f],
+        vec!["scaling", s, "--param", "mu", "--values", "0.1", "--out", f],
+        vec!["prm", "--out", f],
+        vec!["figures", "--quick", "--out", f],
+        vec!["merge", "scenarios", "--out", f],
+        vec!["loop", s, "--plant-cmd", "true", "--out", f],
+    ];
+    for args in commands {
+        let o = smesc(&args);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(&format!("--out {f}")), "{args:?}: {err}");
+        assert!(err.lines().count() == 1, "{args:?}: {err}");
+        assert!(
+            err.matches("File exists").count() <= 1 && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A trace that cannot be created (a folder in its place) does not lose the run: the summary
+/// is written, and the exit code says the trace was not.
+#[test]
+fn the_summary_is_written_when_the_trace_cannot_be_created() {
+    for format in ["csv", "parquet"] {
+        let out = tmp(&format!("tracedir-{format}"));
+        std::fs::create_dir_all(out.join(format!("trace.{format}"))).unwrap();
+        let o = smesc(&[
+            "run",
+            "scenarios/thesis-fig-2.8.toml",
+            "--out",
+            out.to_str().unwrap(),
+            "--trace-format",
+            format,
+        ]);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("the summary was written; the trace was not"),
+            "{err}"
+        );
+        assert!(err.contains(&format!("trace.{format}")), "{err}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["steps"], 200_000);
+        assert_eq!(summary["trace_rows"], 0);
+        assert!(summary["error_final"].as_f64().unwrap() < 0.1);
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
+
+/// A `[controller.gradient]` table with equal frequencies in a file that runs `monitoring`:
+/// the run goes on, and says on standard error that the gradient method would not run.
+#[test]
+fn a_table_of_a_method_not_run_that_would_fail_warns() {
+    let dir = tmp("warn-table");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("w.toml");
+    std::fs::write(
+        &path,
+        quadratic("w", "[controller.gradient]\nfrequencies = [50.0, 50.0]\n"),
+    )
+    .unwrap();
+    for cmd in [&["run"][..], &["sweep", "--samples", "2"][..]] {
+        let mut args = cmd.to_vec();
+        let out = dir.join("o");
+        args.extend([path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let o = smesc(&args);
+        let err = text(&o.stderr);
+        assert!(o.status.success(), "{err}");
+        assert!(
+            err.contains("warning: ")
+                && err.contains("the gradient method would not run")
+                && err.contains("`controller.gradient.frequencies`"),
+            "{cmd:?}: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
