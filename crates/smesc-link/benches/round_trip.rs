@@ -71,6 +71,9 @@ fn round_trips(c: &mut Criterion) {
                 seq,
                 t: seq as f64 * 1e-3,
                 inputs: black_box(&x).to_vec(),
+                step: None,
+                run_t: None,
+                ramp: false,
             }))
             .unwrap();
             let ControllerMessage::Sample(s) = decode_controller(line.trim_end()).unwrap() else {

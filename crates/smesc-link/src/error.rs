@@ -89,6 +89,20 @@ pub enum LinkError {
     },
 }
 
+impl LinkError {
+    /// Whether the handshake ended because the caller's interrupt flag was set.
+    #[must_use]
+    pub fn is_interrupted(&self) -> bool {
+        matches!(
+            self,
+            LinkError::Handshake {
+                fault: LinkFault::Interrupted { .. },
+                ..
+            }
+        )
+    }
+}
+
 fn join(v: &[u32]) -> String {
     v.iter().map(u32::to_string).collect::<Vec<_>>().join(", ")
 }
@@ -225,6 +239,13 @@ pub enum LinkFault {
         /// What is wrong with them.
         reason: String,
     },
+    /// The caller's interrupt flag was set while the link waited
+    /// ([`crate::LinkOptions::interrupt`]): the wait ended early. Not fatal.
+    #[error("interrupted while waiting{}", at(seq))]
+    Interrupted {
+        /// The sample in flight, if any (it was sent: the plant may have applied it).
+        seq: Option<u64>,
+    },
 }
 
 fn at(seq: &Option<u64>) -> String {
@@ -249,11 +270,12 @@ pub enum FaultKind {
     Stalled,
     InvalidInputs,
     Busy,
+    Interrupted,
 }
 
 impl FaultKind {
     /// Every kind, in the order of the protocol's fault table.
-    pub const ALL: [FaultKind; 13] = [
+    pub const ALL: [FaultKind; 14] = [
         FaultKind::Timeout,
         FaultKind::NonFinite,
         FaultKind::Malformed,
@@ -267,6 +289,7 @@ impl FaultKind {
         FaultKind::Stalled,
         FaultKind::InvalidInputs,
         FaultKind::Busy,
+        FaultKind::Interrupted,
     ];
 
     /// The kind's name in reports and logs (`timeout`, `non-finite`, `line-too-long`, ...).
@@ -286,6 +309,7 @@ impl FaultKind {
             FaultKind::Stalled => "stalled",
             FaultKind::InvalidInputs => "invalid-inputs",
             FaultKind::Busy => "busy",
+            FaultKind::Interrupted => "interrupted",
         }
     }
 
@@ -320,6 +344,7 @@ impl LinkFault {
             LinkFault::Stalled { .. } => FaultKind::Stalled,
             LinkFault::InvalidInputs { .. } => FaultKind::InvalidInputs,
             LinkFault::Busy { .. } => FaultKind::Busy,
+            LinkFault::Interrupted { .. } => FaultKind::Interrupted,
         }
     }
 

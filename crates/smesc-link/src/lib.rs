@@ -8,7 +8,9 @@ pub mod protocol;
 mod transport;
 
 pub use error::{FaultKind, LinkError, LinkFault, SequenceFault};
-pub use link::{Handshake, Link, LinkOptions, LinkStats, Reply, Session, StopReport};
+pub use link::{
+    Delivery, Handshake, Link, LinkOptions, LinkStats, Reply, Session, Stamp, StopReport,
+};
 pub use pacer::{Pacer, PacerStats, Tick};
 pub use protocol::{Pacing, Status};
 pub use transport::{Endpoint, Stderr};

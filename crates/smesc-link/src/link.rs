@@ -2,7 +2,9 @@
 
 use std::collections::{BTreeMap, VecDeque};
 use std::process::ExitStatus;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::RecvTimeoutError;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crate::error::{FaultKind, LinkError, LinkFault, SequenceFault};
@@ -21,6 +23,8 @@ const EXIT_SETTLE: Duration = Duration::from_millis(250);
 const UNANSWERED_MEMORY: usize = 4096;
 /// Characters of an offending line quoted in a fault.
 const EXCERPT_CHARS: usize = 200;
+/// The longest a wait goes without looking at the interrupt flag.
+const INTERRUPT_POLL: Duration = Duration::from_millis(20);
 
 /// The session smesc proposes in its `accept`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -98,6 +102,7 @@ pub struct LinkOptions {
     max_line_bytes: usize,
     controller: String,
     stall_timeout: Duration,
+    interrupt: Option<Arc<AtomicBool>>,
 }
 
 impl LinkOptions {
@@ -113,7 +118,19 @@ impl LinkOptions {
             max_line_bytes: MAX_LINE_BYTES,
             controller: concat!("smesc-link ", env!("CARGO_PKG_VERSION")).to_string(),
             stall_timeout: Duration::from_secs(1),
+            interrupt: None,
         }
+    }
+
+    /// A flag (set by a signal handler, a stop button) that ends any wait of the link within
+    /// 20 ms of being set: the handshake fails with [`LinkFault::Interrupted`], a sample returns
+    /// it (the sample was sent), and the wait for `stopped` ends unless the flag was already
+    /// set when the stop began (the stop that follows an interrupt still waits its timeout).
+    ///
+    /// By default, none.
+    pub fn interrupt(&mut self, flag: Arc<AtomicBool>) -> &mut LinkOptions {
+        self.interrupt = Some(flag);
+        self
     }
 
     /// How long the queue of messages to the plant may stay full before the plant is taken to
@@ -269,6 +286,26 @@ pub struct Reply {
     pub clamped: bool,
 }
 
+/// The run's clock of one sample ([`Link::sample_stamped`]): its step, counted from the run's
+/// start across sessions (the sample carries `step` and `run_t = step * sample_period_s`), and
+/// whether it is a ramp sample (`ramp: true`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Stamp {
+    /// The run's step.
+    pub step: u64,
+    /// A sample of the ramp in to where a resumed run goes on.
+    pub ramp: bool,
+}
+
+/// How far a `stop` got before its answer ([`Link::stop_with`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Delivery {
+    /// Handed to the link's writer (not sent when the plant was already gone).
+    pub sent: bool,
+    /// Written to the plant's pipe or socket without error.
+    pub delivered: bool,
+}
+
 /// How the stop went.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct StopReport {
@@ -292,6 +329,9 @@ pub struct LinkStats {
     pub clamped: u64,
     /// Answers with status `degraded`.
     pub degraded: u64,
+    /// Stray lines read while a measurement was awaited (not a message of the protocol, over
+    /// the line limit, or a message out of place), skipped: the wait went on for the answer.
+    pub stray_lines: u64,
     /// Faults returned by `sample`, by kind.
     pub faults: BTreeMap<FaultKind, u64>,
     /// The longest round trip of an answered sample.
@@ -338,6 +378,11 @@ pub struct Link {
     stall_timeout: Duration,
     /// Since when the writer's queue has been found full (reset by every message queued).
     full_since: Option<Instant>,
+    interrupt: Option<Arc<AtomicBool>>,
+    /// Whether a set interrupt flag ends the waits (not during a stop begun after it was set).
+    interruptible: bool,
+    /// Whether the `stop` message was handed to the writer.
+    stop_queued: bool,
 }
 
 impl std::fmt::Debug for Link {
@@ -378,6 +423,9 @@ impl Link {
             closed: false,
             stall_timeout: options.stall_timeout,
             full_since: None,
+            interrupt: options.interrupt.clone(),
+            interruptible: true,
+            stop_queued: false,
         };
         let start = Instant::now();
         let deadline = deadline_after(start, options.handshake_timeout);
@@ -415,7 +463,7 @@ impl Link {
             );
             let here: Vec<f64> = plant.inputs.iter().map(|i| i.value).collect();
             let refuse_by = deadline.min(deadline_after(Instant::now(), Duration::from_secs(1)));
-            let _ = link.stop_exchange(&here, &reason, refuse_by);
+            let _ = link.stop_exchange(&here, &reason, Some("refused"), refuse_by);
             return Err(LinkError::InputCount {
                 expected,
                 plant: plant.inputs.len(),
@@ -523,6 +571,21 @@ impl Link {
     /// A [`LinkFault`]: [`LinkFault::is_fatal`] says whether the link can go on. After a fatal
     /// fault every call returns it again.
     pub fn sample_until(&mut self, inputs: &[f64], deadline: Instant) -> Result<Reply, LinkFault> {
+        self.sample_stamped(inputs, deadline, None)
+    }
+
+    /// [`Link::sample_until`], the sample carrying the run's step and time (and whether it is
+    /// a ramp sample), for a run that spans sessions: the plant's log can then line up with
+    /// the run's trace whatever `seq` this session has reached.
+    ///
+    /// # Errors
+    /// A [`LinkFault`]; see [`Link::sample_until`].
+    pub fn sample_stamped(
+        &mut self,
+        inputs: &[f64],
+        deadline: Instant,
+        stamp: Option<Stamp>,
+    ) -> Result<Reply, LinkFault> {
         if let Some(fatal) = &self.fatal {
             return Err(fatal.clone());
         }
@@ -536,6 +599,9 @@ impl Link {
             seq,
             t: seq as f64 * self.session.sample_period_s,
             inputs: values,
+            step: stamp.map(|s| s.step),
+            run_t: stamp.map(|s| s.step as f64 * self.session.sample_period_s),
+            ramp: stamp.is_some_and(|s| s.ramp),
         });
         // The sequence number is used only once the sample is on its way.
         self.send_message(&message, deadline)
@@ -575,11 +641,29 @@ impl Link {
         sent: Instant,
         deadline: Instant,
     ) -> Result<Reply, LinkFault> {
+        // A stray line (not a message, too long, out of place) does not end the wait: the
+        // answer may follow it. If none does, the sample's fault is the last stray line.
+        let mut stray = None;
         loop {
-            let message = self.next_message(deadline, Some(seq), sent)?;
+            let message = match self.next_message(deadline, Some(seq), sent) {
+                Ok(PlantMessage::Measurement(m)) => Ok(m),
+                Ok(other) => Err(unexpected(&other, "a measurement", Some(seq))),
+                Err(f @ (LinkFault::Malformed { .. } | LinkFault::LineTooLong { .. })) => Err(f),
+                Err(LinkFault::Timeout { .. }) if stray.is_some() => {
+                    return Err(stray.unwrap_or(LinkFault::Timeout {
+                        seq: Some(seq),
+                        waited: sent.elapsed(),
+                    }))
+                }
+                Err(f) => return Err(f),
+            };
             let m = match message {
-                PlantMessage::Measurement(m) => m,
-                other => return Err(unexpected(&other, "a measurement", Some(seq))),
+                Ok(m) => m,
+                Err(f) => {
+                    self.stats.stray_lines += 1;
+                    stray = Some(f);
+                    continue;
+                }
             };
             if m.seq == seq {
                 let round_trip = sent.elapsed();
@@ -628,26 +712,60 @@ impl Link {
     /// A [`LinkFault`] if the stop could not be delivered or was not acknowledged (the link had
     /// failed fatally, the plant did not answer `stopped` in time, the inputs are invalid).
     pub fn stop(
-        mut self,
+        self,
         final_inputs: &[f64],
         reason: &str,
         timeout: Duration,
     ) -> Result<StopReport, LinkFault> {
+        self.stop_with(final_inputs, reason, None, timeout).1
+    }
+
+    /// [`Link::stop`] with the stop's kind (one word, sent as `kind`), and how far the `stop`
+    /// message got ([`Delivery`]): a stop can be delivered and not acknowledged (the plant
+    /// read it and exited, or did not answer `stopped` in time).
+    ///
+    /// # Errors
+    /// As [`Link::stop`].
+    pub fn stop_with(
+        mut self,
+        final_inputs: &[f64],
+        reason: &str,
+        kind: Option<&str>,
+        timeout: Duration,
+    ) -> (Delivery, Result<StopReport, LinkFault>) {
         let deadline = deadline_after(Instant::now(), timeout);
+        // The stop that follows an interrupt waits its timeout; a later signal ends it.
+        self.interruptible = !self.interrupted();
         let mut values = final_inputs.to_vec();
+        self.stop_queued = false;
         let acknowledged = match &self.fatal {
             Some(f) if !matches!(f, LinkFault::PlantError { .. }) => Err(f.clone()),
             _ => self.check_inputs(&values).and_then(|()| {
                 self.clamp(&mut values);
-                self.stop_exchange(&values, reason, deadline)
+                self.stop_exchange(&values, reason, kind, deadline)
             }),
         };
         self.closed = true;
+        let delivered = acknowledged.is_ok()
+            || (self.stop_queued && self.channel.flush_within(Duration::from_millis(100)));
+        let delivered = Delivery {
+            sent: self.stop_queued,
+            delivered,
+        };
         let exit = self.channel.shut(self.exit_grace);
-        acknowledged.map(|stale_discarded| StopReport {
-            stale_discarded,
-            exit,
-        })
+        (
+            delivered,
+            acknowledged.map(|stale_discarded| StopReport {
+                stale_discarded,
+                exit,
+            }),
+        )
+    }
+
+    fn interrupted(&self) -> bool {
+        self.interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::SeqCst))
     }
 
     /// Sends `stop` and waits for `stopped`, discarding measurements; returns how many.
@@ -655,13 +773,16 @@ impl Link {
         &mut self,
         inputs: &[f64],
         reason: &str,
+        kind: Option<&str>,
         deadline: Instant,
     ) -> Result<u64, LinkFault> {
         let stop = ControllerMessage::Stop(StopRequest {
             inputs: inputs.to_vec(),
             reason: reason.to_string(),
+            kind: kind.map(str::to_string),
         });
         self.send_message(&stop, deadline)?;
+        self.stop_queued = true;
         let start = Instant::now();
         let mut discarded = 0;
         loop {
@@ -774,9 +895,18 @@ impl Link {
         since: Instant,
     ) -> Result<PlantMessage, LinkFault> {
         loop {
-            let wait = deadline.saturating_duration_since(Instant::now());
+            let left = deadline.saturating_duration_since(Instant::now());
+            let wait = if self.interrupt.is_some() {
+                left.min(INTERRUPT_POLL)
+            } else {
+                left
+            };
+            if self.interruptible && self.interrupted() {
+                return Err(LinkFault::Interrupted { seq });
+            }
             let event = match self.channel.events.recv_timeout(wait) {
                 Ok(event) => event,
+                Err(RecvTimeoutError::Timeout) if wait < left => continue,
                 Err(RecvTimeoutError::Timeout) => {
                     // A process that has gone is the real cause, whatever its output did.
                     if let Some(status) = self.channel.exit_within(Duration::ZERO) {

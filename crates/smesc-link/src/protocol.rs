@@ -95,6 +95,17 @@ pub struct SampleRequest {
     pub t: f64,
     /// The inputs to apply, one per input announced by the plant, in its order.
     pub inputs: Vec<f64>,
+    /// The run's step of this sample, counted from the run's start across resumes (`seq` and
+    /// `t` count from this session's start). Absent when the caller does not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step: Option<u64>,
+    /// The run's time of this sample, `step * sample_period_s`, in seconds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run_t: Option<f64>,
+    /// A sample of the ramp that moves the plant from its inputs to where a resumed run goes
+    /// on, at the rate limits; its measurement is not used by the controller.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub ramp: bool,
 }
 
 /// The controller's `stop`.
@@ -102,8 +113,12 @@ pub struct SampleRequest {
 pub struct StopRequest {
     /// The inputs to leave the plant at.
     pub inputs: Vec<f64>,
-    /// Why the session ends, for the plant's log (`"finished"`, `"cancelled"`, a fault).
+    /// Why the session ends, in words: the stop's kind, `": "`, and what happened.
     pub reason: String,
+    /// The stop's kind, one word (`end`, `samples`, `target`, `stall`, `faults`, `plant-lost`,
+    /// `interrupted`, `write-failed`, `refused`): the `stop_reason` of the loop's summary.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
 }
 
 /// A message from the plant to smesc.
@@ -410,6 +425,7 @@ mod tests {
         let stop = ControllerMessage::Stop(StopRequest {
             inputs: vec![0.5, -0.0],
             reason: "line one\nline two \u{2028}".into(),
+            kind: None,
         });
         let line = encode(&stop).unwrap();
         assert_eq!(line.matches('\n').count(), 1);
@@ -456,7 +472,7 @@ mod tests {
             let line = encode(&PlantMessage::Measurement(Measurement::ok(3, y))).unwrap();
             let back = measurement(line.trim_end()).unwrap();
             prop_assert_eq!(back.y.to_bits(), y.to_bits(), "{}", line);
-            let sample = ControllerMessage::Sample(SampleRequest { seq: 3, t: y, inputs: vec![y, -y] });
+            let sample = ControllerMessage::Sample(SampleRequest { seq: 3, t: y, inputs: vec![y, -y], step: None, run_t: None, ramp: false });
             let line = encode(&sample).unwrap();
             let ControllerMessage::Sample(s) = decode_controller(line.trim_end()).unwrap() else {
                 panic!("not a sample")

@@ -6,6 +6,7 @@ use std::io::{self, BufRead, BufReader, Read, Write};
 use std::net::{Shutdown, TcpStream, ToSocketAddrs};
 use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread;
@@ -136,6 +137,10 @@ pub(crate) struct Channel {
     out: Option<SyncSender<String>>,
     write_error: Arc<Mutex<Option<String>>>,
     pub(crate) peer: Peer,
+    /// Lines handed to the writer.
+    queued: u64,
+    /// Lines the writer has written and flushed without error.
+    written: Arc<AtomicU64>,
 }
 
 /// Why a line could not be handed to the writer.
@@ -158,16 +163,35 @@ impl Channel {
     }
 
     /// Hands a line to the writer thread without blocking.
-    pub(crate) fn send(&self, line: String) -> Result<(), SendError> {
+    pub(crate) fn send(&mut self, line: String) -> Result<(), SendError> {
         let Some(out) = &self.out else {
             return Err(SendError::Closed(None));
         };
         match out.try_send(line) {
-            Ok(()) => Ok(()),
+            Ok(()) => {
+                self.queued += 1;
+                Ok(())
+            }
             Err(TrySendError::Full(line)) => Err(SendError::Full(line)),
             Err(TrySendError::Disconnected(_)) => Err(SendError::Closed(
                 self.write_error.lock().ok().and_then(|e| e.clone()),
             )),
+        }
+    }
+
+    /// Whether every line handed to the writer has been written without error, waiting up to
+    /// `wait` for the writer to catch up.
+    pub(crate) fn flush_within(&self, wait: Duration) -> bool {
+        let deadline = Instant::now() + wait;
+        loop {
+            if self.written.load(Ordering::SeqCst) >= self.queued {
+                return true;
+            }
+            let failed = self.write_error.lock().map_or(true, |e| e.is_some());
+            if failed || Instant::now() >= deadline {
+                return false;
+            }
+            thread::sleep(Duration::from_millis(1));
         }
     }
 
@@ -276,11 +300,13 @@ fn spawn(argv: &[String], stderr: &Stderr, max_line: usize) -> Result<Channel, L
         return Err(spawn_error(io::Error::other("no pipes to the child")));
     };
     match start_threads(stdout, stdin, max_line) {
-        Ok((events, out, write_error)) => Ok(Channel {
+        Ok((events, out, write_error, written)) => Ok(Channel {
             events,
             out: Some(out),
             write_error,
             peer: Peer::Child(child),
+            queued: 0,
+            written,
         }),
         Err(e) => {
             let _ = child.kill();
@@ -327,12 +353,14 @@ fn connect(addr: &str, timeout: Duration, max_line: usize) -> Result<Channel, Li
         })
     };
     let (reader, writer) = (clone(&stream)?, clone(&stream)?);
-    let (events, out, write_error) = start_threads(reader, writer, max_line)?;
+    let (events, out, write_error, written) = start_threads(reader, writer, max_line)?;
     Ok(Channel {
         events,
         out: Some(out),
         write_error,
         peer: Peer::Tcp(stream),
+        queued: 0,
+        written,
     })
 }
 
@@ -340,6 +368,7 @@ type Threads = (
     Receiver<Event>,
     SyncSender<String>,
     Arc<Mutex<Option<String>>>,
+    Arc<AtomicU64>,
 );
 
 fn start_threads(
@@ -362,14 +391,21 @@ fn start_threads(
         .spawn(move || read_lines(reader, max_line, &event_tx))
         .map_err(thread_error)?;
     let error_slot = Arc::clone(&write_error);
+    let written = Arc::new(AtomicU64::new(0));
+    let count = Arc::clone(&written);
     thread::Builder::new()
         .name("smesc-link-write".into())
-        .spawn(move || write_lines(writer, &out_rx, &error_slot))
+        .spawn(move || write_lines(writer, &out_rx, &error_slot, &count))
         .map_err(thread_error)?;
-    Ok((events, out, write_error))
+    Ok((events, out, write_error, written))
 }
 
-fn write_lines(mut w: impl Write, queue: &Receiver<String>, error: &Mutex<Option<String>>) {
+fn write_lines(
+    mut w: impl Write,
+    queue: &Receiver<String>,
+    error: &Mutex<Option<String>>,
+    written: &AtomicU64,
+) {
     while let Ok(line) = queue.recv() {
         if let Err(e) = w.write_all(line.as_bytes()).and_then(|()| w.flush()) {
             if let Ok(mut slot) = error.lock() {
@@ -377,6 +413,7 @@ fn write_lines(mut w: impl Write, queue: &Receiver<String>, error: &Mutex<Option
             }
             return;
         }
+        written.fetch_add(1, Ordering::SeqCst);
     }
 }
 

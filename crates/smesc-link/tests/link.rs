@@ -316,10 +316,13 @@ fn non_finite_measurements_are_faults_and_the_link_goes_on() {
     }
 }
 
+/// A line that is not JSON where the answer was due: a stray line, skipped; no answer follows
+/// it, so at the deadline the sample's fault is that line (malformed), not a bare timeout.
 #[test]
 fn garbage_line_is_malformed() {
     let mut link = faulty_link("garbage", &[]);
-    let (r, took) = timed(|| link.sample(&[0.0, 0.0], 5 * SECOND));
+    let timeout = Duration::from_millis(300);
+    let (r, took) = timed(|| link.sample(&[0.0, 0.0], timeout));
     match r.unwrap_err() {
         LinkFault::Malformed {
             seq: Some(3),
@@ -328,29 +331,23 @@ fn garbage_line_is_malformed() {
         } => assert_eq!(excerpt, "this is not JSON"),
         other => panic!("{other}"),
     }
-    assert!(took < SECOND, "{took:?}");
+    assert!(took >= timeout && took < timeout + SECOND, "{took:?}");
+    assert_eq!(link.stats().stray_lines, 1);
     let r = link.sample(&[0.0, 1.0], 5 * SECOND).unwrap();
     assert_eq!((r.seq, r.y), (4, ch28(&[0.0, 1.0])));
 }
 
+/// A line over the limit, then the real answer: the long line is skipped as it arrives
+/// (counted as a stray line) and the answer after it is the sample's, not discarded.
 #[test]
 fn oversized_line_is_refused_and_the_stream_stays_in_step() {
     let mut link = faulty_link("oversized", &[]);
-    match link.sample(&[0.0, 0.0], 5 * SECOND).unwrap_err() {
-        LinkFault::LineTooLong {
-            seq: Some(3),
-            length,
-            limit,
-        } => {
-            assert_eq!(limit, 64 * 1024);
-            assert!(length > limit, "{length}");
-        }
-        other => panic!("{other}"),
-    }
-    // The plant sent the real answer to sample 3 after the long line: it is stale now.
+    let r = link.sample(&[0.0, 0.0], 5 * SECOND).unwrap();
+    assert_eq!((r.seq, r.y), (3, ch28(&[0.0, 0.0])));
+    assert_eq!(link.stats().stray_lines, 1);
     let r = link.sample(&[1.0, 1.0], 5 * SECOND).unwrap();
     assert_eq!((r.seq, r.y), (4, ch28(&[1.0, 1.0])));
-    assert_eq!(link.stats().stale_discarded, 1);
+    assert_eq!(link.stats().stale_discarded, 0);
 }
 
 #[test]
