@@ -58,10 +58,15 @@ pub(crate) struct LoopArgs {
 }
 
 fn input(e: LoopError) -> anyhow::Error {
-    if e.is_input() {
-        crate::InputError(e.into()).into()
-    } else {
-        e.into()
+    match e.exit_code() {
+        2 => crate::InputError(e.into()).into(),
+        1 => e.into(),
+        // Its own status (130 interrupted, 4 refused by the plant): said here, as main would.
+        code => {
+            eprintln!("error: {e}");
+            let _ = std::io::Write::flush(&mut std::io::stdout());
+            std::process::exit(i32::from(code));
+        }
     }
 }
 

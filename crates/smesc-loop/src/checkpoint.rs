@@ -90,6 +90,12 @@ pub struct LoopState {
     pub sessions: u64,
     /// Wall-clock time of the loops so far (s).
     pub wall_time_s: f64,
+    /// Stray lines skipped while measurements were awaited.
+    #[serde(default)]
+    pub stray_lines: u64,
+    /// Samples sent on the ramps in at the starts of sessions.
+    #[serde(default)]
+    pub ramp_samples: u64,
 }
 
 /// Everything a resumed run needs.

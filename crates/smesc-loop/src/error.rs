@@ -74,6 +74,10 @@ pub enum LoopError {
         /// What is wrong.
         reason: String,
     },
+    /// A signal (the interrupt flag) ended the wait for the plant's handshake: nothing was
+    /// sent to its inputs.
+    #[error("interrupted before the plant answered the handshake; nothing was sent to its inputs")]
+    Interrupted,
     /// The Ctrl-C / SIGTERM handler could not be installed ([`crate::stop_on_signals`]).
     #[error("cannot install the Ctrl-C / SIGTERM handler")]
     Signals(#[source] ctrlc::Error),
@@ -98,7 +102,18 @@ impl LoopError {
             Self::ScenarioFile(_) | Self::Flag { .. } => true,
             Self::Checkpoint { .. } => true,
             Self::Link(e) => !matches!(e, LinkError::Io { .. }),
-            Self::Io { .. } | Self::Signals(_) => false,
+            Self::Io { .. } | Self::Signals(_) | Self::Interrupted => false,
+        }
+    }
+
+    /// The exit status of a command that failed so: 130 interrupted, 2 for bad input, 1
+    /// otherwise.
+    #[must_use]
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Self::Interrupted => 130,
+            e if e.is_input() => 2,
+            _ => 1,
         }
     }
 

@@ -187,12 +187,17 @@ impl LoopObserver {
             self.stop_detail = Some(e.clone());
             return Some(StopReason::WriteFailed);
         }
+        let interrupted = self
+            .criteria
+            .interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::SeqCst));
         if let Some(Err(f)) = self.event.as_ref().map(|e| &e.outcome) {
             if f.fatal {
                 self.stop_detail = Some(format!("{}: {}", f.kind.name(), f.message));
                 return Some(StopReason::PlantLost);
             }
-            if self.state.faults_in_a_row >= self.criteria.faults_in_a_row {
+            if !interrupted && self.state.faults_in_a_row >= self.criteria.faults_in_a_row {
                 self.stop_detail = Some(format!(
                     "{} samples in a row failed; the last: {}: {}",
                     self.state.faults_in_a_row,
@@ -202,12 +207,7 @@ impl LoopObserver {
                 return Some(StopReason::Faults);
             }
         }
-        if self
-            .criteria
-            .interrupt
-            .as_ref()
-            .is_some_and(|f| f.load(Ordering::SeqCst))
-        {
+        if interrupted {
             self.stop_detail = Some("a signal (Ctrl-C or SIGTERM) asked the loop to stop".into());
             return Some(StopReason::Interrupted);
         }

@@ -8,7 +8,9 @@ use std::sync::mpsc::Sender;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use smesc_link::{Endpoint, FaultKind, Link, LinkFault, LinkOptions, Pacer, Session, Status};
+use smesc_link::{
+    Endpoint, FaultKind, Link, LinkFault, LinkOptions, Pacer, Session, Stamp, Status,
+};
 use smesc_plants::Plant;
 
 use crate::error::LoopError;
@@ -107,6 +109,59 @@ pub trait Connection: Send {
     fn stale_discarded(&self) -> u64 {
         0
     }
+
+    /// [`Connection::sample`] of the run's step `stamp.step` (a ramp sample when
+    /// `stamp.ramp`), for a connection that passes the run's clock on to the plant.
+    ///
+    /// # Errors
+    /// As [`Connection::sample`].
+    fn sample_stamped(
+        &mut self,
+        inputs: &[f64],
+        deadline: Instant,
+        stamp: Stamp,
+    ) -> Result<Reading, PlantFault> {
+        let _ = stamp;
+        self.sample(inputs, deadline)
+    }
+
+    /// [`Connection::stop`] with the stop's kind (one word: `end`, `interrupted`, ...), and
+    /// how far it got ([`StopOutcome`]). By default, a stop that returned `Ok` was delivered
+    /// and acknowledged, one that failed neither.
+    fn stop_kind(&mut self, inputs: &[f64], kind: &str, reason: &str) -> StopOutcome {
+        let _ = kind;
+        match self.stop(inputs, reason) {
+            Ok(()) => StopOutcome {
+                sent: true,
+                delivered: true,
+                error: None,
+            },
+            Err(f) => StopOutcome {
+                sent: false,
+                delivered: false,
+                error: Some(f.message),
+            },
+        }
+    }
+
+    /// Stray lines skipped while a measurement was awaited (0 if the connection does not
+    /// count them).
+    fn stray_lines(&self) -> u64 {
+        0
+    }
+}
+
+/// How far a stop got: `sent` when it was handed to the transport, `delivered` when it was
+/// written to the plant without error, acknowledged when the plant answered it (`error` is then
+/// `None`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StopOutcome {
+    /// The stop was handed to the transport (not when the plant was already gone).
+    pub sent: bool,
+    /// The stop was written to the plant without error.
+    pub delivered: bool,
+    /// Why it was not acknowledged (`None` when it was).
+    pub error: Option<String>,
 }
 
 /// The smesc protocol over a child process or TCP ([`smesc_link::Link`]).
@@ -115,6 +170,7 @@ pub struct LinkConnection {
     link: Option<Link>,
     stop_timeout: Duration,
     stale_at_stop: u64,
+    stray_at_stop: u64,
 }
 
 impl LinkConnection {
@@ -130,6 +186,7 @@ impl LinkConnection {
         n: usize,
         dt_s: f64,
         controller_name: &str,
+        interrupt: Option<Arc<AtomicBool>>,
     ) -> Result<(Self, PlantInfo), LoopError> {
         let session = Session {
             pacing: spec.pacing,
@@ -141,7 +198,16 @@ impl LinkConnection {
             .expect_inputs(n)
             .controller_name(controller_name)
             .handshake_timeout(Duration::from_secs_f64(spec.handshake_timeout_s));
-        let (link, hello) = Link::open(&options)?;
+        if let Some(flag) = interrupt {
+            options.interrupt(flag);
+        }
+        let (link, hello) = Link::open(&options).map_err(|e| {
+            if e.is_interrupted() {
+                LoopError::Interrupted
+            } else {
+                LoopError::Link(e)
+            }
+        })?;
         let inputs = &hello.plant.inputs;
         let info = PlantInfo {
             name: hello.plant.name.clone(),
@@ -162,6 +228,7 @@ impl LinkConnection {
                 link: Some(link),
                 stop_timeout: Duration::from_secs_f64(spec.stop_timeout_s),
                 stale_at_stop: 0,
+                stray_at_stop: 0,
             },
             info,
         ))
@@ -176,30 +243,56 @@ impl LinkConnection {
 
 impl Connection for LinkConnection {
     fn sample(&mut self, inputs: &[f64], deadline: Instant) -> Result<Reading, PlantFault> {
-        let Some(link) = &mut self.link else {
-            return Err(PlantFault {
-                kind: FaultKind::Disconnected,
-                fatal: true,
-                message: "the session has been stopped".into(),
-            });
-        };
-        let reply = link.sample_until(inputs, deadline)?;
-        Ok(Reading {
-            y: reply.y,
-            degraded: reply.status == Status::Degraded,
-            clamped: reply.clamped,
-            round_trip: reply.round_trip,
-        })
+        self.stamped(inputs, deadline, None)
+    }
+
+    fn sample_stamped(
+        &mut self,
+        inputs: &[f64],
+        deadline: Instant,
+        stamp: Stamp,
+    ) -> Result<Reading, PlantFault> {
+        self.stamped(inputs, deadline, Some(stamp))
     }
 
     fn stop(&mut self, inputs: &[f64], reason: &str) -> Result<(), PlantFault> {
+        let kind = reason.split(':').next().unwrap_or_default().to_string();
+        match self.stop_kind(inputs, &kind, reason).error {
+            None => Ok(()),
+            Some(message) => Err(PlantFault {
+                kind: FaultKind::Timeout,
+                fatal: true,
+                message,
+            }),
+        }
+    }
+
+    fn stop_kind(&mut self, inputs: &[f64], kind: &str, reason: &str) -> StopOutcome {
         let Some(link) = self.link.take() else {
-            return Ok(());
+            return StopOutcome {
+                sent: false,
+                delivered: false,
+                error: Some("the session had been stopped before".into()),
+            };
         };
         self.stale_at_stop = link.stats().stale_discarded;
-        let report = link.stop(inputs, reason, self.stop_timeout)?;
-        self.stale_at_stop += report.stale_discarded;
-        Ok(())
+        self.stray_at_stop = link.stats().stray_lines;
+        let (got, report) = link.stop_with(inputs, reason, Some(kind), self.stop_timeout);
+        match report {
+            Ok(report) => {
+                self.stale_at_stop += report.stale_discarded;
+                StopOutcome {
+                    sent: true,
+                    delivered: true,
+                    error: None,
+                }
+            }
+            Err(f) => StopOutcome {
+                sent: got.sent,
+                delivered: got.delivered,
+                error: Some(f.to_string()),
+            },
+        }
     }
 
     fn stale_discarded(&self) -> u64 {
@@ -207,6 +300,44 @@ impl Connection for LinkConnection {
             .as_ref()
             .map_or(self.stale_at_stop, |l| l.stats().stale_discarded)
     }
+
+    fn stray_lines(&self) -> u64 {
+        self.link
+            .as_ref()
+            .map_or(self.stray_at_stop, |l| l.stats().stray_lines)
+    }
+}
+
+impl LinkConnection {
+    fn stamped(
+        &mut self,
+        inputs: &[f64],
+        deadline: Instant,
+        stamp: Option<Stamp>,
+    ) -> Result<Reading, PlantFault> {
+        let Some(link) = &mut self.link else {
+            return Err(PlantFault {
+                kind: FaultKind::Disconnected,
+                fatal: true,
+                message: "the session has been stopped".into(),
+            });
+        };
+        let reply = link.sample_stamped(inputs, deadline, stamp)?;
+        Ok(Reading {
+            y: reply.y,
+            degraded: reply.status == Status::Degraded,
+            clamped: reply.clamped,
+            round_trip: reply.round_trip,
+        })
+    }
+}
+
+/// Whether a sample that failed so was sent to the plant (which may then have applied it).
+fn sent(f: &PlantFault) -> bool {
+    !matches!(
+        f.kind,
+        FaultKind::Busy | FaultKind::InvalidInputs | FaultKind::Stalled
+    ) && !f.message.starts_with("the session has been stopped")
 }
 
 /// What happened to one sample, for the loop's observer.
@@ -236,6 +367,15 @@ pub(crate) struct RealPlant<C> {
     final_measurement: bool,
     /// The end-of-run measurement, when one was taken.
     pub(crate) final_event: Option<SampleEvent>,
+    /// The run's step of the next sample.
+    step: u64,
+    /// The inputs last sent to the plant (at first, where its hello said it is).
+    pub(crate) last_sent: Vec<f64>,
+    /// Before the first sample: the largest move per sample of each input (`inf` for none),
+    /// with which the plant is ramped from `last_sent` to the run's first input.
+    ramp: Option<Vec<f64>>,
+    /// Samples sent on the ramp.
+    pub(crate) ramp_samples: u64,
 }
 
 impl<C: Connection> RealPlant<C> {
@@ -258,6 +398,72 @@ impl<C: Connection> RealPlant<C> {
             interrupt: None,
             final_measurement: true,
             final_event: None,
+            step: 0,
+            last_sent: Vec::new(),
+            ramp: None,
+            ramp_samples: 0,
+        }
+    }
+
+    /// Where the plant is (its hello), the run's first step, and the largest move per sample
+    /// of each input: the first sample ramps from there at that rate.
+    pub(crate) fn starting_at(mut self, here: Vec<f64>, step: u64, max_step: Vec<f64>) -> Self {
+        self.last_sent = here;
+        self.step = step;
+        self.ramp = Some(max_step);
+        self
+    }
+
+    fn interrupted(&self) -> bool {
+        self.interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::SeqCst))
+    }
+
+    /// Sends the ramp's samples from `last_sent` towards `theta`, each input moving by at most
+    /// its largest step, until `theta` is within one step. `Err` when the ramp cannot go on (a
+    /// signal, a lost plant): the fault for the first sample, which is then not sent.
+    fn ramp_to(&mut self, theta: &[f64]) -> Result<(), PlantFault> {
+        let Some(max_step) = self.ramp.take() else {
+            return Ok(());
+        };
+        if self.last_sent.len() != self.n || max_step.len() != self.n {
+            return Ok(());
+        }
+        loop {
+            let far = (0..self.n).any(|i| (theta[i] - self.last_sent[i]).abs() > max_step[i]);
+            if !far {
+                return Ok(());
+            }
+            if self.interrupted() {
+                return Err(PlantFault {
+                    kind: FaultKind::Interrupted,
+                    fatal: false,
+                    message: "a signal came during the ramp to the run's input".into(),
+                });
+            }
+            let next: Vec<f64> = (0..self.n)
+                .map(|i| {
+                    let d = theta[i] - self.last_sent[i];
+                    self.last_sent[i] + d.clamp(-max_step[i], max_step[i])
+                })
+                .collect();
+            self.pacer.tick();
+            let deadline = Instant::now() + self.reply_timeout;
+            let stamp = Stamp {
+                step: self.step,
+                ramp: true,
+            };
+            let outcome = self.connection.sample_stamped(&next, deadline, stamp);
+            self.ramp_samples += 1;
+            match outcome {
+                Err(f) if f.fatal => {
+                    self.fatal = true;
+                    return Err(f);
+                }
+                Err(f) if !sent(&f) => {}
+                _ => self.last_sent = next,
+            }
         }
     }
 
@@ -280,12 +486,15 @@ impl<C: Connection> RealPlant<C> {
 
     /// One paced sample.
     fn measure(&mut self, theta: &[f64]) -> SampleEvent {
+        let ramped = self.ramp_to(&theta[..self.n]);
         let tick = self.pacer.tick();
         // Every sample gets its whole reply timeout from when it is sent, even one whose tick
         // came late because the previous sample's work overran: the lateness is the loop's and
         // is counted as such (`late`), not passed on to the plant as a timeout.
         let deadline = Instant::now() + self.reply_timeout;
-        let outcome = if self.fatal {
+        let outcome = if let Err(f) = ramped {
+            Err(f)
+        } else if self.fatal {
             // The plant is gone: do not try again (the loop stops after this step).
             Err(PlantFault {
                 kind: FaultKind::Disconnected,
@@ -293,8 +502,19 @@ impl<C: Connection> RealPlant<C> {
                 message: "the plant is gone".into(),
             })
         } else {
-            self.connection.sample(&theta[..self.n], deadline)
+            let stamp = Stamp {
+                step: self.step,
+                ramp: false,
+            };
+            let outcome = self
+                .connection
+                .sample_stamped(&theta[..self.n], deadline, stamp);
+            if outcome.as_ref().map_or_else(sent, |_| true) {
+                self.last_sent = theta[..self.n].to_vec();
+            }
+            outcome
         };
+        self.step += 1;
         self.last_ok = outcome.is_ok();
         if outcome.as_ref().is_err_and(|f| f.fatal) {
             self.fatal = true;
@@ -337,10 +557,7 @@ impl<C: Connection> Plant for RealPlant<C> {
     }
 
     fn final_output(&mut self, theta: &[f64], _t: f64) -> f64 {
-        let interrupted = self
-            .interrupt
-            .as_ref()
-            .is_some_and(|f| f.load(Ordering::SeqCst));
+        let interrupted = self.interrupted();
         if !self.final_measurement || !self.last_ok || self.fatal || interrupted {
             return f64::NAN;
         }

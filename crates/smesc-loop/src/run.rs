@@ -232,6 +232,7 @@ impl Loop {
             self.scenario.inputs(),
             self.scenario.dt_s,
             &self.options.controller_name,
+            self.options.interrupt.clone(),
         )
     }
 
@@ -357,7 +358,12 @@ impl Loop {
         )
         .with_optimum(optimum)
         .with_interrupt(self.options.interrupt.clone())
-        .with_final_measurement(spec.final_measurement);
+        .with_final_measurement(spec.final_measurement)
+        .starting_at(
+            info.values.clone(),
+            first_step,
+            max_steps(limits.as_ref(), n, dt),
+        );
         let header = Header {
             scenario: s.name.clone(),
             method: method.name().into(),
@@ -421,7 +427,8 @@ impl Loop {
                 other => other.name().to_string(),
             });
         let mut stop_inputs = match spec.on_stop {
-            OnStop::Last => out.x.clone(),
+            // The input the plant was last sampled at, not the controller's next one.
+            OnStop::Last => plant.last_sent.clone(),
             OnStop::Best => observer
                 .state
                 .best
@@ -435,9 +442,13 @@ impl Loop {
             }
         }
         let stop_words = format!("{}: {detail}", out.stop.name());
-        let stop_result = plant.connection().stop(&stop_inputs, &stop_words);
+        let stopped = plant
+            .connection()
+            .stop_kind(&stop_inputs, out.stop.name(), &stop_words);
         observer.state.stale_discarded =
             before.stale_discarded + plant.connection().stale_discarded();
+        observer.state.stray_lines = before.stray_lines + plant.connection().stray_lines();
+        observer.state.ramp_samples = before.ramp_samples + plant.ramp_samples;
 
         let end = EndState {
             t: out.t_end,
@@ -467,7 +478,9 @@ impl Loop {
             LoopEnd {
                 detail,
                 stop_inputs,
-                stop_error: stop_result.err().map(|f| f.message),
+                stop_sent: stopped.sent,
+                stop_delivered: stopped.delivered,
+                stop_error: stopped.error,
                 final_measured,
                 resumed_at: self.checkpoint.as_ref().map(|c| c.next_step),
                 trace_rows: observer.journal.marks().0.rows + u64::from(end_row_bytes > 0),
@@ -593,8 +606,22 @@ impl Loop {
             stop_detail: end.detail,
             on_stop: self.spec.on_stop.name().into(),
             stop_inputs: end.stop_inputs,
-            stop_delivered: end.stop_error.is_none(),
+            stop_sent: end.stop_sent,
+            stop_delivered: end.stop_delivered,
+            stop_acknowledged: end.stop_error.is_none(),
+            stop_status: if end.stop_error.is_none() {
+                "acknowledged"
+            } else if end.stop_delivered {
+                "delivered"
+            } else if end.stop_sent {
+                "sent"
+            } else {
+                "not-sent"
+            }
+            .into(),
             stop_error: end.stop_error,
+            stray_lines: st.stray_lines,
+            ramp_samples: st.ramp_samples,
             bounds: limits.map(|l| BoundsReport {
                 lower: finite(&l.lower),
                 upper: finite(&l.upper),
@@ -613,10 +640,20 @@ impl Loop {
 struct LoopEnd {
     detail: String,
     stop_inputs: Vec<f64>,
+    stop_sent: bool,
+    stop_delivered: bool,
     stop_error: Option<String>,
     final_measured: bool,
     resumed_at: Option<u64>,
     trace_rows: u64,
+}
+
+/// The largest move per sample of each input (`max_rate * dt`; `inf` without a rate limit).
+fn max_steps(limits: Option<&InputLimits>, n: usize, dt: f64) -> Vec<f64> {
+    match limits.and_then(|l| l.max_rate.as_deref()) {
+        Some(rate) => rate.iter().map(|r| r * dt).collect(),
+        None => vec![f64::INFINITY; n],
+    }
 }
 
 /// The scenario's bounds narrowed by the plant's own; `None` when there are none at all (the

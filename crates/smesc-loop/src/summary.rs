@@ -95,10 +95,23 @@ pub struct LoopDetails {
     pub on_stop: String,
     /// The input the plant was sent in the stop (clamped into the bounds).
     pub stop_inputs: Vec<f64>,
-    /// Whether the plant acknowledged the stop.
+    /// Whether the stop was handed to the transport (false when the plant was already gone).
+    pub stop_sent: bool,
+    /// Whether the stop was written to the plant without error (it may not have answered).
     pub stop_delivered: bool,
-    /// Why it did not, when it did not.
+    /// Whether the plant answered the stop with `stopped`.
+    pub stop_acknowledged: bool,
+    /// How far the stop got, one word: `acknowledged`, `delivered` (written, no `stopped`),
+    /// `sent` (handed over, its writing not confirmed), `not-sent`.
+    pub stop_status: String,
+    /// Why the stop was not acknowledged, when it was not.
     pub stop_error: Option<String>,
+    /// Stray lines (not a message, over the line limit, out of place) skipped while a
+    /// measurement was awaited; the wait went on for the answer.
+    pub stray_lines: u64,
+    /// Samples sent to ramp the plant from its inputs to a resumed run's input at the rate
+    /// limits, before the run's first sample (not in the trace; 0 for a fresh run).
+    pub ramp_samples: u64,
     /// The bounds enforced, if any.
     pub bounds: Option<BoundsReport>,
     /// Sessions with a plant this run has had (1, plus one per resume).
@@ -171,19 +184,14 @@ impl fmt::Display for LoopSummary {
                 d.skipped
             )?;
         }
-        match &d.stop_error {
-            None => writeln!(
+        let (to, how) = (fmt_vec(&d.stop_inputs), &d.on_stop);
+        match (&d.stop_error, d.stop_delivered) {
+            (None, _) => writeln!(f, "  plant left at {to} ({how})"),
+            (Some(e), true) => writeln!(
                 f,
-                "  plant left at {} ({})",
-                fmt_vec(&d.stop_inputs),
-                d.on_stop
+                "  plant sent the stop to {to} ({how}), not acknowledged: {e}"
             ),
-            Some(e) => writeln!(
-                f,
-                "  plant NOT told to go to {} ({}): {e}",
-                fmt_vec(&d.stop_inputs),
-                d.on_stop
-            ),
+            (Some(e), false) => writeln!(f, "  plant NOT told to go to {to} ({how}): {e}"),
         }
     }
 }

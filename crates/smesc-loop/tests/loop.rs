@@ -320,7 +320,7 @@ fn the_plant_is_left_at_the_best_input_measured() {
     assert_eq!(d.stop_inputs, best);
 }
 
-/// A signal handler's flag stops the run after the sample in flight: the stop is delivered, no
+/// A signal handler's flag stops the run at the sample in flight: the stop is acknowledged, no
 /// final measurement is taken, the reason is `interrupted`.
 #[test]
 fn the_interrupt_flag_stops_the_run_safely() {
@@ -334,7 +334,8 @@ fn the_interrupt_flag_stops_the_run_safely() {
     let setter = std::thread::spawn({
         let flag = Arc::clone(&flag);
         move || {
-            std::thread::sleep(Duration::from_millis(500));
+            // After the handshake, even on a loaded machine (a flag set during it ends it).
+            std::thread::sleep(Duration::from_millis(2000));
             flag.store(true, Ordering::SeqCst);
         }
     });
@@ -347,8 +348,10 @@ fn the_interrupt_flag_stops_the_run_safely() {
     assert_eq!(r.stop_reason, StopReason::Interrupted);
     assert!(r.steps > 0 && r.steps < 1_000_000, "{}", r.steps);
     assert!(!d.final_measured);
-    assert!(d.stop_delivered);
-    assert_eq!(d.stop_inputs, r.x_final);
+    assert!(d.stop_delivered && d.stop_acknowledged);
+    // The plant is left at the last input it was sampled at, not at the controller's next one
+    // (`x_final`, never sent): tests/safety.rs checks it against what the plant received.
+    assert_ne!(d.stop_inputs, r.x_final);
 }
 
 /// Stop criteria: a target y (the first measurement at or above -0.5 stops the run) and stall
