@@ -79,6 +79,27 @@ pub enum LinkError {
         /// Their names, comma-separated.
         names: String,
     },
+    /// The plant's bounds on an input and the caller's ([`crate::LinkOptions::bounds`]) do not
+    /// overlap. The plant was sent a `stop` (kind `refused`) that leaves its inputs where they
+    /// were, before any `accept`.
+    #[error(
+        "input {index} (`{name}`): the plant accepts [{plant_lower}, {plant_upper}], the \
+         scenario's controller.lower/upper allow [{lower}, {upper}]: the two do not overlap"
+    )]
+    NoOverlap {
+        /// 1-based input.
+        index: usize,
+        /// The plant's name for it.
+        name: String,
+        /// The plant's range.
+        plant_lower: f64,
+        /// The plant's range.
+        plant_upper: f64,
+        /// The caller's range.
+        lower: f64,
+        /// The caller's range.
+        upper: f64,
+    },
     /// An operating-system resource (a thread) could not be had.
     #[error("{context}: {source}")]
     Io {
@@ -90,6 +111,23 @@ pub enum LinkError {
 }
 
 impl LinkError {
+    /// Whether the plant and smesc cannot work together, as the handshake found: no shared
+    /// protocol version (the plant's `error` to `hello`, or a version not offered), an invalid
+    /// hello, another number of inputs, bounds that do not overlap.
+    #[must_use]
+    pub fn is_refusal(&self) -> bool {
+        match self {
+            LinkError::Version { .. }
+            | LinkError::InvalidHello { .. }
+            | LinkError::InputCount { .. }
+            | LinkError::NoOverlap { .. } => true,
+            LinkError::Handshake { stage, fault } => {
+                stage.contains("hello") && matches!(fault, LinkFault::PlantError { .. })
+            }
+            _ => false,
+        }
+    }
+
     /// Whether the handshake ended because the caller's interrupt flag was set.
     #[must_use]
     pub fn is_interrupted(&self) -> bool {

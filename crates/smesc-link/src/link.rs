@@ -25,6 +25,9 @@ const UNANSWERED_MEMORY: usize = 4096;
 const EXCERPT_CHARS: usize = 200;
 /// The longest a wait goes without looking at the interrupt flag.
 const INTERRUPT_POLL: Duration = Duration::from_millis(20);
+/// How long a wait goes on once the interrupt flag is seen, so that the answer of a plant that
+/// is about to give it is not thrown away: with the poll, a wait ends within 80 ms of the flag.
+const INTERRUPT_GRACE: Duration = Duration::from_millis(60);
 
 /// The session smesc proposes in its `accept`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,6 +106,7 @@ pub struct LinkOptions {
     controller: String,
     stall_timeout: Duration,
     interrupt: Option<Arc<AtomicBool>>,
+    bounds: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 impl LinkOptions {
@@ -119,11 +123,23 @@ impl LinkOptions {
             controller: concat!("smesc-link ", env!("CARGO_PKG_VERSION")).to_string(),
             stall_timeout: Duration::from_secs(1),
             interrupt: None,
+            bounds: None,
         }
     }
 
+    /// The caller's own bounds of each input (`-inf` / `inf` for none): a plant whose bounds on
+    /// some input do not overlap them is refused before `accept`, with a `stop` (kind
+    /// `refused`) that leaves its inputs where they are, and `open` returns
+    /// [`LinkError::NoOverlap`].
+    ///
+    /// By default, none.
+    pub fn bounds(&mut self, lower: Vec<f64>, upper: Vec<f64>) -> &mut LinkOptions {
+        self.bounds = Some((lower, upper));
+        self
+    }
+
     /// A flag (set by a signal handler, a stop button) that ends any wait of the link within
-    /// 20 ms of being set: the handshake fails with [`LinkFault::Interrupted`], a sample returns
+    /// 80 ms of being set (an answer that comes within 60 ms of it is still taken): the handshake fails with [`LinkFault::Interrupted`], a sample returns
     /// it (the sample was sent), and the wait for `stopped` ends unless the flag was already
     /// set when the stop began (the stop that follows an interrupt still waits its timeout).
     ///
@@ -383,6 +399,8 @@ pub struct Link {
     interruptible: bool,
     /// Whether the `stop` message was handed to the writer.
     stop_queued: bool,
+    /// When the waits end, once the interrupt flag has been seen.
+    interrupt_cut: Option<Instant>,
 }
 
 impl std::fmt::Debug for Link {
@@ -426,6 +444,7 @@ impl Link {
             interrupt: options.interrupt.clone(),
             interruptible: true,
             stop_queued: false,
+            interrupt_cut: None,
         };
         let start = Instant::now();
         let deadline = deadline_after(start, options.handshake_timeout);
@@ -469,6 +488,32 @@ impl Link {
                 plant: plant.inputs.len(),
                 names,
             });
+        }
+        if let Some((lower, upper)) = &options.bounds {
+            let apart = bounds.iter().enumerate().find(|(i, (plo, phi))| {
+                let (lo, hi) = (
+                    lower.get(*i).copied().unwrap_or(f64::NEG_INFINITY),
+                    upper.get(*i).copied().unwrap_or(f64::INFINITY),
+                );
+                lo.max(*plo) > hi.min(*phi)
+            });
+            if let Some((i, &(plant_lower, plant_upper))) = apart {
+                let e = LinkError::NoOverlap {
+                    index: i + 1,
+                    name: plant.inputs[i].name.clone(),
+                    plant_lower,
+                    plant_upper,
+                    lower: lower[i],
+                    upper: upper[i],
+                };
+                let here: Vec<f64> = plant.inputs.iter().map(|i| i.value).collect();
+                let refuse_by =
+                    deadline.min(deadline_after(Instant::now(), Duration::from_secs(1)));
+                link.n = plant.inputs.len();
+                let _ =
+                    link.stop_exchange(&here, &format!("refused: {e}"), Some("refused"), refuse_by);
+                return Err(e);
+            }
         }
         link.n = plant.inputs.len();
         link.bounds = bounds;
@@ -895,18 +940,32 @@ impl Link {
         since: Instant,
     ) -> Result<PlantMessage, LinkFault> {
         loop {
-            let left = deadline.saturating_duration_since(Instant::now());
+            let now = Instant::now();
+            let mut left = deadline.saturating_duration_since(now);
+            if self.interruptible && self.interrupted() {
+                let cut = *self.interrupt_cut.get_or_insert(now + INTERRUPT_GRACE);
+                if now >= cut {
+                    return Err(LinkFault::Interrupted { seq });
+                }
+                left = left.min(cut - now);
+                if left.is_zero() {
+                    return Err(LinkFault::Interrupted { seq });
+                }
+            }
             let wait = if self.interrupt.is_some() {
                 left.min(INTERRUPT_POLL)
             } else {
                 left
             };
-            if self.interruptible && self.interrupted() {
-                return Err(LinkFault::Interrupted { seq });
-            }
             let event = match self.channel.events.recv_timeout(wait) {
                 Ok(event) => event,
                 Err(RecvTimeoutError::Timeout) if wait < left => continue,
+                Err(RecvTimeoutError::Timeout)
+                    if self.interrupt_cut.is_some_and(|c| Instant::now() >= c)
+                        && self.interruptible =>
+                {
+                    return Err(LinkFault::Interrupted { seq });
+                }
                 Err(RecvTimeoutError::Timeout) => {
                     // A process that has gone is the real cause, whatever its output did.
                     if let Some(status) = self.channel.exit_within(Duration::ZERO) {
