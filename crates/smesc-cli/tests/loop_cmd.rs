@@ -270,9 +270,23 @@ fn ctrl_c_stops_safely_and_resume_finishes_the_run() {
     assert_eq!(s["stop_reason"], "interrupted");
     assert_eq!(s["loop"]["stop_delivered"], true, "{s}");
     assert_eq!(s["loop"]["final_measured"], false);
+    assert_eq!(s["loop"]["stop_acknowledged"], true, "{s}");
     let stop: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
-    assert_eq!(stop["inputs"], s["x_final"]);
+    // The plant is left at the last input it was sampled at: the trace's last sample.
+    let trace = read(&out, "trace.csv");
+    let last: Vec<f64> = trace
+        .lines()
+        .rev()
+        .find(|l| !l.ends_with(",0"))
+        .unwrap()
+        .split(',')
+        .skip(4)
+        .take(2)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(stop["inputs"], serde_json::json!(last));
+    assert_eq!(stop["kind"], "interrupted");
     assert!(
         stop["reason"].as_str().unwrap().starts_with("interrupted"),
         "{stop}"
@@ -319,4 +333,47 @@ fn sigterm_stops_safely() {
     assert_eq!(s["stop_reason"], "interrupted");
     assert_eq!(s["loop"]["stop_inputs"], serde_json::json!([-1.5, -1.5]));
     assert_eq!(s["loop"]["stop_delivered"], true);
+}
+
+/// Ctrl-C while the plant has not answered its handshake (which may take a day here): smesc
+/// exits at once with status 130, nothing sent to the plant's inputs.
+#[test]
+fn ctrl_c_during_the_handshake_exits_at_once() {
+    let dir = tmp("sigint-handshake");
+    let log = dir.join("plant.jsonl");
+    let mute = format!(
+        "python3 {} --log {} --mute",
+        repo()
+            .join("crates/smesc-loop/tests/plants/recorder.py")
+            .display(),
+        log.display()
+    );
+    let path = scenario(&dir, "[loop]\nhandshake_timeout = 86400");
+    let out = dir.join("out");
+    let mut child = smesc(&[
+        "loop",
+        path.to_str().unwrap(),
+        "--plant-cmd",
+        &mute,
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .stdout(Stdio::null())
+    .stderr(Stdio::null())
+    .process_group(0)
+    .spawn()
+    .unwrap();
+    // The plant has read the hello: smesc waits for its answer.
+    let start = Instant::now();
+    while !std::fs::read_to_string(&log).is_ok_and(|t| t.contains("hello")) {
+        assert!(start.elapsed() < Duration::from_secs(30), "no hello sent");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    signal("-INT", &format!("-{}", child.id()));
+    let signalled = Instant::now();
+    let st = wait(&mut child);
+    let took = signalled.elapsed();
+    assert_eq!(st.code(), Some(130));
+    assert!(took < Duration::from_millis(700), "{took:?}");
+    assert!(!std::fs::read_to_string(&log).unwrap().contains("sample"));
 }

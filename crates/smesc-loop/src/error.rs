@@ -106,12 +106,25 @@ impl LoopError {
         }
     }
 
-    /// The exit status of a command that failed so: 130 interrupted, 2 for bad input, 1
-    /// otherwise.
+    /// Whether the plant and the scenario cannot work together, as the handshake found (a
+    /// protocol version, an invalid hello, the number of inputs, bounds that do not overlap):
+    /// not the user's bad input, not the machine's failure.
+    #[must_use]
+    pub fn is_refusal(&self) -> bool {
+        match self {
+            Self::Link(e) => e.is_refusal(),
+            Self::Bounds { .. } => true,
+            _ => false,
+        }
+    }
+
+    /// The exit status of a command that failed so: 130 interrupted, 4 refused by the
+    /// handshake ([`LoopError::is_refusal`]), 2 for bad input, 1 otherwise.
     #[must_use]
     pub fn exit_code(&self) -> u8 {
         match self {
             Self::Interrupted => 130,
+            e if e.is_refusal() => 4,
             e if e.is_input() => 2,
             _ => 1,
         }

@@ -175,7 +175,9 @@ pub struct LinkConnection {
 
 impl LinkConnection {
     /// Starts or reaches the plant at `endpoint` and runs the handshake for a loop of `n`
-    /// inputs sampled every `dt_s`, with the pacing and timeouts of `spec`.
+    /// inputs sampled every `dt_s`, with the pacing and timeouts of `spec`; `interrupt` ends
+    /// the handshake's wait ([`LoopError::Interrupted`]); a plant whose bounds do not overlap
+    /// `bounds` (lower, upper) is refused before `accept`.
     ///
     /// # Errors
     /// [`LoopError::Link`]: the plant could not be started or reached, refused the session,
@@ -187,6 +189,7 @@ impl LinkConnection {
         dt_s: f64,
         controller_name: &str,
         interrupt: Option<Arc<AtomicBool>>,
+        bounds: Option<(Vec<f64>, Vec<f64>)>,
     ) -> Result<(Self, PlantInfo), LoopError> {
         let session = Session {
             pacing: spec.pacing,
@@ -200,6 +203,9 @@ impl LinkConnection {
             .handshake_timeout(Duration::from_secs_f64(spec.handshake_timeout_s));
         if let Some(flag) = interrupt {
             options.interrupt(flag);
+        }
+        if let Some((lower, upper)) = bounds {
+            options.bounds(lower, upper);
         }
         let (link, hello) = Link::open(&options).map_err(|e| {
             if e.is_interrupted() {

@@ -159,6 +159,20 @@ impl Loop {
             ));
         }
         let spec = LoopSpec::from_scenario(&scenario)?;
+        // Known before any plant is contacted: refuse here, not after its handshake.
+        let planned = spec.samples.map_or(spec.steps(scenario.dt_s), |m| {
+            m.min(spec.steps(scenario.dt_s))
+        });
+        if checkpoint.next_step >= planned {
+            return Err(LoopError::checkpoint(
+                &path,
+                format!(
+                    "the run is complete ({} of {planned} samples); to go on, extend it with \
+                     --set loop.t_end=... or --set loop.samples=...",
+                    checkpoint.next_step
+                ),
+            ));
+        }
         Ok(Self {
             scenario,
             spec,
@@ -226,6 +240,15 @@ impl Loop {
             fs::create_dir_all(&self.dir).map_err(|e| LoopError::io(&self.dir, e))?;
             endpoint = endpoint.with_stderr(Stderr::Log(self.dir.join(log)));
         }
+        if matches!(endpoint, Endpoint::Tcp { .. }) {
+            endpoint =
+                endpoint.with_connect_timeout(Duration::from_secs_f64(self.spec.connect_timeout_s));
+        }
+        let where_ = endpoint.describe();
+        let bounds = self
+            .scenario
+            .input_limits(self.scenario.method)?
+            .map(|l| (l.lower, l.upper));
         LinkConnection::open(
             endpoint,
             &self.spec,
@@ -233,7 +256,41 @@ impl Loop {
             self.scenario.dt_s,
             &self.options.controller_name,
             self.options.interrupt.clone(),
+            bounds,
         )
+        .map_err(|e| self.refused(e, &where_))
+    }
+
+    /// Writes the summary of a run the handshake refused (`stop_reason = "refused"`, no
+    /// samples) when the error is a refusal and the folder holds no summary yet (a resumed
+    /// run's is kept); returns the error.
+    fn refused(&self, e: LoopError, endpoint: &str) -> LoopError {
+        if !e.is_refusal() || self.dir.join(SUMMARY_FILE).exists() {
+            return e;
+        }
+        let s = &self.scenario;
+        let summary = serde_json::json!({
+            "name": s.name,
+            "method": s.method.name(),
+            "n": s.inputs(),
+            "steps": 0,
+            "stop_reason": "refused",
+            "cancelled": true,
+            "plant": "link",
+            "loop": {
+                "endpoint": endpoint,
+                "pacing": self.spec.pacing.name(),
+                "samples": 0,
+                "stop_detail": e.to_string(),
+                "refused": true,
+            },
+        });
+        let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
+        // The refusal is reported whether or not its summary could be written.
+        if fs::create_dir_all(&self.dir).is_ok() {
+            let _ = write_atomic(&self.dir, SUMMARY_FILE, format!("{text}\n").as_bytes());
+        }
+        e
     }
 
     /// Connects over the smesc link ([`Loop::connect`]) and runs.
@@ -260,7 +317,9 @@ impl Loop {
         info: PlantInfo,
     ) -> Result<LoopReport, LoopError> {
         let controller = self.scenario.build_controller(self.scenario.method)?;
+        let endpoint = info.endpoint.clone();
         with_controller!(controller, c => self.drive(c, connection, info))
+            .map_err(|e| self.refused(e, &endpoint))
     }
 
     fn drive<K: Controller, C: Connection>(
@@ -309,14 +368,7 @@ impl Loop {
             }
             Some(c) => {
                 if c.next_step >= planned {
-                    return Err(LoopError::checkpoint(
-                        &ckpt_path,
-                        format!(
-                            "the run is complete ({} of {planned} samples); to go on, extend \
-                             it with --set loop.t_end=... or --set loop.samples=...",
-                            c.next_step
-                        ),
-                    ));
+                    return Err(LoopError::checkpoint(&ckpt_path, "the run is complete"));
                 }
                 controller.restore_state(&c.controller).map_err(|e| {
                     LoopError::checkpoint(&ckpt_path, format!("the controller's snapshot: {e}"))

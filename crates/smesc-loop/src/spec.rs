@@ -14,7 +14,9 @@ use smesc_sim::{KeyError, Scenario, ScenarioError};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum OnStop {
-    /// The controller's input after its last step (the default).
+    /// The input the plant was last sampled at (the default): on a normal end with the final
+    /// measurement, the controller's final input; after a signal or a fault, the input of the
+    /// sample in flight, not the controller's next one (never sent).
     #[default]
     Last,
     /// The input at which the best `y` was measured (the highest when maximizing, the lowest
@@ -58,6 +60,8 @@ pub struct LoopSpec {
     pub handshake_timeout_s: f64,
     /// How long the plant may take to acknowledge the stop (s). Default 1.
     pub stop_timeout_s: f64,
+    /// How long a TCP connection to the plant may take to open (s). Default 5.
+    pub connect_timeout_s: f64,
     /// Samples in a row that may fail (timeout, non-finite, malformed, out of order) before
     /// the loop stops safely. Default 10.
     pub faults_in_a_row: u64,
@@ -98,6 +102,7 @@ struct LoopKeys {
     reply_timeout: Option<f64>,
     handshake_timeout: Option<f64>,
     stop_timeout: Option<f64>,
+    connect_timeout: Option<f64>,
     faults_in_a_row: Option<i64>,
     on_stop: Option<OnStop>,
     t_end: Option<f64>,
@@ -242,6 +247,7 @@ impl LoopSpec {
             reply_timeout_s,
             handshake_timeout_s: seconds("handshake_timeout", keys.handshake_timeout, 5.0)?,
             stop_timeout_s: seconds("stop_timeout", keys.stop_timeout, 1.0)?,
+            connect_timeout_s: seconds("connect_timeout", keys.connect_timeout, 5.0)?,
             faults_in_a_row: count("faults_in_a_row", keys.faults_in_a_row)?.unwrap_or(10),
             on_stop: keys.on_stop.unwrap_or_default(),
             t_end_s,

@@ -13,7 +13,7 @@ use smesc_link::FaultKind;
 use smesc_loop::{Checkpoint, Loop, LoopOptions, PlantFault};
 use smesc_sim::StopReason;
 
-/// Done-when of the real-plant issue: the ch. 2.8 controller on the shipped Python plant over
+/// The ch. 2.8 controller on the shipped Python plant over
 /// stdin/stdout, in lockstep, writes the trace `smesc run` writes for the same scenario, bit for
 /// bit (every value is the shortest decimal of the same double), and ends at the same point near
 /// the optimum (||x(8 s)|| = 0.0277; 0.1 is the thesis' reach band).

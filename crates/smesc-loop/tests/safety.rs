@@ -268,3 +268,114 @@ fn a_stray_line_is_skipped_and_the_answer_after_it_taken() {
         assert_eq!(summary_json(dir.path())["loop"]["stray_lines"], 1);
     }
 }
+
+/// The stop carries its kind, the summary's `stop_reason` word, and words that start with it.
+#[test]
+fn the_stop_kind_is_the_summarys_stop_reason() {
+    let s = ch28(&["t_end=0.01"]);
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("plant.jsonl");
+    let report = Loop::new(s, options(dir.path()))
+        .unwrap()
+        .run_link(endpoint(&recorder(&log, "")))
+        .unwrap();
+    let stop = &received(&log, "stop")[0];
+    assert_eq!(report.summary.run.stop_reason, StopReason::End);
+    assert_eq!(stop["kind"], "end");
+    assert_eq!(summary_json(dir.path())["stop_reason"], "end");
+    assert_eq!(
+        stop["reason"],
+        format!("end: {}", report.summary.details.stop_detail)
+    );
+}
+
+/// A plant whose bounds do not overlap the scenario's is refused before `accept` (it is sent a
+/// `stop` of kind `refused` that leaves it where it is, and no sample), with exit status 4 and a
+/// summary that says why.
+#[test]
+fn a_plant_whose_bounds_do_not_overlap_is_refused_before_accept() {
+    let s = ch28(&["controller.upper=1.0"]);
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("plant.jsonl");
+    let e = Loop::new(s, options(dir.path()))
+        .unwrap()
+        .run_link(endpoint(&recorder(&log, "--x0=2.5,2.5 --bounds=2,3")))
+        .unwrap_err();
+    assert_eq!(e.exit_code(), 4, "{e}");
+    assert!(e.to_string().contains("do not overlap"), "{e}");
+    assert!(received(&log, "accept").is_empty());
+    assert!(received(&log, "sample").is_empty());
+    let stop = &received(&log, "stop")[0];
+    assert_eq!(stop["kind"], "refused");
+    assert_eq!(inputs(stop), [2.5, 2.5]);
+    let summary = summary_json(dir.path());
+    assert_eq!(summary["stop_reason"], "refused");
+    assert_eq!(summary["steps"], 0);
+    assert!(summary["loop"]["stop_detail"]
+        .as_str()
+        .unwrap()
+        .contains("do not overlap"));
+}
+
+/// A plant that refuses smesc's protocol versions: exit status 4 and a summary, not the exit
+/// status of the user's bad input.
+#[test]
+fn a_refused_version_exits_4_with_a_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = Loop::new(ch28(&[]), options(dir.path()))
+        .unwrap()
+        .run_link(endpoint(&faulty("refuse", "")))
+        .unwrap_err();
+    assert_eq!(e.exit_code(), 4, "{e}");
+    assert_eq!(summary_json(dir.path())["stop_reason"], "refused");
+}
+
+/// A complete run's resume is refused when it is asked for, before any plant is contacted.
+#[test]
+fn a_complete_run_is_refused_before_any_plant_is_contacted() {
+    let s = ch28(&["t_end=0.01"]);
+    let dir = tempfile::tempdir().unwrap();
+    let (report, _) = run_in_process(&s, dir.path(), &[-1.5, -1.5]);
+    assert_eq!(report.summary.run.stop_reason, StopReason::End);
+    let e = Loop::resume(dir.path(), &[], LoopOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("the run is complete"), "{e}");
+    assert_eq!(e.exit_code(), 2);
+}
+
+/// `clamped` counts the samples the link had to clamp into the plant's bounds, which the
+/// controller prevents: it stays 0 while the controller holds an input on the plant's bound
+/// (y = x1 on [-1, 1], maximized: x1 presses on 1).
+#[test]
+fn clamped_stays_zero_while_the_controller_presses_a_bound() {
+    let s = ch28(&["t_end=0.5", "loop.record_every=1"]);
+    let dir = tempfile::tempdir().unwrap();
+    let report = Loop::new(s, options(dir.path()))
+        .unwrap()
+        .run_link(endpoint(&faulty("bounded", "")))
+        .unwrap();
+    let trace = read(dir.path(), "trace.csv");
+    let at_bound = col(&trace, "x1").iter().filter(|&&x| x == 1.0).count();
+    assert!(at_bound > 100, "{at_bound} samples at x1 = 1");
+    assert_eq!(report.summary.details.clamped, 0);
+    assert_eq!(
+        report.summary.details.bounds.as_ref().unwrap().upper,
+        [Some(1.0), Some(1.0)]
+    );
+}
+
+/// The TCP connect timeout is a `[loop]` key, checked like the others.
+#[test]
+fn the_connect_timeout_is_a_checked_key() {
+    let s = ch28(&["loop.connect_timeout=0"]);
+    let e = Loop::new(s, LoopOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("loop.connect_timeout"), "{e}");
+    assert_eq!(e.exit_code(), 2);
+    let s = ch28(&["loop.connect_timeout=0.5"]);
+    assert_eq!(
+        Loop::new(s, LoopOptions::default())
+            .unwrap()
+            .spec()
+            .connect_timeout_s,
+        0.5
+    );
+}
