@@ -374,6 +374,6 @@ fn ctrl_c_during_the_handshake_exits_at_once() {
     let st = wait(&mut child);
     let took = signalled.elapsed();
     assert_eq!(st.code(), Some(130));
-    assert!(took < Duration::from_millis(700), "{took:?}");
+    assert!(took < Duration::from_millis(500), "{took:?}");
     assert!(!std::fs::read_to_string(&log).unwrap().contains("sample"));
 }

@@ -401,6 +401,8 @@ pub struct Link {
     stop_queued: bool,
     /// When the waits end, once the interrupt flag has been seen.
     interrupt_cut: Option<Instant>,
+    /// Whether the handshake completed.
+    opened: bool,
 }
 
 impl std::fmt::Debug for Link {
@@ -445,6 +447,7 @@ impl Link {
             interruptible: true,
             stop_queued: false,
             interrupt_cut: None,
+            opened: false,
         };
         let start = Instant::now();
         let deadline = deadline_after(start, options.handshake_timeout);
@@ -532,6 +535,7 @@ impl Link {
             PlantMessage::Ready {} => {}
             other => return Err(failed(STAGE_READY, unexpected(&other, "ready", None))),
         }
+        link.opened = true;
         let handshake = Handshake {
             protocol: plant.protocol,
             plant,
@@ -1021,7 +1025,13 @@ impl Drop for Link {
     fn drop(&mut self) {
         if !self.closed {
             self.closed = true;
-            self.channel.shut(self.exit_grace);
+            // A handshake a signal ended has applied nothing: the plant gets a short grace.
+            let grace = if !self.opened && self.interrupt_cut.is_some() {
+                self.exit_grace.min(Duration::from_millis(100))
+            } else {
+                self.exit_grace
+            };
+            self.channel.shut(grace);
         }
     }
 }
