@@ -17,8 +17,13 @@ use smesc_loop::{endpoint, parse_sets, stop_on_signals, Loop, LoopError, LoopOpt
 /// written periodically and at the stop, and DIR/summary.json at the stop. docs/loop.md has the
 /// [loop] keys.
 ///
+/// Every start, fresh or resumed, moves the plant from the inputs it reports at the rate
+/// limits (a ramp). The summary's stop_reason is the stop's kind; loop.stop_status says whether
+/// the plant acknowledged its stop.
+///
 /// Exit status: 0 when a criterion ended the run (end, samples, target, stall), 3 when the
-/// plant failed (faults, plant-lost), 130 when interrupted, 1 when the output could not be
+/// plant failed (faults, plant-lost), 130 when interrupted (also during the handshake), 4 when
+/// the handshake refused the plant (versions, inputs, bounds), 1 when the output could not be
 /// written, 2 for bad input.
 ///
 /// Examples:
