@@ -17,8 +17,13 @@ use smesc_loop::{endpoint, parse_sets, stop_on_signals, Loop, LoopError, LoopOpt
 /// written periodically and at the stop, and DIR/summary.json at the stop. docs/loop.md has the
 /// [loop] keys.
 ///
+/// Every start, fresh or resumed, moves the plant from the inputs it reports at the rate
+/// limits (a ramp). The summary's stop_reason is the stop's kind; loop.stop_status says whether
+/// the plant acknowledged its stop.
+///
 /// Exit status: 0 when a criterion ended the run (end, samples, target, stall), 3 when the
-/// plant failed (faults, plant-lost), 130 when interrupted, 1 when the output could not be
+/// plant failed (faults, plant-lost), 130 when interrupted (also during the handshake), 4 when
+/// the handshake refused the plant (versions, inputs, bounds), 1 when the output could not be
 /// written, 2 for bad input.
 ///
 /// Examples:
@@ -58,10 +63,15 @@ pub(crate) struct LoopArgs {
 }
 
 fn input(e: LoopError) -> anyhow::Error {
-    if e.is_input() {
-        crate::InputError(e.into()).into()
-    } else {
-        e.into()
+    match e.exit_code() {
+        2 => crate::InputError(e.into()).into(),
+        1 => e.into(),
+        // Its own status (130 interrupted, 4 refused by the plant): said here, as main would.
+        code => {
+            eprintln!("error: {e}");
+            let _ = std::io::Write::flush(&mut std::io::stdout());
+            std::process::exit(i32::from(code));
+        }
     }
 }
 

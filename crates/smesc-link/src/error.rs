@@ -79,6 +79,27 @@ pub enum LinkError {
         /// Their names, comma-separated.
         names: String,
     },
+    /// The plant's bounds on an input and the caller's ([`crate::LinkOptions::bounds`]) do not
+    /// overlap. The plant was sent a `stop` (kind `refused`) that leaves its inputs where they
+    /// were, before any `accept`.
+    #[error(
+        "input {index} (`{name}`): the plant accepts [{plant_lower}, {plant_upper}], the \
+         scenario's controller.lower/upper allow [{lower}, {upper}]: the two do not overlap"
+    )]
+    NoOverlap {
+        /// 1-based input.
+        index: usize,
+        /// The plant's name for it.
+        name: String,
+        /// The plant's range.
+        plant_lower: f64,
+        /// The plant's range.
+        plant_upper: f64,
+        /// The caller's range.
+        lower: f64,
+        /// The caller's range.
+        upper: f64,
+    },
     /// An operating-system resource (a thread) could not be had.
     #[error("{context}: {source}")]
     Io {
@@ -87,6 +108,37 @@ pub enum LinkError {
         /// The operating system's reason.
         source: std::io::Error,
     },
+}
+
+impl LinkError {
+    /// Whether the plant and smesc cannot work together, as the handshake found: no shared
+    /// protocol version (the plant's `error` to `hello`, or a version not offered), an invalid
+    /// hello, another number of inputs, bounds that do not overlap.
+    #[must_use]
+    pub fn is_refusal(&self) -> bool {
+        match self {
+            LinkError::Version { .. }
+            | LinkError::InvalidHello { .. }
+            | LinkError::InputCount { .. }
+            | LinkError::NoOverlap { .. } => true,
+            LinkError::Handshake { stage, fault } => {
+                stage.contains("hello") && matches!(fault, LinkFault::PlantError { .. })
+            }
+            _ => false,
+        }
+    }
+
+    /// Whether the handshake ended because the caller's interrupt flag was set.
+    #[must_use]
+    pub fn is_interrupted(&self) -> bool {
+        matches!(
+            self,
+            LinkError::Handshake {
+                fault: LinkFault::Interrupted { .. },
+                ..
+            }
+        )
+    }
 }
 
 fn join(v: &[u32]) -> String {
@@ -225,6 +277,13 @@ pub enum LinkFault {
         /// What is wrong with them.
         reason: String,
     },
+    /// The caller's interrupt flag was set while the link waited
+    /// ([`crate::LinkOptions::interrupt`]): the wait ended early. Not fatal.
+    #[error("interrupted while waiting{}", at(seq))]
+    Interrupted {
+        /// The sample in flight, if any (it was sent: the plant may have applied it).
+        seq: Option<u64>,
+    },
 }
 
 fn at(seq: &Option<u64>) -> String {
@@ -249,11 +308,12 @@ pub enum FaultKind {
     Stalled,
     InvalidInputs,
     Busy,
+    Interrupted,
 }
 
 impl FaultKind {
     /// Every kind, in the order of the protocol's fault table.
-    pub const ALL: [FaultKind; 13] = [
+    pub const ALL: [FaultKind; 14] = [
         FaultKind::Timeout,
         FaultKind::NonFinite,
         FaultKind::Malformed,
@@ -267,6 +327,7 @@ impl FaultKind {
         FaultKind::Stalled,
         FaultKind::InvalidInputs,
         FaultKind::Busy,
+        FaultKind::Interrupted,
     ];
 
     /// The kind's name in reports and logs (`timeout`, `non-finite`, `line-too-long`, ...).
@@ -286,6 +347,7 @@ impl FaultKind {
             FaultKind::Stalled => "stalled",
             FaultKind::InvalidInputs => "invalid-inputs",
             FaultKind::Busy => "busy",
+            FaultKind::Interrupted => "interrupted",
         }
     }
 
@@ -320,6 +382,7 @@ impl LinkFault {
             LinkFault::Stalled { .. } => FaultKind::Stalled,
             LinkFault::InvalidInputs { .. } => FaultKind::InvalidInputs,
             LinkFault::Busy { .. } => FaultKind::Busy,
+            LinkFault::Interrupted { .. } => FaultKind::Interrupted,
         }
     }
 

@@ -159,6 +159,20 @@ impl Loop {
             ));
         }
         let spec = LoopSpec::from_scenario(&scenario)?;
+        // Known before any plant is contacted: refuse here, not after its handshake.
+        let planned = spec.samples.map_or(spec.steps(scenario.dt_s), |m| {
+            m.min(spec.steps(scenario.dt_s))
+        });
+        if checkpoint.next_step >= planned {
+            return Err(LoopError::checkpoint(
+                &path,
+                format!(
+                    "the run is complete ({} of {planned} samples); to go on, extend it with \
+                     --set loop.t_end=... or --set loop.samples=...",
+                    checkpoint.next_step
+                ),
+            ));
+        }
         Ok(Self {
             scenario,
             spec,
@@ -226,13 +240,57 @@ impl Loop {
             fs::create_dir_all(&self.dir).map_err(|e| LoopError::io(&self.dir, e))?;
             endpoint = endpoint.with_stderr(Stderr::Log(self.dir.join(log)));
         }
+        if matches!(endpoint, Endpoint::Tcp { .. }) {
+            endpoint =
+                endpoint.with_connect_timeout(Duration::from_secs_f64(self.spec.connect_timeout_s));
+        }
+        let where_ = endpoint.describe();
+        let bounds = self
+            .scenario
+            .input_limits(self.scenario.method)?
+            .map(|l| (l.lower, l.upper));
         LinkConnection::open(
             endpoint,
             &self.spec,
             self.scenario.inputs(),
             self.scenario.dt_s,
             &self.options.controller_name,
+            self.options.interrupt.clone(),
+            bounds,
         )
+        .map_err(|e| self.refused(e, &where_))
+    }
+
+    /// Writes the summary of a run the handshake refused (`stop_reason = "refused"`, no
+    /// samples) when the error is a refusal and the folder holds no summary yet (a resumed
+    /// run's is kept); returns the error.
+    fn refused(&self, e: LoopError, endpoint: &str) -> LoopError {
+        if !e.is_refusal() || self.dir.join(SUMMARY_FILE).exists() {
+            return e;
+        }
+        let s = &self.scenario;
+        let summary = serde_json::json!({
+            "name": s.name,
+            "method": s.method.name(),
+            "n": s.inputs(),
+            "steps": 0,
+            "stop_reason": "refused",
+            "cancelled": true,
+            "plant": "link",
+            "loop": {
+                "endpoint": endpoint,
+                "pacing": self.spec.pacing.name(),
+                "samples": 0,
+                "stop_detail": e.to_string(),
+                "refused": true,
+            },
+        });
+        let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
+        // The refusal is reported whether or not its summary could be written.
+        if fs::create_dir_all(&self.dir).is_ok() {
+            let _ = write_atomic(&self.dir, SUMMARY_FILE, format!("{text}\n").as_bytes());
+        }
+        e
     }
 
     /// Connects over the smesc link ([`Loop::connect`]) and runs.
@@ -259,7 +317,9 @@ impl Loop {
         info: PlantInfo,
     ) -> Result<LoopReport, LoopError> {
         let controller = self.scenario.build_controller(self.scenario.method)?;
+        let endpoint = info.endpoint.clone();
         with_controller!(controller, c => self.drive(c, connection, info))
+            .map_err(|e| self.refused(e, &endpoint))
     }
 
     fn drive<K: Controller, C: Connection>(
@@ -308,14 +368,7 @@ impl Loop {
             }
             Some(c) => {
                 if c.next_step >= planned {
-                    return Err(LoopError::checkpoint(
-                        &ckpt_path,
-                        format!(
-                            "the run is complete ({} of {planned} samples); to go on, extend \
-                             it with --set loop.t_end=... or --set loop.samples=...",
-                            c.next_step
-                        ),
-                    ));
+                    return Err(LoopError::checkpoint(&ckpt_path, "the run is complete"));
                 }
                 controller.restore_state(&c.controller).map_err(|e| {
                     LoopError::checkpoint(&ckpt_path, format!("the controller's snapshot: {e}"))
@@ -357,7 +410,12 @@ impl Loop {
         )
         .with_optimum(optimum)
         .with_interrupt(self.options.interrupt.clone())
-        .with_final_measurement(spec.final_measurement);
+        .with_final_measurement(spec.final_measurement)
+        .starting_at(
+            info.values.clone(),
+            first_step,
+            max_steps(limits.as_ref(), n, dt),
+        );
         let header = Header {
             scenario: s.name.clone(),
             method: method.name().into(),
@@ -421,7 +479,8 @@ impl Loop {
                 other => other.name().to_string(),
             });
         let mut stop_inputs = match spec.on_stop {
-            OnStop::Last => out.x.clone(),
+            // The input the plant was last sampled at, not the controller's next one.
+            OnStop::Last => plant.last_sent.clone(),
             OnStop::Best => observer
                 .state
                 .best
@@ -435,9 +494,13 @@ impl Loop {
             }
         }
         let stop_words = format!("{}: {detail}", out.stop.name());
-        let stop_result = plant.connection().stop(&stop_inputs, &stop_words);
+        let stopped = plant
+            .connection()
+            .stop_kind(&stop_inputs, out.stop.name(), &stop_words);
         observer.state.stale_discarded =
             before.stale_discarded + plant.connection().stale_discarded();
+        observer.state.stray_lines = before.stray_lines + plant.connection().stray_lines();
+        observer.state.ramp_samples = before.ramp_samples + plant.ramp_samples;
 
         let end = EndState {
             t: out.t_end,
@@ -467,7 +530,9 @@ impl Loop {
             LoopEnd {
                 detail,
                 stop_inputs,
-                stop_error: stop_result.err().map(|f| f.message),
+                stop_sent: stopped.sent,
+                stop_delivered: stopped.delivered,
+                stop_error: stopped.error,
                 final_measured,
                 resumed_at: self.checkpoint.as_ref().map(|c| c.next_step),
                 trace_rows: observer.journal.marks().0.rows + u64::from(end_row_bytes > 0),
@@ -593,8 +658,22 @@ impl Loop {
             stop_detail: end.detail,
             on_stop: self.spec.on_stop.name().into(),
             stop_inputs: end.stop_inputs,
-            stop_delivered: end.stop_error.is_none(),
+            stop_sent: end.stop_sent,
+            stop_delivered: end.stop_delivered,
+            stop_acknowledged: end.stop_error.is_none(),
+            stop_status: if end.stop_error.is_none() {
+                "acknowledged"
+            } else if end.stop_delivered {
+                "delivered"
+            } else if end.stop_sent {
+                "sent"
+            } else {
+                "not-sent"
+            }
+            .into(),
             stop_error: end.stop_error,
+            stray_lines: st.stray_lines,
+            ramp_samples: st.ramp_samples,
             bounds: limits.map(|l| BoundsReport {
                 lower: finite(&l.lower),
                 upper: finite(&l.upper),
@@ -613,10 +692,20 @@ impl Loop {
 struct LoopEnd {
     detail: String,
     stop_inputs: Vec<f64>,
+    stop_sent: bool,
+    stop_delivered: bool,
     stop_error: Option<String>,
     final_measured: bool,
     resumed_at: Option<u64>,
     trace_rows: u64,
+}
+
+/// The largest move per sample of each input (`max_rate * dt`; `inf` without a rate limit).
+fn max_steps(limits: Option<&InputLimits>, n: usize, dt: f64) -> Vec<f64> {
+    match limits.and_then(|l| l.max_rate.as_deref()) {
+        Some(rate) => rate.iter().map(|r| r * dt).collect(),
+        None => vec![f64::INFINITY; n],
+    }
 }
 
 /// The scenario's bounds narrowed by the plant's own; `None` when there are none at all (the
