@@ -74,67 +74,17 @@ pub(crate) struct TraceCap {
     pub max_trace_bytes: u64,
 }
 
-/// A size in bytes: digits, optionally followed by `k`, `M`, `G` or `T` (powers of 1000) and
-/// an optional `B`.
+/// A size in bytes, as `parse_size` reads it: `4000000000`, `4G`, `20 GB` (powers of 1000),
+/// `4GiB` (of 1024).
 pub(crate) fn parse_bytes(text: &str) -> Result<u64, String> {
-    let t = text.trim();
-    let t = t.strip_suffix(['B', 'b']).unwrap_or(t);
-    let (digits, scale) = match t.char_indices().last() {
-        Some((i, c)) if c.is_ascii_alphabetic() => {
-            let scale = match c.to_ascii_uppercase() {
-                'K' => 1_000,
-                'M' => 1_000_000,
-                'G' => 1_000_000_000,
-                'T' => 1_000_000_000_000,
-                _ => 0,
-            };
-            (&t[..i], scale)
-        }
-        _ => (t, 1),
-    };
-    digits
-        .parse::<u64>()
-        .ok()
-        .filter(|_| scale > 0)
-        .and_then(|v| v.checked_mul(scale))
-        .ok_or_else(|| {
-            format!(
-                "a number of bytes from 0 to {}, optionally with a suffix k, M, G or T \
-                 (e.g. 20G), got {text:?}",
-                u64::MAX
-            )
-        })
-}
-
-/// The bytes free to an unprivileged writer on the file system of `dir`; `None` where that
-/// cannot be told.
-fn free_bytes(dir: &Path) -> Option<u64> {
-    #[cfg(unix)]
-    {
-        let st = rustix::fs::statvfs(dir).ok()?;
-        Some(st.f_bavail.saturating_mul(st.f_frsize))
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = dir;
-        None
-    }
-}
-
-/// `bytes` in words: `4.0 GB`, `12.5 MB`, `800 bytes`.
-fn size_text(bytes: u64) -> String {
-    const UNITS: [(&str, f64); 4] = [("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)];
-    UNITS.iter().find(|(_, s)| bytes as f64 >= *s).map_or_else(
-        || format!("{bytes} bytes"),
-        |(u, s)| format!("{:.1} {u}", bytes as f64 / s),
-    )
+    parse_size::parse_size(text).map_err(|e| {
+        format!("{e}: a number of bytes, optionally with a unit such as k, M, G or T (e.g. 20G), got {text:?}")
+    })
 }
 
 /// Refuses, before it starts, a run whose `traces` trace files (one per method) would take
-/// more than `cap` bytes or more than the space free where `dir` is: a long run at a small
-/// `record_every` would otherwise fill the disk. The size is estimated from the scenario
-/// ([`smesc_sim::Scenario::trace_estimate`]) at `bytes_per_value`. Bad input: exit code 2,
-/// naming `record_every`, the estimate and `--max-trace-bytes`.
+/// more than `--max-trace-bytes` or the free space where `dir` is ([`smesc_sim::budget`]):
+/// bad input, exit code 2.
 pub(crate) fn check_trace_size(
     scenario: &smesc_sim::Scenario,
     traces: usize,
@@ -142,44 +92,16 @@ pub(crate) fn check_trace_size(
     dir: &Path,
     cap: TraceCap,
 ) -> anyhow::Result<()> {
-    let est = scenario.trace_estimate();
-    let bytes = est
-        .bytes(bytes_per_value)
-        .saturating_mul(traces.max(1) as u64);
-    let free = free_bytes(dir);
-    let cap = cap.max_trace_bytes;
-    if bytes <= cap && free.is_none_or(|f| bytes <= f) {
-        return Ok(());
-    }
-    let each = if traces > 1 {
-        format!(" for {traces} methods")
-    } else {
-        String::new()
-    };
-    let over = match free {
-        Some(f) if f < cap => format!(
-            "more than the {} free on the file system of {} (--max-trace-bytes is {})",
-            size_text(f),
-            dir.display(),
-            size_text(cap)
-        ),
-        _ => format!(
-            "more than the cap of {} bytes ({}; raise it with --max-trace-bytes)",
-            cap,
-            size_text(cap)
-        ),
-    };
-    Err(InputError(anyhow::anyhow!(
-        "{}: record_every = {}: the trace would take about {}{each} ({} rows of {} values \
-         over {} steps), {over}; raise record_every or shorten t_end",
-        scenario.file,
-        scenario.record_every,
-        size_text(bytes),
-        est.rows,
-        est.columns,
-        scenario.steps()
-    ))
-    .into())
+    smesc_sim::budget::check_trace_size(scenario, traces, bytes_per_value, dir, cap.max_trace_bytes)
+        .map(drop)
+        .map_err(|e| {
+            let raise = if e.by_free_space() {
+                ""
+            } else {
+                "; --max-trace-bytes raises the cap"
+            };
+            InputError(anyhow::anyhow!("{e}{raise}")).into()
+        })
 }
 
 /// The default output folder: `out/<the scenario's name as one folder name><suffix>`, always

@@ -14,6 +14,7 @@ pub mod plants;
 pub mod overrides;
 pub mod scenario;
 
+pub mod budget;
 pub mod numfmt;
 #[cfg(feature = "parquet")]
 pub mod parquet;
