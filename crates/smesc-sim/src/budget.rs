@@ -77,7 +77,7 @@ pub fn check_trace_size(
         .bytes(bytes_per_value)
         .saturating_mul(traces.max(1) as u64);
     let free = free_bytes(dir);
-    if bytes <= cap && free.is_none_or(|f| bytes <= f) {
+    if bytes <= cap && free.map_or(true, |f| bytes <= f) {
         return Ok(est);
     }
     Err(Box::new(TraceTooLarge {
