@@ -32,6 +32,9 @@ use smesc_sim::parquet::ParquetSink;
 /// A run whose inputs or output leave the scenario's divergence bound (`[divergence]`: by
 /// default non-finite, or beyond 1e9 times the initial scale) stops there with
 /// stop_reason = "diverged"; its summary and trace so far are written and the exit code is 3.
+/// So is the exit code of a run whose measurement was not finite (NaN, infinite) at more than
+/// half of its steps: it ran to its end with the input held, and has no result (the summary's
+/// measurements_finite and warnings say so).
 ///
 /// Example: smesc run scenarios/thesis-fig-2.8.toml
 #[derive(Debug, Args)]
@@ -142,12 +145,27 @@ pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
     if let Some(d) = &output.summary.discretization {
         eprintln!("warning: {}", d.message);
     }
+    for w in &output.summary.warnings {
+        eprintln!("warning: {w}");
+    }
     if let Some(d) = &output.divergence {
         return Err(Diverged(format!(
             "{}: the run diverged: {d}; it stopped there (stop_reason = \"diverged\"), and \
              the summary and the trace so far are in {} (the bound is set by the scenario's \
              [divergence] table)",
             scenario.file,
+            out_dir.display()
+        ))
+        .into());
+    }
+    if output.summary.mostly_non_finite() {
+        return Err(Diverged(format!(
+            "{}: the run ended without a result: its measurement was not finite at {} of {} \
+             steps (summary: measurements_finite = {}); the summary and the trace are in {}",
+            scenario.file,
+            output.summary.non_finite_measurements,
+            output.summary.steps,
+            smesc_sim::numfmt::fmt_num(output.summary.measurements_finite.unwrap_or(0.0)),
             out_dir.display()
         ))
         .into());

@@ -45,11 +45,16 @@ impl fmt::Display for SummaryText<'_> {
                 )?,
             }
         }
+        // A residual over no finite sample is undefined, not `-inf`.
+        let y_ptp = if s.residual.y_ptp.is_nan() {
+            "undefined (no finite measurement)".to_string()
+        } else {
+            fmt_num(s.residual.y_ptp)
+        };
         writeln!(
             f,
-            "  residual from t = {} s: y peak-to-peak {}, x peak-to-peak {}",
+            "  residual from t = {} s: y peak-to-peak {y_ptp}, x peak-to-peak {}",
             fmt_num(s.residual.from_t),
-            fmt_num(s.residual.y_ptp),
             fmt_vec(&s.residual.x_ptp)
         )?;
         writeln!(f, "  sign switchings: {}", s.switches)?;

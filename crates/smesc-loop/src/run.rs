@@ -518,6 +518,8 @@ impl Loop {
         let m = observer
             .metrics
             .report(dt, out.t_end, error_final, y_judged);
+        let warnings =
+            smesc_sim::measurement_warnings(out.steps, observer.faults.non_finite(), &m.residual);
         let run = Summary {
             name: s.name.clone(),
             method: s.method.name().to_string(),
@@ -540,6 +542,11 @@ impl Loop {
             control_effort: m.control_effort,
             switches: m.switches,
             non_finite_measurements: observer.faults.non_finite(),
+            measurements_finite: smesc_sim::finite_fraction(
+                out.steps,
+                observer.faults.non_finite(),
+            ),
+            warnings,
             discretization: observer.faults.discretization(out.steps),
             trace_rows: usize::try_from(end.trace_rows).unwrap_or(usize::MAX),
             record_every: usize::try_from(self.spec.record_every).unwrap_or(usize::MAX),

@@ -33,10 +33,10 @@ pub use error::{KeyError, ScenarioError};
 pub use map::MapSpec;
 pub use methods::{ControllerSpec, InputLimits, Method, Signal};
 pub use observe::Sample;
-pub use plants::{Kind, PlantSpec};
+pub use plants::{Kind, PlantSpec, Quantities, Quantity};
 pub use report::{
-    CsvSink, Discretization, EndState, Residual, RunOutput, Summary, Trace, TraceCsv, TraceLayout,
-    TraceRow, TraceSink, Tracking,
+    finite_fraction, measurement_warnings, CsvSink, Discretization, EndState, Residual, RunOutput,
+    Summary, Trace, TraceCsv, TraceLayout, TraceRow, TraceSink, Tracking, MOSTLY_NON_FINITE,
 };
 pub use run::{run, run_cancellable, run_method, run_observed, run_streamed, RunOptions, Streamed};
 pub use scenario::{DivergenceSpec, MetricsSpec, NoiseSpec, Scenario};

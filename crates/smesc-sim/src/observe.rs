@@ -120,17 +120,27 @@ impl Metrics {
             first_reach_time: self.first_inside.or_else(|| reach_time.map(|_| t_end)),
             residual: Residual {
                 from_t: self.tail_start as f64 * dt,
-                y_ptp: self.y_hi - self.y_lo,
+                y_ptp: ptp(self.y_lo, self.y_hi),
                 x_ptp: self
-                    .x_hi
+                    .x_lo
                     .iter()
-                    .zip(&self.x_lo)
-                    .map(|(hi, lo)| hi - lo)
+                    .zip(&self.x_hi)
+                    .map(|(&lo, &hi)| ptp(lo, hi))
                     .collect(),
             },
             control_effort: self.effort * dt,
             switches: self.switches,
         }
+    }
+}
+
+/// Peak-to-peak from the extrema of a window: NaN when the window held no value to take them
+/// from (`lo` and `hi` still at their starting `inf` and `-inf`; `min` and `max` pass NaN by).
+fn ptp(lo: f64, hi: f64) -> f64 {
+    if hi >= lo {
+        hi - lo
+    } else {
+        f64::NAN
     }
 }
 

@@ -496,10 +496,45 @@ pub struct Discretization {
 pub struct Residual {
     /// Start of the measured window (s).
     pub from_t: f64,
-    /// Peak-to-peak of `y`.
+    /// Peak-to-peak of `y`; NaN (`null` in `summary.json`) when the window holds no finite
+    /// measurement.
     pub y_ptp: f64,
-    /// Peak-to-peak of each input.
+    /// Peak-to-peak of each input; NaN (`null`) when the window holds no sample.
     pub x_ptp: Vec<f64>,
+}
+
+/// A run whose measurement was not finite at more than this fraction of its steps has no
+/// result: [`Summary::mostly_non_finite`] (`smesc run` then exits with code 3, the page warns).
+pub const MOSTLY_NON_FINITE: f64 = 0.5;
+
+/// The fraction of `steps` whose measurement was finite, `non_finite` of them not; `None` for
+/// a run of no step.
+#[must_use]
+pub fn finite_fraction(steps: u64, non_finite: u64) -> Option<f64> {
+    (steps > 0).then(|| 1.0 - non_finite.min(steps) as f64 / steps as f64)
+}
+
+/// The warnings about a run's measurements, in words: most of them not finite (over
+/// [`MOSTLY_NON_FINITE`] of the steps), a residual undefined for want of a finite measurement.
+#[must_use]
+pub fn measurement_warnings(steps: u64, non_finite: u64, residual: &Residual) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if finite_fraction(steps, non_finite).is_some_and(|f| 1.0 - f > MOSTLY_NON_FINITE) {
+        warnings.push(format!(
+            "the measurement was not finite at {non_finite} of {steps} steps ({:.0}%): the \
+             controller held its input at each, so the run says nothing about the optimum; \
+             check that the objective is defined at x0 and around it",
+            100.0 * non_finite as f64 / steps as f64
+        ));
+    }
+    if residual.y_ptp.is_nan() {
+        warnings.push(format!(
+            "the residual oscillation of y is undefined: no finite measurement from t = {} s \
+             to the end",
+            crate::numfmt::fmt_num(residual.from_t)
+        ));
+    }
+    warnings
 }
 
 /// How a plant with a known (possibly moving) optimum was tracked.
@@ -561,6 +596,11 @@ pub struct Summary {
     pub switches: u64,
     /// Steps whose measurement was NaN or infinite (input held).
     pub non_finite_measurements: u64,
+    /// The fraction of the steps whose measurement was finite; `null` for a run of no step.
+    pub measurements_finite: Option<f64>,
+    /// What makes the result doubtful, in words ([`measurement_warnings`]): measurements mostly
+    /// not finite, a residual undefined. Empty for a sound run.
+    pub warnings: Vec<String>,
     /// Set when the periodic switching law skipped sliding bands.
     pub discretization: Option<Discretization>,
     /// Rows in the trace file after its header (the samples and the end state).
@@ -594,6 +634,14 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// Whether the measurement was not finite at more than [`MOSTLY_NON_FINITE`] of the steps:
+    /// the run has no result to speak of.
+    #[must_use]
+    pub fn mostly_non_finite(&self) -> bool {
+        self.measurements_finite
+            .is_some_and(|f| 1.0 - f > MOSTLY_NON_FINITE)
+    }
+
     /// The final input in words, as every printed summary gives it: `x_final = [..]`, and with a
     /// known optimum `   x* = [..]   ||x - x*|| = ..` after it ([`crate::numfmt::fmt_num`]).
     #[must_use]

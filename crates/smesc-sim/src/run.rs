@@ -18,7 +18,10 @@ use crate::observe::{
     Tracker,
 };
 use crate::plants::{Model, StaticMap};
-use crate::report::{EndState, RunOutput, Summary, Trace, TraceLayout, TraceSink};
+use crate::report::{
+    finite_fraction, measurement_warnings, EndState, RunOutput, Summary, Trace, TraceLayout,
+    TraceSink,
+};
 use crate::scenario::{MetricsSpec, Scenario};
 use crate::with_controller;
 
@@ -410,6 +413,8 @@ impl Run<'_> {
         let y_optimum = end.optimum.as_ref().map(|(_, y)| *y);
         let m = metrics.report(s.dt_s, end.t_end, error_final, end.y);
         let wall = end.wall_time_s;
+        let non_finite = faults.non_finite();
+        let warnings = measurement_warnings(end.steps, non_finite, &m.residual);
         Summary {
             name: s.name.clone(),
             method: self.method.name().to_string(),
@@ -429,7 +434,9 @@ impl Run<'_> {
             residual: m.residual,
             control_effort: m.control_effort,
             switches: m.switches,
-            non_finite_measurements: faults.non_finite(),
+            non_finite_measurements: non_finite,
+            measurements_finite: finite_fraction(end.steps, non_finite),
+            warnings,
             discretization: faults.discretization(end.steps),
             trace_rows: trace.csv_rows(),
             record_every: s.record_every,

@@ -11,6 +11,7 @@ use smesc_plants::{Plant, PlantError, Schedule};
 
 use super::lti::LtiKeys;
 use super::model::{finite_vec, inputs_or, plant_error, positive, KindKeys, Model, Parts};
+use super::Quantities;
 use crate::error::{Checked, KeyError};
 use crate::map::{BuiltinMap, MapSpec, ObjectiveKeys};
 use crate::spec::{field_names, is_unknown_key, typed, words, OneOrMany};
@@ -132,6 +133,7 @@ impl KindKeys for StaticKeys {
             x0,
             optimum: self.optimum,
             model: None,
+            quantities: None,
         })
     }
 }
@@ -255,6 +257,7 @@ impl KindKeys for PvKeys {
             x0,
             optimum: None,
             model: Some(model),
+            quantities: Some(Quantities::of(&[("voltage", "V")], ("power", "W"))),
         })
     }
 }
@@ -343,6 +346,9 @@ impl KindKeys for PvStringKeys {
             .iter()
             .flat_map(Schedule::change_times)
             .collect();
+        let names: Vec<String> = (1..=n).map(|i| format!("voltage of module {i}")).collect();
+        let inputs: Vec<(&str, &str)> = names.iter().map(|m| (m.as_str(), "V")).collect();
+        let quantities = Quantities::of(&inputs, ("total power", "W"));
         let model = Model::new("p", change_times, false, move |inputs| {
             Ok(Box::new(PvString {
                 v0: inputs.to_vec(),
@@ -356,6 +362,7 @@ impl KindKeys for PvStringKeys {
             x0,
             optimum: None,
             model: Some(model),
+            quantities: Some(quantities),
         })
     }
 }
@@ -401,6 +408,14 @@ impl KindKeys for WindKeys {
             w.pitch_unit = unit;
         }
         let x0 = inputs_or(2, self.x0, || w.theta0.to_vec())?;
+        let pitch_unit = format!("{}°", w.pitch_unit);
+        let quantities = Quantities::of(
+            &[
+                ("torque gain", "0.5 ρ π R^5/1000"),
+                ("pitch", pitch_unit.as_str()),
+            ],
+            ("shaft power", "W"),
+        );
         let change_times = w.wind.change_times().collect();
         let model = Model::new("p", change_times, false, move |inputs| {
             let mut w = w.clone();
@@ -413,6 +428,7 @@ impl KindKeys for WindKeys {
             x0,
             optimum: None,
             model: Some(model),
+            quantities: Some(quantities),
         })
     }
 }
@@ -467,6 +483,10 @@ impl KindKeys for AbsKeys {
             x0,
             optimum: None,
             model: Some(model),
+            quantities: Some(Quantities::of(
+                &[("slip set-point", "")],
+                ("friction coefficient μ", ""),
+            )),
         })
     }
 }
@@ -526,9 +546,12 @@ impl KindKeys for ChemostatKeys {
             }
         }
         let x0 = inputs_or(1, self.x0, || vec![c.d0])?;
-        let describe = match c.measured {
-            Measured::Growth => "biomass production rate mu(S) X (g/l/h)",
-            Measured::Productivity => "productivity D X (g/l/h)",
+        let (describe, output) = match c.measured {
+            Measured::Growth => (
+                "biomass production rate mu(S) X (g/l/h)",
+                "biomass production rate μ(S) X",
+            ),
+            Measured::Productivity => ("productivity D X (g/l/h)", "productivity D X"),
         };
         let build = move |inputs: &[f64]| -> Result<Chemostat, PlantError> {
             let mut c = c.clone();
@@ -558,6 +581,9 @@ impl KindKeys for ChemostatKeys {
             x0,
             optimum: None,
             model: Some(model),
+            quantities: Some(
+                Quantities::of(&[("dilution rate", "1/h")], (output, "g/l/h")).in_time("h"),
+            ),
         })
     }
 }

@@ -188,6 +188,7 @@ impl KindKeys for LtiKeys {
             )?))
         });
         Ok(Parts {
+            quantities: None,
             map,
             x0,
             optimum,

@@ -11,7 +11,9 @@ mod lti;
 mod model;
 
 pub use kinds::Kind;
+
 pub use model::{Model, StaticMap};
+use serde::Serialize;
 
 use crate::error::{Checked, KeyError};
 use crate::map::MapSpec;
@@ -32,6 +34,67 @@ pub struct PlantSpec {
     pub optimum: Option<Vec<f64>>,
     /// The model of a plant with dynamics or a model of its own; `None` for a static map.
     pub model: Option<Model>,
+    /// What the inputs, the output and the time are, in words and units, for plots.
+    pub quantities: Quantities,
+}
+
+/// A physical quantity as a plot's axis names it: `power` in `W`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Quantity {
+    /// What it is (`voltage`, `slip set-point`; `x1` or `y` for a map of no units).
+    pub name: String,
+    /// Its unit (`V`, `1/h`); empty for a number without one.
+    pub unit: String,
+}
+
+impl Quantity {
+    fn new(name: impl Into<String>, unit: impl Into<String>) -> Self {
+        Self {
+            name: name.into(),
+            unit: unit.into(),
+        }
+    }
+}
+
+/// What a plant's inputs, output and time are: a benchmark plant's physical quantities, or for
+/// a map `x1..xn`, `y` and `t` in seconds.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Quantities {
+    /// The controller's inputs `x1..xn`, in order.
+    pub inputs: Vec<Quantity>,
+    /// The measured output `y`.
+    pub output: Quantity,
+    /// The time axis (`t` in `s`; in `h` for the chemostat, whose model runs in hours).
+    pub time: Quantity,
+}
+
+impl Quantities {
+    /// `x1..xn`, `y` and `t` in s: a map whose numbers have no units.
+    #[must_use]
+    pub fn plain(n: usize) -> Self {
+        Self {
+            inputs: (1..=n)
+                .map(|i| Quantity::new(format!("x{i}"), ""))
+                .collect(),
+            output: Quantity::new("y", ""),
+            time: Quantity::new("t", "s"),
+        }
+    }
+
+    /// `inputs` (name, unit) and the `output` of a physical plant, in seconds.
+    pub(crate) fn of(inputs: &[(&str, &str)], output: (&str, &str)) -> Self {
+        Self {
+            inputs: inputs.iter().map(|&(n, u)| Quantity::new(n, u)).collect(),
+            output: Quantity::new(output.0, output.1),
+            time: Quantity::new("t", "s"),
+        }
+    }
+
+    /// The same with time in `unit`.
+    pub(crate) fn in_time(mut self, unit: &str) -> Self {
+        self.time.unit = unit.into();
+        self
+    }
 }
 
 impl std::fmt::Debug for PlantSpec {
@@ -94,11 +157,15 @@ pub(crate) fn read(mut table: toml::Table) -> Checked<PlantSpec> {
         }
     };
     let parts = kind.read(table)?;
+    let quantities = parts
+        .quantities
+        .unwrap_or_else(|| Quantities::plain(parts.x0.len()));
     Ok(PlantSpec {
         kind,
         map: parts.map,
         x0: parts.x0,
         optimum: parts.optimum,
         model: parts.model,
+        quantities,
     })
 }

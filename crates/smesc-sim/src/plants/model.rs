@@ -21,6 +21,8 @@ pub(super) struct Parts {
     pub x0: Vec<f64>,
     pub optimum: Option<Vec<f64>>,
     pub model: Option<Model>,
+    /// The physical quantities of a benchmark plant; `None`: `x1..xn` and `y`.
+    pub quantities: Option<super::Quantities>,
 }
 
 /// Builds a fresh model of a plant for a run, from the controller's initial input.
