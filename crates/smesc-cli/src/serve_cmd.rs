@@ -9,7 +9,8 @@ use smesc_web::{seconds, ServeOptions, WebError};
 /// Serve the web GUI: pick or edit a scenario, run one or several methods, watch the plots live.
 ///
 /// Listens on 127.0.0.1 (this machine only) unless --host widens it deliberately. The page lists
-/// the scenarios of --scenarios; runs are capped in steps and in number at once, and a run whose
+/// the shipped scenarios (built into smesc, so it works from any folder), or those of
+/// --scenarios DIR; runs are capped in steps and in number at once, and a run whose
 /// page goes away is cancelled. Connections are capped, and clients that send slowly or do not
 /// read their replies are disconnected after the read and write timeouts.
 ///
@@ -22,9 +23,10 @@ pub(crate) struct ServeArgs {
     /// Address to listen on. Anything but 127.0.0.1 or ::1 exposes the simulator to the network.
     #[arg(long, default_value_t = smesc_web::DEFAULT_HOST)]
     host: IpAddr,
-    /// Folder of scenario files offered in the page.
-    #[arg(long, value_name = "DIR", default_value = smesc_web::DEFAULT_SCENARIOS_DIR)]
-    scenarios: PathBuf,
+    /// Folder of scenario files (*.toml) offered in the page [default: the shipped scenarios,
+    /// built into smesc].
+    #[arg(long, value_name = "DIR")]
+    scenarios: Option<PathBuf>,
     /// Cap on the steps of one run (summed over the methods it runs side by side).
     #[arg(long, default_value_t = smesc_web::DEFAULT_MAX_STEPS)]
     max_steps: u64,

@@ -78,3 +78,58 @@ fn serve_options_out_of_range_exit_2_naming_the_flag_and_its_range() {
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn serve_outside_the_repository_lists_the_shipped_scenarios() {
+    use std::io::{BufRead, BufReader, Write};
+    let cwd = std::env::temp_dir().join(format!("smesc-serve-cwd-{}", std::process::id()));
+    std::fs::create_dir_all(&cwd).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_smesc"))
+        .args(["serve", "--port", "0"])
+        .current_dir(&cwd)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the smesc binary runs");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line
+        .trim()
+        .strip_prefix("smesc serve: listening on http://")
+        .and_then(|a| a.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("{line:?}"))
+        .to_string();
+    let mut stream = std::net::TcpStream::connect(&addr).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    write!(
+        stream,
+        "GET /api/scenarios HTTP/1.1\r\nhost: localhost\r\nconnection: close\r\n\r\n"
+    )
+    .unwrap();
+    let mut reply = String::new();
+    let read = stream.read_to_string(&mut reply);
+    let _ = child.kill();
+    let _ = child.wait();
+    let _ = std::fs::remove_dir_all(&cwd);
+    read.unwrap();
+    assert!(reply.starts_with("HTTP/1.1 200"), "{reply}");
+    for file in [
+        "thesis-fig-2.8.toml",
+        "thesis-fig-3.2.toml",
+        "thesis-fig-2.6-ic2.toml",
+    ] {
+        assert!(reply.contains(&format!("\"file\":\"{file}\"")), "{reply}");
+    }
+
+    // A folder given that is not one is still refused.
+    let (code, err) = serve(&["--scenarios", "no-such-folder"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--scenarios no-such-folder: not a folder"),
+        "{err}"
+    );
+}

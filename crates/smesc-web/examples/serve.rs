@@ -8,7 +8,6 @@ use smesc_web::ServeOptions;
 
 fn main() -> anyhow::Result<()> {
     let mut opts = ServeOptions {
-        scenarios_dir: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios")),
         ..ServeOptions::default()
     };
     let mut args = std::env::args().skip(1);
@@ -17,7 +16,7 @@ fn main() -> anyhow::Result<()> {
         match flag.as_str() {
             "--port" => opts.port = value()?.parse().context("--port")?,
             "--host" => opts.host = value()?.parse().context("--host")?,
-            "--scenarios" => opts.scenarios_dir = PathBuf::from(value()?),
+            "--scenarios" => opts.scenarios_dir = Some(PathBuf::from(value()?)),
             "--max-steps" => opts.max_steps = value()?.parse().context("--max-steps")?,
             other => anyhow::bail!(
                 "unknown argument {other:?}; expected --port, --host, --scenarios or --max-steps"

@@ -6,6 +6,7 @@
 // live runs; the connections (transport only); the routes; and the server put together here.
 mod error;
 mod options;
+mod shipped;
 
 mod work;
 
@@ -31,6 +32,7 @@ pub use options::{
     DEFAULT_PORT, DEFAULT_READ_TIMEOUT, DEFAULT_SCENARIOS_DIR, DEFAULT_WORK_TIMEOUT,
     DEFAULT_WRITE_TIMEOUT,
 };
+pub use shipped::shipped_scenarios;
 
 /// A bound, not yet running server: [`Server::bind`] then [`Server::run`]. Tests use it to learn
 /// the port picked for port `0` before the server runs.
@@ -46,10 +48,10 @@ impl Server {
     /// Checks the options and binds the listening socket.
     pub async fn bind(opts: ServeOptions) -> Result<Self, WebError> {
         opts.check()?;
-        if !opts.scenarios_dir.is_dir() {
+        if let Some(dir) = opts.scenarios_dir.as_ref().filter(|d| !d.is_dir()) {
             eprintln!(
-                "smesc serve: warning: scenario folder {} not found; the page lists no shipped scenarios",
-                opts.scenarios_dir.display()
+                "smesc serve: warning: scenario folder {} not found; the page lists no scenarios",
+                dir.display()
             );
         }
         let want = SocketAddr::new(opts.host, opts.port);
@@ -114,13 +116,13 @@ pub fn serve_blocking(opts: ServeOptions) -> Result<(), WebError> {
         .block_on(serve(opts))
 }
 
-/// What `smesc serve` does with its options: checks them, refuses a scenario folder that is
-/// not one ([`WebError::NoScenarioDir`]), warns on stderr when the host exposes the simulator
+/// What `smesc serve` does with its options: checks them, refuses a scenario folder given that
+/// is not one ([`WebError::NoScenarioDir`]; without one the built-in scenarios are offered), warns on stderr when the host exposes the simulator
 /// to other machines, then [`serve_blocking`].
 pub fn serve_command(opts: ServeOptions) -> Result<(), WebError> {
     opts.check()?;
-    if !opts.scenarios_dir.is_dir() {
-        return Err(WebError::NoScenarioDir(opts.scenarios_dir));
+    if let Some(dir) = opts.scenarios_dir.as_ref().filter(|d| !d.is_dir()) {
+        return Err(WebError::NoScenarioDir(dir.clone()));
     }
     if !opts.host.is_loopback() {
         eprintln!(

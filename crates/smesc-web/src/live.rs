@@ -1,7 +1,9 @@
 //! A live run: each method simulates on a blocking thread of its own and streams decimated
 //! samples to the page as Server-Sent Events. The stream holds a guard that raises the run's
-//! cancel flag when it is dropped (the page went away: closed, reloaded, *Stop*, or a reply
-//! left unread past the write timeout); the simulator checks the flag every step, so the run
+//! cancel flag when it is dropped (the page went away: closed, reloaded, or a reply left unread
+//! past the write timeout); *Stop* raises the same flag through `POST /api/runs/{id}/stop`
+//! with the stream still open, which then carries the summaries so far and the `end` event,
+//! and the trace so far is kept; the simulator checks the flag every step, so the run
 //! stops within a step whatever its `record_every`. A heartbeat comment goes out when nothing
 //! else does, so that a client that closed its connection is noticed by the next write.
 
@@ -213,6 +215,7 @@ pub(crate) async fn run(state: Arc<AppState>, body: Bytes) -> Response {
     let _ = tx.try_send(event("start", &start));
     let cancel = Arc::new(AtomicBool::new(false));
     let guard = CancelOnDrop(Arc::clone(&cancel));
+    state.track_run(id, Arc::clone(&cancel));
     let max_run_time = state.opts.max_run_time;
     tokio::spawn(async move {
         // Past its time budget the run is cancelled as if its page had gone.
@@ -255,6 +258,7 @@ pub(crate) async fn run(state: Arc<AppState>, body: Bytes) -> Response {
             }
         }
         budget.abort();
+        state.untrack_run(id);
         drop(permit);
         let timed_out = (cancelled && out_of_time.load(Ordering::Relaxed)).then(|| {
             format!(
@@ -342,8 +346,11 @@ impl Job {
             if speed.is_none() && rows % 16 != 0 {
                 return true;
             }
-            if tx.is_closed() || cancel.load(Ordering::Relaxed) {
+            if tx.is_closed() {
                 gone = true;
+                return false;
+            }
+            if cancel.load(Ordering::Relaxed) {
                 return false;
             }
             if let Some(speed) = speed {
@@ -384,7 +391,8 @@ impl Job {
                     },
                 ));
                 let cancelled = out.summary.cancelled || gone;
-                let trace = (record && !cancelled).then_some(out.trace);
+                // A stopped run's trace so far is kept too: it is what the page asked to see.
+                let trace = (record && !gone).then_some(out.trace);
                 Some((method, trace, cancelled))
             }
             Err(e) => {

@@ -9,7 +9,8 @@ use crate::error::WebError;
 
 /// The address `smesc serve` listens on unless told otherwise: this machine only.
 pub const DEFAULT_HOST: IpAddr = IpAddr::V4(Ipv4Addr::LOCALHOST);
-/// The folder of scenario files offered in the page unless told otherwise.
+/// The repository's folder of scenario files, whose `*.toml` files are built into the binary
+/// and offered in the page when [`ServeOptions::scenarios_dir`] is `None`.
 pub const DEFAULT_SCENARIOS_DIR: &str = "scenarios";
 /// The port `smesc serve` listens on unless told otherwise.
 pub const DEFAULT_PORT: u16 = 8740;
@@ -42,8 +43,9 @@ pub struct ServeOptions {
     pub host: IpAddr,
     /// Port; `0` picks a free one (the real one is printed).
     pub port: u16,
-    /// Folder of the shipped scenarios (`*.toml`) offered in the page's list.
-    pub scenarios_dir: PathBuf,
+    /// Folder of the scenarios (`*.toml`) offered in the page's list; `None` (the default)
+    /// offers the shipped ones, built into the binary ([`crate::shipped_scenarios`]).
+    pub scenarios_dir: Option<PathBuf>,
     /// Cap on the steps one run may simulate, summed over the methods it runs side by side.
     pub max_steps: u64,
     /// Cap on the runs simulated at the same time; a run asked for beyond it is refused.
@@ -77,7 +79,7 @@ impl Default for ServeOptions {
         Self {
             host: DEFAULT_HOST,
             port: DEFAULT_PORT,
-            scenarios_dir: PathBuf::from(DEFAULT_SCENARIOS_DIR),
+            scenarios_dir: None,
             max_steps: DEFAULT_MAX_STEPS,
             max_concurrent_runs: DEFAULT_MAX_CONCURRENT_RUNS,
             max_connections: DEFAULT_MAX_CONNECTIONS,

@@ -7,7 +7,7 @@ use std::time::Duration;
 use axum::http::StatusCode;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
-use smesc_sim::{run_cancellable, Method, RunOptions, Scenario};
+use smesc_sim::{run_cancellable, Method, Quantities, RunOptions, Scenario};
 
 use crate::error::ApiError;
 
@@ -189,6 +189,8 @@ pub(crate) struct ScenarioInfo {
     noise_std: Option<f64>,
     /// The reach tolerance on `||x - x*||` (`[metrics] tolerance`).
     tolerance: f64,
+    /// What the inputs, the output and the time are, with their units, for the plots' axes.
+    quantities: Quantities,
 }
 
 impl ScenarioInfo {
@@ -214,6 +216,7 @@ impl ScenarioInfo {
             map: s.plant.map.describe(),
             noise_std: s.noise.map(|n| n.std),
             tolerance: s.metrics.tolerance,
+            quantities: s.plant.quantities.clone(),
         }
     }
 }

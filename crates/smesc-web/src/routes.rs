@@ -2,7 +2,6 @@
 //! level-set grid, live runs and their trace downloads; and the layer that reads every request
 //! body within the size cap and the read timeout before a handler sees it.
 
-use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -19,6 +18,7 @@ use smesc_sim::{Method, Scenario};
 
 use crate::error::ApiError;
 use crate::requests::{decode, Grid, GridRequest, ScenarioInfo, ScenarioRequest};
+use crate::shipped::Source;
 use crate::state::AppState;
 use crate::{assets, live, net};
 
@@ -37,6 +37,7 @@ pub(crate) fn router(state: Arc<AppState>) -> Router {
         .route("/api/check", post(check))
         .route("/api/grid", post(grid))
         .route("/api/run", post(run))
+        .route("/api/runs/{id}/stop", post(stop_run))
         .route("/api/runs/{id}/{file}", get(trace_csv))
         .layer(middleware::from_fn_with_state(body, read_body))
         // The body arrives read and within `max_bytes`; the extractors need no cap of their own.
@@ -197,31 +198,19 @@ struct ListedScenario {
     error: Option<String>,
 }
 
-fn shipped_files(dir: &Path) -> Vec<String> {
-    let mut files: Vec<String> = std::fs::read_dir(dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter(|e| e.path().is_file())
-        .filter_map(|e| e.file_name().into_string().ok())
-        .filter(|name| name.ends_with(".toml") && !name.starts_with('.'))
-        .collect();
-    files.sort();
-    files
-}
-
 async fn list_scenarios(
     State(state): State<Arc<AppState>>,
 ) -> Result<Json<Vec<ListedScenario>>, ApiError> {
-    let dir = state.opts.scenarios_dir.clone();
+    let source = Source::of(state.opts.scenarios_dir.clone());
     let list = state
         .work
         .run("listing the shipped scenarios", move |_| {
-            Ok(shipped_files(&dir)
+            Ok(source
+                .files()
                 .into_iter()
                 .map(|file| {
                     let stem = file.trim_end_matches(".toml").to_string();
-                    let text = std::fs::read_to_string(dir.join(&file)).unwrap_or_default();
+                    let text = source.read(&file).and_then(Result::ok).unwrap_or_default();
                     match Scenario::from_toml(&text, &file) {
                         Ok(s) => ListedScenario {
                             file,
@@ -251,19 +240,20 @@ async fn scenario_file(
     State(state): State<Arc<AppState>>,
     UrlPath(file): UrlPath<String>,
 ) -> Result<Response, ApiError> {
-    let dir = state.opts.scenarios_dir.clone();
+    let source = Source::of(state.opts.scenarios_dir.clone());
     let text = state
         .work
         .run("reading the scenario", move |_| {
             // Only names that the listing offers: no paths, nothing outside the folder.
-            if !shipped_files(&dir).contains(&file) {
-                return Err(ApiError::new(
-                    StatusCode::NOT_FOUND,
-                    format!("no shipped scenario named {file:?}"),
-                    None,
-                ));
-            }
-            std::fs::read_to_string(dir.join(&file))
+            source
+                .read(&file)
+                .ok_or_else(|| {
+                    ApiError::new(
+                        StatusCode::NOT_FOUND,
+                        format!("no shipped scenario named {file:?}"),
+                        None,
+                    )
+                })?
                 .map_err(|e| ApiError::internal(format!("{file}: cannot read the scenario: {e}")))
         })
         .await?;
@@ -305,6 +295,33 @@ async fn grid(State(state): State<Arc<AppState>>, body: Bytes) -> Result<Json<Gr
 
 async fn run(State(state): State<Arc<AppState>>, body: Bytes) -> Response {
     live::run(state, body).await
+}
+
+#[derive(Serialize)]
+struct Stopping {
+    run: u64,
+    stopping: bool,
+}
+
+/// `POST /api/runs/{id}/stop`: ends a run in progress as its page asked, between two steps;
+/// its stream goes on to send each method's summary so far and the `end` event, and its trace
+/// is kept for download.
+async fn stop_run(
+    State(state): State<Arc<AppState>>,
+    UrlPath(id): UrlPath<u64>,
+) -> Result<Json<Stopping>, ApiError> {
+    if state.stop_run(id) {
+        Ok(Json(Stopping {
+            run: id,
+            stopping: true,
+        }))
+    } else {
+        Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            format!("no run {id} in progress"),
+            None,
+        ))
+    }
 }
 
 async fn trace_csv(

@@ -1,8 +1,8 @@
 //! What the handlers share: the options, the run slots, the worker pool and the store of
 //! finished traces.
 
-use std::collections::VecDeque;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::collections::{HashMap, VecDeque};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use smesc_sim::{Method, Trace};
@@ -24,6 +24,8 @@ pub(crate) struct AppState {
     pub(crate) work: Work,
     next_id: AtomicU64,
     traces: Mutex<TraceStore>,
+    /// The runs in progress, by id: their cancel flags, which a stop request raises.
+    in_progress: Mutex<HashMap<u64, Arc<AtomicBool>>>,
 }
 
 #[derive(Default)]
@@ -52,6 +54,7 @@ impl AppState {
             opts,
             next_id: AtomicU64::new(1),
             traces: Mutex::default(),
+            in_progress: Mutex::default(),
         }
     }
 
@@ -61,6 +64,30 @@ impl AppState {
 
     pub(crate) fn next_run_id(&self) -> u64 {
         self.next_id.fetch_add(1, Ordering::Relaxed)
+    }
+
+    /// Marks run `id` as in progress, stopped by raising `cancel`.
+    pub(crate) fn track_run(&self, id: u64, cancel: Arc<AtomicBool>) {
+        self.in_progress
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .insert(id, cancel);
+    }
+
+    /// Run `id` is over.
+    pub(crate) fn untrack_run(&self, id: u64) {
+        self.in_progress
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .remove(&id);
+    }
+
+    /// Raises the cancel flag of run `id`; `false` when no such run is in progress.
+    pub(crate) fn stop_run(&self, id: u64) -> bool {
+        let runs = self.in_progress.lock().unwrap_or_else(|p| p.into_inner());
+        runs.get(&id)
+            .map(|cancel| cancel.store(true, Ordering::Relaxed))
+            .is_some()
     }
 
     pub(crate) fn store_traces(&self, id: u64, scenario: String, traces: Vec<(Method, Trace)>) {

@@ -195,7 +195,7 @@ async fn the_page_runs_the_thesis_ch2_8_example_in_chromium() {
     let server = Server::bind(ServeOptions {
         host: "127.0.0.1".parse().unwrap(),
         port: 0,
-        scenarios_dir: workspace().join("scenarios"),
+        scenarios_dir: Some(workspace().join("scenarios")),
         ..ServeOptions::default()
     })
     .await
@@ -215,7 +215,7 @@ async fn the_page_runs_the_thesis_ch2_8_example_in_chromium() {
                 "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
                 format!("--user-data-dir={}", profile.0.display()),
                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                "--no-first-run", "--window-size=1680,1400",
+                "--no-first-run", "--window-size=1400,1000",
             ],
         }),
     );
@@ -280,6 +280,7 @@ async fn drive(client: &fantoccini::Client, url: &str, out: &Path) -> Result<(),
             verdict[1]
         ));
     }
+    above_the_fold(client).await?;
 
     client
         .find(Locator::Id("run"))
@@ -383,6 +384,8 @@ async fn drive(client: &fantoccini::Client, url: &str, out: &Path) -> Result<(),
     }
 
     screenshot(client, &out.join("smesc-serve.png")).await?;
+    // With the plots filled in, Run, Stop and the status line are still in view.
+    above_the_fold(client).await?;
 
     // An error in the scenario shows next to its field, with the command line's message.
     let t_end = client
@@ -468,27 +471,9 @@ async fn drive(client: &fantoccini::Client, url: &str, out: &Path) -> Result<(),
     tokio::time::sleep(Duration::from_millis(400)).await;
     screenshot(client, &out.join("smesc-serve-compare.png")).await?;
 
-    // A run paced to real time, stopped from the page: the server cancels it.
-    for id in ["pace-realtime", "run"] {
-        click(client, id).await?;
-    }
-    wait_until(
-        client,
-        "the paced run to show samples",
-        Duration::from_secs(20),
-        "const r = window.smesc.lastRun; return document.body.dataset.run === 'running' && r.panels.length > 0 && r.panels[0].data.t.length > 0",
-        |v| v.as_bool() == Some(true),
-    )
-    .await;
-    click(client, "stop").await?;
-    wait_until(
-        client,
-        "the stopped run to free its slot on the server",
-        Duration::from_secs(10),
-        "const done = arguments[arguments.length - 1]; fetch('/api/limits').then(r => r.json()).then(l => done([document.body.dataset.run, l.runs_in_progress]));",
-        |v| v[0] == "stopped" && v[1] == 0,
-    )
-    .await;
+    // A benchmark plant paced to real time: its plots name its quantities, the progress gives
+    // the total, and Stop keeps the partial summary and the trace so far.
+    stop_a_paced_benchmark_run(client, out).await?;
 
     // An objective typed into its field replaces a built-in map (the scenario would otherwise
     // give both, which does not load).
@@ -525,6 +510,318 @@ async fn drive(client: &fantoccini::Client, url: &str, out: &Path) -> Result<(),
         return Err(format!(
             "after typing an objective over a built-in map the scenario does not load: {} ({}):\n{toml}",
             checked[0], checked[2]
+        ));
+    }
+
+    the_optimum_follows_the_objective(client).await?;
+    a_run_of_nan_measurements_warns(client, out).await?;
+    Ok(())
+}
+
+/// Run, Stop and the status line lie within the 1400 x 1000 window, unscrolled.
+async fn above_the_fold(client: &fantoccini::Client) -> Result<(), String> {
+    let boxes = client
+        .execute(
+            "window.scrollTo(0, 0); return [window.innerWidth, window.innerHeight, \
+             ...['run', 'stop', 'status'].map(id => { const r = document.getElementById(id).getBoundingClientRect(); \
+             return [id, r.left, r.top, r.right, r.bottom]; })];",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    let (w, h) = (
+        boxes[0].as_f64().unwrap_or(0.0),
+        boxes[1].as_f64().unwrap_or(0.0),
+    );
+    if !(1300.0..=1400.0).contains(&w) || !(850.0..=1000.0).contains(&h) {
+        return Err(format!("the window is {w} x {h}, not about 1400 x 1000"));
+    }
+    for b in boxes.as_array().unwrap()[2..].iter() {
+        let [left, top, right, bottom] = [1, 2, 3, 4].map(|i| b[i].as_f64().unwrap_or(f64::NAN));
+        if !(left >= 0.0 && top >= 0.0 && right <= w && bottom <= h && bottom > top) {
+            return Err(format!(
+                "#{} at ({left}, {top})-({right}, {bottom}) is outside the {w} x {h} window",
+                b[0]
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Opens a shipped scenario from the list (again, if it is open) and waits for its check.
+async fn open(client: &fantoccini::Client, file: &str) -> Result<(), String> {
+    client
+        .execute(
+            "const s = document.getElementById('scenario-select'); s.value = arguments[0]; \
+             document.getElementById('status').textContent = 'opening'; \
+             s.dispatchEvent(new Event('change'));",
+            vec![json!(file)],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    wait_until(
+        client,
+        &format!("{file} to load"),
+        Duration::from_secs(10),
+        "return document.getElementById('status').textContent",
+        |v| v.as_str().unwrap_or("").starts_with("ready:"),
+    )
+    .await;
+    Ok(())
+}
+
+/// Clicks Run and waits for the run to end; the final state of the page's body.
+async fn run_to_end(client: &fantoccini::Client) -> Result<String, String> {
+    client
+        .execute("window.smesc.lastRun = null;", vec![])
+        .await
+        .map_err(|e| e.to_string())?;
+    click(client, "run").await?;
+    let state = wait_until(
+        client,
+        "the run to end",
+        Duration::from_secs(120),
+        "const r = window.smesc.lastRun; return r && r.ended ? document.body.dataset.run : null",
+        |v| v.is_string(),
+    )
+    .await;
+    Ok(state.as_str().unwrap_or("").to_string())
+}
+
+async fn text_of(client: &fantoccini::Client, id: &str) -> Result<String, String> {
+    client
+        .find(Locator::Id(id))
+        .await
+        .map_err(|e| format!("#{id}: {e}"))?
+        .text()
+        .await
+        .map_err(|e| format!("#{id}: {e}"))
+}
+
+async fn type_into(client: &fantoccini::Client, id: &str, text: &str) -> Result<(), String> {
+    let field = client
+        .find(Locator::Id(id))
+        .await
+        .map_err(|e| format!("#{id}: {e}"))?;
+    field.clear().await.map_err(|e| e.to_string())?;
+    field.send_keys(text).await.map_err(|e| e.to_string())
+}
+
+async fn stop_a_paced_benchmark_run(client: &fantoccini::Client, out: &Path) -> Result<(), String> {
+    open(client, "bench-pv.toml").await?;
+    click(client, "pace-realtime").await?;
+    click(client, "run").await?;
+    let progress = wait_until(
+        client,
+        "the paced run to show samples",
+        Duration::from_secs(20),
+        "const r = window.smesc.lastRun; return document.body.dataset.run === 'running' && r.panels.length > 0 \
+         && r.panels[0].data.t.length > 0 && r.panels[0].data.t[r.panels[0].data.t.length - 1] > 0.5 \
+         ? document.getElementById('steps-monitoring').textContent : null",
+        |v| v.is_string(),
+    )
+    .await;
+    let progress = progress.as_str().unwrap_or("");
+    let shown = progress
+        .strip_prefix("t = ")
+        .and_then(|p| p.split_once(" / 30 s ("))
+        .and_then(|(t, pct)| {
+            Some((
+                t.parse::<f64>().ok()?,
+                pct.strip_suffix("%)")?.parse::<u32>().ok()?,
+            ))
+        });
+    match shown {
+        Some((t, pct)) if t > 0.0 && t < 30.0 && pct == (100.0 * t / 30.0).floor() as u32 => {}
+        _ => {
+            return Err(format!(
+                "progress {progress:?}: expected `t = T / 30 s (P%)`"
+            ))
+        }
+    }
+    // The PV module's plots are in its quantities: voltage in V, power in W.
+    let labels = client
+        .execute(
+            "const c = window.smesc.lastRun.panels[0].charts; \
+             return [...document.querySelectorAll('#panel-monitoring .u-title, #panel-monitoring .u-label')].map(e => e.textContent) \
+             .concat(Object.values(c).flatMap(u => u.axes.map(a => a.label || '')));",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    let labels: Vec<&str> = labels
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_str).collect())
+        .unwrap_or_default();
+    for want in [
+        "y = power (W) and the reference r",
+        "power (W)",
+        "voltage (V)",
+        "t (s)",
+        "x1 voltage (V)",
+    ] {
+        if !labels.contains(&want) {
+            return Err(format!("the PV plots have no label {want:?}: {labels:?}"));
+        }
+    }
+    screenshot(client, &out.join("smesc-serve-pv.png")).await?;
+    click(client, "stop").await?;
+    wait_until(
+        client,
+        "the stopped run to end and free its slot on the server",
+        Duration::from_secs(10),
+        "const done = arguments[arguments.length - 1]; fetch('/api/limits').then(r => r.json()).then(l => done([document.body.dataset.run, l.runs_in_progress, window.smesc.lastRun.ended]));",
+        |v| v[0] == "stopped" && v[1] == 0 && v[2] == true,
+    )
+    .await;
+    // The partial summary and the trace so far stay, and the trace downloads.
+    let status = text_of(client, "status").await?;
+    let steps = text_of(client, "steps-monitoring").await?;
+    let final_x = text_of(client, "final-x-monitoring").await?;
+    let kept = client
+        .execute(
+            "const done = arguments[arguments.length - 1]; const a = document.getElementById('csv-monitoring'); \
+             if (a.hidden || !a.href) { done([a.hidden, a.href, document.getElementById('csv-note-monitoring').textContent]); } else { fetch(a.href).then(r => r.text()).then(t => done(t.trim().split('\\n').length)); }",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    eprintln!("stopped: {status:?}; {steps:?}; final x {final_x}; trace rows {kept}");
+    if !status.contains("stopped: its summary and trace so far are kept")
+        || !steps.contains("(stopped at t = ")
+        || serde_json::from_str::<Vec<f64>>(&final_x)
+            .map(|x| x.len())
+            .ok()
+            != Some(1)
+        || kept.as_u64().unwrap_or(0) < 50
+    {
+        return Err(format!(
+            "a stopped run kept {status:?}, {steps:?}, final x {final_x:?}, {kept} trace lines"
+        ));
+    }
+    click(client, "pace-fast").await
+}
+
+/// An objective typed into its field takes the scenario's optimum and description with it;
+/// an optimum typed into its own field comes back in the error metrics.
+async fn the_optimum_follows_the_objective(client: &fantoccini::Client) -> Result<(), String> {
+    open(client, SCENARIO).await?;
+    let objective = "-((x1-1)^2+(x2+0.5)^2)";
+    type_into(client, "f-objective", objective).await?;
+    let edited = wait_until(
+        client,
+        "the objective to reach the TOML",
+        Duration::from_secs(10),
+        "return [document.getElementById('toml').value, document.getElementById('f-optimum').value, \
+         document.getElementById('scenario-description').textContent]",
+        |v| v[0].as_str().is_some_and(|t| t.contains("objective = \"-((x1-1)^2+(x2+0.5)^2)\"")),
+    )
+    .await;
+    let toml = edited[0].as_str().unwrap_or("");
+    if toml.contains("optimum =") || toml.contains("description =") || edited[1] != "" {
+        return Err(format!(
+            "the old optimum or description stayed:\n{toml}\n{edited}"
+        ));
+    }
+    if !edited[2]
+        .as_str()
+        .unwrap_or("")
+        .starts_with("edited objective")
+    {
+        return Err(format!("the description still reads {}", edited[2]));
+    }
+    if run_to_end(client).await? != "done" {
+        return Err(format!(
+            "the edited run: {}",
+            text_of(client, "status").await?
+        ));
+    }
+    let x: Vec<f64> = serde_json::from_str(&text_of(client, "final-x-monitoring").await?)
+        .map_err(|e| e.to_string())?;
+    let error = text_of(client, "error-final-monitoring").await?;
+    let reach = text_of(client, "reach-monitoring").await?;
+    let marker = client
+        .execute("return window.smesc.traj.info.optimum", vec![])
+        .await
+        .map_err(|e| e.to_string())?;
+    eprintln!("edited objective, no optimum: final x {x:?}, error {error:?}, reach {reach:?}");
+    let dist = ((x[0] - 1.0).powi(2) + (x[1] + 0.5).powi(2)).sqrt();
+    if dist > 0.1 || error != "—" || reach != "— (no optimum given)" || !marker.is_null() {
+        return Err(format!(
+            "without an optimum: x {x:?} ({dist} from (1, -0.5)), error {error:?}, reach {reach:?}, marker {marker}"
+        ));
+    }
+    type_into(client, "f-optimum", "1, -0.5").await?;
+    wait_until(
+        client,
+        "the optimum to reach the TOML",
+        Duration::from_secs(10),
+        "return document.getElementById('toml').value",
+        |v| {
+            v.as_str()
+                .is_some_and(|t| t.contains("optimum = [1, -0.5]"))
+        },
+    )
+    .await;
+    if run_to_end(client).await? != "done" {
+        return Err(format!(
+            "the run with an optimum: {}",
+            text_of(client, "status").await?
+        ));
+    }
+    let error: f64 = text_of(client, "error-final-monitoring")
+        .await?
+        .parse()
+        .map_err(|e| format!("||x - x*||: {e}"))?;
+    let reach = text_of(client, "reach-monitoring").await?;
+    let marker = client
+        .execute("return window.smesc.traj.info.optimum", vec![])
+        .await
+        .map_err(|e| e.to_string())?;
+    eprintln!("with the optimum typed: error {error}, reach {reach:?}, marker {marker}");
+    if error >= 0.1 || !reach.ends_with(" s") || marker != json!([1.0, -0.5]) {
+        return Err(format!(
+            "with x* = (1, -0.5): error {error}, reach {reach:?}, marker {marker}"
+        ));
+    }
+    Ok(())
+}
+
+/// A run whose measurements are all NaN ends with a warning in its panel and the status line.
+async fn a_run_of_nan_measurements_warns(
+    client: &fantoccini::Client,
+    out: &Path,
+) -> Result<(), String> {
+    open(client, SCENARIO).await?;
+    type_into(client, "f-objective", "sqrt(x1) + x2").await?;
+    wait_until(
+        client,
+        "the objective to reach the TOML",
+        Duration::from_secs(10),
+        "return document.getElementById('toml').value",
+        |v| {
+            v.as_str()
+                .is_some_and(|t| t.contains("objective = \"sqrt(x1) + x2\""))
+        },
+    )
+    .await;
+    let state = run_to_end(client).await?;
+    let status = text_of(client, "status").await?;
+    let warning = text_of(client, "warn-monitoring").await?;
+    let flagged = client
+        .execute("return document.body.dataset.warn", vec![])
+        .await
+        .map_err(|e| e.to_string())?;
+    eprintln!("NaN run: {state}: {status:?}; panel: {warning:?}");
+    screenshot(client, &out.join("smesc-serve-nan.png")).await?;
+    if !status.contains(
+        "warning (monitoring): the measurement was not finite at 200000 of 200000 steps (100%)",
+    ) || !warning.contains("warning: the measurement was not finite")
+        || !warning.contains("the residual oscillation of y is undefined")
+        || flagged != "true"
+    {
+        return Err(format!(
+            "a NaN run reads {status:?} with the panel warning {warning:?}"
         ));
     }
     Ok(())

@@ -12,14 +12,21 @@ const METHOD_COLOR = {};
 // Scenario keys (as error messages name them) -> the form field that edits them.
 const KEY_FIELD = {
   "t_end": "t_end", "dt": "dt", "plant.x0": "x0", "plant.objective": "objective",
+  "plant.optimum": "optimum",
   "plant.map": "objective", "noise.std": "noise", "noise": "noise", "controller.method": "methods",
   "methods": "methods", "speed": "speed",
 };
-const FIELDS = ["objective", "x0", "t_end", "dt", "noise", "methods", "speed"];
+const FIELDS = ["objective", "optimum", "x0", "t_end", "dt", "noise", "methods", "speed"];
 // The keys of a built-in map, which an objective expression replaces.
 const MAP_KEYS = ["map", "hessian", "peak"];
 
 let currentFile = "scenario.toml";
+// What the scenario came with, as opened: its objective, optimum (a TOML literal) and
+// description. The optimum and the description belong to that objective: typing another one
+// removes them, typing it back restores them.
+let loaded = { objective: null, optimum: null, description: null, listed: "" };
+const EDITED_NOTE = "edited objective: the scenario's description and optimum were of the one it " +
+  "came with, so they were removed; give the new optimum under Quick edits for the error metrics";
 let checkTimer = null;
 let checkSeq = 0;
 let active = null; // the run under way: { abort, panels, ... }
@@ -134,6 +141,7 @@ function fieldsFromToml() {
   const map = getKey(text, "plant", "map");
   $("f-objective").placeholder = map ? `built-in map: ${map}` : "an expression over x1..xn";
   set("f-x0", getKey(text, "plant", "x0"));
+  set("f-optimum", getKey(text, "plant", "optimum"));
   set("f-t_end", getKey(text, "", "t_end"));
   set("f-dt", getKey(text, "", "dt"));
   set("f-noise", getKey(text, "noise", "std"));
@@ -171,10 +179,25 @@ function wireFields() {
   // An objective replaces a built-in map: the map's keys go, or the scenario would give both.
   $("f-objective").addEventListener("input", (ev) => editToml((t) => {
     const v = ev.target.value.trim();
-    if (!v) return setKey(t, "plant", "objective", null);
-    for (const key of MAP_KEYS) t = setKey(t, "plant", key, null);
-    ev.target.placeholder = "an expression over x1..xn";
-    return setKey(t, "plant", "objective", tomlString(v));
+    if (!v) {
+      t = setKey(t, "plant", "objective", null);
+    } else {
+      for (const key of MAP_KEYS) t = setKey(t, "plant", key, null);
+      ev.target.placeholder = "an expression over x1..xn";
+      t = setKey(t, "plant", "objective", tomlString(v));
+    }
+    // The optimum and the description were of the objective the scenario came with.
+    const own = loaded.objective !== null && v === loaded.objective.trim();
+    t = setKey(t, "plant", "optimum", own ? loaded.optimum : null);
+    t = setKey(t, "", "description", own && loaded.description !== null ? tomlString(loaded.description) : null);
+    $("f-optimum").value = own ? loaded.optimum || "" : "";
+    $("scenario-description").textContent = own ? loaded.listed : EDITED_NOTE;
+    return t;
+  }));
+  $("f-optimum").addEventListener("input", (ev) => editToml((t) => {
+    let v = ev.target.value.trim();
+    if (v && !v.startsWith("[")) v = `[${v}]`;
+    return setKey(t, "plant", "optimum", v || null);
   }));
   $("f-x0").addEventListener("input", (ev) => editToml((t) => {
     let v = ev.target.value.trim();
@@ -248,7 +271,9 @@ function scheduleCheck() {
   checkTimer = setTimeout(check, 300);
 }
 
-async function check() {
+// The server's verdict on the scenario as edited; null when it does not load. A check that a
+// later one overtook is dropped, unless a run waits for it (`forRun`).
+async function check(forRun = false) {
   const seq = ++checkSeq;
   if (selectedMethods().length === 0) {
     showError("select at least one method", "methods");
@@ -259,9 +284,10 @@ async function check() {
       method: "POST", headers: { "content-type": "application/json" }, body: JSON.stringify(request()),
     });
     const body = await resp.json();
-    if (seq !== checkSeq) return null;
-    if (!resp.ok) { showError(body.error, body.key); return null; }
-    clearErrors();
+    const stale = seq !== checkSeq;
+    if (stale && !forRun) return null;
+    if (!resp.ok) { if (!stale) showError(body.error, body.key); return null; }
+    if (!stale) clearErrors();
     if (!active) {
       setStatus(`ready: ${body.name}, n = ${body.n}, ${body.steps} steps per method`);
     }
@@ -328,6 +354,13 @@ async function openScenario(file) {
     $("toml").value = await resp.text();
     currentFile = file;
   }
+  const text = $("toml").value;
+  loaded = {
+    objective: getKey(text, "plant", "objective"),
+    optimum: getKey(text, "plant", "optimum"),
+    description: getKey(text, "", "description"),
+    listed: $("scenario-description").textContent,
+  };
   fieldsFromToml();
   methodFromToml();
   await check();
@@ -370,8 +403,12 @@ function fmtResult(v) { return v === null || v === undefined ? "—" : fmtNum(v)
 
 function chartWidth(el) { return Math.max(200, el.clientWidth); }
 
+// A quantity as an axis reads it: `power (W)`, or its name alone without a unit.
+function qlabel(q) { return q.unit ? `${q.name} (${q.unit})` : q.name; }
+
 function makeChart(el, title, labels, tEnd, opts = {}) {
-  const series = [{ label: "t (s)" }];
+  const tLabel = opts.tLabel || "t (s)";
+  const series = [{ label: tLabel }];
   labels.forEach((l, i) => series.push({
     label: l,
     stroke: opts.colors ? opts.colors[i] : PALETTE[i % PALETTE.length],
@@ -386,7 +423,8 @@ function makeChart(el, title, labels, tEnd, opts = {}) {
     width: chartWidth(el),
     height: opts.height || 150,
     scales: { x: { time: false, range: () => [0, tEnd] } },
-    axes: [{ size: 30 }, { size: 56, values: (u, vals) => vals.map(fmt) }],
+    axes: [{ size: 30, label: tLabel, labelSize: 18 },
+      { size: 56, label: opts.yLabel, labelSize: opts.yLabel ? 18 : 0, values: (u, vals) => vals.map(fmt) }],
     legend: { live: true },
     cursor: { drag: { x: true, y: false } },
     series,
@@ -411,34 +449,46 @@ function newPanel(method, idx, info) {
       <tr><td>‖x − x*‖</td><td id="error-final-${method}">—</td></tr>
       <tr><td>y final</td><td id="y-final-${method}">—</td></tr>
       <tr><td>reach time</td><td id="reach-${method}">—</td></tr>
-      <tr><td>progress</td><td id="steps-${method}">waiting</td></tr>
+      <tr><td>progress</td><td><span id="steps-${method}">waiting</span>
+        <progress id="bar-${method}" max="1" value="0"></progress></td></tr>
       <tr><td>wall time</td><td id="wall-${method}">—</td></tr>
       <tr><td>trace</td><td><a id="csv-${method}" hidden>trace CSV</a>
         <span id="csv-note-${method}" class="muted">after the run</span></td></tr>
     </table>
     <div class="error" id="error-${method}"></div>
+    <div class="warning" id="warn-${method}"></div>
     <div class="chart" id="chart-${method}-y"></div>
     <div class="chart" id="chart-${method}-x"></div>
     <div class="chart" id="chart-${method}-u"></div>
     <div class="chart" id="chart-${method}-s"></div>`;
   $("panels").appendChild(panel);
-  const xs = Array.from({ length: n }, (_, i) => `x${i + 1}`);
-  const us = Array.from({ length: n }, (_, i) => `u${i + 1}`);
+  // Each input by its quantity when the plant names one (`x1 voltage (V)`), else `x1`.
+  const q = info.quantities;
+  const xs = q.inputs.map((qi, i) => qi.name === `x${i + 1}` ? qi.name : `x${i + 1} ${qlabel(qi)}`);
+  const us = q.inputs.map((qi, i) => `u${i + 1}` + (qi.unit ? ` (${qi.unit}/${q.time.unit})` : ""));
   const data = {
     t: [], y: [], r: [], e: [], abse: [], s: [],
     x: Array.from({ length: n }, () => []), u: Array.from({ length: n }, () => []),
   };
-  return { method, idx, signal, panel, data, charts: null, dirty: false, rows: 0, xs, us, tEnd: info.t_end };
+  return {
+    method, idx, signal, panel, data, charts: null, dirty: false, rows: 0, xs, us, tEnd: info.t_end,
+    quantities: q, warnings: [],
+  };
 }
 
 // Charts are made once every panel is in the page, so that each knows its share of the width.
 function makeCharts(p) {
-  const { method, signal, xs, us, tEnd } = p;
+  const { method, signal, xs, us, tEnd, quantities: q } = p;
+  const tLabel = `${q.time.name} (${q.time.unit})`;
+  const out = q.output.name === "y" ? null : qlabel(q.output);
+  // One axis label for the inputs when they share a quantity's unit (a string's voltages).
+  const units = [...new Set(q.inputs.map((qi) => qi.unit))];
+  const xLabel = units.length === 1 && units[0] ? (q.inputs.length === 1 ? qlabel(q.inputs[0]) : units[0]) : null;
   p.charts = {
-    y: makeChart($(`chart-${method}-y`), "y and the reference r", ["y", "r"], tEnd,
-      { colors: ["#1f77b4", "#d62728"], dash: [null, [5, 3]] }),
-    x: makeChart($(`chart-${method}-x`), "inputs x_i", xs, tEnd),
-    u: makeChart($(`chart-${method}-u`), "rates u_i", us, tEnd, { stepped: true }),
+    y: makeChart($(`chart-${method}-y`), out ? `y = ${out} and the reference r` : "y and the reference r",
+      ["y", "r"], tEnd, { colors: ["#1f77b4", "#d62728"], dash: [null, [5, 3]], tLabel, yLabel: out }),
+    x: makeChart($(`chart-${method}-x`), "inputs x_i", xs, tEnd, { tLabel, yLabel: xLabel }),
+    u: makeChart($(`chart-${method}-u`), "rates u_i", us, tEnd, { stepped: true, tLabel }),
     s: signal === "phi"
       ? makeChart($(`chart-${method}-s`), "monitoring function φ and |e|", ["φ", "|e|"], tEnd,
         { colors: ["#9467bd", "#2ca02c"] })
@@ -514,6 +564,11 @@ const traj = {
   fetching: false, wanted: false,
 };
 
+function axisName(info, i) {
+  const qi = info.quantities.inputs[i];
+  return qi.name === `x${i + 1}` ? qi.name : `x${i + 1} ${qlabel(qi)}`;
+}
+
 function squareBounds(lo1, hi1, lo2, hi2, margin) {
   const half = Math.max(hi1 - lo1, hi2 - lo2, 0.2) / 2 * margin;
   const c1 = (lo1 + hi1) / 2, c2 = (lo2 + hi2) / 2;
@@ -540,7 +595,7 @@ function setupTrajectory(info, panels) {
       x: { time: false, auto: false, range: () => [B()[0], B()[1]] },
       y: { auto: false, range: () => [B()[2], B()[3]] },
     },
-    axes: [{ label: "x1", size: 40 }, { label: "x2", size: 50, values: (u, v) => v.map(fmt) }],
+    axes: [{ label: axisName(info, 0), size: 40 }, { label: axisName(info, 1), size: 50, values: (u, v) => v.map(fmt) }],
     legend: { show: false },
     cursor: { show: false },
     series: [{}, { stroke: "transparent", points: { show: false } }],
@@ -683,6 +738,7 @@ function handleEvent(run, name, data) {
     run.panels = info.methods.map((m, i) => newPanel(m, i, info));
     for (const p of run.panels) makeCharts(p);
     run.info = info;
+    run.id = data.run;
     setupTrajectory(info, run.panels);
     const pace = data.realtime ? `paced at ${data.speed}× real time` : "as fast as possible";
     setStatus(`running run ${data.run}: ${info.name}, ${info.methods.join(", ")}, ${pace}`, "running");
@@ -692,7 +748,9 @@ function handleEvent(run, name, data) {
     append(p, data);
     p.rows += data.t.length;
     const last = data.t[data.t.length - 1];
-    $(`steps-${p.method}`).textContent = `t = ${fmt(last)} s`;
+    $(`steps-${p.method}`).textContent =
+      `t = ${fmt(last)} / ${fmt(p.tEnd)} s (${Math.floor(100 * last / p.tEnd)}%)`;
+    $(`bar-${p.method}`).value = Math.min(1, last / p.tEnd);
     scheduleRedraw();
   } else if (name === "done") {
     const p = run.panels[data.m];
@@ -702,11 +760,15 @@ function handleEvent(run, name, data) {
     finalX.title = JSON.stringify(s.x_final);
     $(`error-final-${p.method}`).textContent = fmtResult(s.error_final);
     $(`y-final-${p.method}`).textContent = fmtResult(s.y_final);
-    $(`reach-${p.method}`).textContent = s.reach_time === null ? "not reached" : `${fmtResult(s.reach_time)} s`;
-    $(`steps-${p.method}`).textContent =
-      `${s.steps} steps${s.cancelled ? " (cancelled)" : ""}, ${s.switches} switchings`;
+    $(`reach-${p.method}`).textContent = s.optimum === null ? "— (no optimum given)"
+      : s.reach_time === null ? "not reached" : `${fmtResult(s.reach_time)} s`;
+    $(`steps-${p.method}`).textContent = `${s.steps} steps` +
+      (s.cancelled ? ` (stopped at t = ${fmt(s.t_end)} / ${fmt(p.tEnd)} s)` : "") + `, ${s.switches} switchings`;
+    $(`bar-${p.method}`).value = Math.min(1, s.t_end / p.tEnd);
     $(`wall-${p.method}`).textContent = `${fmt(s.wall_time_s)} s`;
-    if (s.discretization) $(`error-${p.method}`).textContent = "warning: " + s.discretization.message;
+    p.warnings = [...(s.warnings || []), ...(s.discretization ? [s.discretization.message] : [])];
+    $(`warn-${p.method}`).textContent = p.warnings.map((w) => "warning: " + w).join("\n");
+    p.panel.dataset.warnings = String(p.warnings.length);
     p.panel.dataset.done = "true";
     p.dirty = true;
     scheduleRedraw();
@@ -728,17 +790,26 @@ function handleEvent(run, name, data) {
       }
     });
     run.ended = true;
-    setStatus(data.timed_out ? `run ${data.run}: ${data.timed_out}`
-      : data.cancelled ? `run ${data.run} was cancelled` : `run ${data.run} done`,
-      data.cancelled ? "stopped" : "done");
+    const warned = run.panels.filter((p) => p.warnings.length > 0);
+    const warning = warned.length
+      ? ` — warning (${warned.map((p) => p.method).join(", ")}): ${warned[0].warnings[0]}` : "";
+    document.body.dataset.warn = warned.length ? "true" : "false";
+    setStatus((data.timed_out ? `run ${data.run}: ${data.timed_out}`
+      : run.stopping ? `run ${data.run} stopped: its summary and trace so far are kept`
+        : data.cancelled ? `run ${data.run} was cancelled` : `run ${data.run} done`) + warning,
+    data.cancelled ? "stopped" : "done");
   }
 }
 
 async function startRun() {
   if (active) return;
-  if (!(await check())) return;
+  // The run checks the scenario as it is now; a check still waiting for the edits would only
+  // repeat it.
+  clearTimeout(checkTimer);
+  if (!(await check(true))) return;
   const controller = new AbortController();
-  const run = { abort: controller, panels: [], toml: $("toml").value, ended: false };
+  const run = { abort: controller, panels: [], toml: $("toml").value, ended: false, stopping: false };
+  document.body.dataset.warn = "false";
   active = run;
   window.smesc.lastRun = run;
   $("run").disabled = true;
@@ -788,6 +859,27 @@ async function startRun() {
   }
 }
 
+// Stop asks the server to end the run: it sends each method's summary so far and keeps the
+// trace for download. Before the run has an id (or if the server cannot be asked), the stream
+// is closed instead, which cancels the run and keeps nothing.
+async function stopRun() {
+  const run = active;
+  if (!run) return;
+  $("stop").disabled = true;
+  if (run.id !== undefined) {
+    run.stopping = true;
+    setStatus(`stopping run ${run.id}…`);
+    try {
+      const resp = await fetch(`/api/runs/${run.id}/stop`, {
+        method: "POST", headers: { "content-type": "application/json" }, body: "{}",
+      });
+      if (resp.ok || run.ended) return;
+    } catch (_) { /* closing the stream below stops it too */ }
+    run.stopping = false;
+  }
+  run.abort.abort();
+}
+
 async function showLimits() {
   try {
     const l = await (await fetch("/api/limits")).json();
@@ -813,6 +905,6 @@ async function init() {
 
 $("scenario-select").addEventListener("change", (ev) => openScenario(ev.target.value));
 $("run").addEventListener("click", startRun);
-$("stop").addEventListener("click", () => { if (active) active.abort.abort(); });
+$("stop").addEventListener("click", stopRun);
 $("dl-toml").addEventListener("click", downloadToml);
 init();

@@ -31,7 +31,7 @@ pub fn options(max_steps: u64, max_concurrent_runs: usize) -> ServeOptions {
     ServeOptions {
         host: "127.0.0.1".parse().unwrap(),
         port: 0,
-        scenarios_dir: scenarios_dir(),
+        scenarios_dir: Some(scenarios_dir()),
         max_steps,
         max_concurrent_runs,
         ..ServeOptions::default()
