@@ -527,7 +527,9 @@ pub fn measurement_warnings(steps: u64, non_finite: u64, residual: &Residual) ->
             100.0 * non_finite as f64 / steps as f64
         ));
     }
-    if residual.y_ptp.is_nan() {
+    // Inputs sampled in the window, but no finite output: a run stopped before the window
+    // began has no residual either, and nothing to warn about.
+    if residual.y_ptp.is_nan() && residual.x_ptp.iter().all(|v| !v.is_nan()) {
         warnings.push(format!(
             "the residual oscillation of y is undefined: no finite measurement from t = {} s \
              to the end",

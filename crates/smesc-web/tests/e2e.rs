@@ -474,6 +474,7 @@ async fn drive(client: &fantoccini::Client, url: &str, out: &Path) -> Result<(),
     // A benchmark plant paced to real time: its plots name its quantities, the progress gives
     // the total, and Stop keeps the partial summary and the trace so far.
     stop_a_paced_benchmark_run(client, out).await?;
+    open(client, SCENARIO).await?;
 
     // An objective typed into its field replaces a built-in map (the scenario would otherwise
     // give both, which does not load).
@@ -679,7 +680,7 @@ async fn stop_a_paced_benchmark_run(client: &fantoccini::Client, out: &Path) -> 
     let steps = text_of(client, "steps-monitoring").await?;
     let final_x = text_of(client, "final-x-monitoring").await?;
     let kept = client
-        .execute(
+        .execute_async(
             "const done = arguments[arguments.length - 1]; const a = document.getElementById('csv-monitoring'); \
              if (a.hidden || !a.href) { done([a.hidden, a.href, document.getElementById('csv-note-monitoring').textContent]); } else { fetch(a.href).then(r => r.text()).then(t => done(t.trim().split('\\n').length)); }",
             vec![],
@@ -779,7 +780,8 @@ async fn the_optimum_follows_the_objective(client: &fantoccini::Client) -> Resul
         .await
         .map_err(|e| e.to_string())?;
     eprintln!("with the optimum typed: error {error}, reach {reach:?}, marker {marker}");
-    if error >= 0.1 || !reach.ends_with(" s") || marker != json!([1.0, -0.5]) {
+    let marker_at: Option<Vec<f64>> = serde_json::from_value(marker.clone()).ok();
+    if error >= 0.1 || !reach.ends_with(" s") || marker_at != Some(vec![1.0, -0.5]) {
         return Err(format!(
             "with x* = (1, -0.5): error {error}, reach {reach:?}, marker {marker}"
         ));

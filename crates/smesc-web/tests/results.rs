@@ -51,6 +51,8 @@ async fn stop_and_keep(toml: &str) {
         .unwrap_or_else(|| panic!("no done event: {body}"));
     assert_eq!(done["cancelled"], true);
     assert_eq!(done["stop_reason"], "cancelled");
+    // Stopped before the residual's window: no residual, and no warning about it.
+    assert_eq!(done["warnings"], json!([]), "{done}");
     let steps = done["steps"].as_u64().unwrap();
     assert!(steps > 0 && steps < 30_000, "{steps}");
     let (name, end) = ev.last().unwrap();
