@@ -189,6 +189,7 @@ impl KindKeys for LtiKeys {
             )?))
         });
         Ok(Parts {
+            quantities: None,
             map,
             x0,
             optimum,
