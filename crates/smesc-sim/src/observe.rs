@@ -295,8 +295,12 @@ impl<'a> Faults<'a> {
         let sigma = self.noise_std;
         let noise_jump = 4.0 * std::f64::consts::SQRT_2 * sigma;
         let noise_remedy = format!(
-            "A smaller dt does not help (the noise is per sample): raise epsilon above the noise \
-             band (epsilon >= 8 sigma = {:.3}), or filter or average the measurement.",
+            "A smaller dt does not help (the noise is per sample). A band of epsilon >= 8 sigma \
+             = {:.3} keeps the noise from crossing it, but the limit cycle widens with the band \
+             (about sqrt(n) rho epsilon / (p + lambda) from the optimum): where that is wider \
+             than the tolerance, lower the noise first (an average of k samples has sigma / \
+             sqrt(k)). The tuner, given the noise level, says which band and which noise level \
+             keep the error within the tolerance (docs/tuning.md).",
             8.0 * sigma
         );
         if self.map.is_some() {
@@ -332,7 +336,8 @@ impl<'a> Faults<'a> {
                 let noise = if sigma > 0.0 && noise_jump >= d.epsilon {
                     format!(
                         " The noise (std {sigma}, up to {noise_jump:.4} between two samples) \
-                         can cross a band too: keep epsilon >= 8 sigma = {:.3}.",
+                         can cross a band too: a band of epsilon >= 8 sigma = {:.3} keeps it out, and \
+                         widens the limit cycle with it.",
                         8.0 * sigma
                     )
                 } else {
