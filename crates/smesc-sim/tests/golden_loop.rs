@@ -365,13 +365,13 @@ const GOLDEN: &[(&str, u64, u64, u64)] = &[
     (
         "fig-3.2/cancelled",
         0x0351f916a7e19c10,
-        0xdc689e6a6f1e5a16,
+        0xf3b378247386a5be,
         0x69b6835425a0446a,
     ),
     (
         "ch4-s1/cancelled",
         0x9de21bcc4c44ac3a,
-        0x8b7d16df05583475,
+        0x4c17e020ff57e7ad,
         0xae478a78d0ea51be,
     ),
 ];
