@@ -58,32 +58,8 @@ pub(crate) struct InputError(pub anyhow::Error);
 
 impl std::fmt::Display for InputError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&chain_text(&self.0))
+        f.write_str(&smesc_sim::error::chain_text(self.0.as_ref()))
     }
-}
-
-/// The error and its causes on one line, `outer: inner: reason`, each message once.
-///
-/// The libraries' errors say their cause in their own message (`cannot listen on ADDR:
-/// Address already in use`), so that `to_string()` is the whole story for the web page and
-/// Python, and most of them also return that cause as their `source()`. Printing the chain as
-/// `{:#}` does would then say every cause twice; a cause whose message the last one printed
-/// already ends with is left out instead.
-fn chain_text(err: &anyhow::Error) -> String {
-    let mut text = String::new();
-    let mut last = String::new();
-    for cause in err.chain() {
-        let message = cause.to_string();
-        if message.is_empty() || (!text.is_empty() && last.ends_with(&message)) {
-            continue;
-        }
-        if !text.is_empty() {
-            text.push_str(": ");
-        }
-        text.push_str(&message);
-        last = message;
-    }
-    text
 }
 
 impl std::error::Error for InputError {}
@@ -143,7 +119,10 @@ fn main() -> ExitCode {
         Err(err) => {
             eprintln!(
                 "error: {}",
-                smesc_sim::error::clip(&chain_text(&err), MAX_ERROR_BYTES)
+                smesc_sim::error::clip(
+                    &smesc_sim::error::chain_text(err.as_ref()),
+                    MAX_ERROR_BYTES
+                )
             );
             if err.chain().any(|e| e.is::<Diverged>()) {
                 ExitCode::from(EXIT_DIVERGED)

@@ -220,7 +220,7 @@ fn stream_run(
     // summary is still written, and the error then says the trace was not.
     let mut sink = match File::create(&trace_path) {
         Ok(file) => format.sink(file),
-        Err(e) => Box::new(Unwritable(Some(e))),
+        Err(e) => Box::new(smesc_sim::report::FailedSink::new(e)),
     };
     let streamed = smesc_sim::run_streamed(scenario, scenario.method, &mut *sink)
         .map_err(|e| InputError(e.into()))?;
@@ -231,25 +231,6 @@ fn stream_run(
             .context("the summary was written; the trace was not"));
     }
     Ok((streamed.output, vec![trace_path, summary]))
-}
-
-/// The sink of a trace file that could not be created: it fails at once with that error, and
-/// the run goes on without a trace.
-struct Unwritable(Option<std::io::Error>);
-
-impl TraceSink for Unwritable {
-    fn begin(&mut self, _: &smesc_sim::TraceLayout) -> std::io::Result<()> {
-        Err(self
-            .0
-            .take()
-            .unwrap_or_else(|| std::io::Error::other("the trace file was not created")))
-    }
-    fn row(&mut self, _: &smesc_sim::TraceRow<'_>) -> std::io::Result<()> {
-        Ok(())
-    }
-    fn finish(&mut self, _: &smesc_sim::EndState) -> std::io::Result<()> {
-        Ok(())
-    }
 }
 
 /// Writes `trace.csv` and `summary.json` into `dir`. The summary is written first: it is small

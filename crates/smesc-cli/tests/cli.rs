@@ -266,7 +266,8 @@ fn a_plant_of_the_wrong_size_is_said_once() {
         dir.join("o").to_str().unwrap(),
     ]);
     let err = text(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    // A plant refused by the handshake: exit code 4 (docs/loop.md).
+    assert_eq!(o.status.code(), Some(4), "{err}");
     assert!(
         err.contains("the plant has 2 inputs (x1, x2); the scenario expects 1"),
         "{err}"

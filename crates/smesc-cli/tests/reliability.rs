@@ -301,7 +301,9 @@ fn runs_that_diverge_stop_with_exit_code_3() {
 
 #[test]
 fn divergence_bound_is_set_by_the_scenario() {
-    // The same run with the test off goes to the end and exits 0.
+    // The same run with the test off goes to the end; its input overflowed, so its
+    // measurements are not finite from there on, and a run of mostly non-finite measurements
+    // exits 3 with its summary written (README, exit codes).
     let dir = tmp("diverge-off");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("s.toml");
@@ -318,10 +320,11 @@ fn divergence_bound_is_set_by_the_scenario() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o.stderr));
     let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(s["stop_reason"], "end");
     assert_eq!(s["steps"], 200);
+    assert!(s["measurements_finite"].as_f64().unwrap() < 0.5, "{s}");
     // A bound of 1.5 x the initial scale max(1, |x0|) = 1 stops a run whose x leaves [-1.5, 1.5]
     // on its way to the optimum at (5, 5).
     let toml = format!(

@@ -33,6 +33,33 @@ pub fn clip(text: &str, max: usize) -> String {
     format!("{}... ({} bytes in all)", &text[..end], text.len())
 }
 
+/// An error and its causes on one line, `outer: inner: reason`, each message once.
+///
+/// The libraries' errors say their cause in their own message (`cannot listen on ADDR:
+/// Address already in use`), so that `to_string()` is the whole story for the web page and
+/// Python, and most of them also return that cause as their `source()`. Printing every
+/// `source()` after it would say each cause twice; a cause whose message the last one printed
+/// already ends with is left out instead.
+#[must_use]
+pub fn chain_text(err: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = String::new();
+    let mut last = String::new();
+    let mut cause = Some(err);
+    while let Some(e) = cause {
+        cause = e.source();
+        let message = e.to_string();
+        if message.is_empty() || (!text.is_empty() && last.ends_with(&message)) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&message);
+        last = message;
+    }
+    text
+}
+
 /// A multi-line message with each line clipped and at most a few lines kept.
 pub(crate) fn clip_lines(text: &str) -> String {
     let lines: Vec<String> = text

@@ -427,6 +427,34 @@ pub trait TraceSink {
     fn finish(&mut self, end: &EndState) -> std::io::Result<()>;
 }
 
+/// The sink of a trace file that could not be created: it fails at once with that error, and
+/// the run goes on without a trace (its summary is still written).
+#[derive(Debug)]
+pub struct FailedSink(Option<std::io::Error>);
+
+impl FailedSink {
+    /// A sink that fails with `error` when the trace begins.
+    #[must_use]
+    pub fn new(error: std::io::Error) -> Self {
+        Self(Some(error))
+    }
+}
+
+impl TraceSink for FailedSink {
+    fn begin(&mut self, _: &TraceLayout) -> std::io::Result<()> {
+        Err(self
+            .0
+            .take()
+            .unwrap_or_else(|| std::io::Error::other("the trace file was not created")))
+    }
+    fn row(&mut self, _: &TraceRow<'_>) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn finish(&mut self, _: &EndState) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
 /// Writes a trace as CSV while it is recorded, in the layout of [`Trace::write_csv`].
 #[derive(Debug)]
 pub struct CsvSink<W: std::io::Write> {

@@ -51,7 +51,11 @@ fn noise_jumps_are_told_from_discretization_jumps() {
     // That band alone leaves this run 0.13-0.17 from the optimum (the tuner's test
     // `the_noise_advice_is_kept_by_the_runs_that_follow_it`): the message says what the band
     // costs and what keeps the error within the tolerance.
-    for part in ["the limit cycle widens with the band", "lower the noise first", "The tuner"] {
+    for part in [
+        "the limit cycle widens with the band",
+        "lower the noise first",
+        "The tuner",
+    ] {
         assert!(d.message.contains(part), "{part}: {}", d.message);
     }
     assert!(!d.message.contains("Try dt"), "{}", d.message);
