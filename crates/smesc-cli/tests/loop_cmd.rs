@@ -33,11 +33,32 @@ fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
 
+/// A Python plant of the repository, `script` with `args`, as a `--plant-cmd`.
+fn python_plant(script: &str, args: &str) -> String {
+    let cmd = format!("python3 {} {args}", repo().join(script).display());
+    cmd.trim_end().to_string()
+}
+
 fn plant() -> String {
-    format!(
-        "python3 {}",
-        repo().join("examples/plants/ch28_plant.py").display()
-    )
+    python_plant("examples/plants/ch28_plant.py", "")
+}
+
+/// `smesc loop SCENARIO --plant-cmd PLANT --out OUT` started with its output discarded; in a
+/// process group of its own when `own_group` (a Ctrl-C at a terminal goes to the whole group).
+fn spawn_loop(path: &Path, plant: &str, out: &Path, own_group: bool) -> Child {
+    let mut cmd = smesc(&[
+        "loop",
+        path.to_str().unwrap(),
+        "--plant-cmd",
+        plant,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    cmd.stdout(Stdio::null()).stderr(Stdio::null());
+    if own_group {
+        cmd.process_group(0);
+    }
+    cmd.spawn().unwrap()
 }
 
 /// The ch. 2.8 scenario with these lines appended (a `[loop]` table), written to `dir`.
@@ -172,18 +193,7 @@ fn kill_9_mid_run_then_resume_continues_the_same_trace() {
         "[loop]\nt_end = 3.0\ncheckpoint_every = 0.1\nplant_log = \"plant.log\"",
     );
     let out = dir.join("out");
-    let mut child = smesc(&[
-        "loop",
-        path.to_str().unwrap(),
-        "--plant-cmd",
-        &plant(),
-        "--out",
-        out.to_str().unwrap(),
-    ])
-    .stdout(Stdio::null())
-    .stderr(Stdio::null())
-    .spawn()
-    .unwrap();
+    let mut child = spawn_loop(&path, &plant(), &out, false);
     let k = wait_past_checkpoint(&mut child, &out, 200);
     child.kill().unwrap(); // SIGKILL
     let st = wait(&mut child);
@@ -240,28 +250,13 @@ fn kill_9_mid_run_then_resume_continues_the_same_trace() {
 fn ctrl_c_stops_safely_and_resume_finishes_the_run() {
     let dir = tmp("sigint");
     let record = dir.join("stop-received.json");
-    let faulty = format!(
-        "python3 {} ok --record {}",
-        repo()
-            .join("crates/smesc-link/tests/plants/faulty.py")
-            .display(),
-        record.display()
+    let faulty = python_plant(
+        "crates/smesc-link/tests/plants/faulty.py",
+        &format!("ok --record {}", record.display()),
     );
     let path = scenario(&dir, "[loop]\nt_end = 2.0\ncheckpoint_every = 0.1");
     let out = dir.join("out");
-    let mut child = smesc(&[
-        "loop",
-        path.to_str().unwrap(),
-        "--plant-cmd",
-        &faulty,
-        "--out",
-        out.to_str().unwrap(),
-    ])
-    .stdout(Stdio::null())
-    .stderr(Stdio::null())
-    .process_group(0)
-    .spawn()
-    .unwrap();
+    let mut child = spawn_loop(&path, &faulty, &out, true);
     wait_past_checkpoint(&mut child, &out, 100);
     signal("-INT", &format!("-{}", child.id()));
     let st = wait(&mut child);
@@ -310,18 +305,7 @@ fn sigterm_stops_safely() {
     let dir = tmp("sigterm");
     let path = scenario(&dir, "[loop]\nt_end = 2.0\non_stop = \"initial\"");
     let out = dir.join("out");
-    let mut child = smesc(&[
-        "loop",
-        path.to_str().unwrap(),
-        "--plant-cmd",
-        &plant(),
-        "--out",
-        out.to_str().unwrap(),
-    ])
-    .stdout(Stdio::null())
-    .stderr(Stdio::null())
-    .spawn()
-    .unwrap();
+    let mut child = spawn_loop(&path, &plant(), &out, false);
     let start = Instant::now();
     while rows_written(&out) < 1000 {
         assert!(start.elapsed() < Duration::from_secs(60) && child.try_wait().unwrap().is_none());
@@ -341,28 +325,13 @@ fn sigterm_stops_safely() {
 fn ctrl_c_during_the_handshake_exits_at_once() {
     let dir = tmp("sigint-handshake");
     let log = dir.join("plant.jsonl");
-    let mute = format!(
-        "python3 {} --log {} --mute",
-        repo()
-            .join("crates/smesc-loop/tests/plants/recorder.py")
-            .display(),
-        log.display()
+    let mute = python_plant(
+        "crates/smesc-loop/tests/plants/recorder.py",
+        &format!("--log {} --mute", log.display()),
     );
     let path = scenario(&dir, "[loop]\nhandshake_timeout = 86400");
     let out = dir.join("out");
-    let mut child = smesc(&[
-        "loop",
-        path.to_str().unwrap(),
-        "--plant-cmd",
-        &mute,
-        "--out",
-        out.to_str().unwrap(),
-    ])
-    .stdout(Stdio::null())
-    .stderr(Stdio::null())
-    .process_group(0)
-    .spawn()
-    .unwrap();
+    let mut child = spawn_loop(&path, &mute, &out, true);
     // The plant has read the hello: smesc waits for its answer.
     let start = Instant::now();
     while !std::fs::read_to_string(&log).is_ok_and(|t| t.contains("hello")) {

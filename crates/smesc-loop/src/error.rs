@@ -34,25 +34,6 @@ pub enum LoopError {
     /// The link to the plant could not be opened (start-up, connection or handshake).
     #[error("{0}")]
     Link(#[from] LinkError),
-    /// The plant's own bounds on an input and the scenario's do not overlap.
-    #[error(
-        "input {index} (`{name}`): the plant accepts [{plant_lower}, {plant_upper}], the \
-         scenario's controller.lower/upper allow [{lower}, {upper}]: the two do not overlap"
-    )]
-    Bounds {
-        /// 1-based input.
-        index: usize,
-        /// The plant's name for it.
-        name: String,
-        /// The plant's range.
-        plant_lower: f64,
-        /// The plant's range.
-        plant_upper: f64,
-        /// The scenario's range.
-        lower: f64,
-        /// The scenario's range.
-        upper: f64,
-    },
     /// The output folder already holds a run that could be resumed.
     #[error(
         "{} holds a run (checkpoint at step {step}): continue it with --resume {}, or choose \
@@ -98,7 +79,7 @@ impl LoopError {
     pub fn is_input(&self) -> bool {
         match self {
             Self::Scenario(e) => !matches!(e, ScenarioError::Io { .. }),
-            Self::NoPlant | Self::Bounds { .. } | Self::Occupied { .. } => true,
+            Self::NoPlant | Self::Occupied { .. } => true,
             Self::ScenarioFile(_) | Self::Flag { .. } => true,
             Self::Checkpoint { .. } => true,
             Self::Link(e) => !matches!(e, LinkError::Io { .. }),
@@ -113,7 +94,6 @@ impl LoopError {
     pub fn is_refusal(&self) -> bool {
         match self {
             Self::Link(e) => e.is_refusal(),
-            Self::Bounds { .. } => true,
             _ => false,
         }
     }

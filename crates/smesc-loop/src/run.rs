@@ -729,12 +729,14 @@ fn effective_limits(
     let base = scenario.unwrap_or_else(|| InputLimits::open(n));
     base.intersect(&info.lower, &info.upper)
         .map(Some)
-        .map_err(|i| LoopError::Bounds {
-            index: i + 1,
-            name: info.inputs.get(i).cloned().unwrap_or_default(),
-            plant_lower: info.lower[i],
-            plant_upper: info.upper[i],
-            lower: base.lower[i],
-            upper: base.upper[i],
+        .map_err(|i| {
+            LoopError::Link(LinkError::NoOverlap {
+                index: i + 1,
+                name: info.inputs.get(i).cloned().unwrap_or_default(),
+                plant_lower: info.lower[i],
+                plant_upper: info.upper[i],
+                lower: base.lower[i],
+                upper: base.upper[i],
+            })
         })
 }
