@@ -427,7 +427,11 @@ impl Link {
     /// A [`LinkError`] naming what failed; the plant process, if any, has been reaped.
     pub fn open(options: &LinkOptions) -> Result<(Link, Handshake), LinkError> {
         options.check()?;
-        let channel = Channel::open(&options.endpoint, options.max_line_bytes)?;
+        let channel = Channel::open(
+            &options.endpoint,
+            options.max_line_bytes,
+            options.interrupt.as_ref(),
+        )?;
         // From here on an early return drops `link`, which closes the pipe and reaps the child.
         let mut link = Link {
             channel,

@@ -6,13 +6,13 @@ use std::io::{self, BufRead, BufReader, Read, Write};
 use std::net::{Shutdown, TcpStream, ToSocketAddrs};
 use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread;
 use std::time::{Duration, Instant};
 
-use crate::error::LinkError;
+use crate::error::{LinkError, LinkFault};
 
 /// Lines the reader may hold before it stops reading (bounds memory at this times the line limit).
 const READ_QUEUE: usize = 64;
@@ -152,13 +152,53 @@ pub(crate) enum SendError {
 }
 
 impl Channel {
-    pub(crate) fn open(endpoint: &Endpoint, max_line: usize) -> Result<Channel, LinkError> {
+    /// Starts or reaches the plant. A set `interrupt` flag ends the wait for a TCP connection
+    /// within [`POLL`]: the attempt goes on in a thread of its own until its timeout, and a
+    /// connection it makes after that is closed at once.
+    pub(crate) fn open(
+        endpoint: &Endpoint,
+        max_line: usize,
+        interrupt: Option<&Arc<AtomicBool>>,
+    ) -> Result<Channel, LinkError> {
         match endpoint {
             Endpoint::Command { argv, stderr } => spawn(argv, stderr, max_line),
             Endpoint::Tcp {
                 addr,
                 connect_timeout,
-            } => connect(addr, *connect_timeout, max_line),
+            } => {
+                let Some(flag) = interrupt else {
+                    return connect(addr, *connect_timeout, max_line);
+                };
+                let (done, result) = mpsc::channel();
+                let (addr, timeout) = (addr.clone(), *connect_timeout);
+                thread::Builder::new()
+                    .name("smesc-link-connect".into())
+                    .spawn(move || {
+                        let _ = done.send(connect(&addr, timeout, max_line));
+                    })
+                    .map_err(|source| LinkError::Io {
+                        context: "starting the connection's thread",
+                        source,
+                    })?;
+                loop {
+                    match result.recv_timeout(POLL) {
+                        Ok(channel) => return channel,
+                        Err(mpsc::RecvTimeoutError::Disconnected) => {
+                            return Err(LinkError::Io {
+                                context: "connecting",
+                                source: io::Error::other("the connection's thread ended"),
+                            })
+                        }
+                        Err(mpsc::RecvTimeoutError::Timeout) if flag.load(Ordering::SeqCst) => {
+                            return Err(LinkError::Handshake {
+                                stage: "connecting",
+                                fault: LinkFault::Interrupted { seq: None },
+                            })
+                        }
+                        Err(mpsc::RecvTimeoutError::Timeout) => {}
+                    }
+                }
+            }
         }
     }
 
@@ -315,6 +355,9 @@ fn spawn(argv: &[String], stderr: &Stderr, max_line: usize) -> Result<Channel, L
         }
     }
 }
+
+/// The longest the wait for a TCP connection goes without looking at the interrupt flag.
+const POLL: Duration = Duration::from_millis(20);
 
 fn connect(addr: &str, timeout: Duration, max_line: usize) -> Result<Channel, LinkError> {
     let fail = |reason: String| LinkError::Connect {

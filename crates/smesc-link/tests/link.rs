@@ -782,3 +782,43 @@ fn the_documented_python_plant_is_the_shipped_one() {
     assert_eq!(block, file);
     assert!(file.lines().count() <= 36, "{} lines", file.lines().count());
 }
+
+/// A TCP plant whose accept queue is full: the connection waits (here up to its 30 s
+/// timeout), and the interrupt flag, set 300 ms in, ends that wait within 100 ms.
+#[test]
+fn a_signal_ends_the_wait_for_a_tcp_connection() {
+    use socket2::{Domain, Socket, Type};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let listener = Socket::new(Domain::IPV4, Type::STREAM, None).unwrap();
+    let any: std::net::SocketAddr = "127.0.0.1:0".parse().unwrap();
+    listener.bind(&any.into()).unwrap();
+    listener.listen(0).unwrap();
+    let addr = listener.local_addr().unwrap().as_socket().unwrap();
+    // Connections never accepted fill the queue; the kernel then drops the next SYN.
+    let fillers: Vec<_> = (0..4)
+        .filter_map(|_| {
+            std::net::TcpStream::connect_timeout(&addr, Duration::from_millis(200)).ok()
+        })
+        .collect();
+    let endpoint = Endpoint::tcp(addr.to_string()).with_connect_timeout(30 * SECOND);
+    let mut opts = options(endpoint);
+    let flag = Arc::new(AtomicBool::new(false));
+    opts.interrupt(Arc::clone(&flag));
+    let setter = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(300));
+        flag.store(true, Ordering::SeqCst);
+    });
+    let (opened, took) = timed(|| Link::open(&opts));
+    setter.join().unwrap();
+    let Err(err) = opened else {
+        panic!("the connection cannot be made");
+    };
+    assert!(err.is_interrupted(), "{err}");
+    assert!(err.to_string().contains("while connecting"), "{err}");
+    assert!(
+        took >= Duration::from_millis(300) && took < Duration::from_millis(400),
+        "{took:?}"
+    );
+    drop(fillers);
+}
