@@ -93,7 +93,12 @@ pub(crate) fn run(args: &LoopArgs) -> anyhow::Result<()> {
         (None, None) => unreachable!("clap requires a scenario or --resume"),
     }
     .map_err(input)?;
-    let report = lp.run_announced(endpoint, !args.json).map_err(input)?;
+    let report = if lp.spec().device.is_some() {
+        run_device(lp, endpoint.is_some(), !args.json)
+    } else {
+        lp.run_announced(endpoint, !args.json)
+    }
+    .map_err(input)?;
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&report.summary)?);
     } else {
@@ -105,4 +110,24 @@ pub(crate) fn run(args: &LoopArgs) -> anyhow::Result<()> {
         std::process::exit(i32::from(code));
     }
     Ok(())
+}
+
+/// The loop on the device of the scenario's `[loop.plant]` table (a native connector).
+#[cfg(any(feature = "modbus", feature = "opcua", feature = "epics"))]
+fn run_device(
+    lp: Loop,
+    endpoint_given: bool,
+    announce: bool,
+) -> Result<smesc_loop::LoopReport, LoopError> {
+    smesc_connect::run_announced(lp, endpoint_given, announce)
+}
+
+#[cfg(not(any(feature = "modbus", feature = "opcua", feature = "epics")))]
+fn run_device(_: Loop, _: bool, _: bool) -> Result<smesc_loop::LoopReport, LoopError> {
+    Err(LoopError::Flag {
+        flag: "[loop.plant]",
+        message: "this smesc is built without the native connectors (features modbus, opcua, \
+                  epics)"
+            .into(),
+    })
 }

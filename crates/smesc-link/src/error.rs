@@ -309,11 +309,13 @@ pub enum FaultKind {
     InvalidInputs,
     Busy,
     Interrupted,
+    Readback,
+    Device,
 }
 
 impl FaultKind {
     /// Every kind, in the order of the protocol's fault table.
-    pub const ALL: [FaultKind; 14] = [
+    pub const ALL: [FaultKind; 16] = [
         FaultKind::Timeout,
         FaultKind::NonFinite,
         FaultKind::Malformed,
@@ -328,6 +330,8 @@ impl FaultKind {
         FaultKind::InvalidInputs,
         FaultKind::Busy,
         FaultKind::Interrupted,
+        FaultKind::Readback,
+        FaultKind::Device,
     ];
 
     /// The kind's name in reports and logs (`timeout`, `non-finite`, `line-too-long`, ...).
@@ -348,6 +352,8 @@ impl FaultKind {
             FaultKind::InvalidInputs => "invalid-inputs",
             FaultKind::Busy => "busy",
             FaultKind::Interrupted => "interrupted",
+            FaultKind::Readback => "readback",
+            FaultKind::Device => "device",
         }
     }
 

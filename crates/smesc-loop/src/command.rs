@@ -74,10 +74,23 @@ impl Loop {
         endpoint: Option<Endpoint>,
         announce: bool,
     ) -> Result<LoopReport, LoopError> {
+        self.run_announced_with(|lp| lp.connect(endpoint), announce)
+    }
+
+    /// [`Loop::run_announced`] on the connection that `open` makes (a native connector's, or
+    /// any other [`crate::Connection`]).
+    ///
+    /// # Errors
+    /// As `open` and [`Loop::run`].
+    pub fn run_announced_with<C: crate::Connection>(
+        self,
+        open: impl FnOnce(&Loop) -> Result<(C, crate::PlantInfo), LoopError>,
+        announce: bool,
+    ) -> Result<LoopReport, LoopError> {
         for w in &self.scenario().warnings {
             eprintln!("warning: {w}");
         }
-        let (connection, info) = self.connect(endpoint)?;
+        let (connection, info) = open(&self)?;
         if announce {
             eprintln!("{}; Ctrl-C stops safely", self.describe(&info));
         }

@@ -34,6 +34,18 @@ pub enum LoopError {
     /// The link to the plant could not be opened (start-up, connection or handshake).
     #[error("{0}")]
     Link(#[from] LinkError),
+    /// A device of `[loop.plant]` (a native connector) could not be reached or set up, or
+    /// does not fit the scenario (`refusal`: its inputs or bounds).
+    #[error("{endpoint}: {message}")]
+    Device {
+        /// Where the device is (`modbus://127.0.0.1:502/1`).
+        endpoint: String,
+        /// What went wrong.
+        message: String,
+        /// The device was reached but does not fit the scenario: exit status 4, as a plant
+        /// the handshake refuses.
+        refusal: bool,
+    },
     /// The output folder already holds a run that could be resumed.
     #[error(
         "{} holds a run (checkpoint at step {step}): continue it with --resume {}, or choose \
@@ -83,6 +95,7 @@ impl LoopError {
             Self::ScenarioFile(_) | Self::Flag { .. } => true,
             Self::Checkpoint { .. } => true,
             Self::Link(e) => !matches!(e, LinkError::Io { .. }),
+            Self::Device { .. } => true,
             Self::Io { .. } | Self::Signals(_) | Self::Interrupted => false,
         }
     }
@@ -94,6 +107,7 @@ impl LoopError {
     pub fn is_refusal(&self) -> bool {
         match self {
             Self::Link(e) => e.is_refusal(),
+            Self::Device { refusal, .. } => *refusal,
             _ => false,
         }
     }

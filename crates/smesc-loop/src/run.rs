@@ -194,6 +194,13 @@ impl Loop {
         &self.spec
     }
 
+    /// The interrupt flag of the loop's options ([`LoopOptions::interrupt`]), for a
+    /// connection that waits on its own (a native connector's settle times).
+    #[must_use]
+    pub fn interrupt(&self) -> Option<Arc<AtomicBool>> {
+        self.options.interrupt.clone()
+    }
+
     /// The output folder.
     #[must_use]
     pub fn dir(&self) -> &Path {

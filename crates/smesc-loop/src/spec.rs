@@ -92,6 +92,10 @@ pub struct LoopSpec {
     /// A child plant's stderr is appended to this file (relative to the output folder);
     /// default: passed through to smesc's stderr.
     pub plant_log: Option<PathBuf>,
+    /// `[loop.plant]`: a device reached by a native connector (Modbus TCP, OPC UA, EPICS),
+    /// read by `smesc-connect` (`docs/connectors.md`); only checked here to be a table that is
+    /// not given together with `plant_cmd` or `connect`.
+    pub device: Option<toml::Table>,
 }
 
 /// `[loop]` as written.
@@ -117,6 +121,7 @@ struct LoopKeys {
     plant_cmd: Option<String>,
     connect: Option<String>,
     plant_log: Option<PathBuf>,
+    plant: Option<toml::Table>,
 }
 
 /// At most a day for any timeout: a longer one is a typo, and a hung plant would hold the loop.
@@ -242,6 +247,12 @@ impl LoopSpec {
                 (None, Some(addr)) => Some(Endpoint::tcp(addr.trim())),
                 (None, None) => None,
             };
+        if keys.plant.is_some() && plant.is_some() {
+            return Err(KeyError::new(
+                "loop.plant",
+                "says where the plant is, as `plant_cmd` or `connect` does: give one of them",
+            ));
+        }
         Ok(Self {
             pacing,
             reply_timeout_s,
@@ -260,6 +271,7 @@ impl LoopSpec {
             final_measurement: keys.final_measurement.unwrap_or(true),
             plant,
             plant_log: keys.plant_log,
+            device: keys.plant,
         })
     }
 
