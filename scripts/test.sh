@@ -37,6 +37,8 @@ venv() {
 if [[ $what != --python ]]; then
   # Bounded ES is checked step for step against Xopt's own generator.
   venv target/xopt-venv crates/smesc-core/tests/xopt/requirements.txt xopt==2.6.5
+  # The connectors are tested against real servers: pymodbus, asyncua, a caproto IOC, p4p.
+  venv target/connect-venv crates/smesc-connect/tests/requirements.txt
   cargo test --workspace
 fi
 [[ $what == --rust ]] && exit 0
