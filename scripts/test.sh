@@ -46,13 +46,18 @@ fi
 venv=target/venv-py
 venv "$venv" crates/smesc-py/requirements-test.txt
 export PATH="$PWD/$venv/bin:$PATH"
-# The package as a user installs it: a wheel built by the pinned maturin.
-pip install -q --no-build-isolation --force-reinstall --no-deps ./crates/smesc-py
+# The package as a user installs it: a wheel built by the pinned maturin, here with the test
+# profile (optimized, with the debug assertions and overflow checks on), whose compiled
+# dependencies the Rust tests above already built.
+MATURIN_PEP517_ARGS="--profile test" \
+  pip install -q --no-build-isolation --force-reinstall --no-deps ./crates/smesc-py
 
-# The Rust programs the Python tests compare with.
-cargo build --release -q -p smesc-cli --bin smesc -p smesc-py --example drive_plant
-export SMESC_BIN=$PWD/target/release/smesc
-export SMESC_DRIVE_PLANT=$PWD/target/release/examples/drive_plant
+# The Rust programs the Python tests compare with: those `cargo test` built (test profile).
+if [[ $what == --python ]]; then
+  cargo build --profile test -q -p smesc-cli --bin smesc -p smesc-py --example drive_plant
+fi
+export SMESC_BIN=$PWD/target/debug/smesc
+export SMESC_DRIVE_PLANT=$PWD/target/debug/examples/drive_plant
 
 # Channel Access on loopback only: no address lists from the interfaces, no broadcasts.
 export EPICS_CA_ADDR_LIST=127.0.0.1 EPICS_CA_AUTO_ADDR_LIST=NO

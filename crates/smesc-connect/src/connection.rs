@@ -152,7 +152,7 @@ impl<D: Device> DeviceConnection<D> {
         let mut setpoints = Vec::with_capacity(spec.inputs.len());
         let (mut readbacks, mut readback_of) = (Vec::new(), Vec::new());
         for (i, input) in spec.inputs.iter().enumerate() {
-            let key = format!("loop.plant.inputs[{i}]");
+            let key = format!("loop.plant.inputs[{}]", i + 1);
             setpoints.push(
                 device
                     .resolve(&input.setpoint, &format!("{key}.setpoint"))
@@ -172,7 +172,7 @@ impl<D: Device> DeviceConnection<D> {
             let key = if spec.output.readings.len() == 1 && spec.output.expr.is_none() {
                 "loop.plant.output.address".to_string()
             } else {
-                format!("loop.plant.output.readings[{i}].address")
+                format!("loop.plant.output.readings[{}].address", i + 1)
             };
             readings.push(device.resolve(&r.channel, &key).map_err(err)?);
         }
@@ -228,9 +228,11 @@ impl<D: Device> DeviceConnection<D> {
                 return Err(LoopError::Device {
                     endpoint,
                     message: format!(
-                        "input {} ({}): the device's limits and loop.plant.inputs[{i}].lower/upper \
+                        "input {} ({}): the device's limits and loop.plant.inputs[{}].lower/upper \
                          do not overlap",
-                        input.name, input.setpoint.address
+                        input.name,
+                        input.setpoint.address,
+                        i + 1
                     ),
                     refusal: true,
                 });
@@ -551,21 +553,6 @@ pub fn open(lp: &Loop) -> Result<(DeviceConnection<Box<dyn Device>>, PlantInfo),
     DeviceConnection::new(device, spec, lp.interrupt())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::substitute;
-
-    #[test]
-    fn reading_names_become_variables_as_whole_words() {
-        let names = vec!["v".to_string(), "i".to_string(), "loss_2".to_string()];
-        assert_eq!(substitute("v * i", &names), "x1 * x2");
-        assert_eq!(
-            substitute("-(loss_2 + sin(v)) * vi", &names),
-            "-(x3 + sin(x1)) * vi"
-        );
-    }
-}
-
 /// Runs the loop on the device of its `[loop.plant]` table, as `smesc loop` does
 /// ([`Loop::run_announced_with`]); `endpoint_given` says a command line also named a plant
 /// (`--plant-cmd`, `--connect`), which is refused: the table says where the plant is.
@@ -586,4 +573,19 @@ pub fn run_announced(
         });
     }
     lp.run_announced_with(open, announce)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::substitute;
+
+    #[test]
+    fn reading_names_become_variables_as_whole_words() {
+        let names = vec!["v".to_string(), "i".to_string(), "loss_2".to_string()];
+        assert_eq!(substitute("v * i", &names), "x1 * x2");
+        assert_eq!(
+            substitute("-(loss_2 + sin(v)) * vi", &names),
+            "-(x3 + sin(x1)) * vi"
+        );
+    }
 }

@@ -20,7 +20,7 @@ pub trait Device: Send {
 
     /// Checks `channel` (its address, data type and encoding) and returns its id. Called for
     /// every setpoint, readback and reading before the first sample; `key` is the scenario key
-    /// it came from (`loop.plant.inputs[0].setpoint`), to be named in the error.
+    /// it came from (`loop.plant.inputs[1].setpoint`), to be named in the error.
     ///
     /// # Errors
     /// A [`DeviceFault`] naming `key` for an address this protocol cannot have (a malformed

@@ -1,6 +1,7 @@
 //! The scenario's `[loop.plant]` table: which device, its inputs' setpoint and readback
 //! addresses with their encodings, and the measurement. Read once into typed values; every
-//! error names the dotted key (`loop.plant.inputs[1].tolerance`) and the allowed range.
+//! error names the dotted key, with 1-based list indices as everywhere in a scenario
+//! (`loop.plant.inputs[1].tolerance` is the first input's), and the allowed range.
 
 use serde::Deserialize;
 use smesc_sim::spec::typed;
@@ -337,7 +338,7 @@ impl ConnectorSpec {
     /// Reads the `[loop.plant]` table of a loop of `n` inputs (the scenario's `plant.x0`).
     ///
     /// # Errors
-    /// A [`SpecError`] naming the key (`loop.plant.inputs[0].setpoint`): unknown, missing, of
+    /// A [`SpecError`] naming the key (`loop.plant.inputs[1].setpoint`): unknown, missing, of
     /// the wrong type, out of range, or `inputs` not of `n` entries.
     pub fn from_table(table: &toml::Table, n: usize) -> Result<Self, SpecError> {
         let keys: PlantKeys = typed(table.clone(), "loop.plant")?;
@@ -384,7 +385,7 @@ impl ConnectorSpec {
         }
         let mut inputs = Vec::with_capacity(n.min(MAX_INPUTS));
         for (i, k) in keys.inputs.into_iter().enumerate() {
-            let q = format!("{p}.inputs[{i}]");
+            let q = format!("{p}.inputs[{}]", i + 1);
             let word_order = k.word_order.unwrap_or_default();
             let scale_ = scale(format!("{q}.scale"), k.scale)?;
             let offset = finite(format!("{q}.offset"), k.offset)?.unwrap_or(0.0);
@@ -488,7 +489,7 @@ fn read_output(k: OutputKeys) -> Result<OutputSpec, SpecError> {
             }
             let mut out = Vec::with_capacity(list.len());
             for (i, r) in list.into_iter().enumerate() {
-                let rq = format!("{q}.readings[{i}]");
+                let rq = format!("{q}.readings[{}]", i + 1);
                 let name = r.name.unwrap_or_else(|| format!("r{}", i + 1));
                 let ident = name.chars().enumerate().all(|(j, c)| {
                     c == '_' || c.is_ascii_alphabetic() || (j > 0 && c.is_ascii_digit())
@@ -621,13 +622,13 @@ average = 4
         assert_eq!(e.key, "loop.plant.output.average");
         let bad = MODBUS.replace("type = \"i16\"", "type = \"i17\"");
         let e = ConnectorSpec::from_table(&table(&bad), 2).unwrap_err();
-        assert_eq!(e.key, "loop.plant.inputs[1].type");
+        assert_eq!(e.key, "loop.plant.inputs[2].type");
         let bad = MODBUS.replace("expr = \"v * i\"", "");
         let e = ConnectorSpec::from_table(&table(&bad), 2).unwrap_err();
         assert_eq!(e.key, "loop.plant.output.expr");
         let bad = MODBUS.replace("scale = 0.01", "scale = 0.0");
         let e = ConnectorSpec::from_table(&table(&bad), 2).unwrap_err();
-        assert_eq!(e.key, "loop.plant.inputs[1].scale");
+        assert_eq!(e.key, "loop.plant.inputs[2].scale");
         let bad = MODBUS.replace("kind = \"modbus\"", "kind = \"opcua\"");
         let e = ConnectorSpec::from_table(&table(&bad), 2).unwrap_err();
         assert_eq!(e.key, "loop.plant.endpoint");
