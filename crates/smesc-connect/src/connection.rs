@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use smesc_expr::Expr;
 use smesc_link::FaultKind;
-use smesc_loop::{Connection, Loop, LoopError, PlantFault, PlantInfo, Reading};
+use smesc_loop::{Connection, Loop, LoopError, PlantFault, PlantInfo, Reading, StopOutcome};
 
 use crate::device::{ChannelId, Device, DeviceFault, DeviceFaultKind};
 use crate::spec::{ConnectorSpec, Kind};
@@ -353,12 +353,22 @@ impl<D: Device> DeviceConnection<D> {
     /// Writes `inputs` (engineering units) and waits until every readback agrees.
     fn apply(&mut self, inputs: &[f64]) -> Result<(), DeviceFault> {
         self.ensure_connected()?;
+        self.write_setpoints(inputs)?;
+        self.await_readbacks(inputs)
+    }
+
+    fn write_setpoints(&mut self, inputs: &[f64]) -> Result<(), DeviceFault> {
         for i in 0..inputs.len() {
             let raw = self.spec.inputs[i].setpoint.to_device(inputs[i]);
             let deadline = self.request_deadline();
             let r = self.device.write(self.setpoints[i], raw, deadline);
             self.note(r)?;
         }
+        Ok(())
+    }
+
+    /// Waits until the readback of every input that has one agrees with `inputs`.
+    fn await_readbacks(&mut self, inputs: &[f64]) -> Result<(), DeviceFault> {
         if self.readbacks.is_empty() {
             return Ok(());
         }
@@ -490,7 +500,22 @@ impl<D: Device> Connection for DeviceConnection<D> {
         }
     }
 
-    fn stop(&mut self, inputs: &[f64], _reason: &str) -> Result<(), PlantFault> {
+    fn stop(&mut self, inputs: &[f64], reason: &str) -> Result<(), PlantFault> {
+        let outcome = self.stop_kind(inputs, "end", reason);
+        match outcome.error {
+            None => Ok(()),
+            Some(message) => Err(PlantFault {
+                kind: FaultKind::Readback,
+                fatal: false,
+                message,
+            }),
+        }
+    }
+
+    /// Writes the stop's input (clamped into the device's bounds) and checks its readbacks:
+    /// delivered when every write succeeded, acknowledged (`error` is `None`) when every
+    /// readback agreed within its settle time; not sent when the device could not be reached.
+    fn stop_kind(&mut self, inputs: &[f64], _kind: &str, _reason: &str) -> StopOutcome {
         // The stop is written whatever the interrupt flag says: it is the safe stop.
         let flag = self.interrupt.take();
         if self.lost {
@@ -501,17 +526,26 @@ impl<D: Device> Connection for DeviceConnection<D> {
         for i in 0..x.len() {
             x[i] = x[i].clamp(self.lower[i], self.upper[i]);
         }
-        let r = self.apply(&x);
+        let failed = |e: DeviceFault| format!("the stop at {x:?}: {}", e.message);
+        let outcome = match self
+            .ensure_connected()
+            .map_err(|e| (false, e))
+            .and_then(|()| self.write_setpoints(&x).map_err(|e| (true, e)))
+        {
+            Err((sent, e)) => StopOutcome {
+                sent: sent && e.kind != DeviceFaultKind::Disconnected,
+                delivered: false,
+                error: Some(failed(e)),
+            },
+            Ok(()) => StopOutcome {
+                sent: true,
+                delivered: true,
+                error: self.await_readbacks(&x).err().map(failed),
+            },
+        };
         self.interrupt = flag;
         self.device.close();
-        r.map_err(|e| PlantFault {
-            kind: match e.kind {
-                DeviceFaultKind::Readback => FaultKind::Readback,
-                _ => plant_fault(e.clone()).kind,
-            },
-            fatal: false,
-            message: format!("the stop at {x:?}: {}", e.message),
-        })
+        outcome
     }
 }
 

@@ -246,7 +246,8 @@ fn a_readback_that_never_agrees_faults_and_stops_safely() {
     let st = state.lock().unwrap();
     let last: Vec<_> = st.writes.iter().rev().take(2).cloned().collect();
     assert_eq!(last, vec![("sp2".into(), -1.5), ("sp1".into(), -1.5)]);
-    assert!(!r.details.stop_acknowledged);
+    // Written, not confirmed by the readback.
+    assert!(r.details.stop_delivered && !r.details.stop_acknowledged);
 }
 
 /// Readings combined by the expression and averaged: `v * i` with `v` read as 1, 2, 3, 4 and
