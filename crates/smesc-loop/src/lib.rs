@@ -9,6 +9,7 @@ mod observe;
 mod plant;
 mod run;
 pub mod spec;
+mod status;
 mod summary;
 
 pub use checkpoint::{Checkpoint, FileMark, LoopState};
@@ -17,4 +18,5 @@ pub use error::LoopError;
 pub use plant::{Connection, LinkConnection, PlantFault, PlantInfo, Reading, StopOutcome};
 pub use run::{Loop, LoopOptions, LoopReport, SCENARIO_FILE, SUMMARY_FILE};
 pub use spec::{LoopSpec, OnStop, Stall};
+pub use status::{short_num, LoopStatus, StatusHook, Throttle};
 pub use summary::{BoundsReport, LoopDetails, LoopSummary};

@@ -15,6 +15,7 @@ use smesc_sim::TraceRow;
 use crate::checkpoint::{Best, Checkpoint, LoopState, CHECKPOINT_FORMAT, CHECKPOINT_VERSION};
 use crate::journal::Journal;
 use crate::plant::SampleEvent;
+use crate::status::StatusFeed;
 
 /// The fixed parts of every checkpoint of a run.
 #[derive(Clone, Debug)]
@@ -63,6 +64,8 @@ pub(crate) struct LoopObserver {
     pub stop_detail: Option<String>,
     /// The first write that failed (the run then stops).
     pub write_error: Option<String>,
+    /// Where the run's status goes, if anywhere.
+    pub status: Option<StatusFeed>,
     /// The sample of the step in progress: its event, and the input it was measured at.
     event: Option<SampleEvent>,
     x_at_t: Vec<f64>,
@@ -100,6 +103,7 @@ impl LoopObserver {
             checkpoint_every,
             stop_detail: None,
             write_error: None,
+            status: None,
             event: None,
             x_at_t: vec![0.0; n],
             y_true: f64::NAN,
@@ -329,6 +333,9 @@ impl Observer for LoopObserver {
                 self.write_error
                     .get_or_insert_with(|| format!("writing the trace failed: {e}"));
             }
+        }
+        if let Some(feed) = &mut self.status {
+            feed.sampled(&self.state, s.t, s.y, &self.x_at_t);
         }
         if let Some(reason) = self.verdict(s.k, s.y) {
             return Flow::Break(reason);

@@ -18,6 +18,7 @@ use crate::journal::Journal;
 use crate::observe::{Criteria, Header, LoopObserver};
 use crate::plant::{Connection, LinkConnection, PlantInfo, RealPlant};
 use crate::spec::{LoopSpec, OnStop};
+use crate::status::{StatusFeed, StatusHook};
 use crate::summary::{BoundsReport, LoopDetails, LoopSummary};
 
 /// The copy of the scenario (with any overrides) that a resumed run reads.
@@ -45,6 +46,15 @@ pub struct LoopOptions {
     ///
     /// By default, `smesc` and this crate's version.
     pub controller_name: String,
+    /// Where the run's status goes while it runs ([`crate::LoopStatus`]): after the first
+    /// sample, then at most once per `status_every` of wall time, and once more at the stop.
+    ///
+    /// By default, nowhere.
+    pub status: Option<StatusHook>,
+    /// The period of the status.
+    ///
+    /// By default, 1 s.
+    pub status_every: Duration,
 }
 
 impl Default for LoopOptions {
@@ -54,6 +64,8 @@ impl Default for LoopOptions {
             overwrite: false,
             interrupt: None,
             controller_name: concat!("smesc ", env!("CARGO_PKG_VERSION")).to_string(),
+            status: None,
+            status_every: Duration::from_secs(1),
         }
     }
 }
@@ -444,6 +456,10 @@ impl Loop {
             spec.record_every,
             spec.checkpoint_steps(dt),
         );
+        observer.status = self.options.status.clone().map(|hook| {
+            let t_end = spec.steps(dt) as f64 * dt;
+            StatusFeed::new(hook, self.options.status_every, t_end, spec.pacing.name())
+        });
         let setup = Setup {
             x0: &theta,
             steps: spec.steps(dt),
@@ -497,6 +513,9 @@ impl Loop {
         let stopped = plant
             .connection()
             .stop_kind(&stop_inputs, out.stop.name(), &stop_words);
+        if let Some(feed) = &mut observer.status {
+            feed.stopped(&observer.state, out.t_end, out.y, &out.x, out.stop.name());
+        }
         observer.state.stale_discarded =
             before.stale_discarded + plant.connection().stale_discarded();
         observer.state.stray_lines = before.stray_lines + plant.connection().stray_lines();
