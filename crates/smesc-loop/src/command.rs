@@ -75,14 +75,23 @@ impl Loop {
         announce: bool,
     ) -> Result<LoopReport, LoopError> {
         for w in &self.scenario().warnings {
-            eprintln!("warning: {w}");
+            say(format_args!("warning: {w}"));
         }
         let (connection, info) = self.connect(endpoint)?;
         if announce {
-            eprintln!("{}; Ctrl-C stops safely", self.describe(&info));
+            say(format_args!(
+                "{}; Ctrl-C stops safely",
+                self.describe(&info)
+            ));
         }
         self.run(connection, info)
     }
+}
+
+/// One line on stderr; a stderr that cannot be written (a closed pipe) does not stop the loop.
+fn say(line: fmt::Arguments<'_>) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{line}");
 }
 
 /// The human summary ([`crate::LoopSummary`]'s) and `  wrote FILE, FILE, ...`.
@@ -107,10 +116,14 @@ pub fn stop_on_signals() -> Result<Arc<AtomicBool>, LoopError> {
     let flag = Arc::clone(&interrupt);
     ctrlc::set_handler(move || {
         if flag.swap(true, Ordering::SeqCst) {
-            eprintln!("smesc loop: interrupted again, exiting without a safe stop");
+            say(format_args!(
+                "smesc loop: interrupted again, exiting without a safe stop"
+            ));
             std::process::exit(130);
         }
-        eprintln!("smesc loop: stopping after the sample in flight (again to exit at once)");
+        say(format_args!(
+            "smesc loop: stopping after the sample in flight (again to exit at once)"
+        ));
     })
     .map_err(LoopError::Signals)?;
     Ok(interrupt)

@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
-use smesc_sim::numfmt::{fmt_num, fmt_vec};
+use smesc_sim::numfmt::fmt_num;
 
 use crate::checkpoint::LoopState;
 
@@ -48,26 +48,28 @@ pub struct LoopStatus {
 
 impl LoopStatus {
     /// The status as one line of text for a terminal, e.g.
-    /// `samples 1200  t 0.12/20 s  y -0.8131  best -0.8131  faults 0 (0 in a row)  lockstep  1.0 s`.
+    /// `samples 1200  t 0.12/20 s  y -0.8131  best -0.8131  faults 0  1.0 s  lockstep`
+    /// (`faults 3 (2 in a row)` while samples fail, `late K` before the wall time in real time,
+    /// `stopped: KIND` at the end of the last).
     #[must_use]
     pub fn line(&self) -> String {
         let opt = |v: Option<f64>| v.map_or_else(|| "-".to_string(), short_num);
         let mut s = format!(
-            "samples {}  t {}/{} s  y {}  best {}  faults {} ({} in a row)",
+            "samples {}  t {}/{} s  y {}  best {}  faults {}",
             self.samples,
             short_num(self.t),
             short_num(self.t_end),
             opt(self.y),
             opt(self.best_y),
             self.faults,
-            self.faults_in_a_row,
         );
-        if self.pacing == "realtime" {
-            s.push_str(&format!("  late {}  realtime", self.late));
-        } else {
-            s.push_str("  lockstep");
+        if self.faults_in_a_row > 0 {
+            s.push_str(&format!(" ({} in a row)", self.faults_in_a_row));
         }
-        s.push_str(&format!("  {:.1} s", self.elapsed_s));
+        if self.pacing == "realtime" {
+            s.push_str(&format!("  late {}", self.late));
+        }
+        s.push_str(&format!("  {:.1} s  {}", self.elapsed_s, self.pacing));
         if let Some(stop) = self.stop {
             s.push_str(&format!("  stopped: {stop}"));
         }
@@ -78,35 +80,13 @@ impl LoopStatus {
     /// `null`.
     #[must_use]
     pub fn to_json(&self) -> String {
-        let finite = |v: f64| v.is_finite().then_some(v);
-        let value = serde_json::json!({
-            "samples": self.samples,
-            "t": finite(self.t),
-            "t_end": finite(self.t_end),
-            "y": self.y.and_then(finite),
-            "best_y": self.best_y.and_then(finite),
-            "x": self.x.iter().map(|&v| finite(v)).collect::<Vec<_>>(),
-            "faults": self.faults,
-            "faults_in_a_row": self.faults_in_a_row,
-            "late": self.late,
-            "skipped": self.skipped,
-            "pacing": self.pacing,
-            "elapsed_s": finite(self.elapsed_s),
-            "samples_per_s": finite(self.samples_per_s),
-            "stop": self.stop,
-        });
-        value.to_string()
-    }
-
-    /// The input as text, `[a, b]`.
-    #[must_use]
-    pub fn x_text(&self) -> String {
-        fmt_vec(&self.x)
+        // serde_json writes a non-finite number as `null`.
+        serde_json::to_string(self).unwrap_or_default()
     }
 }
 
 /// A number for a status line: 4 significant digits as in every printed summary, without the
-/// trailing zeros (`0.12`, `20`, `-0.8131`, `1.250e6`).
+/// trailing zeros (`0.12`, `20`, `-0.8131`, `1.25e6`).
 #[must_use]
 pub fn short_num(x: f64) -> String {
     let s = fmt_num(x);
@@ -300,7 +280,7 @@ mod tests {
         let s = example();
         assert_eq!(
             s.line(),
-            "samples 1200  t 0.12/20 s  y -0.8131  best -0.5  faults 3 (1 in a row)  lockstep  1.0 s"
+            "samples 1200  t 0.12/20 s  y -0.8131  best -0.5  faults 3 (1 in a row)  1.0 s  lockstep"
         );
         let rt = LoopStatus {
             pacing: "realtime",
@@ -310,10 +290,15 @@ mod tests {
         };
         assert_eq!(
             rt.line(),
-            "samples 1200  t 0.12/20 s  y -  best -0.5  faults 3 (1 in a row)  late 2  realtime  \
-             1.0 s  stopped: faults"
+            "samples 1200  t 0.12/20 s  y -  best -0.5  faults 3 (1 in a row)  late 2  1.0 s  \
+             realtime  stopped: faults"
         );
         assert!(!s.line().contains(['\n', '\r']));
+        let calm = LoopStatus {
+            faults_in_a_row: 0,
+            ..example()
+        };
+        assert!(calm.line().contains("  faults 3  1.0 s"), "{}", calm.line());
     }
 
     #[test]
