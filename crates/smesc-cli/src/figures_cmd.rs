@@ -1,11 +1,14 @@
 //! `smesc figures`: the simulation figures of the thesis (`smesc_lab::figures`).
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
 
 use clap::Args;
-use smesc_lab::figures::{generate, FiguresOptions};
+use smesc_lab::figures::{generate, templates, FiguresOptions};
 use smesc_plot::Formats;
 
+use crate::status::{CountStatus, Status, StatusArgs};
 use crate::words::Words;
 
 /// Regenerate the simulation figures of the thesis (Figs 2.6-2.12, 3.2-3.4, 4.1-4.6).
@@ -17,6 +20,11 @@ use crate::words::Words;
 /// text comes from the runs. Chapter 4's figures (dynamic plants) show the runs as the thesis
 /// prints them, with their open loops and, where it helps, the run from rest or the working
 /// recipe for contrast.
+///
+/// While it runs, a status on standard error: on a terminal one line rewritten about once a
+/// second, the figures done and the one being computed; elsewhere nothing unless
+/// --status-every; --status json writes one JSON object per line instead (keys done, total,
+/// current, elapsed_s).
 ///
 /// Example: smesc figures --out docs/figures
 #[derive(Debug, Args)]
@@ -33,6 +41,8 @@ pub(crate) struct FiguresArgs {
     /// Image format: png, svg or both.
     #[arg(long, value_name = "png|svg|both", default_value = "png", value_parser = Words::<Formats>::new())]
     format: Formats,
+    #[command(flatten)]
+    status: StatusArgs,
 }
 
 pub(crate) fn run(args: &FiguresArgs) -> anyhow::Result<()> {
@@ -42,7 +52,36 @@ pub(crate) fn run(args: &FiguresArgs) -> anyhow::Result<()> {
         quick: args.quick,
         formats: args.format,
     };
-    let (_, index) = generate(&opts, |f| outln!("Fig. {}: {}", f.id, f.files.join(", ")))?;
+    let status = Status::new(&args.status);
+    let ids: Vec<&str> = templates().into_iter().map(|(id, _, _)| id).collect();
+    let count = CountStatus::new(&status, "figures", ids.len());
+    let done = AtomicUsize::new(0);
+    let (stop, stopped) = mpsc::channel::<()>();
+    let drawn = std::thread::scope(|scope| {
+        if !status.is_off() {
+            // The figure in progress, once per period, however long it takes.
+            let (done, ids, count, status) = (&done, &ids, &count, &status);
+            scope.spawn(move || loop {
+                let k = done.load(Ordering::SeqCst);
+                let current = ids.get(k).map(|id| format!("Fig. {id}"));
+                count.progress(k, current.as_deref());
+                if !matches!(
+                    stopped.recv_timeout(status.every()),
+                    Err(RecvTimeoutError::Timeout)
+                ) {
+                    break;
+                }
+            });
+        }
+        let drawn = generate(&opts, |f| {
+            status.suspend(|| outln!("Fig. {}: {}", f.id, f.files.join(", ")));
+            done.fetch_add(1, Ordering::SeqCst);
+        });
+        drop(stop);
+        drawn
+    });
+    let (_, index) = drawn?;
+    count.finish();
     outln!("wrote {}", index.display());
     Ok(())
 }

@@ -1,9 +1,14 @@
 //! `smesc loop`: a scenario's controller on a running plant.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use clap::Args;
-use smesc_loop::{endpoint, parse_sets, stop_on_signals, Loop, LoopError, LoopOptions};
+use smesc_loop::{
+    endpoint, parse_sets, stop_on_signals, Loop, LoopError, LoopOptions, LoopStatus, StatusHook,
+};
+
+use crate::status::{Status, StatusArgs};
 
 /// Drive a running plant with a scenario's controller.
 ///
@@ -25,6 +30,14 @@ use smesc_loop::{endpoint, parse_sets, stop_on_signals, Loop, LoopError, LoopOpt
 /// plant failed (faults, plant-lost), 130 when interrupted (also during the handshake), 4 when
 /// the handshake refused the plant (versions, inputs, bounds), 1 when the output could not be
 /// written, 2 for bad input.
+///
+/// While it runs, a status on standard error (never on standard output): on a terminal one line
+/// rewritten about once a second (samples, the run's time t, y, the best y, faults in all and in
+/// a row, late ticks in real time, pacing, wall time), ended before the summary; elsewhere
+/// nothing unless --status-every. --status json writes one JSON object per line instead (keys
+/// samples, t, t_end, y, best_y, x, faults, faults_in_a_row, late, skipped, pacing, elapsed_s,
+/// samples_per_s, stop; the last one has the stop kind in stop). A status that cannot be
+/// written is dropped; the loop goes on.
 ///
 /// Examples:
 ///   smesc loop scenarios/thesis-fig-2.8.toml --plant-cmd "python3 examples/plants/ch28_plant.py"
@@ -60,6 +73,19 @@ pub(crate) struct LoopArgs {
     /// (e.g. --set loop.t_end=40 to run longer).
     #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
     set: Vec<String>,
+    #[command(flatten)]
+    status: StatusArgs,
+}
+
+/// The loop's status to `status`; the stop's status ends the line.
+fn status_hook(status: Arc<Status>) -> StatusHook {
+    StatusHook::new(move |st: &LoopStatus| {
+        if st.stop.is_some() {
+            status.finish(&st.line(), || st.to_json());
+        } else {
+            status.show(&st.line(), || st.to_json());
+        }
+    })
 }
 
 fn input(e: LoopError) -> anyhow::Error {
@@ -81,10 +107,13 @@ pub(crate) fn run(args: &LoopArgs) -> anyhow::Result<()> {
         crate::output::refuse_non_folder(out)?;
     }
     let endpoint = endpoint(args.plant_cmd.as_deref(), args.connect.as_deref()).map_err(input)?;
+    let status = Arc::new(Status::new(&args.status));
     let options = LoopOptions {
         out: args.out.clone(),
         overwrite: args.overwrite,
         interrupt: Some(stop_on_signals()?),
+        status: (!status.is_off()).then(|| status_hook(Arc::clone(&status))),
+        status_every: status.every(),
         ..LoopOptions::default()
     };
     let lp = match (&args.resume, &args.scenario) {

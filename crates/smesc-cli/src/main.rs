@@ -17,6 +17,7 @@ mod prm_cmd;
 mod run_cmd;
 mod scaling_cmd;
 mod serve_cmd;
+mod status;
 mod sweep_cmd;
 mod tune_cmd;
 mod words;

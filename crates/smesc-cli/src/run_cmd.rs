@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
+use smesc_sim::report::{EndState, TraceLayout, TraceRow};
 use smesc_sim::{CsvSink, RunOptions, RunOutput, Scenario, TraceSink};
 
 use smesc_plot::Formats;
@@ -13,6 +14,7 @@ use smesc_plot::Formats;
 use crate::output::{
     check_trace_size, default_out, ensure_dir, print_wrote, write_json, write_with, TraceCap,
 };
+use crate::status::{RunStatus, Status, StatusArgs};
 use crate::words::Words;
 use crate::{Diverged, InputError};
 use smesc_sim::parquet::ParquetSink;
@@ -42,6 +44,11 @@ use smesc_sim::parquet::ParquetSink;
 /// the free space where DIR is, is refused before it starts, with exit code 2: raise
 /// record_every or the flag.
 ///
+/// While it runs, a status on standard error (standard output is unchanged): on a terminal one
+/// line rewritten about once a second (t / t_end, y, steps per second, wall time); elsewhere
+/// nothing unless --status-every; --status json writes one JSON object per line instead (keys
+/// t, t_end, steps, steps_per_s, y, x, elapsed_s, done).
+///
 /// Example: smesc run scenarios/thesis-fig-2.8.toml
 #[derive(Debug, Args)]
 pub(crate) struct RunArgs {
@@ -67,6 +74,8 @@ pub(crate) struct RunArgs {
     cap: TraceCap,
     #[command(flatten)]
     sets: Sets,
+    #[command(flatten)]
+    status: StatusArgs,
 }
 
 /// The format of a run's trace file.
@@ -157,17 +166,25 @@ pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
         &out_dir,
         args.cap,
     )?;
+    let status = Status::new(&args.status);
+    let mut feed = RunStatus::new(&status, scenario.t_end_s, scenario.dt_s);
     let (output, written) = if let Some(formats) = args.plot {
         // The plots need the whole trace in memory.
         let output =
-            smesc_sim::run(&scenario, RunOptions::default()).map_err(|e| InputError(e.into()))?;
+            smesc_sim::run_observed(&scenario, scenario.method, RunOptions::default(), |s| {
+                feed.sample(s.t, s.y, s.x);
+                true
+            })
+            .map_err(|e| InputError(e.into()))?;
+        let s = &output.summary;
+        feed.finish(s.t_end, s.y_final, &s.x_final);
         let mut written = write_run_as(&output, &out_dir, args.trace_format)?;
         written.extend(smesc_lab::plots::plot_run_output(
             &scenario, &output, &out_dir, formats,
         )?);
         (output, written)
     } else {
-        stream_run(&scenario, &out_dir, args.trace_format)?
+        stream_run(&scenario, &out_dir, args.trace_format, &mut feed)?
     };
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&output.summary)?);
@@ -213,17 +230,23 @@ fn stream_run(
     scenario: &Scenario,
     dir: &Path,
     format: TraceFormat,
+    feed: &mut RunStatus<'_>,
 ) -> anyhow::Result<(RunOutput, Vec<PathBuf>)> {
     ensure_dir(dir)?;
     let trace_path = dir.join(format.file_name());
     // A trace that cannot be created (a folder in its place) does not stop the run: its
     // summary is still written, and the error then says the trace was not.
-    let mut sink = match File::create(&trace_path) {
-        Ok(file) => format.sink(file),
-        Err(e) => Box::new(smesc_sim::report::FailedSink::new(e)),
+    let mut sink = Watched {
+        sink: match File::create(&trace_path) {
+            Ok(file) => format.sink(file),
+            Err(e) => Box::new(smesc_sim::report::FailedSink::new(e)),
+        },
+        feed,
     };
-    let streamed = smesc_sim::run_streamed(scenario, scenario.method, &mut *sink)
+    let streamed = smesc_sim::run_streamed(scenario, scenario.method, &mut sink)
         .map_err(|e| InputError(e.into()))?;
+    let s = &streamed.output.summary;
+    sink.feed.finish(s.t_end, s.y_final, &s.x_final);
     let summary = write_json(&dir.join("summary.json"), &streamed.output.summary)?;
     if let Some(e) = streamed.trace_error {
         return Err(anyhow::Error::new(e)
@@ -231,6 +254,27 @@ fn stream_run(
             .context("the summary was written; the trace was not"));
     }
     Ok((streamed.output, vec![trace_path, summary]))
+}
+
+/// A trace sink that also feeds the run's status with every row.
+struct Watched<'f, 's> {
+    sink: Box<dyn TraceSink>,
+    feed: &'f mut RunStatus<'s>,
+}
+
+impl TraceSink for Watched<'_, '_> {
+    fn begin(&mut self, layout: &TraceLayout) -> std::io::Result<()> {
+        self.sink.begin(layout)
+    }
+
+    fn row(&mut self, row: &TraceRow<'_>) -> std::io::Result<()> {
+        self.feed.sample(row.t, row.y, row.x);
+        self.sink.row(row)
+    }
+
+    fn finish(&mut self, end: &EndState) -> std::io::Result<()> {
+        self.sink.finish(end)
+    }
 }
 
 /// Writes `trace.csv` and `summary.json` into `dir`. The summary is written first: it is small

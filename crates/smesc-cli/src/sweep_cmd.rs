@@ -1,11 +1,10 @@
 //! `smesc sweep`: Monte Carlo runs from random initial conditions, optionally over a grid of
 //! controller keys, in parallel: global-convergence statistics.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use clap::Args;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::ProgressStyle;
 use smesc_lab::shard::{ShardManifest, SweepDefinition};
 use smesc_lab::sweep::{
     parse_box, parse_grid, statistics, write_rows_csv, Plan, Shard, StatsTable,
@@ -15,6 +14,7 @@ use smesc_sim::Method;
 use crate::compare_cmd::methods_or_thesis;
 use crate::output::{default_out, ensure_dir, write_json, write_with};
 use crate::run_cmd::{load, Sets};
+use crate::status::{CountStatus, Status, StatusArgs};
 
 /// Run many initial conditions (and optionally a grid of controller keys) and report, per
 /// method, how often and how fast each converges.
@@ -28,6 +28,11 @@ use crate::run_cmd::{load, Sets};
 /// I-th, with the same initial conditions and seeds as the whole sweep. It writes DIR/runs.csv
 /// with its own rows and DIR/shard.json; `smesc merge` gathers the N shard folders into the
 /// runs.csv and stats.json the whole sweep writes on one machine (docs/cluster.md).
+///
+/// While it runs, a status on standard error (standard output is unchanged): on a terminal a
+/// bar of the runs done, with the time elapsed and left; elsewhere nothing unless
+/// --status-every, then `sweep: K of N done` per period; --status json writes one JSON object
+/// per line instead (keys done, total, current, elapsed_s).
 ///
 /// Example: smesc sweep scenarios/thesis-fig-2.8.toml --samples 200 --box=-3:3
 ///          --methods monitoring,gradient --grid mu=0.05,0.1,0.2
@@ -77,6 +82,8 @@ pub(crate) struct SweepArgs {
     shard: Option<String>,
     #[command(flatten)]
     sets: Sets,
+    #[command(flatten)]
+    status: StatusArgs,
 }
 
 /// The most worker threads a sweep starts: far past any core count, and far below the
@@ -108,26 +115,31 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
         Some(sh) => plan.shard_jobs(sh).len(),
         None => plan.runs(),
     };
-    let progress = ProgressBar::with_draw_target(
-        Some(total as u64),
-        if std::io::stderr().is_terminal() {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
-        },
-    );
-    progress.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} elapsed, {eta} left")
+    let status = Status::new(&args.status);
+    let count = CountStatus::new(&status, "sweep", total);
+    if let Some(bar) = status.line_bar() {
+        bar.set_length(total as u64);
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} runs, {elapsed} elapsed, {eta} left",
+            )
             .expect("valid template"),
-    );
+        );
+    }
     let started = std::time::Instant::now();
-    let on_done = |done: usize| progress.set_position(done as u64);
+    let on_done = |done: usize| match status.line_bar() {
+        Some(bar) => bar.set_position(done as u64),
+        None => count.progress(done, None),
+    };
     let threads = usize::from(args.threads.unwrap_or(0));
     let rows = match shard {
         Some(sh) => plan.run_shard_on(threads, sh, &on_done)?,
         None => plan.run_on(threads, &on_done)?,
     };
-    progress.finish_and_clear();
+    match status.line_bar() {
+        Some(bar) => bar.finish_and_clear(),
+        None => count.finish(),
+    }
     let wall = started.elapsed().as_secs_f64();
     if let Some(sh) = shard {
         write_with(&out.join("runs.csv"), |w| {
