@@ -75,7 +75,10 @@ pub(crate) fn run(args: &FiguresArgs) -> anyhow::Result<()> {
         }
         let drawn = generate(&opts, |f| {
             status.suspend(|| outln!("Fig. {}: {}", f.id, f.files.join(", ")));
-            done.fetch_add(1, Ordering::SeqCst);
+            let k = done.fetch_add(1, Ordering::SeqCst) + 1;
+            if k < ids.len() {
+                count.changed(k, Some(&format!("Fig. {}", ids[k])));
+            }
         });
         drop(stop);
         drawn

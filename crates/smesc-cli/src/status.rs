@@ -257,6 +257,14 @@ impl<'s> CountStatus<'s> {
         }
     }
 
+    /// `done` jobs are done, `current` in progress: on a terminal, its line at once (it is
+    /// rewritten in place); elsewhere nothing (the period's status says it).
+    pub(crate) fn changed(&self, done: usize, current: Option<&str>) {
+        if self.status.line_bar().is_some() {
+            self.emit(Instant::now(), done, current, false);
+        }
+    }
+
     /// All done.
     pub(crate) fn finish(&self) {
         self.emit(Instant::now(), self.total, None, true);
