@@ -382,3 +382,43 @@ fn sweep_status_counts_the_runs() {
     assert!(done.iter().all(|&d| (1..=6).contains(&d)), "{done:?}");
     assert_eq!(*done.last().unwrap(), 6);
 }
+
+#[test]
+fn figures_status_names_the_figure_in_progress_and_counts_them() {
+    let out = tmp("figures");
+    let o = smesc(&[
+        "figures",
+        "--quick",
+        "--format",
+        "svg",
+        "--out",
+        out.to_str().unwrap(),
+        "--status",
+        "json",
+        "--status-every",
+        "0.01",
+    ]);
+    let err = text(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let objects: Vec<serde_json::Value> = err
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l}: {e}")))
+        .collect();
+    let total = objects[0]["total"].as_u64().unwrap();
+    assert!(total >= 16, "{err}");
+    assert_eq!(objects[0]["done"], 0);
+    assert_eq!(objects[0]["current"], "Fig. 2.6");
+    let done: Vec<u64> = objects
+        .iter()
+        .map(|v| v["done"].as_u64().unwrap())
+        .collect();
+    assert!(done.windows(2).all(|w| w[0] <= w[1]), "{done:?}");
+    let last = objects.last().unwrap();
+    assert_eq!(last["done"], total);
+    assert!(last["current"].is_null());
+    // Standard output as without a status: one line per figure, then the index.
+    let stdout = text(&o.stdout);
+    let figures = stdout.lines().filter(|l| l.starts_with("Fig. ")).count();
+    assert_eq!(figures as u64, total, "{stdout}");
+    assert!(stdout.trim_end().ends_with("index.md"), "{stdout}");
+}
