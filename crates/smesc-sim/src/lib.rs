@@ -25,9 +25,12 @@ pub mod observe;
 
 pub mod run;
 
+pub mod archive;
+
 pub mod batch;
 mod lanes;
 
+pub use archive::{Archive, ArchiveError, RunDir, RunEntry};
 pub use batch::{batch_len, run_batch, Start, MAX_BATCH};
 pub use engine::StopReason;
 pub use error::{KeyError, ScenarioError};
