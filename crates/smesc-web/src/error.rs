@@ -27,6 +27,14 @@ pub enum WebError {
     /// refuses it; [`crate::Server::bind`] only warns).
     #[error("scenarios_dir {}: not a folder of scenario files", .0.display())]
     NoScenarioDir(PathBuf),
+    /// The archive folder of [`crate::ServeOptions`] cannot be made or is not a folder.
+    #[error("archive_dir {}: {reason}", .dir.display())]
+    BadArchive {
+        /// The folder given.
+        dir: PathBuf,
+        /// Why it cannot be the archive.
+        reason: String,
+    },
     /// The listening socket could not be opened (address in use, not this machine's, ...).
     #[error("cannot listen on {addr}: {source}")]
     Bind {
@@ -56,7 +64,10 @@ impl WebError {
     /// the machine.
     #[must_use]
     pub fn is_input(&self) -> bool {
-        matches!(self, Self::BadOption { .. } | Self::NoScenarioDir(_))
+        matches!(
+            self,
+            Self::BadOption { .. } | Self::NoScenarioDir(_) | Self::BadArchive { .. }
+        )
     }
 
     /// The message of an input error as `smesc serve` says it, naming the flag rather than the
@@ -71,6 +82,10 @@ impl WebError {
                 "--scenarios {}: not a folder of scenario files",
                 dir.display()
             )),
+            Self::BadArchive { dir, reason } => Some(format!(
+                "--archive {}: {reason}; give a folder the runs can be written in",
+                dir.display()
+            )),
             _ => None,
         }
     }
@@ -81,6 +96,7 @@ impl WebError {
         match self {
             Self::BadOption { option, .. } => Some(option),
             Self::NoScenarioDir(_) => Some("scenarios_dir"),
+            Self::BadArchive { .. } => Some("archive_dir"),
             _ => None,
         }
     }

@@ -19,6 +19,7 @@ mod live;
 
 mod net;
 
+mod history;
 mod routes;
 
 use std::io::Write;
@@ -27,10 +28,10 @@ use std::sync::Arc;
 
 pub use error::WebError;
 pub use options::{
-    flag, seconds, ServeOptions, DEFAULT_HOST, DEFAULT_MAX_BODY_BYTES, DEFAULT_MAX_CONCURRENT_RUNS,
-    DEFAULT_MAX_CONNECTIONS, DEFAULT_MAX_RUN_TIME, DEFAULT_MAX_STEPS, DEFAULT_MAX_STEP_TIME,
-    DEFAULT_PORT, DEFAULT_READ_TIMEOUT, DEFAULT_SCENARIOS_DIR, DEFAULT_WORK_TIMEOUT,
-    DEFAULT_WRITE_TIMEOUT,
+    flag, seconds, ServeOptions, DEFAULT_ARCHIVE_DIR, DEFAULT_HOST, DEFAULT_MAX_BODY_BYTES,
+    DEFAULT_MAX_CONCURRENT_RUNS, DEFAULT_MAX_CONNECTIONS, DEFAULT_MAX_RUN_TIME, DEFAULT_MAX_STEPS,
+    DEFAULT_MAX_STEP_TIME, DEFAULT_PORT, DEFAULT_READ_TIMEOUT, DEFAULT_SCENARIOS_DIR,
+    DEFAULT_WORK_TIMEOUT, DEFAULT_WRITE_TIMEOUT,
 };
 pub use shipped::shipped_scenarios;
 
@@ -53,6 +54,17 @@ impl Server {
                 "smesc serve: warning: scenario folder {} not found; the page lists no scenarios",
                 dir.display()
             );
+        }
+        if let Some(dir) = &opts.archive_dir {
+            smesc_sim::Archive::create(dir).map_err(|e| WebError::BadArchive {
+                dir: dir.clone(),
+                reason: match e {
+                    smesc_sim::ArchiveError::Io { source, .. } => {
+                        format!("cannot be made: {source}")
+                    }
+                    _ => "not a folder".to_string(),
+                },
+            })?;
         }
         let want = SocketAddr::new(opts.host, opts.port);
         let bind_error = |source| WebError::Bind { addr: want, source };

@@ -8,9 +8,10 @@
 //! else does, so that a client that closed its connection is noticed by the next write.
 
 use std::convert::Infallible;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime};
 
 use axum::body::Bytes;
 use axum::http::StatusCode;
@@ -22,6 +23,7 @@ use smesc_sim::{run_cancellable, EndState, Method, RunOptions, Sample, Scenario,
 use tokio::sync::mpsc;
 
 use crate::error::ApiError;
+use crate::history::Record;
 use crate::requests::{decode, ScenarioInfo, ScenarioRequest};
 use crate::state::{AppState, TRACE_RUN_VALUES};
 
@@ -151,6 +153,9 @@ struct End {
     /// Per method, the trace CSV's URL, when it was kept.
     csv: Vec<Option<String>>,
     cancelled: bool,
+    /// Per method, its run folder's id in the server's archive (`/api/history/{id}`), when
+    /// it was archived.
+    archive: Vec<Option<String>>,
     /// Set when the run was cancelled for going past the server's `max_run_time`.
     timed_out: Option<String>,
 }
@@ -217,6 +222,8 @@ pub(crate) async fn run(state: Arc<AppState>, body: Bytes) -> Response {
     let guard = CancelOnDrop(Arc::clone(&cancel));
     state.track_run(id, Arc::clone(&cancel));
     let max_run_time = state.opts.max_run_time;
+    let archive = state.opts.archive_dir.clone();
+    let when = SystemTime::now();
     tokio::spawn(async move {
         // Past its time budget the run is cancelled as if its page had gone.
         let out_of_time = Arc::new(AtomicBool::new(false));
@@ -240,15 +247,19 @@ pub(crate) async fn run(state: Arc<AppState>, body: Bytes) -> Response {
                 record: recorded,
                 cancel: Arc::clone(&cancel),
                 tx: tx.clone(),
+                archive: archive.clone(),
+                when,
             };
             tasks.push(tokio::task::spawn_blocking(move || job.simulate()));
         }
         let mut traces = Vec::new();
         let mut cancelled = false;
-        for task in tasks {
+        let mut archived = vec![None; methods.len()];
+        for (m, task) in tasks.into_iter().enumerate() {
             match task.await {
-                Ok(Some((method, trace, was_cancelled))) => {
+                Ok(Some((method, trace, was_cancelled, id))) => {
                     cancelled |= was_cancelled;
+                    archived[m] = id;
                     if let Some(t) = trace {
                         traces.push((method, t));
                     }
@@ -289,6 +300,7 @@ pub(crate) async fn run(state: Arc<AppState>, body: Bytes) -> Response {
                     run: id,
                     csv,
                     cancelled,
+                    archive: archived,
                     timed_out,
                 },
             ))
@@ -314,12 +326,17 @@ struct Job {
     record: bool,
     cancel: Arc<AtomicBool>,
     tx: mpsc::Sender<Event>,
+    /// The archive's root, when the server keeps one.
+    archive: Option<PathBuf>,
+    /// When the run started: the run folders of its methods share it.
+    when: SystemTime,
 }
 
 impl Job {
-    /// Runs the method, streaming its samples; `None` when it could not start (the page has
-    /// been told why).
-    fn simulate(self) -> Option<(Method, Option<Trace>, bool)> {
+    /// Runs the method, streaming its samples, and archives it; `None` when it could not start
+    /// (the page has been told why). With the trace kept: whether the run was cancelled, and
+    /// its id in the archive.
+    fn simulate(self) -> Option<(Method, Option<Trace>, bool, Option<String>)> {
         let Self {
             scenario,
             m,
@@ -329,7 +346,10 @@ impl Job {
             record,
             cancel,
             tx,
+            archive,
+            when,
         } = self;
+        let folder = Record::start(archive.as_deref(), when, &scenario, method);
         let n = scenario.inputs();
         let mut batch = Batch::new(m, n);
         let started = Instant::now();
@@ -391,11 +411,16 @@ impl Job {
                     },
                 ));
                 let cancelled = out.summary.cancelled || gone;
+                // Every run is archived, one whose page went away too: its summary and its
+                // trace so far.
+                let id = folder.id();
+                folder.finish(&out.summary, record.then_some(&out.trace));
                 // A stopped run's trace so far is kept too: it is what the page asked to see.
                 let trace = (record && !gone).then_some(out.trace);
-                Some((method, trace, cancelled))
+                Some((method, trace, cancelled, id))
             }
             Err(e) => {
+                folder.discard();
                 let e = ApiError::from(e);
                 let _ = tx.blocking_send(event(
                     "failed",

@@ -12,6 +12,9 @@ pub const DEFAULT_HOST: IpAddr = IpAddr::V4(Ipv4Addr::LOCALHOST);
 /// The repository's folder of scenario files, whose `*.toml` files are built into the binary
 /// and offered in the page when [`ServeOptions::scenarios_dir`] is `None`.
 pub const DEFAULT_SCENARIOS_DIR: &str = "scenarios";
+/// The archive `smesc serve` keeps every run in, unless told otherwise (the command line's
+/// default; a [`ServeOptions`] of its own keeps none unless given one).
+pub const DEFAULT_ARCHIVE_DIR: &str = smesc_sim::archive::DEFAULT_SERVE_ARCHIVE;
 /// The port `smesc serve` listens on unless told otherwise.
 pub const DEFAULT_PORT: u16 = 8740;
 /// Default cap on the simulated steps of one run (all its methods together).
@@ -46,6 +49,10 @@ pub struct ServeOptions {
     /// Folder of the scenarios (`*.toml`) offered in the page's list; `None` (the default)
     /// offers the shipped ones, built into the binary ([`crate::shipped_scenarios`]).
     pub scenarios_dir: Option<PathBuf>,
+    /// Folder every run is archived in (one run folder per method: the scenario as edited, its
+    /// summary and its trace), made when missing, and listed by the History view; `None` (the
+    /// default) keeps no archive.
+    pub archive_dir: Option<PathBuf>,
     /// Cap on the steps one run may simulate, summed over the methods it runs side by side.
     pub max_steps: u64,
     /// Cap on the runs simulated at the same time; a run asked for beyond it is refused.
@@ -80,6 +87,7 @@ impl Default for ServeOptions {
             host: DEFAULT_HOST,
             port: DEFAULT_PORT,
             scenarios_dir: None,
+            archive_dir: None,
             max_steps: DEFAULT_MAX_STEPS,
             max_concurrent_runs: DEFAULT_MAX_CONCURRENT_RUNS,
             max_connections: DEFAULT_MAX_CONNECTIONS,
@@ -156,6 +164,7 @@ pub fn seconds(option: &'static str, s: f64) -> Result<Duration, WebError> {
 pub fn flag(option: &str) -> String {
     match option {
         "scenarios_dir" => "--scenarios".to_string(),
+        "archive_dir" => "--archive".to_string(),
         _ => format!("--{}", option.replace('_', "-")),
     }
 }

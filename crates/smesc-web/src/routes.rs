@@ -20,7 +20,7 @@ use crate::error::ApiError;
 use crate::requests::{decode, Grid, GridRequest, ScenarioInfo, ScenarioRequest};
 use crate::shipped::Source;
 use crate::state::AppState;
-use crate::{assets, live, net};
+use crate::{assets, history, live, net};
 
 pub(crate) fn router(state: Arc<AppState>) -> Router {
     let body = BodyLimits {
@@ -39,6 +39,8 @@ pub(crate) fn router(state: Arc<AppState>) -> Router {
         .route("/api/run", post(run))
         .route("/api/runs/{id}/stop", post(stop_run))
         .route("/api/runs/{id}/{file}", get(trace_csv))
+        // The archive of past runs (History).
+        .merge(history::routes())
         .layer(middleware::from_fn_with_state(body, read_body))
         // The body arrives read and within `max_bytes`; the extractors need no cap of their own.
         .layer(DefaultBodyLimit::disable())
