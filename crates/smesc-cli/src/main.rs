@@ -15,6 +15,7 @@ mod merge_cmd;
 mod output;
 mod prm_cmd;
 mod run_cmd;
+mod runs_cmd;
 mod scaling_cmd;
 mod serve_cmd;
 mod sweep_cmd;
@@ -50,6 +51,7 @@ enum Command {
     Merge(merge_cmd::MergeArgs),
     Tune(tune_cmd::TuneArgs),
     BenchSuite(bench_suite_cmd::BenchSuiteArgs),
+    Runs(runs_cmd::RunsArgs),
 }
 
 /// An error in what the user gave us (a scenario, a flag): exit code 2.
@@ -113,6 +115,7 @@ fn main() -> ExitCode {
         Command::Merge(args) => merge_cmd::run(&args),
         Command::Tune(args) => tune_cmd::run(&args),
         Command::BenchSuite(args) => bench_suite_cmd::run(&args),
+        Command::Runs(args) => runs_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -27,6 +27,10 @@ pub(crate) struct ServeArgs {
     /// built into smesc].
     #[arg(long, value_name = "DIR")]
     scenarios: Option<PathBuf>,
+    /// Folder every run is kept in (one folder per method: scenario.toml, summary.json,
+    /// trace.csv), made when missing; the page's History lists it, and so does `smesc runs`.
+    #[arg(long, value_name = "DIR", default_value = smesc_web::DEFAULT_ARCHIVE_DIR)]
+    archive: PathBuf,
     /// Cap on the steps of one run (summed over the methods it runs side by side).
     #[arg(long, default_value_t = smesc_web::DEFAULT_MAX_STEPS)]
     max_steps: u64,
@@ -63,6 +67,7 @@ pub(crate) fn run(args: &ServeArgs) -> anyhow::Result<()> {
             host: args.host,
             port: args.port,
             scenarios_dir: args.scenarios.clone(),
+            archive_dir: Some(args.archive.clone()),
             max_steps: args.max_steps,
             max_concurrent_runs: args.max_concurrent_runs,
             max_connections: args.max_connections,
