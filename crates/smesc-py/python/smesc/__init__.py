@@ -8,6 +8,8 @@
 - :func:`run`: a scenario run as ``smesc run`` makes it, its summary as a dict and its trace as
   a pandas DataFrame; :func:`read_trace` reads a ``trace.csv`` or ``trace.parquet`` back to
   the bit.
+- :func:`runs`: the runs of an archive folder (``smesc serve --archive``, ``smesc runs``) as a
+  pandas DataFrame, one row a run, damaged folders as rows with ``status = "damaged"``.
 - :mod:`smesc.plant`: the plant side of smesc's plant protocol, so a plant in Python is a few
   lines (``smesc.plant.serve(measure, inputs=[...])``).
 
@@ -44,6 +46,7 @@ from ._smesc import (
 from ._smesc import defaults as _defaults
 from ._smesc import methods as _methods
 from ._smesc import run as _run
+from .history import runs
 
 __all__ = [
     "AskTell",
@@ -57,6 +60,7 @@ __all__ = [
     "methods",
     "read_trace",
     "run",
+    "runs",
 ]
 
 
