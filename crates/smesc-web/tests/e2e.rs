@@ -196,6 +196,7 @@ async fn the_page_runs_the_thesis_ch2_8_example_in_chromium() {
         host: "127.0.0.1".parse().unwrap(),
         port: 0,
         scenarios_dir: Some(workspace().join("scenarios")),
+        archive_dir: Some(out.join(format!("archive-{}", std::process::id()))),
         ..ServeOptions::default()
     })
     .await
@@ -516,6 +517,72 @@ async fn drive(client: &fantoccini::Client, url: &str, out: &Path) -> Result<(),
 
     the_optimum_follows_the_objective(client).await?;
     a_run_of_nan_measurements_warns(client, out).await?;
+    the_history_lists_the_runs_and_draws_two_side_by_side(client, out).await?;
+    Ok(())
+}
+
+/// The History view lists the runs made above, newest first, and draws two ticked ones side
+/// by side from their traces.
+async fn the_history_lists_the_runs_and_draws_two_side_by_side(
+    client: &fantoccini::Client,
+    out: &Path,
+) -> Result<(), String> {
+    click(client, "tab-history").await?;
+    wait_until(
+        client,
+        "the history table",
+        Duration::from_secs(20),
+        "return document.body.dataset.history || ''",
+        |v| v == "listed",
+    )
+    .await;
+    let rows = client
+        .execute(
+            "return [...document.querySelectorAll('#history-rows tr')].map((r) => \
+             [r.dataset.status, r.children[3].textContent, r.children[4].textContent])",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    let rows = rows.as_array().cloned().unwrap_or_default();
+    eprintln!(
+        "history: {} runs, the newest {:?}",
+        rows.len(),
+        rows.first()
+    );
+    // ch. 2.8, three methods side by side, the stopped PV run, the NaN run, at least.
+    if rows.len() < 6 || rows.iter().any(|r| r[0] != "complete") {
+        return Err(format!("the history lists {rows:?}"));
+    }
+    // Tick the two newest runs that ran to their end with a result.
+    client
+        .execute(
+            "const boxes = [...document.querySelectorAll('#history-rows tr')]\
+               .filter((r) => r.children[4].textContent === 'end' && r.children[5].textContent !== '—')\
+               .slice(0, 2)\
+               .map((r) => r.querySelector('input'));\
+             for (const b of boxes) b.click();",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    wait_until(
+        client,
+        "two runs drawn side by side",
+        Duration::from_secs(20),
+        "return document.querySelectorAll('#history-panels .history-panel[data-drawn=true]').length",
+        |v| v.as_u64() == Some(2),
+    )
+    .await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    // The first series' colour in the plots of both panels.
+    let blue = ink(client, "#history-panels canvas", [0x1f, 0x77, 0xb4]).await;
+    screenshot(client, &out.join("history.png")).await?;
+    if blue < 200 {
+        return Err(format!(
+            "the history plots hold {blue} pixels of their first series"
+        ));
+    }
     Ok(())
 }
 

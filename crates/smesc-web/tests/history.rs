@@ -4,7 +4,7 @@
 
 mod common;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use common::*;
@@ -30,9 +30,9 @@ fn short_ch2_8() -> String {
     ch2_8().replace("t_end = 20.0", "t_end = 0.5")
 }
 
-async fn start_archiving(root: &PathBuf) -> std::net::SocketAddr {
+async fn start_archiving(root: &Path) -> std::net::SocketAddr {
     start_with(ServeOptions {
-        archive_dir: Some(root.clone()),
+        archive_dir: Some(root.to_path_buf()),
         ..options(20_000_000, 2)
     })
     .await
@@ -311,4 +311,43 @@ async fn without_an_archive_nothing_is_kept_and_a_bad_one_is_refused() {
             file.display()
         )
     );
+}
+
+#[tokio::test]
+async fn a_run_whose_page_went_away_is_archived_too() {
+    let root = scratch("gone");
+    let addr = start_archiving(&root).await;
+    let mut stream = send(
+        addr,
+        &request_bytes("POST", "/api/run", Some(&run_body(&ch2_8(), &[], true))),
+    )
+    .await;
+    read_until(&mut stream, "event: samples", Duration::from_secs(20)).await;
+    drop(stream);
+    // The run notices within a step, then writes its folder.
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+    let e = loop {
+        let list = call(addr, "GET", "/api/history", None).await.json();
+        let e = list["entries"][0].clone();
+        if e["status"] == "complete" {
+            break e;
+        }
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "not archived within 20 s: {list}"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    assert_eq!(e["stop_reason"], "cancelled", "{e}");
+    let steps = e["steps"].as_u64().unwrap();
+    assert!(steps > 0 && steps < 200_000, "{steps}");
+    let csv = call(
+        addr,
+        "GET",
+        &format!("/api/history/{}/trace.csv", e["id"].as_str().unwrap()),
+        None,
+    )
+    .await;
+    assert_eq!(csv.status, 200);
+    assert!(csv.body.lines().count() > 2, "{}", csv.body);
 }

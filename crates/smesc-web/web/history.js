@@ -153,7 +153,7 @@
 
   function chart(el, title, t, series, labels) {
     const width = Math.max(260, el.clientWidth || 400);
-    return new uPlot({
+    const plot = new uPlot({
       title,
       width,
       height: 150,
@@ -165,15 +165,28 @@
         value: (u, v) => num(v),
       }))],
     }, [t, ...series], el);
+    // The panels share the row: follow the width each is given.
+    new ResizeObserver(() => {
+      const w = Math.max(260, el.clientWidth);
+      if (Math.abs(w - plot.width) > 2) plot.setSize({ width: w, height: plot.height });
+    }).observe(el);
+    return plot;
   }
 
-  async function panel(id) {
+  // An empty panel for run `id`, in place before any is drawn so that each chart gets its
+  // final width.
+  function panel(id) {
     const e = entries.find((x) => x.id === id);
     const div = text("div", null, "panel history-panel");
     div.id = "history-panel-" + id;
     div.appendChild(text("h2", e ? `${e.scenario || "?"} — ${e.method || "?"}` : id));
     div.appendChild(text("p", e ? `${e.when} · ${e.stop_reason || e.status} · best y ${num(e.best_y)}` : "", "muted"));
     byId("history-panels").appendChild(div);
+    return div;
+  }
+
+  // Draws run `id`'s plots from its trace into `div`.
+  async function fill(id, div) {
     let csv;
     try {
       const r = await fetch("/api/history/" + encodeURIComponent(id) + "/trace.csv");
@@ -207,7 +220,8 @@
   async function draw() {
     const panels = byId("history-panels");
     panels.innerHTML = "";
-    for (const id of opened) await panel(id);
+    const divs = opened.map((id) => [id, panel(id)]);
+    for (const [id, div] of divs) await fill(id, div);
     document.body.dataset.historyOpened = String(opened.length);
   }
 
