@@ -39,6 +39,9 @@ pub enum WebError {
     /// The async runtime could not be started.
     #[error("cannot start the async runtime: {0}")]
     Runtime(#[source] std::io::Error),
+    /// The system's random source could not give an access token.
+    #[error("cannot draw an access token from the system's random source: {0}")]
+    Random(String),
     /// The listening socket failed while serving.
     #[error("the server stopped: {0}")]
     Serve(#[source] std::io::Error),

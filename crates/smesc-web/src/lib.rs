@@ -1,11 +1,14 @@
 #![warn(missing_docs)]
 #![doc = include_str!("../README.md")]
 
-// The layers, each using only those above it: the errors and the options; blocking work within
-// a budget; the shared state; the request types and their checks; the page's assets and the
-// live runs; the connections (transport only); the routes; and the server put together here.
+// The layers, each using only those above it: the errors and the options; who may ask for
+// what; blocking work within a budget; the shared state; the request types and their checks;
+// the page's assets and the live runs; the connections (transport only); the routes; and the
+// server put together here.
 mod error;
 mod options;
+
+mod guard;
 mod shipped;
 
 mod work;
@@ -30,7 +33,7 @@ pub use options::{
     flag, seconds, ServeOptions, DEFAULT_HOST, DEFAULT_MAX_BODY_BYTES, DEFAULT_MAX_CONCURRENT_RUNS,
     DEFAULT_MAX_CONNECTIONS, DEFAULT_MAX_RUN_TIME, DEFAULT_MAX_STEPS, DEFAULT_MAX_STEP_TIME,
     DEFAULT_PORT, DEFAULT_READ_TIMEOUT, DEFAULT_SCENARIOS_DIR, DEFAULT_WORK_TIMEOUT,
-    DEFAULT_WRITE_TIMEOUT,
+    DEFAULT_WRITE_TIMEOUT, MIN_TOKEN_LEN,
 };
 pub use shipped::shipped_scenarios;
 
@@ -42,6 +45,8 @@ pub struct Server {
     addr: SocketAddr,
     app: axum::Router,
     net: net::NetOptions,
+    token: Option<String>,
+    token_drawn: bool,
 }
 
 impl Server {
@@ -65,13 +70,47 @@ impl Server {
             read_timeout: opts.read_timeout,
             write_timeout: opts.write_timeout,
         };
-        let app = routes::router(Arc::new(state::AppState::new(opts)));
+        let (token, token_drawn) = guard::access_token(&opts)?;
+        let guard = Arc::new(guard::Guard::new(&opts, addr, token.clone()));
+        // Outermost, so that no route, and no body, is read for a request it refuses.
+        let app = routes::router(Arc::new(state::AppState::new(opts)))
+            .layer(axum::middleware::from_fn_with_state(guard, guard::check));
         Ok(Self {
             listener,
             addr,
             app,
             net,
+            token,
+            token_drawn,
         })
+    }
+
+    /// The access token every request must carry, if the server has one: the one given in
+    /// [`ServeOptions::token`], or one drawn at random when the options need one and gave none.
+    #[must_use]
+    pub fn token(&self) -> Option<&str> {
+        self.token.as_deref()
+    }
+
+    /// The address that lets a browser in: [`Server::url`] with `?token=TOKEN` when the server
+    /// has a token (opening it sets the token's cookie), a loopback address when it listens on
+    /// every address.
+    #[must_use]
+    pub fn open_url(&self) -> String {
+        let ip = match self.addr.ip() {
+            std::net::IpAddr::V4(ip) if ip.is_unspecified() => {
+                std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST)
+            }
+            std::net::IpAddr::V6(ip) if ip.is_unspecified() => {
+                std::net::IpAddr::V6(std::net::Ipv6Addr::LOCALHOST)
+            }
+            ip => ip,
+        };
+        let base = format!("http://{}/", SocketAddr::new(ip, self.addr.port()));
+        match &self.token {
+            Some(t) => format!("{base}?token={t}"),
+            None => base,
+        }
     }
 
     /// The address actually listened on.
@@ -93,15 +132,23 @@ impl Server {
 }
 
 /// Binds, prints `smesc serve: listening on http://HOST:PORT/`, and serves until the process
-/// ends.
+/// ends. A token drawn at random is printed on the next line, in the address that lets a
+/// browser in (`smesc serve: open http://HOST:PORT/?token=TOKEN`); a token given is not.
 pub async fn serve(opts: ServeOptions) -> Result<(), WebError> {
     let server = Server::bind(opts).await?;
     // Not `println!`: a closed standard output must not stop the server.
-    let _ = writeln!(
-        std::io::stdout(),
-        "smesc serve: listening on {}",
-        server.url()
-    );
+    let mut out = std::io::stdout();
+    let _ = writeln!(out, "smesc serve: listening on {}", server.url());
+    if server.token_drawn {
+        let _ = writeln!(out, "smesc serve: open {}", server.open_url());
+    } else if server.token.is_some() {
+        let _ = writeln!(
+            out,
+            "smesc serve: requests need the token given (open {}?token=TOKEN)",
+            server.url()
+        );
+    }
+    let _ = out.flush();
     server.run().await
 }
 
@@ -117,8 +164,10 @@ pub fn serve_blocking(opts: ServeOptions) -> Result<(), WebError> {
 }
 
 /// What `smesc serve` does with its options: checks them, refuses a scenario folder given that
-/// is not one ([`WebError::NoScenarioDir`]; without one the built-in scenarios are offered), warns on stderr when the host exposes the simulator
-/// to other machines, then [`serve_blocking`].
+/// is not one ([`WebError::NoScenarioDir`]; without one the built-in scenarios are offered),
+/// warns on stderr when the host exposes the simulator to other machines (and when it listens
+/// on every address with no [`ServeOptions::allowed_hosts`], which only loopback names reach),
+/// then [`serve_blocking`].
 pub fn serve_command(opts: ServeOptions) -> Result<(), WebError> {
     opts.check()?;
     if let Some(dir) = opts.scenarios_dir.as_ref().filter(|d| !d.is_dir()) {
@@ -126,7 +175,13 @@ pub fn serve_command(opts: ServeOptions) -> Result<(), WebError> {
     }
     if !opts.host.is_loopback() {
         eprintln!(
-            "warning: listening on {}: the simulator is reachable from other machines",
+            "warning: listening on {}: the simulator is reachable from other machines; every request needs the access token",
+            opts.host
+        );
+    }
+    if opts.host.is_unspecified() && opts.allowed_hosts.is_empty() {
+        eprintln!(
+            "warning: listening on {}: only requests naming 127.0.0.1, localhost or [::1] are answered; give the names other machines use with --allow-host",
             opts.host
         );
     }

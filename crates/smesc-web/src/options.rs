@@ -1,5 +1,6 @@
-//! What `smesc serve` is told: the address, the scenario folder, and the caps and timeouts
-//! that keep one client from taking the server from the others.
+//! What `smesc serve` is told: the address, the scenario folder, the caps and timeouts that
+//! keep one client from taking the server from the others, and who may ask it for what (the
+//! host names it answers to, its tokens).
 
 use std::net::{IpAddr, Ipv4Addr};
 use std::path::PathBuf;
@@ -72,6 +73,16 @@ pub struct ServeOptions {
     /// a trace download), waiting for a free worker included: past it the request is answered
     /// 503 (no worker was free) or 422 (the work itself took longer).
     pub work_timeout: Duration,
+    /// Host names (or addresses) that requests may name in their `Host` header besides the
+    /// server's own: the loopback names when it listens on loopback or on every address, and
+    /// [`ServeOptions::host`] itself. Each is `NAME` or `NAME:PORT` (a reverse proxy's port).
+    pub allowed_hosts: Vec<String>,
+    /// The access token: when set, every request must carry it (`Authorization: Bearer`, or
+    /// the cookie the page gets from `/?token=`). When `None` and the server listens off
+    /// loopback (or a [`ServeOptions::view_token`] is set), [`crate::Server::bind`] draws one.
+    pub token: Option<String>,
+    /// A read-only token: it lets a client read (GET), never change anything.
+    pub view_token: Option<String>,
 }
 
 impl Default for ServeOptions {
@@ -89,8 +100,31 @@ impl Default for ServeOptions {
             max_step_time: DEFAULT_MAX_STEP_TIME,
             max_run_time: DEFAULT_MAX_RUN_TIME,
             work_timeout: DEFAULT_WORK_TIMEOUT,
+            allowed_hosts: Vec::new(),
+            token: None,
+            view_token: None,
         }
     }
+}
+
+/// The fewest characters a token given in [`ServeOptions`] may have.
+pub const MIN_TOKEN_LEN: usize = 16;
+
+/// Refuses a token too short to guess at, or with characters that a URL or a cookie would
+/// have to escape. The error never repeats the token.
+fn check_token(option: &'static str, token: &str) -> Result<(), WebError> {
+    let chars = token.chars().count();
+    let fits = |c: char| c.is_ascii_alphanumeric() || "-._~".contains(c);
+    if chars < MIN_TOKEN_LEN || !token.chars().all(fits) {
+        return Err(WebError::bad_option(
+            option,
+            format!(
+                "must be at least {MIN_TOKEN_LEN} characters, each a letter, a digit or one of - . _ ~; got {chars} characters{}",
+                if token.chars().all(fits) { "" } else { " with others among them" }
+            ),
+        ));
+    }
+    Ok(())
 }
 
 impl ServeOptions {
@@ -132,7 +166,37 @@ impl ServeOptions {
                 ));
             }
         }
+        for name in &self.allowed_hosts {
+            if crate::guard::Authority::parse(name).is_none() {
+                return Err(WebError::bad_option(
+                    "allowed_hosts",
+                    format!(
+                        "must be a host name or an address, optionally with :PORT \
+                         (`lab.example`, `192.168.1.5`, `[fe80::1]:8443`), got {name:?}"
+                    ),
+                ));
+            }
+        }
+        if let Some(token) = &self.token {
+            check_token("token", token)?;
+        }
+        if let Some(view) = &self.view_token {
+            check_token("view_token", view)?;
+            if self.token.as_ref() == Some(view) {
+                return Err(WebError::bad_option(
+                    "view_token",
+                    "must differ from the access token (--token)",
+                ));
+            }
+        }
         Ok(())
+    }
+
+    /// Whether requests must carry a token: when the server listens off loopback, or a token
+    /// was given.
+    #[must_use]
+    pub fn requires_token(&self) -> bool {
+        !self.host.is_loopback() || self.token.is_some() || self.view_token.is_some()
     }
 }
 
@@ -156,6 +220,7 @@ pub fn seconds(option: &'static str, s: f64) -> Result<Duration, WebError> {
 pub fn flag(option: &str) -> String {
     match option {
         "scenarios_dir" => "--scenarios".to_string(),
+        "allowed_hosts" => "--allow-host".to_string(),
         _ => format!("--{}", option.replace('_', "-")),
     }
 }
@@ -170,6 +235,8 @@ mod tests {
         assert_eq!(flag("max_concurrent_runs"), "--max-concurrent-runs");
         assert_eq!(flag("scenarios_dir"), "--scenarios");
         assert_eq!(flag("port"), "--port");
+        assert_eq!(flag("allowed_hosts"), "--allow-host");
+        assert_eq!(flag("view_token"), "--view-token");
     }
 
     #[test]
@@ -192,6 +259,64 @@ mod tests {
                 )
             );
         }
+    }
+
+    #[test]
+    fn tokens_and_host_names_are_checked_without_repeating_the_token() {
+        let d = ServeOptions::default();
+        assert!(!d.requires_token());
+        let refused = |o: ServeOptions| o.check().expect_err("refused").flag_message().unwrap();
+        let short = refused(ServeOptions {
+            token: Some("abc123".into()),
+            ..d.clone()
+        });
+        assert_eq!(
+            short,
+            "--token: must be at least 16 characters, each a letter, a digit or one of - . _ ~; got 6 characters"
+        );
+        let odd = refused(ServeOptions {
+            view_token: Some("a secret; with=spaces".into()),
+            ..d.clone()
+        });
+        assert!(
+            odd.starts_with("--view-token: must be at least 16"),
+            "{odd}"
+        );
+        assert!(
+            odd.ends_with("got 21 characters with others among them"),
+            "{odd}"
+        );
+        assert!(!odd.contains("secret"), "{odd}");
+        let same = refused(ServeOptions {
+            token: Some("t".repeat(20)),
+            view_token: Some("t".repeat(20)),
+            ..d.clone()
+        });
+        assert_eq!(
+            same,
+            "--view-token: must differ from the access token (--token)"
+        );
+        let host = refused(ServeOptions {
+            allowed_hosts: vec!["lab.example".into(), "http://lab.example/".into()],
+            ..d.clone()
+        });
+        assert!(
+            host.starts_with("--allow-host: must be a host name or an address"),
+            "{host}"
+        );
+        assert!(host.ends_with("got \"http://lab.example/\""), "{host}");
+        let fine = ServeOptions {
+            allowed_hosts: vec![
+                "lab.example".into(),
+                "[fe80::1]:8443".into(),
+                "10.0.0.7".into(),
+            ],
+            token: Some("0123456789abcdef".into()),
+            view_token: Some("A-b.c_d~0123456789".into()),
+            ..d
+        };
+        assert!(fine.check().is_ok());
+        assert!(fine.requires_token());
     }
 
     #[test]

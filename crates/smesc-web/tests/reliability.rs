@@ -110,7 +110,7 @@ async fn a_thousand_half_open_connections_do_not_keep_a_client_out() {
             .unwrap_or_else(|e| panic!("connection {i}: {e}"));
         // Headers begun and never finished, as a slow-loris client sends them.
         let _ = s
-            .write_all(b"GET /api/limits HTTP/1.1\r\nhost: x\r\n")
+            .write_all(b"GET /api/limits HTTP/1.1\r\nhost: localhost\r\n")
             .await;
         slow.push(s);
     }
@@ -153,7 +153,7 @@ async fn slow_headers_and_bodies_are_timed_out() {
     // Headers never finished: the connection is closed after the read timeout, counted from
     // the connection's accept (so the clock starts before connecting).
     let sent = Instant::now();
-    let mut s = send(addr, b"GET /api/limits HTTP/1.1\r\nhost: x\r\n").await;
+    let mut s = send(addr, b"GET /api/limits HTTP/1.1\r\nhost: localhost\r\n").await;
     let mut buf = Vec::new();
     let _ = tokio::time::timeout(Duration::from_secs(5), s.read_to_end(&mut buf))
         .await
@@ -168,7 +168,7 @@ async fn slow_headers_and_bodies_are_timed_out() {
     let sent = Instant::now();
     let mut s = send(
         addr,
-        b"POST /api/check HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\ncontent-length: 100\r\n\r\n{\"toml\": \"",
+        b"POST /api/check HTTP/1.1\r\nhost: localhost\r\ncontent-type: application/json\r\ncontent-length: 100\r\n\r\n{\"toml\": \"",
     )
     .await;
     let mut raw = Vec::new();
@@ -193,7 +193,7 @@ async fn an_oversized_body_is_refused() {
     // A length over the cap announced: refused from the headers alone, before any of the body
     // is read (none is sent, so that the early reply cannot be lost to a reset of the rest).
     let head = format!(
-        "POST /api/check HTTP/1.1\r\nhost: x\r\nconnection: close\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n",
+        "POST /api/check HTTP/1.1\r\nhost: localhost\r\nconnection: close\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n",
         cap + 1
     );
     let mut s = send(addr, head.as_bytes()).await;
@@ -210,7 +210,7 @@ async fn an_oversized_body_is_refused() {
     // The same without a length announced (chunked): refused once the cap is passed.
     let mut s = TcpStream::connect(addr).await.unwrap();
     s.write_all(
-        b"POST /api/check HTTP/1.1\r\nhost: x\r\nconnection: close\r\ncontent-type: application/json\r\ntransfer-encoding: chunked\r\n\r\n",
+        b"POST /api/check HTTP/1.1\r\nhost: localhost\r\nconnection: close\r\ncontent-type: application/json\r\ntransfer-encoding: chunked\r\n\r\n",
     )
     .await
     .unwrap();
@@ -239,7 +239,7 @@ async fn an_oversized_body_is_refused() {
 async fn call_with_type(addr: std::net::SocketAddr, content_type: &str) -> Reply {
     let body = run_body(&ch2_8(), &[], false).to_string();
     let req = format!(
-        "POST /api/check HTTP/1.1\r\nhost: x\r\nconnection: close\r\ncontent-type: {content_type}\r\ncontent-length: {}\r\n\r\n{body}",
+        "POST /api/check HTTP/1.1\r\nhost: localhost\r\nconnection: close\r\ncontent-type: {content_type}\r\ncontent-length: {}\r\n\r\n{body}",
         body.len()
     );
     let mut s = send(addr, req.as_bytes()).await;
