@@ -14,15 +14,42 @@ use smesc_web::{seconds, ServeOptions, WebError};
 /// page goes away is cancelled. Connections are capped, and clients that send slowly or do not
 /// read their replies are disconnected after the read and write timeouts.
 ///
+/// Security: a request must name this server in its Host header (a loopback name, the --host
+/// address, or an --allow-host name), and one that changes anything (run, stop, check) must be
+/// JSON and come from the server's own page or from no page at all (no Origin). Off loopback
+/// every request needs the access token: a random one is drawn and printed in the address to
+/// open (http://HOST:PORT/?token=...), or --token (or SMESC_TOKEN) gives it. Clients send it as
+/// `Authorization: Bearer TOKEN`; a browser that opened the printed address keeps it in a
+/// cookie. A missing or wrong token is answered 401.
+///
 /// Example: smesc serve --port 8740, then open http://127.0.0.1:8740/
+///
+/// On a network: smesc serve --host 0.0.0.0 --allow-host lab-pc.example, then open the printed
+/// address with lab-pc.example in place of 127.0.0.1
 #[derive(Debug, Args)]
 pub(crate) struct ServeArgs {
     /// Port to listen on; 0 picks a free one.
     #[arg(long, default_value_t = smesc_web::DEFAULT_PORT)]
     port: u16,
-    /// Address to listen on. Anything but 127.0.0.1 or ::1 exposes the simulator to the network.
+    /// Address to listen on. Anything but 127.0.0.1 or ::1 exposes the simulator to the network,
+    /// and then every request needs the access token.
     #[arg(long, default_value_t = smesc_web::DEFAULT_HOST)]
     host: IpAddr,
+    /// A host name (or address) that requests may name in their Host header, as clients reach
+    /// the server by it: NAME (on this server's port) or NAME:PORT (a reverse proxy's). May be
+    /// given many times. The loopback names are allowed when listening on loopback or on
+    /// 0.0.0.0 or ::, and the --host address always.
+    #[arg(long = "allow-host", value_name = "NAME")]
+    allow_host: Vec<String>,
+    /// The access token every request must carry (at least 16 letters, digits or - . _ ~);
+    /// also read from SMESC_TOKEN. Enforced on loopback too when given. [default: off
+    /// loopback a random one, printed]
+    #[arg(long, value_name = "TOKEN")]
+    token: Option<String>,
+    /// A read-only token: it lets a client see the page, the scenarios and the traces, never
+    /// run, stop or check anything. Giving one turns the access token on (drawn if not given).
+    #[arg(long, value_name = "TOKEN")]
+    view_token: Option<String>,
     /// Folder of scenario files (*.toml) offered in the page [default: the shipped scenarios,
     /// built into smesc].
     #[arg(long, value_name = "DIR")]
@@ -57,10 +84,31 @@ pub(crate) struct ServeArgs {
     work_timeout: f64,
 }
 
+/// The environment variable that gives the access token when `--token` does not.
+const TOKEN_ENV: &str = "SMESC_TOKEN";
+
 pub(crate) fn run(args: &ServeArgs) -> anyhow::Result<()> {
+    let from_env = args.token.is_none();
+    let token = match &args.token {
+        Some(t) => Some(t.clone()),
+        None => match std::env::var(TOKEN_ENV) {
+            Ok(t) => Some(t),
+            Err(std::env::VarError::NotPresent) => None,
+            Err(std::env::VarError::NotUnicode(_)) => {
+                return Err(crate::InputError(anyhow::anyhow!(
+                    "{TOKEN_ENV}: must be at least {} letters, digits or - . _ ~, got text that is not UTF-8",
+                    smesc_web::MIN_TOKEN_LEN
+                ))
+                .into())
+            }
+        },
+    };
     let options = || -> Result<ServeOptions, WebError> {
         Ok(ServeOptions {
             host: args.host,
+            allowed_hosts: args.allow_host.clone(),
+            token: token.clone(),
+            view_token: args.view_token.clone(),
             port: args.port,
             scenarios_dir: args.scenarios.clone(),
             max_steps: args.max_steps,
@@ -76,6 +124,11 @@ pub(crate) fn run(args: &ServeArgs) -> anyhow::Result<()> {
     };
     let serve = options().and_then(smesc_web::serve_command);
     serve.map_err(|e| match e.flag_message() {
+        // A token from the environment is named by its variable.
+        Some(message) if from_env && e.option() == Some("token") => crate::InputError(
+            anyhow::anyhow!("{TOKEN_ENV}{}", message.trim_start_matches("--token")),
+        )
+        .into(),
         Some(message) => crate::InputError(anyhow::anyhow!(message)).into(),
         None => e.into(),
     })

@@ -1,5 +1,6 @@
 //! `smesc serve` refuses options out of range before it listens: exit code 2 and a message
-//! naming the flag and its range. A server that started anyway is killed after 10 s.
+//! naming the flag and its range. A server that started anyway is killed after 10 s. With a
+//! token, drawn or given, it answers only requests that carry it.
 
 mod common;
 
@@ -9,8 +10,15 @@ use std::time::{Duration, Instant};
 
 /// Runs `smesc serve ARGS` (on a free port); its exit code and stderr.
 fn serve(args: &[&str]) -> (Option<i32>, String) {
+    serve_env(args, &[])
+}
+
+/// [`serve`] with the environment variables `env` set (and `SMESC_TOKEN` unset unless given).
+fn serve_env(args: &[&str], env: &[(&str, &str)]) -> (Option<i32>, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_smesc"))
         .arg("serve")
+        .env_remove("SMESC_TOKEN")
+        .envs(env.iter().copied())
         .args(["--port", "0"])
         .args(args)
         .current_dir(common::repo())
@@ -132,4 +140,174 @@ fn serve_outside_the_repository_lists_the_shipped_scenarios() {
         err.contains("--scenarios no-such-folder: not a folder"),
         "{err}"
     );
+}
+
+#[test]
+fn serve_refuses_bad_tokens_and_host_names_naming_the_flag() {
+    let long = "0123456789abcdef";
+    for (args, env, message) in [
+        (
+            &["--token", "short"][..],
+            None,
+            "--token: must be at least 16 characters, each a letter, a digit or one of - . _ ~; got 5 characters",
+        ),
+        // Off loopback too, before anything listens.
+        (
+            &["--host", "0.0.0.0", "--token", "abc"][..],
+            None,
+            "--token: must be at least 16 characters",
+        ),
+        (
+            &[][..],
+            Some("short"),
+            "SMESC_TOKEN: must be at least 16 characters",
+        ),
+        (
+            &["--view-token", "has spaces in it, and more"][..],
+            None,
+            "--view-token: must be at least 16 characters",
+        ),
+        (
+            &["--token", long, "--view-token", long][..],
+            None,
+            "--view-token: must differ from the access token (--token)",
+        ),
+        (
+            &["--allow-host", "lab.example", "--allow-host", "lab.example/x"][..],
+            None,
+            "--allow-host: must be a host name or an address, optionally with :PORT",
+        ),
+    ] {
+        let env: Vec<(&str, &str)> = env.map(|t| ("SMESC_TOKEN", t)).into_iter().collect();
+        let (code, err) = serve_env(args, &env);
+        assert_eq!(code, Some(2), "{args:?} {env:?}: {err}");
+        assert!(err.contains(message), "{args:?} {env:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
+/// Starts `smesc serve --port 0 ARGS` and reads the lines it prints first: the address
+/// (`127.0.0.1:PORT`) and the second line, if `lines` is 2.
+fn started(
+    args: &[&str],
+    env: &[(&str, &str)],
+    lines: usize,
+) -> (std::process::Child, String, String) {
+    use std::io::{BufRead, BufReader};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_smesc"))
+        .args(["serve", "--port", "0"])
+        .args(args)
+        .env_remove("SMESC_TOKEN")
+        .envs(env.iter().copied())
+        .current_dir(common::repo())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("the smesc binary runs");
+    let mut out = BufReader::new(child.stdout.take().unwrap());
+    let mut first = String::new();
+    out.read_line(&mut first).unwrap();
+    let addr = first
+        .trim()
+        .strip_prefix("smesc serve: listening on http://")
+        .and_then(|a| a.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("{first:?}"))
+        .to_string();
+    let mut second = String::new();
+    if lines == 2 {
+        out.read_line(&mut second).unwrap();
+    }
+    (child, addr, second.trim().to_string())
+}
+
+/// `GET path` with the header lines `headers`; the status line and the body.
+fn get(addr: &str, path: &str, headers: &str) -> String {
+    use std::io::Write;
+    let mut stream = std::net::TcpStream::connect(addr).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    write!(
+        stream,
+        "GET {path} HTTP/1.1\r\nhost: {addr}\r\nconnection: close\r\n{headers}\r\n"
+    )
+    .unwrap();
+    let mut reply = String::new();
+    stream.read_to_string(&mut reply).unwrap();
+    reply
+}
+
+#[test]
+fn serve_with_a_view_token_draws_the_access_token_and_prints_the_address_to_open() {
+    let (mut child, addr, open) = started(&["--view-token", "viewer-0123456789"], &[], 2);
+    let token = open
+        .strip_prefix(&format!("smesc serve: open http://{addr}/?token="))
+        .unwrap_or_else(|| panic!("{open:?}"))
+        .to_string();
+    let checks = std::panic::catch_unwind(|| {
+        assert_eq!(token.len(), 32, "{token}");
+        assert!(token.bytes().all(|b| b.is_ascii_hexdigit()), "{token}");
+        assert!(get(&addr, "/api/limits", "").starts_with("HTTP/1.1 401"));
+        let ok = get(
+            &addr,
+            "/api/limits",
+            &format!("authorization: Bearer {token}\r\n"),
+        );
+        assert!(ok.starts_with("HTTP/1.1 200"), "{ok}");
+        let view = get(
+            &addr,
+            "/api/limits",
+            "authorization: Bearer viewer-0123456789\r\n",
+        );
+        assert!(view.starts_with("HTTP/1.1 200"), "{view}");
+        let open = get(&addr, &format!("/?token={token}"), "");
+        assert!(open.starts_with("HTTP/1.1 303"), "{open}");
+    });
+    let _ = child.kill();
+    let _ = child.wait();
+    checks.unwrap();
+}
+
+#[test]
+fn serve_takes_its_token_from_the_environment_and_does_not_print_it() {
+    let token = "from-the-environment-42";
+    let (mut child, addr, line) = started(&[], &[("SMESC_TOKEN", token)], 2);
+    let checks = std::panic::catch_unwind(|| {
+        assert!(!line.contains(token), "{line}");
+        assert!(
+            line.starts_with("smesc serve: requests need the token given"),
+            "{line}"
+        );
+        assert!(get(&addr, "/api/limits", "").starts_with("HTTP/1.1 401"));
+        let ok = get(
+            &addr,
+            "/api/limits",
+            &format!(
+                "cookie: smesc_token_{}={token}\r\n",
+                addr.rsplit(':').next().unwrap()
+            ),
+        );
+        assert!(ok.starts_with("HTTP/1.1 200"), "{ok}");
+    });
+    let _ = child.kill();
+    let _ = child.wait();
+    checks.unwrap();
+}
+
+#[test]
+fn serve_help_documents_the_security_flags() {
+    let out = common::smesc(&["serve", "--help"]);
+    assert!(out.status.success());
+    let help = String::from_utf8_lossy(&out.stdout);
+    for needle in [
+        "--allow-host <NAME>",
+        "--token <TOKEN>",
+        "--view-token <TOKEN>",
+        "SMESC_TOKEN",
+        "Authorization: Bearer TOKEN",
+        "?token=",
+        "Origin",
+    ] {
+        assert!(help.contains(needle), "{needle}: {help}");
+    }
 }
