@@ -222,6 +222,8 @@ impl Guard {
     /// to the same address without the token (so that it leaves the address bar and the
     /// history).
     fn sign_in(&self, path: &str, rest: &str, token: &str) -> Response {
+        // `//host/...` would send the browser to another host.
+        let path = format!("/{}", path.trim_start_matches('/'));
         let location = if rest.is_empty() {
             path.to_string()
         } else {

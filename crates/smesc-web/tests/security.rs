@@ -281,6 +281,11 @@ async fn the_page_opened_with_its_token_sets_a_cookie_and_drops_the_token_from_t
             format!("/api/limits?token={TOKEN}"),
             "/api/limits".to_string(),
         ),
+        // Not to another host.
+        (
+            format!("//evil.example/x?token={TOKEN}"),
+            "/evil.example/x".to_string(),
+        ),
     ] {
         let r = raw(addr, "GET", &path, &[host(&own)]).await;
         assert_eq!(r.status, 303, "{path}: {}", r.headers);
