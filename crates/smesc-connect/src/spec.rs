@@ -195,6 +195,10 @@ pub struct ConnectorSpec {
     pub protocol: String,
     /// EPICS: the Python interpreter that runs the gateway (default `python3`).
     pub python: String,
+    /// EPICS: `host:port` of the one server to search, when the table gives `port` (CA: the
+    /// UDP search port; PVA: the TCP port, as a name server); `None`: the environment's EPICS
+    /// address lists.
+    pub epics_server: Option<String>,
     /// How long one request may take (s). Default 1.
     pub timeout_s: f64,
     /// How long to wait between two readback checks (s). Default 0.002.
@@ -443,14 +447,18 @@ impl ConnectorSpec {
             });
         }
         let output = read_output(keys.output)?;
+        let host = keys.host.unwrap_or_else(|| "127.0.0.1".into());
+        let epics_server =
+            (keys.kind == Kind::Epics && keys.port.is_some()).then(|| format!("{host}:{port}"));
         Ok(Self {
             kind: keys.kind,
-            host: keys.host.unwrap_or_else(|| "127.0.0.1".into()),
+            host,
             port,
             unit,
             endpoint: keys.endpoint,
             protocol,
             python: keys.python.unwrap_or_else(|| "python3".into()),
+            epics_server,
             timeout_s: time(format!("{p}.timeout"), keys.timeout, 1.0, false)?,
             poll_s: time(format!("{p}.poll"), keys.poll, 0.002, true)?,
             reconnect_backoff_s: time(
