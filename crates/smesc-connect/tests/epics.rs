@@ -1,0 +1,677 @@
+//! The EPICS connector against real servers on 127.0.0.1: a caproto soft IOC over Channel
+//! Access (`servers/epics_ca_server.py`) and a p4p server over PV Access
+//! (`servers/epics_pva_server.py`), both serving the thesis' ch. 2.8 map, reached through the
+//! connector's Python gateway. Every wait is bounded; loopback only.
+
+mod common;
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use common::*;
+use smesc_sim::{RunOptions, Scenario, StopReason};
+
+/// The ch. 2.8 scenario (`scenarios/thesis-fig-2.8.toml`'s plant and controller) as a loop
+/// over the EPICS device at `port`, `extra` lines added to `[loop]`, `plant` lines to
+/// `[loop.plant]`, `input` lines to each input.
+fn scenario(
+    protocol: &str,
+    port: u16,
+    head: &str,
+    extra: &str,
+    plant: &str,
+    input: &str,
+) -> String {
+    let python = python_path();
+    format!(
+        r#"name = "epics-ch28"
+{head}
+
+[plant]
+kind = "static"
+objective = "-(x1^2 + (x2 - x1^2)^2)"
+x0 = [-1.5, -1.5]
+optimum = [0.0, 0.0]
+
+[controller]
+method = "monitoring"
+goal = "max"
+period = 1.0
+ramp = 3.0
+ramp_limit = 5.0
+lambda = 1.0
+mu = 0.1
+rho = 5.0
+initial_sign = -1.0
+
+[loop]
+connect_timeout = 30.0
+{extra}
+
+[loop.plant]
+kind = "epics"
+protocol = "{protocol}"
+port = {port}
+python = {python:?}
+{plant}
+
+[[loop.plant.inputs]]
+setpoint = "X1"
+readback = "X1_RB"
+{input}
+
+[[loop.plant.inputs]]
+setpoint = "X2"
+readback = "X2_RB"
+{input}
+
+[loop.plant.output]
+address = "Y"
+"#
+    )
+}
+
+fn python_path() -> String {
+    python().map_or_else(String::new, |p| p.display().to_string())
+}
+
+fn server(protocol: &str, args: &[&str], dir: &Path) -> Server {
+    let script = if protocol == "pva" {
+        "epics_pva_server.py"
+    } else {
+        "epics_ca_server.py"
+    };
+    Server::start(
+        &python().unwrap(),
+        script,
+        args,
+        &dir.join(format!("{protocol}-server.log")),
+    )
+}
+
+/// Every put the server logged: (PV, value, time).
+fn puts(log: &str) -> Vec<(String, f64, f64)> {
+    log.lines()
+        .filter_map(|l| {
+            let mut w = l.split_whitespace();
+            (w.next()? == "put").then_some(())?;
+            Some((
+                w.next()?.to_string(),
+                w.next()?.parse().ok()?,
+                w.next()?.parse().ok()?,
+            ))
+        })
+        .collect()
+}
+
+/// `smesc run`'s trace of the scenario `text`, as CSV.
+fn sim_trace(text: &str) -> String {
+    let s = Scenario::from_toml(text, "test.toml").unwrap();
+    let out = smesc_sim::run(&s, RunOptions::default()).unwrap();
+    let mut csv = Vec::new();
+    out.trace.write_csv(&mut csv).unwrap();
+    String::from_utf8(csv).unwrap()
+}
+
+fn faults_csv(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("faults.csv")).unwrap_or_default()
+}
+
+/// Lockstep over the connector writes the trace `smesc run` writes for the same scenario, bit
+/// for bit: every value is a double that crosses CA (DBR_DOUBLE) or PVA (an NTScalar double)
+/// and the gateway's JSON unchanged, and the server computes the map with smesc's operations.
+fn lockstep_is_smesc_run(protocol: &str) {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server(protocol, &[], dir.path());
+    let text = scenario(
+        protocol,
+        srv.port,
+        "t_end = 0.3\ndt = 1e-3\nrecord_every = 1",
+        "",
+        "",
+        "",
+    );
+    let out = dir.path().join("out");
+    let start = Instant::now();
+    let report = run_loop(&text, &out).unwrap();
+    let wall = start.elapsed();
+    let r = &report.summary.run;
+    assert_eq!(r.stop_reason, StopReason::End);
+    assert_eq!(r.steps, 300);
+    let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    assert_eq!(trace, sim_trace(&text));
+    let d = &report.summary.details;
+    assert_eq!((d.answered, d.faults_total), (301, 0));
+    assert!(d.stop_delivered, "{d:?}");
+    eprintln!(
+        "{protocol}: {} samples in lockstep in {:.3} s: {:.0} samples/s",
+        d.samples,
+        wall.as_secs_f64(),
+        d.samples as f64 / wall.as_secs_f64()
+    );
+    // Two puts a sample, each logged with the value the controller sent.
+    let p = puts(&srv.log_text());
+    assert_eq!(p.len(), 2 * 301 + 2, "{}", srv.log_text());
+}
+
+#[test]
+fn ca_lockstep_is_smesc_run_bit_for_bit() {
+    lockstep_is_smesc_run("ca");
+}
+
+#[test]
+fn pva_lockstep_is_smesc_run_bit_for_bit() {
+    lockstep_is_smesc_run("pva");
+}
+
+/// The ch. 2.8 controller sampled at dt = 5e-3 s (1400 samples; `smesc run` of the same
+/// scenario ends at ||x(7 s)|| = 0.025, y = -6.3e-4) reaches the optimum over Channel Access,
+/// through readbacks that lag their setpoints (time constant 0.5 ms, agreeing within 1e-3):
+/// ||x - x*|| < 0.1 (the thesis' reach band) and |y - y*| < 0.01 at the end.
+#[test]
+fn ca_loop_reaches_the_optimum_through_lagging_readbacks() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server("ca", &["--lag", "0.0005"], dir.path());
+    let text = scenario(
+        "ca",
+        srv.port,
+        "t_end = 7.0\ndt = 5e-3\nrecord_every = 10",
+        "record_every = 10",
+        "poll = 0.0005",
+        "tolerance = 1e-3\nsettle_time = 0.5",
+    );
+    let out = dir.path().join("out");
+    let report = run_loop(&text, &out).unwrap();
+    let r = &report.summary.run;
+    assert_eq!(r.stop_reason, StopReason::End);
+    let err = r.error_final.unwrap();
+    assert!(err < 0.1, "||x - x*|| = {err}");
+    assert!(r.y_final.abs() < 0.01, "y = {}", r.y_final);
+    let d = &report.summary.details;
+    assert_eq!(d.faults_total, 0, "{}", faults_csv(&out));
+    assert!(d.stop_delivered);
+}
+
+/// Bounds and rate limits hold on every put the IOC saw: the controller's box [-1.6, 0.2]
+/// narrowed by the IOC's control limits [-1.502, 0.1] (DRVL/DRVH of an ao record) to
+/// [-1.502, 0.1], which the search reaches, and no setpoint moved by more than
+/// max_rate * dt = 2.0 * 5e-3 between two puts.
+#[test]
+fn ca_bounds_and_rate_limits_hold_on_every_put() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server("ca", &["--lower", "-1.502", "--upper", "0.1"], dir.path());
+    let text = scenario(
+        "ca",
+        srv.port,
+        "t_end = 1.5\ndt = 5e-3\nrecord_every = 10",
+        "record_every = 10",
+        "",
+        "",
+    )
+    .replace(
+        "initial_sign = -1.0",
+        "initial_sign = -1.0\nlower = -1.6\nupper = 0.2\nmax_rate = 2.0",
+    );
+    let out = dir.path().join("out");
+    let report = run_loop(&text, &out).unwrap();
+    let d = &report.summary.details;
+    assert_eq!(d.faults_total, 0, "{}", faults_csv(&out));
+    let p = puts(&srv.log_text());
+    assert!(p.len() > 600, "{} puts", p.len());
+    let mut at_bound = 0;
+    for pv in ["X1", "X2"] {
+        let v: Vec<f64> = p.iter().filter(|q| q.0 == pv).map(|q| q.1).collect();
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        assert!(lo >= -1.502 && hi <= 0.1, "{pv} in [{lo}, {hi}]");
+        let step = v
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            step <= 2.0 * 5e-3 * (1.0 + 1e-9),
+            "{pv} moved {step} in one sample"
+        );
+        at_bound += v.iter().filter(|&&x| x == -1.502).count();
+    }
+    // The IOC's lower limit was reached: the bound that held is the IOC's, not the controller's.
+    assert!(at_bound > 0);
+}
+
+/// A run of `text` in a thread, with the loop's result.
+fn run_in_thread(
+    text: String,
+    out: std::path::PathBuf,
+) -> std::thread::JoinHandle<Result<smesc_loop::LoopReport, smesc_loop::LoopError>> {
+    std::thread::spawn(move || run_loop(&text, &out))
+}
+
+/// The short fault budget of the fault tests: 0.2 s per request, three faults in a row.
+const FAST_FAULTS: &str = "faults_in_a_row = 3\nrecord_every = 1";
+
+/// The IOC killed mid-run: the channels do not reconnect, every sample times out and holds
+/// the input, three in a row stop the run (`faults`); the stop cannot reach the IOC and the
+/// summary says so.
+#[test]
+fn ca_ioc_killed_mid_run_ends_in_faults_and_an_undelivered_stop() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let mut srv = server("ca", &[], dir.path());
+    let text = scenario(
+        "ca",
+        srv.port,
+        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
+        FAST_FAULTS,
+        "timeout = 0.2",
+        "",
+    );
+    let out = dir.path().join("out");
+    let run = run_in_thread(text, out.clone());
+    let end = Instant::now() + Duration::from_secs(15);
+    while puts(&srv.log_text()).len() < 200 && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    srv.kill();
+    let report = run.join().unwrap().unwrap();
+    let r = &report.summary.run;
+    let d = &report.summary.details;
+    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
+    assert!(
+        d.faults.get("timeout").copied().unwrap_or(0) >= 3,
+        "{:?}",
+        d.faults
+    );
+    assert_eq!(d.faults.len(), 1, "{:?}", d.faults);
+    assert!(!d.stop_delivered, "{d:?}");
+    let f = faults_csv(&out);
+    assert!(f.contains("timeout") && f.contains("X1"), "{f}");
+}
+
+/// A put refused by the IOC (its putter raises: the put callback fails) is a `device` fault
+/// naming the PV; the held samples stop the run, and the safe stop's puts, once the IOC takes
+/// puts again, are in its log at the stop's input.
+#[test]
+fn ca_refused_put_is_a_device_fault_and_the_safe_stop_is_written() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server(
+        "ca",
+        &["--refuse-after", "20", "--refuse-count", "3"],
+        dir.path(),
+    );
+    let text = scenario(
+        "ca",
+        srv.port,
+        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
+        FAST_FAULTS,
+        "timeout = 0.5",
+        "",
+    );
+    let out = dir.path().join("out");
+    let report = run_loop(&text, &out).unwrap();
+    let r = &report.summary.run;
+    let d = &report.summary.details;
+    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
+    assert_eq!(d.faults.get("device").copied(), Some(3), "{:?}", d.faults);
+    assert_eq!(d.answered, 10);
+    let f = faults_csv(&out);
+    assert!(
+        f.contains("CA put of") && f.contains("to X1 refused"),
+        "{f}"
+    );
+    assert!(d.stop_delivered, "{d:?}");
+    let p = puts(&srv.log_text());
+    assert_eq!(p.len(), 25);
+    assert_eq!((p[23].1, p[24].1), (d.stop_inputs[0], d.stop_inputs[1]));
+    // The held input: the three refused samples ask for the last input that was applied.
+    assert_eq!(p[20].1, p[21].1);
+}
+
+/// Readbacks that never agree: each sample is a `readback` fault after settle_time, the run
+/// stops, and the safe stop's puts are in the IOC's log (its readback does not agree either,
+/// which the summary says).
+#[test]
+fn ca_readback_that_never_agrees_is_a_readback_fault() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server("ca", &["--stuck"], dir.path());
+    let text = scenario(
+        "ca",
+        srv.port,
+        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
+        FAST_FAULTS,
+        "",
+        "settle_time = 0.05",
+    );
+    let out = dir.path().join("out");
+    let report = run_loop(&text, &out).unwrap();
+    let r = &report.summary.run;
+    let d = &report.summary.details;
+    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
+    assert_eq!(d.faults.get("readback").copied(), Some(3), "{:?}", d.faults);
+    assert_eq!(d.answered, 0);
+    let f = faults_csv(&out);
+    assert!(f.contains("readback of x1 (X1_RB) is -1"), "{f}");
+    let p = puts(&srv.log_text());
+    // Three samples and the stop, two puts each, all at the initial input.
+    assert_eq!(p.len(), 8, "{}", srv.log_text());
+    assert_eq!((p[6].1, p[7].1), (d.stop_inputs[0], d.stop_inputs[1]));
+    assert!(p.iter().all(|q| q.1 == -1.5));
+}
+
+/// A measurement PV of the wrong type (a string): refused before the first sample, naming the
+/// key, the PV and its type; nothing is written.
+#[test]
+fn ca_string_pv_is_refused_before_any_put() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server("ca", &["--y-string"], dir.path());
+    let text = scenario(
+        "ca",
+        srv.port,
+        "t_end = 1.0\ndt = 1e-3",
+        FAST_FAULTS,
+        "",
+        "",
+    );
+    let e = run_loop(&text, &dir.path().join("out")).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("loop.plant.output.address") && msg.contains("PV Y is of type STRING"),
+        "{msg}"
+    );
+    assert!(puts(&srv.log_text()).is_empty());
+}
+
+/// A PV that does not exist: refused before the first sample, naming the key and the PV.
+#[test]
+fn ca_missing_pv_is_refused_naming_it() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server("ca", &[], dir.path());
+    let text = scenario(
+        "ca",
+        srv.port,
+        "t_end = 1.0\ndt = 1e-3",
+        "",
+        "timeout = 0.3",
+        "",
+    )
+    .replace("readback = \"X2_RB\"", "readback = \"X2_READBACK\"");
+    let e = run_loop(&text, &dir.path().join("out")).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("loop.plant.inputs[1].readback")
+            && msg.contains("CA channel X2_READBACK did not connect within"),
+        "{msg}"
+    );
+}
+
+/// An IOC that stops answering (its puts never complete after the 20th): each sample times
+/// out and holds; the stop's put is logged by the IOC but never completes, and the summary
+/// says it was not delivered.
+#[test]
+fn ca_ioc_that_stops_answering_times_out() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server("ca", &["--hang-after", "20"], dir.path());
+    let text = scenario(
+        "ca",
+        srv.port,
+        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
+        FAST_FAULTS,
+        "timeout = 0.2",
+        "",
+    );
+    let out = dir.path().join("out");
+    let start = Instant::now();
+    let report = run_loop(&text, &out).unwrap();
+    assert!(start.elapsed() < Duration::from_secs(10));
+    let r = &report.summary.run;
+    let d = &report.summary.details;
+    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
+    assert_eq!(d.faults.get("timeout").copied(), Some(3), "{:?}", d.faults);
+    assert!(!d.stop_delivered);
+    let p = puts(&srv.log_text());
+    // Ten samples, three that hung on X1, the stop's X1.
+    assert_eq!(p.len(), 24, "{}", srv.log_text());
+    assert_eq!(p[23].1, d.stop_inputs[0]);
+}
+
+/// Over PV Access, the measurement retyped to a string mid-run: `device` faults of type, held
+/// samples, the run stops, and the safe stop's puts are in the server's log.
+#[test]
+fn pva_measurement_retyped_mid_run_is_a_type_fault() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server("pva", &["--y-string-after", "20"], dir.path());
+    let text = scenario(
+        "pva",
+        srv.port,
+        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
+        FAST_FAULTS,
+        "timeout = 0.5",
+        "",
+    );
+    let out = dir.path().join("out");
+    let report = run_loop(&text, &out).unwrap();
+    let r = &report.summary.run;
+    let d = &report.summary.details;
+    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
+    assert_eq!(d.faults.get("device").copied(), Some(3), "{:?}", d.faults);
+    let f = faults_csv(&out);
+    assert!(f.contains("Y holds str"), "{f}");
+    assert!(d.stop_delivered, "{d:?}");
+    let p = puts(&srv.log_text());
+    let n = p.len();
+    assert_eq!(
+        (p[n - 2].1, p[n - 1].1),
+        (d.stop_inputs[0], d.stop_inputs[1])
+    );
+}
+
+/// Over PV Access, a put refused by the server (its handler ends the put with an error) is a
+/// `device` fault naming the PV.
+#[test]
+fn pva_refused_put_is_a_device_fault() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server(
+        "pva",
+        &["--refuse-after", "20", "--refuse-count", "3"],
+        dir.path(),
+    );
+    let text = scenario(
+        "pva",
+        srv.port,
+        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
+        FAST_FAULTS,
+        "timeout = 0.5",
+        "",
+    );
+    let out = dir.path().join("out");
+    let report = run_loop(&text, &out).unwrap();
+    let d = &report.summary.details;
+    assert_eq!(report.summary.run.stop_reason, StopReason::Faults);
+    assert_eq!(d.faults.get("device").copied(), Some(3), "{:?}", d.faults);
+    let f = faults_csv(&out);
+    assert!(
+        f.contains("PVA put of") && f.contains("X1 is locked"),
+        "{f}"
+    );
+    assert!(d.stop_delivered);
+    assert_eq!(puts(&srv.log_text()).len(), 25);
+}
+
+/// The gateway's interpreter without the protocol's package (the test venv's Python without
+/// its site-packages, `-S`): an error at connect naming the package and the interpreter; an
+/// interpreter that does not exist is named too.
+#[cfg(unix)]
+#[test]
+fn a_python_without_the_package_is_named() {
+    use std::os::unix::fs::PermissionsExt;
+    let Some(venv) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let bare = dir.path().join("bare-python");
+    std::fs::write(
+        &bare,
+        format!(
+            "#!/bin/sh\nexec {:?} -S \"$@\"\n",
+            venv.display().to_string()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&bare, std::fs::Permissions::from_mode(0o755)).unwrap();
+    for (protocol, package) in [("ca", "caproto"), ("pva", "p4p")] {
+        let text = scenario(protocol, 5999, "t_end = 1.0\ndt = 1e-3", "", "", "").replace(
+            &format!("python = {:?}", python_path()),
+            &format!("python = {:?}", bare.display().to_string()),
+        );
+        let msg = run_loop(&text, &dir.path().join("out"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains(&format!(
+                "needs the Python package {package} in loop.plant.python"
+            )) && msg.contains("bare-python"),
+            "{msg}"
+        );
+    }
+    let text = scenario("ca", 5999, "t_end = 1.0\ndt = 1e-3", "", "", "").replace(
+        &format!("python = {:?}", python_path()),
+        "python = \"/nonexistent/python3\"",
+    );
+    let msg = run_loop(&text, &dir.path().join("out"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains(
+            "cannot start the EPICS gateway with loop.plant.python = \"/nonexistent/python3\""
+        ),
+        "{msg}"
+    );
+}
+
+/// A connection that keeps its readback latency where the test can read it after the run.
+struct Probe<C: smesc_connect::Device> {
+    inner: smesc_connect::DeviceConnection<C>,
+    latency: std::sync::Arc<std::sync::Mutex<Duration>>,
+}
+
+impl<C: smesc_connect::Device> smesc_loop::Connection for Probe<C> {
+    fn sample(
+        &mut self,
+        inputs: &[f64],
+        deadline: Instant,
+    ) -> Result<smesc_loop::Reading, smesc_loop::PlantFault> {
+        let r = self.inner.sample(inputs, deadline);
+        *self.latency.lock().unwrap() = self.inner.readback_latency_max();
+        r
+    }
+    fn stop(&mut self, inputs: &[f64], reason: &str) -> Result<(), smesc_loop::PlantFault> {
+        self.inner.stop(inputs, reason)
+    }
+}
+
+/// One run of `text` through a probed EPICS connection: samples per second of wall time and
+/// the largest readback latency.
+fn rate(text: &str, out: &Path) -> (u64, f64, Duration, smesc_loop::LoopReport) {
+    let s = Scenario::from_toml(text, "test.toml").unwrap();
+    let options = smesc_loop::LoopOptions {
+        out: Some(out.to_path_buf()),
+        overwrite: true,
+        ..smesc_loop::LoopOptions::default()
+    };
+    let lp = smesc_loop::Loop::new(s, options).unwrap();
+    let (conn, info) = smesc_connect::open(&lp).unwrap();
+    let latency = std::sync::Arc::new(std::sync::Mutex::new(Duration::ZERO));
+    let probe = Probe {
+        inner: conn,
+        latency: std::sync::Arc::clone(&latency),
+    };
+    let start = Instant::now();
+    let report = lp.run(probe, info).unwrap();
+    let wall = start.elapsed().as_secs_f64();
+    let n = report.summary.details.samples;
+    let l = *latency.lock().unwrap();
+    (n, n as f64 / wall, l, report)
+}
+
+/// Samples per second over CA and PVA in lockstep and at real-time pacing (dt = 5 ms), beside
+/// the stdio plant (`examples/plants/ch28_plant.py`) in lockstep, in one run, with the largest
+/// readback latency. The numbers are printed; what is asserted is that every run completed,
+/// every real-time sample was answered or counted as a fault, and the readback
+/// latency stayed within the settle time.
+#[test]
+fn samples_per_second_and_readback_latency() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    for protocol in ["ca", "pva"] {
+        let srv = server(protocol, &["--lag", "0.0005"], dir.path());
+        let lockstep = scenario(
+            protocol,
+            srv.port,
+            "t_end = 0.5\ndt = 5e-3\nrecord_every = 1",
+            "",
+            "poll = 0.0005",
+            "tolerance = 1e-3\nsettle_time = 0.5",
+        );
+        let (n, per_s, latency, report) = rate(&lockstep, &dir.path().join("lockstep"));
+        assert_eq!(report.summary.details.faults_total, 0);
+        assert!(latency < Duration::from_millis(500));
+        eprintln!(
+            "{protocol} lockstep: {n} samples, {per_s:.0} samples/s, readback latency max {:.2} ms",
+            latency.as_secs_f64() * 1e3
+        );
+        let realtime = lockstep.replace("[loop]\n", "[loop]\npacing = \"realtime\"\n");
+        let (n, per_s, latency, report) = rate(&realtime, &dir.path().join("realtime"));
+        let d = &report.summary.details;
+        assert!(n > 0 && d.answered + d.faults_total == n, "{d:?}");
+        eprintln!(
+            "{protocol} real time at 200 Hz: {n} samples ({} late, {} skipped, {} faults), \
+             {per_s:.0} samples/s, readback latency max {:.2} ms",
+            d.late,
+            d.skipped,
+            d.faults_total,
+            latency.as_secs_f64() * 1e3
+        );
+    }
+    // The stdio plant of the same scenario, in lockstep.
+    let text = scenario(
+        "ca",
+        1,
+        "t_end = 0.5\ndt = 5e-3\nrecord_every = 1",
+        "",
+        "",
+        "",
+    );
+    let text = &text[..text.find("\n[loop.plant]").unwrap()];
+    let s = Scenario::from_toml(text, "test.toml").unwrap();
+    let options = smesc_loop::LoopOptions {
+        out: Some(dir.path().join("stdio")),
+        overwrite: true,
+        ..smesc_loop::LoopOptions::default()
+    };
+    let cmd = format!(
+        "{} {}",
+        python_path(),
+        root().join("examples/plants/ch28_plant.py").display()
+    );
+    let start = Instant::now();
+    let report = smesc_loop::Loop::new(s, options)
+        .unwrap()
+        .run_link(Some(smesc_link::Endpoint::command_line(&cmd).unwrap()))
+        .unwrap();
+    let n = report.summary.details.samples;
+    eprintln!(
+        "stdio plant lockstep: {n} samples, {:.0} samples/s",
+        n as f64 / start.elapsed().as_secs_f64()
+    );
+    assert_eq!(report.summary.details.faults_total, 0);
+}
