@@ -313,6 +313,14 @@ impl<D: Device> DeviceConnection<D> {
             return Ok(());
         }
         let now = Instant::now();
+        let timeout = Duration::from_secs_f64(self.spec.timeout_s);
+        // A wait for the backoff that fits in a request is waited, so that back-to-back
+        // samples (lockstep) do not all fail before the next attempt is due.
+        if now < self.retry_at && self.retry_at - now <= timeout && !self.sleep(self.retry_at - now)
+        {
+            return Err(interrupted());
+        }
+        let now = Instant::now();
         if now < self.retry_at {
             return Err(DeviceFault::new(
                 DeviceFaultKind::Disconnected,

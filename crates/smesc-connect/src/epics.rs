@@ -83,6 +83,8 @@ pub(crate) struct EpicsDevice {
     python: String,
     server: Option<String>,
     timeout: Duration,
+    /// How long a gateway may take to start (`loop.connect_timeout`).
+    start_timeout: Duration,
     gateway: Option<Gateway>,
     names: Vec<String>,
     next_id: u64,
@@ -112,6 +114,7 @@ impl EpicsDevice {
             python: spec.python.clone(),
             server: spec.epics_server.clone(),
             timeout: Duration::from_secs_f64(spec.timeout_s),
+            start_timeout: timeout,
             gateway: None,
             names: Vec::new(),
             next_id: 0,
@@ -436,7 +439,9 @@ impl Device for EpicsDevice {
     }
 
     fn reconnect(&mut self, deadline: Instant) -> Result<(), DeviceFault> {
-        self.start(deadline)
+        // A new gateway imports its client library again, which takes longer than a request:
+        // it has the start's time (`loop.connect_timeout`).
+        self.start(deadline.max(Instant::now() + self.start_timeout))
     }
 
     fn close(&mut self) {

@@ -558,6 +558,90 @@ fn a_python_without_the_package_is_named() {
     );
 }
 
+/// The gateway process of the server at `port` (a child of this process, its command line
+/// naming `--server 127.0.0.1:<port>`).
+#[cfg(target_os = "linux")]
+fn gateway_pid(port: u16) -> Option<u32> {
+    let me = std::process::id().to_string();
+    let server = format!("127.0.0.1:{port}");
+    for entry in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(entry.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|&b| b == 0)
+            .map(|a| String::from_utf8_lossy(a).into_owned())
+            .collect();
+        let stat = std::fs::read_to_string(entry.path().join("stat")).unwrap_or_default();
+        let ppid = stat
+            .rsplit(')')
+            .next()
+            .and_then(|r| r.split_whitespace().nth(1))
+            .unwrap_or("");
+        if ppid == me
+            && args
+                .iter()
+                .any(|a| a.contains("The EPICS gateway of smesc"))
+            && args.contains(&server)
+        {
+            return Some(pid);
+        }
+    }
+    None
+}
+
+/// The gateway killed mid-run: the sample in flight is a `disconnected` fault, the next one
+/// starts a new gateway after the backoff, and the run goes on to its end.
+#[cfg(target_os = "linux")]
+#[test]
+fn ca_gateway_killed_mid_run_is_restarted() {
+    let Some(_) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server("ca", &[], dir.path());
+    let text = scenario(
+        "ca",
+        srv.port,
+        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
+        "samples = 300\nrecord_every = 1",
+        "",
+        "",
+    );
+    let out = dir.path().join("out");
+    let run = run_in_thread(text, out.clone());
+    let end = Instant::now() + Duration::from_secs(60);
+    while puts(&srv.log_text()).len() < 100 && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let pid = gateway_pid(srv.port).expect("the gateway's process");
+    let killed = std::process::Command::new("kill")
+        .args(["-9", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let report = run.join().unwrap().unwrap();
+    let r = &report.summary.run;
+    let d = &report.summary.details;
+    assert_eq!(r.stop_reason, StopReason::Samples, "{}", d.stop_detail);
+    assert!(
+        d.faults.get("disconnected").copied().unwrap_or(0) >= 1,
+        "{:?}",
+        d.faults
+    );
+    assert!(d.faults_total < 10, "{:?}", d.faults);
+    assert!(d.stop_delivered);
+    assert!(
+        faults_csv(&out).contains("the EPICS gateway"),
+        "{}",
+        faults_csv(&out)
+    );
+    // A new gateway wrote the samples after the fault.
+    assert_eq!(gateway_pid(srv.port), None);
+    assert!(puts(&srv.log_text()).len() > 2 * (300 - 10));
+}
+
 /// A connection that keeps its readback latency where the test can read it after the run.
 struct Probe<C: smesc_connect::Device> {
     inner: smesc_connect::DeviceConnection<C>,
