@@ -354,7 +354,17 @@ impl<D: Device> DeviceConnection<D> {
         for i in 0..inputs.len() {
             let raw = self.spec.inputs[i].setpoint.to_device(inputs[i]);
             let deadline = self.request_deadline();
-            let r = self.device.write(self.setpoints[i], raw, deadline);
+            let r = self
+                .device
+                .write(self.setpoints[i], raw, deadline)
+                .map_err(|e| match e.kind {
+                    // A value the address cannot hold: say which input asked for it.
+                    DeviceFaultKind::Type => DeviceFault::new(
+                        e.kind,
+                        format!("input {}: {}", self.spec.inputs[i].name, e.message),
+                    ),
+                    _ => e,
+                });
             self.note(r)?;
         }
         if self.readbacks.is_empty() {
