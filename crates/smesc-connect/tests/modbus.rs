@@ -562,11 +562,7 @@ fn throughput_and_readback_latency_are_measured() {
         .replace("dt = 1e-4", "dt = 2e-3");
     let (r2, realtime, l2) = run(&real, "realtime");
     // The stdio plant, in lockstep, for comparison.
-    let s = Scenario::from_toml(
-        &lock.split("[loop.plant]").next().unwrap().to_string(),
-        "t.toml",
-    )
-    .unwrap();
+    let s = Scenario::from_toml(lock.split("[loop.plant]").next().unwrap(), "t.toml").unwrap();
     let started = Instant::now();
     let stdio = Loop::new(
         s,
