@@ -275,10 +275,12 @@ impl ModbusDevice {
         self.ctx = None;
         let (addr, unit) = (self.addr, self.unit);
         let r = self.rt.block_on(async move {
-            tokio::time::timeout_at(
-                tokio::time::Instant::from_std(deadline),
-                tcp::connect_slave(addr, Slave(unit)),
-            )
+            tokio::time::timeout_at(tokio::time::Instant::from_std(deadline), async move {
+                let stream = tokio::net::TcpStream::connect(addr).await?;
+                // One small request, one small answer: no waiting to fill a segment.
+                stream.set_nodelay(true)?;
+                Ok::<_, std::io::Error>(tcp::attach_slave(stream, Slave(unit)))
+            })
             .await
         });
         match r {
