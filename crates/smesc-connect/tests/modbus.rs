@@ -595,3 +595,27 @@ fn throughput_and_readback_latency_are_measured() {
     assert_eq!(r1.summary.details.faults_total, 0);
     assert!(lockstep > 0.0 && realtime > 0.0 && stdio_rate > 0.0);
 }
+
+/// The server's seeded noise: the same seed gives the same measurements, bit for bit, and they
+/// differ from the noiseless map by about sigma (0.01) at most a few times over.
+#[test]
+fn the_servers_noise_is_seeded() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut traces = Vec::new();
+    for k in 0..2 {
+        let sub = dir.path().join(format!("s{k}"));
+        std::fs::create_dir_all(&sub).unwrap();
+        let Some(server) = start(&sub, &["--noise", "0.01", "--seed", "7"]) else {
+            return;
+        };
+        let text = scenario(0.002, server.port, "", "", F64_INPUTS)
+            .replace("dt = 1e-4", "dt = 1e-4\nrecord_every = 1");
+        run_loop(&text, &sub.join("run")).unwrap();
+        traces.push(common::trace(&sub.join("run")).1);
+    }
+    let y = |t: &Vec<Vec<f64>>| t.iter().map(|r| r[1].to_bits()).collect::<Vec<u64>>();
+    assert_eq!(y(&traces[0]), y(&traces[1]));
+    // The first sample is at x0, where the map is -16.3125.
+    let d = (traces[0][0][1] + 16.3125).abs();
+    assert!(d > 0.0 && d < 0.05, "{d}");
+}
