@@ -619,3 +619,62 @@ fn the_servers_noise_is_seeded() {
     let d = (traces[0][0][1] + 16.3125).abs();
     assert!(d > 0.0 && d < 0.05, "{d}");
 }
+
+/// Lockstep over 16-bit registers (i16, 1e-4 per count, readbacks ir:12 and ir:13): every
+/// input the loop applies is `smesc run`'s rounded to the nearest count, so within half a count
+/// (5e-5) of it, and y within the map's change over that (|grad y| <= 26 near x0: 1.3e-3).
+/// 300 samples (0.03 s at dt = 1e-4).
+#[test]
+fn lockstep_over_i16_registers_follows_smesc_run_within_a_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(server) = start(dir.path(), &[]) else {
+        return;
+    };
+    let plant = F64_INPUTS
+        .replace("\"hr:0\"", "\"hr:12\"")
+        .replace("\"ir:0\"", "\"ir:12\"")
+        .replace("\"hr:4\"", "\"hr:13\"")
+        .replace("\"ir:4\"", "\"ir:13\"")
+        .replace(
+            "type = \"f64\"\nsettle_time = 0.5",
+            "type = \"i16\"\nscale = 1e-4\nsettle_time = 0.5",
+        );
+    assert_eq!(plant.matches("type = \"i16\"").count(), 2, "{plant}");
+    let text = scenario(0.03, server.port, "", "", &plant)
+        .replace("dt = 1e-4", "dt = 1e-4\nrecord_every = 1");
+    let out = dir.path().join("run");
+    let report = run_loop(&text, &out).unwrap();
+    assert_eq!(report.summary.details.faults_total, 0);
+    let s = Scenario::from_toml(&text, "test.toml").unwrap();
+    let sim = smesc_sim::run(&s, smesc_sim::RunOptions::default()).unwrap();
+    let mut csv = Vec::new();
+    sim.trace.write_csv(&mut csv).unwrap();
+    let sim_rows: Vec<Vec<f64>> = String::from_utf8(csv)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let (_, rows) = common::trace(&out);
+    assert_eq!(rows.len(), sim_rows.len());
+    for (k, (a, b)) in rows.iter().zip(&sim_rows).enumerate().take(rows.len() - 1) {
+        for i in 4..6 {
+            assert!(
+                (a[i] - b[i]).abs() <= 5e-5 + 1e-12,
+                "row {k}: {} vs {}",
+                a[i],
+                b[i]
+            );
+        }
+        assert!(
+            (a[1] - b[1]).abs() <= 1.3e-3,
+            "row {k}: y {} vs {}",
+            a[1],
+            b[1]
+        );
+    }
+}
