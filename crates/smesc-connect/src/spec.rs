@@ -333,6 +333,26 @@ fn address(key: String, a: String) -> Result<String, SpecError> {
     Ok(a)
 }
 
+/// The key of an error the reader found, with its list indices zero-based as every other
+/// `[loop.plant]` message says them (`inputs[0]` is the first input); the reader counts from 1.
+fn zero_based(mut e: SpecError) -> SpecError {
+    let mut key = String::with_capacity(e.key.len());
+    let mut rest = e.key.as_str();
+    while let Some(open) = rest.find('[') {
+        key.push_str(&rest[..=open]);
+        rest = &rest[open + 1..];
+        let close = rest.find(']').unwrap_or(rest.len());
+        match rest[..close].parse::<usize>() {
+            Ok(n) if n > 0 => key.push_str(&(n - 1).to_string()),
+            _ => key.push_str(&rest[..close]),
+        }
+        rest = &rest[close..];
+    }
+    key.push_str(rest);
+    e.key = key;
+    e
+}
+
 impl ConnectorSpec {
     /// Reads the `[loop.plant]` table of a loop of `n` inputs (the scenario's `plant.x0`).
     ///
@@ -340,7 +360,7 @@ impl ConnectorSpec {
     /// A [`SpecError`] naming the key (`loop.plant.inputs[0].setpoint`): unknown, missing, of
     /// the wrong type, out of range, or `inputs` not of `n` entries.
     pub fn from_table(table: &toml::Table, n: usize) -> Result<Self, SpecError> {
-        let keys: PlantKeys = typed(table.clone(), "loop.plant")?;
+        let keys: PlantKeys = typed(table.clone(), "loop.plant").map_err(zero_based)?;
         let p = "loop.plant";
         let port = match keys.port {
             None => 502,
