@@ -407,7 +407,7 @@ fn ca_missing_pv_is_refused_naming_it() {
     let e = run_loop(&text, &dir.path().join("out")).unwrap_err();
     let msg = e.to_string();
     assert!(
-        msg.contains("loop.plant.inputs[1].readback")
+        msg.contains("loop.plant.inputs[2].readback")
             && msg.contains("CA channel X2_READBACK did not connect within"),
         "{msg}"
     );

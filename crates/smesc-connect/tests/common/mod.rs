@@ -51,7 +51,9 @@ impl Server {
     /// Starts `tests/servers/<script>` with `args`, with the EPICS variables of a loopback-only
     /// network, and waits up to 30 s for its `READY <port>` line.
     pub fn start(python: &Path, script: &str, args: &[&str], log: &Path) -> Server {
-        let path = root().join("crates/smesc-connect/tests/servers").join(script);
+        let path = root()
+            .join("crates/smesc-connect/tests/servers")
+            .join(script);
         let mut child = Command::new(python)
             .arg(&path)
             .args(args)
@@ -150,7 +152,11 @@ pub fn trace(dir: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
         .map(str::to_string)
         .collect();
     let rows = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
         .collect();
     (header, rows)
 }
