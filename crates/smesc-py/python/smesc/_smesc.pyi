@@ -191,3 +191,4 @@ def run(
     record: bool = True,
 ) -> Tuple[str, List[Tuple[str, np.ndarray]], List[str]]:
     """The summary as JSON text, the trace's columns, the scenario's warnings."""
+def _cli_main(argv: List[str]) -> int: ...
