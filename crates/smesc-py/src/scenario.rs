@@ -1,12 +1,16 @@
 //! Scenarios from Python (a path or TOML text, with overrides) and `run`: the simulator's own
 //! run, its summary as `summary.json` has it and its trace as the columns of `trace.csv`.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
+
 use numpy::PyArray1;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyString, PyTuple};
 use smesc_sim::overrides::parse_assignment;
-use smesc_sim::{Method, RunOptions, Scenario, Trace};
+use smesc_sim::{Method, RunOptions, RunOutput, Scenario, ScenarioError, Trace};
 
 use crate::convert::to_toml;
 use crate::errors::{config_error, scenario_error};
@@ -133,6 +137,56 @@ fn columns<'py>(py: Python<'py>, trace: &Trace) -> Vec<(String, Bound<'py, PyAny
     out
 }
 
+/// How often a run's caller looks for a signal (Ctrl-C) while the run goes on.
+const SIGNAL_POLL: Duration = Duration::from_millis(20);
+
+/// Runs `method` on a thread of its own, the GIL released, while this thread looks for signals
+/// every [`SIGNAL_POLL`]: a signal's Python handler runs here (Ctrl-C raises
+/// `KeyboardInterrupt`), and when it raises, the run is cancelled (it stops within one step),
+/// joined, and the exception raised. A run on another thread than Python's main one sees no
+/// signal, as Python's own code does not.
+fn interruptible(
+    py: Python<'_>,
+    s: &Scenario,
+    method: Method,
+    options: RunOptions,
+) -> PyResult<Result<RunOutput, ScenarioError>> {
+    let cancel = AtomicBool::new(false);
+    let cancel = &cancel;
+    std::thread::scope(|scope| {
+        let (done, finished) = mpsc::channel();
+        let worker = std::thread::Builder::new()
+            .name("smesc-run".into())
+            .spawn_scoped(scope, move || {
+                let out = smesc_sim::run_cancellable(s, method, options, cancel, |_| true);
+                // The receiver only goes away once this thread is joined.
+                let _ = done.send(());
+                out
+            })
+            .map_err(|e| {
+                pyo3::exceptions::PyRuntimeError::new_err(format!(
+                    "cannot start the run's thread: {e}"
+                ))
+            })?;
+        py.detach(move || {
+            let interrupted = loop {
+                match finished.recv_timeout(SIGNAL_POLL) {
+                    Err(mpsc::RecvTimeoutError::Timeout) => {}
+                    Ok(()) | Err(mpsc::RecvTimeoutError::Disconnected) => break None,
+                }
+                if let Err(signal) = Python::attach(|py| py.check_signals()) {
+                    cancel.store(true, Ordering::Relaxed);
+                    break Some(signal);
+                }
+            };
+            let out = worker
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            interrupted.map_or(Ok(out), Err)
+        })
+    })
+}
+
 /// What `run` hands to the Python layer: the summary as JSON text (exactly `summary.json`'s
 /// fields and values), the trace's columns, and the scenario's warnings.
 type RunResult<'py> = (String, Vec<(String, Bound<'py, PyAny>)>, Vec<String>);
@@ -152,9 +206,7 @@ pub fn run<'py>(
         Some(m) => Method::parse(m).map_err(|e| config_error(Some("method"), e))?,
         None => s.method,
     };
-    let output = py
-        .detach(|| smesc_sim::run_method(&s, method, RunOptions { record }))
-        .map_err(scenario_error)?;
+    let output = interruptible(py, &s, method, RunOptions { record })?.map_err(scenario_error)?;
     let summary = serde_json::to_string(&output.summary)
         .map_err(|e| PyTypeError::new_err(format!("the summary does not serialize: {e}")))?;
     let cols = if record {
