@@ -9,8 +9,8 @@
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict};
-use smesc_core::{Controller as _, Fault, Goal, Limits, Step};
+use pyo3::types::{PyBytes, PyDict, PyTuple};
+use smesc_core::{Controller as _, Fault, Goal, Limits, Slice, Step};
 use smesc_sim::methods::{AnyController, ControllerTable};
 use smesc_sim::{with_controller, ControllerSpec, InputLimits, Method};
 
@@ -723,6 +723,93 @@ impl PyController {
         Ok(d)
     }
 
+    /// Pickling (and ``copy.deepcopy``): the controller is rebuilt from its keys, ``x0``,
+    /// ``dt`` and the bounds of its table, narrowed to the bounds in force, then restored from
+    /// its snapshot; the last step's report comes along. The copy continues exactly as the
+    /// original would, bit for bit.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyTuple>,))> {
+        let py = slf.py();
+        let this = slf.borrow();
+        let mut table = this.keys.clone();
+        if let Some(b) = &this.table_bounds {
+            let list = |v: &[f64]| toml::Value::Array(v.iter().map(|&x| x.into()).collect());
+            table.insert("lower".into(), list(&b.lower));
+            table.insert("upper".into(), list(&b.upper));
+            if let Some(r) = &b.max_rate {
+                table.insert("max_rate".into(), list(r));
+            }
+        }
+        let table = toml::to_string(&table).map_err(|e| {
+            PyValueError::new_err(format!("the controller's keys do not serialize: {e}"))
+        })?;
+        let bounds = this.bound_args(py)?;
+        let state = PyTuple::new(
+            py,
+            [
+                PICKLE_VERSION.into_pyobject(py)?.into_any(),
+                table.into_pyobject(py)?.into_any(),
+                this.x0.clone().into_pyobject(py)?.into_any(),
+                this.dt.into_pyobject(py)?.into_any(),
+                bounds.lower.unwrap_or_else(|| py.None().into_bound(py)),
+                bounds.upper.unwrap_or_else(|| py.None().into_bound(py)),
+                bounds.max_rate.unwrap_or_else(|| py.None().into_bound(py)),
+                this.snapshot(py)?.into_any(),
+                match this.last {
+                    Some(step) => step_state(py, &step)?.into_any(),
+                    None => py.None().into_bound(py),
+                },
+            ],
+        )?;
+        Ok((slf.get_type().getattr("_from_pickle")?, (state,)))
+    }
+
+    /// The controller a pickle holds (what ``__reduce__`` wrote).
+    #[classmethod]
+    #[pyo3(name = "_from_pickle")]
+    fn from_pickle(
+        _cls: &Bound<'_, pyo3::types::PyType>,
+        state: &Bound<'_, PyTuple>,
+    ) -> PyResult<Self> {
+        #[allow(clippy::type_complexity)]
+        let (version, table, x0, dt, lower, upper, max_rate, snapshot, last): (
+            u32,
+            String,
+            Vec<f64>,
+            f64,
+            Bound<'_, PyAny>,
+            Bound<'_, PyAny>,
+            Bound<'_, PyAny>,
+            Vec<u8>,
+            Bound<'_, PyAny>,
+        ) = state
+            .extract()
+            .map_err(|e| PyValueError::new_err(format!("not a pickled smesc.Controller: {e}")))?;
+        if version != PICKLE_VERSION {
+            return Err(PyValueError::new_err(format!(
+                "a pickled smesc.Controller of format {version}; this smesc reads format \
+                 {PICKLE_VERSION}"
+            )));
+        }
+        let table: toml::Table = toml::from_str(&table).map_err(|e| {
+            PyValueError::new_err(format!("a pickled smesc.Controller's keys: {e}"))
+        })?;
+        let bounds = BoundArgs {
+            lower: Some(&lower),
+            upper: Some(&upper),
+            max_rate: Some(&max_rate),
+        };
+        let mut c = Self::build(table, None, x0, dt, bounds)?;
+        c.restore(&snapshot)?;
+        c.last = if last.is_none() {
+            None
+        } else {
+            Some(step_from_state(&last)?)
+        };
+        Ok(c)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Controller(method='{}', n={}, dt={}, k={}, x={:?}{})",
@@ -756,8 +843,133 @@ fn fault_kind(f: &Fault) -> &'static str {
     }
 }
 
+/// The format of a pickled controller's state (`PyController::__reduce__`).
+const PICKLE_VERSION: u32 = 1;
+
+/// A step's report as a tuple of plain values, for pickles: its fields in order, the fault as
+/// `None` or `(kind, ...)` with the fault's own values.
+fn step_state<'py>(py: Python<'py>, s: &Step) -> PyResult<Bound<'py, PyTuple>> {
+    let fault = match s.fault {
+        None => py.None().into_bound(py),
+        Some(f) => {
+            let kind = fault_kind(&f);
+            match f {
+                Fault::BandSkipped { jump: v } | Fault::RiccatiGuard { norm: v } => {
+                    (kind, v).into_pyobject(py)?.into_any()
+                }
+                Fault::WrongLength { slice, expected } => {
+                    (kind, slice.name(), expected).into_pyobject(py)?.into_any()
+                }
+                _ => (kind,).into_pyobject(py)?.into_any(),
+            }
+        }
+    };
+    (
+        s.t_s,
+        s.reference,
+        s.e,
+        s.signal,
+        s.direction,
+        s.u,
+        s.sign,
+        s.rho,
+        s.switched,
+        s.direction_changed,
+        fault,
+    )
+        .into_pyobject(py)
+}
+
+/// The report [`step_state`] wrote.
+fn step_from_state(state: &Bound<'_, PyAny>) -> PyResult<Step> {
+    let bad = |what: &str| PyValueError::new_err(format!("not a pickled smesc.Step: {what}"));
+    #[allow(clippy::type_complexity)]
+    let (t_s, reference, e, signal, direction, u, sign, rho, switched, direction_changed, fault): (
+        f64,
+        f64,
+        f64,
+        f64,
+        usize,
+        f64,
+        f64,
+        f64,
+        bool,
+        bool,
+        Bound<'_, PyAny>,
+    ) = state.extract().map_err(|e: PyErr| bad(&e.to_string()))?;
+    let fault = if fault.is_none() {
+        None
+    } else {
+        let kind: String = fault.get_item(0)?.extract()?;
+        let value = |i: usize| -> PyResult<f64> { fault.get_item(i)?.extract() };
+        Some(match kind.as_str() {
+            "non-finite-measurement" => Fault::NonFiniteMeasurement,
+            "band-skipped" => Fault::BandSkipped { jump: value(1)? },
+            "riccati-guard" => Fault::RiccatiGuard { norm: value(1)? },
+            "wrong-length" => {
+                let slice: String = fault.get_item(1)?.extract()?;
+                let slice = [Slice::Theta, Slice::U, Slice::Limits]
+                    .into_iter()
+                    .find(|s| s.name() == slice)
+                    .ok_or_else(|| bad(&format!("slice `{slice}`")))?;
+                Fault::WrongLength {
+                    slice,
+                    expected: fault.get_item(2)?.extract()?,
+                }
+            }
+            "limits-unsupported" => Fault::LimitsUnsupported,
+            other => return Err(bad(&format!("fault `{other}`"))),
+        })
+    };
+    Ok(Step {
+        t_s,
+        reference,
+        e,
+        signal,
+        direction,
+        u,
+        sign,
+        rho,
+        switched,
+        direction_changed,
+        fault,
+    })
+}
+
 #[pymethods]
 impl PyStep {
+    /// Pickling: the report's fields, the fault's kind and values.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyTuple>,))> {
+        let state = step_state(slf.py(), &slf.get().0)?;
+        Ok((slf.get_type().getattr("_from_pickle")?, (state,)))
+    }
+
+    /// The report a pickle holds.
+    #[classmethod]
+    #[pyo3(name = "_from_pickle")]
+    fn from_pickle(
+        _cls: &Bound<'_, pyo3::types::PyType>,
+        state: &Bound<'_, PyAny>,
+    ) -> PyResult<Self> {
+        step_from_state(state).map(PyStep)
+    }
+
+    /// Two reports are equal when every field is, to the bit (NaN equals NaN here).
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other
+            .cast::<PyStep>()
+            .is_ok_and(|o| step_key(&self.0) == step_key(&o.get().0))
+    }
+
+    fn __hash__(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        step_key(&self.0).hash(&mut h);
+        h.finish()
+    }
+
     /// Time of the measurement this step used, ``k * dt`` (s).
     #[getter]
     fn t(&self) -> f64 {
@@ -860,6 +1072,35 @@ impl PyStep {
             self.fault_kind()
         )
     }
+}
+
+/// A report's fields to the bit (so NaN equals NaN), for equality and hashing.
+type StepKey = (
+    [u64; 7],
+    usize,
+    bool,
+    bool,
+    Option<(&'static str, u64, &'static str, usize)>,
+);
+
+fn step_key(s: &Step) -> StepKey {
+    let fault = s.fault.map(|f| {
+        let kind = fault_kind(&f);
+        match f {
+            Fault::BandSkipped { jump: v } | Fault::RiccatiGuard { norm: v } => {
+                (kind, v.to_bits(), "", 0)
+            }
+            Fault::WrongLength { slice, expected } => (kind, 0, slice.name(), expected),
+            _ => (kind, 0, "", 0),
+        }
+    });
+    (
+        [s.t_s, s.reference, s.e, s.signal, s.u, s.sign, s.rho].map(f64::to_bits),
+        s.direction,
+        s.switched,
+        s.direction_changed,
+        fault,
+    )
 }
 
 /// `(key, default)` pairs, `None` for a key without a default value.

@@ -2,13 +2,16 @@
 //! value or scenario, with the dotted key in its `key` attribute; `smesc.SnapshotError` (a
 //! `ValueError`) for a snapshot that cannot be restored; `OSError` for a file that cannot be
 //! read.
+//!
+//! Both are declared in the module `smesc`, which exports them: pickle finds them there by
+//! name, so they pickle (their `key` too) and travel between processes.
 
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use smesc_sim::{KeyError, ScenarioError};
 
 pyo3::create_exception!(
-    _smesc,
+    smesc,
     ConfigError,
     PyValueError,
     "A scenario or controller key is unknown, of the wrong type, or out of its range. The \
@@ -16,7 +19,7 @@ pyo3::create_exception!(
 );
 
 pyo3::create_exception!(
-    _smesc,
+    smesc,
     SnapshotError,
     PyValueError,
     "A snapshot was refused: another method, number of inputs or configuration, or damaged \
