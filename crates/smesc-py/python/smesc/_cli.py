@@ -21,8 +21,10 @@ def main(argv: Optional[List[str]] = None) -> None:
     args = list(sys.argv if argv is None else argv)
     # Signals as the binary has them: Python's SIGINT handler would only set a flag that nothing
     # reads while the tool runs. With the default action Ctrl-C ends a command as it ends the
-    # binary, and `smesc loop` installs its own handler (a safe stop) over it.
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    # binary, and `smesc loop` installs its own handler (a safe stop) over it. A SIGINT the
+    # process was started ignoring (a background job of a shell) stays ignored, as there.
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
     sys.stdout.flush()
     sys.stderr.flush()
     sys.exit(_cli_main(args))

@@ -191,4 +191,6 @@ def run(
     record: bool = True,
 ) -> Tuple[str, List[Tuple[str, np.ndarray]], List[str]]:
     """The summary as JSON text, the trace's columns, the scenario's warnings."""
-def _cli_main(argv: List[str]) -> int: ...
+def _cli_main(argv: List[str]) -> int:
+    """Runs the ``smesc`` command line on ``argv`` (the program's name first); its exit code.
+    For the console script ``smesc`` only: the tool may end the process."""
