@@ -44,8 +44,13 @@ fi
 venv=target/venv-py
 venv "$venv" crates/smesc-py/requirements-test.txt
 export PATH="$PWD/$venv/bin:$PATH"
-# The package as a user installs it: a wheel built by the pinned maturin.
-pip install -q --no-build-isolation --force-reinstall --no-deps ./crates/smesc-py
+# The package as a user installs it: a wheel built once by the pinned maturin, installed here
+# and, by tests/test_cli.py, in a fresh environment of its own (SMESC_WHEEL).
+rm -f target/wheels/smesc-*.whl
+pip wheel -q --no-deps --no-build-isolation -w target/wheels ./crates/smesc-py
+wheel=$(echo target/wheels/smesc-*.whl)
+pip install -q --force-reinstall --no-deps "$wheel"
+export SMESC_WHEEL=$PWD/$wheel
 
 # The Rust programs the Python tests compare with.
 cargo build --release -q -p smesc-cli --bin smesc -p smesc-py --example drive_plant
