@@ -46,11 +46,16 @@ fi
 venv=target/venv-py
 venv "$venv" crates/smesc-py/requirements-test.txt
 export PATH="$PWD/$venv/bin:$PATH"
-# The package as a user installs it: a wheel built by the pinned maturin, here with the test
-# profile (optimized, with the debug assertions and overflow checks on), whose compiled
+# The package as a user installs it: a wheel built once by the pinned maturin, installed here
+# and, by tests/test_cli.py, in a fresh environment of its own (SMESC_WHEEL). Here it is built
+# with the test profile (optimized, the debug assertions and overflow checks on), whose compiled
 # dependencies the Rust tests above already built.
+rm -f target/wheels/smesc-*.whl
 MATURIN_PEP517_ARGS="--profile test" \
-  pip install -q --no-build-isolation --force-reinstall --no-deps ./crates/smesc-py
+  pip wheel -q --no-deps --no-build-isolation -w target/wheels ./crates/smesc-py
+wheel=$(echo target/wheels/smesc-*.whl)
+pip install -q --force-reinstall --no-deps "$wheel"
+export SMESC_WHEEL=$PWD/$wheel
 
 # The Rust programs the Python tests compare with: those `cargo test` built (test profile).
 if [[ $what == --python ]]; then
