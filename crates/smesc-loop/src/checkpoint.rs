@@ -96,6 +96,9 @@ pub struct LoopState {
     /// Samples sent on the ramps in at the starts of sessions.
     #[serde(default)]
     pub ramp_samples: u64,
+    /// Samples taken with the inputs held or sent to the best input by an operator.
+    #[serde(default)]
+    pub paused_samples: u64,
 }
 
 /// Everything a resumed run needs.

@@ -3,6 +3,7 @@
 
 pub mod checkpoint;
 mod command;
+mod control;
 mod error;
 pub mod journal;
 mod observe;
@@ -13,6 +14,7 @@ mod summary;
 
 pub use checkpoint::{Checkpoint, FileMark, LoopState};
 pub use command::{endpoint, parse_sets, stop_on_signals};
+pub use control::{LiveSample, LoopControl, LoopStatus, Mode, SAMPLE_BUFFER};
 pub use error::LoopError;
 pub use plant::{Connection, LinkConnection, PlantFault, PlantInfo, Reading, StopOutcome};
 pub use run::{Loop, LoopOptions, LoopReport, SCENARIO_FILE, SUMMARY_FILE};

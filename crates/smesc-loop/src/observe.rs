@@ -13,6 +13,7 @@ use smesc_sim::observe::{Faults, Metrics};
 use smesc_sim::TraceRow;
 
 use crate::checkpoint::{Best, Checkpoint, LoopState, CHECKPOINT_FORMAT, CHECKPOINT_VERSION};
+use crate::control::{LiveSample, LoopControl, Mode};
 use crate::journal::Journal;
 use crate::plant::SampleEvent;
 
@@ -36,6 +37,8 @@ pub(crate) struct Criteria {
     pub stall: Option<(u64, f64)>,
     pub faults_in_a_row: u64,
     pub interrupt: Option<Arc<AtomicBool>>,
+    /// An operator's handle: its stop, and what it is told of each sample.
+    pub control: Option<Arc<LoopControl>>,
 }
 
 impl Criteria {
@@ -211,6 +214,21 @@ impl LoopObserver {
             self.stop_detail = Some("a signal (Ctrl-C or SIGTERM) asked the loop to stop".into());
             return Some(StopReason::Interrupted);
         }
+        if let Some(control) = &self.criteria.control {
+            if let Some(to) = control.stop_requested() {
+                self.stop_detail = Some(format!(
+                    "the operator stopped the run, to the {} input",
+                    to.name()
+                ));
+                return Some(StopReason::Cancelled);
+            }
+            // The stall window does not run while the inputs are held.
+            if control.stepped_mode() != Mode::Running {
+                if let Some((anchor, _)) = self.state.stall_anchor {
+                    self.state.stall_anchor = Some((anchor, k));
+                }
+            }
+        }
         if self.target_hit {
             self.stop_detail = Some(format!(
                 "y = {y} reached the target {}",
@@ -284,6 +302,36 @@ impl LoopObserver {
         }
     }
 
+    /// Tells the operator's handle of the sample of step `s`.
+    fn publish(&mut self, control: &LoopControl, s: &Stepped<'_>) {
+        let mode = control.stepped_mode();
+        if mode != Mode::Running {
+            self.state.paused_samples += 1;
+        }
+        let fault = self.event.as_ref().and_then(|e| e.outcome.as_ref().err());
+        let sample = LiveSample {
+            k: s.k,
+            t: s.t,
+            y: s.y.is_finite().then_some(s.y),
+            x: self.x_at_t.clone(),
+            best_y: self.state.best.as_ref().map(|b| b.y),
+            fault: fault.map(|f| f.kind.name().to_string()),
+            mode,
+        };
+        let st = &self.state;
+        control.record(sample, |status| {
+            status.samples = st.samples;
+            status.paused_samples = st.paused_samples;
+            status.faults_in_a_row = st.faults_in_a_row;
+            status.faults_total = st.faults.values().sum();
+            status.late = st.late;
+            status.best_x = st.best.as_ref().map(|b| b.x.clone());
+            if let Some(f) = fault {
+                status.last_fault = Some(format!("{}: {}", f.kind.name(), f.message));
+            }
+        });
+    }
+
     /// Adds the loop's wall time of this session.
     pub(crate) fn add_wall_time(&mut self, d: Duration) {
         self.state.wall_time_s += d.as_secs_f64();
@@ -329,6 +377,9 @@ impl Observer for LoopObserver {
                 self.write_error
                     .get_or_insert_with(|| format!("writing the trace failed: {e}"));
             }
+        }
+        if let Some(control) = self.criteria.control.clone() {
+            self.publish(&control, s);
         }
         if let Some(reason) = self.verdict(s.k, s.y) {
             return Flow::Break(reason);

@@ -13,6 +13,7 @@ use smesc_link::{
 };
 use smesc_plants::Plant;
 
+use crate::control::LoopControl;
 use crate::error::LoopError;
 use crate::spec::LoopSpec;
 
@@ -370,6 +371,8 @@ pub(crate) struct RealPlant<C> {
     last_ok: bool,
     fatal: bool,
     interrupt: Option<Arc<AtomicBool>>,
+    /// An operator's handle, whose stop ends the ramp and skips the final measurement.
+    control: Option<Arc<LoopControl>>,
     final_measurement: bool,
     /// The end-of-run measurement, when one was taken.
     pub(crate) final_event: Option<SampleEvent>,
@@ -402,6 +405,7 @@ impl<C: Connection> RealPlant<C> {
             last_ok: true,
             fatal: false,
             interrupt: None,
+            control: None,
             final_measurement: true,
             final_event: None,
             step: 0,
@@ -424,6 +428,10 @@ impl<C: Connection> RealPlant<C> {
         self.interrupt
             .as_ref()
             .is_some_and(|f| f.load(Ordering::SeqCst))
+            || self
+                .control
+                .as_ref()
+                .is_some_and(|c| c.stop_requested().is_some())
     }
 
     /// Sends the ramp's samples from `last_sent` towards `theta`, each input moving by at most
@@ -482,6 +490,12 @@ impl<C: Connection> RealPlant<C> {
     /// The flag a signal handler sets: no final measurement after it.
     pub(crate) fn with_interrupt(mut self, flag: Option<Arc<AtomicBool>>) -> Self {
         self.interrupt = flag;
+        self
+    }
+
+    /// An operator's handle: its stop is taken as a signal is.
+    pub(crate) fn with_control(mut self, control: Option<Arc<LoopControl>>) -> Self {
+        self.control = control;
         self
     }
 

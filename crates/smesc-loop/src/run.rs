@@ -13,6 +13,7 @@ use smesc_sim::observe::{tail_start, Faults, Metrics};
 use smesc_sim::{with_controller, EndState, InputLimits, Scenario, Summary};
 
 use crate::checkpoint::{write_atomic, Checkpoint, LoopState, CHECKPOINT_FILE};
+use crate::control::{Controlled, LoopControl};
 use crate::error::LoopError;
 use crate::journal::Journal;
 use crate::observe::{Criteria, Header, LoopObserver};
@@ -45,6 +46,11 @@ pub struct LoopOptions {
     ///
     /// By default, `smesc` and this crate's version.
     pub controller_name: String,
+    /// An operator's handle: pause, resume, go to the best input, stop to a chosen input, and
+    /// a status to read while the loop runs ([`LoopControl`]).
+    ///
+    /// By default, none.
+    pub control: Option<Arc<LoopControl>>,
 }
 
 impl Default for LoopOptions {
@@ -54,6 +60,7 @@ impl Default for LoopOptions {
             overwrite: false,
             interrupt: None,
             controller_name: concat!("smesc ", env!("CARGO_PKG_VERSION")).to_string(),
+            control: None,
         }
     }
 }
@@ -324,10 +331,12 @@ impl Loop {
 
     fn drive<K: Controller, C: Connection>(
         &self,
-        mut controller: K,
+        controller: K,
         connection: C,
         info: PlantInfo,
     ) -> Result<LoopReport, LoopError> {
+        let control = self.options.control.clone();
+        let mut controller = Controlled::new(controller, control.as_deref());
         let s = &self.scenario;
         let (n, dt, method) = (s.inputs(), s.dt_s, s.method);
         if info.values.len() != n {
@@ -410,6 +419,7 @@ impl Loop {
         )
         .with_optimum(optimum)
         .with_interrupt(self.options.interrupt.clone())
+        .with_control(control.clone())
         .with_final_measurement(spec.final_measurement)
         .starting_at(
             info.values.clone(),
@@ -431,6 +441,7 @@ impl Loop {
             stall: spec.stall_steps(dt).zip(spec.stall.map(|st| st.tolerance)),
             faults_in_a_row: spec.faults_in_a_row,
             interrupt: self.options.interrupt.clone(),
+            control: control.clone(),
         };
         let mut observer = LoopObserver::new(
             header,
@@ -453,6 +464,9 @@ impl Loop {
             first_step,
             limits: limits.as_ref().map(InputLimits::limits),
         };
+        if let Some(c) = &control {
+            c.begin(spec.pacing.name(), dt);
+        }
         let out = simulate(&mut controller, &mut plant, &setup, &mut observer);
 
         let final_measured = out.y.is_finite();
@@ -478,7 +492,13 @@ impl Loop {
                 StopReason::End => format!("t_end = {} s reached", out.t_end),
                 other => other.name().to_string(),
             });
-        let mut stop_inputs = match spec.on_stop {
+        // An operator's stop names its own input.
+        let on_stop = control
+            .as_ref()
+            .and_then(|c| c.stop_requested())
+            .filter(|_| out.stop == StopReason::Cancelled)
+            .unwrap_or(spec.on_stop);
+        let mut stop_inputs = match on_stop {
             // The input the plant was last sampled at, not the controller's next one.
             OnStop::Last => plant.last_sent.clone(),
             OnStop::Best => observer
@@ -529,6 +549,7 @@ impl Loop {
             limits.as_ref(),
             LoopEnd {
                 detail,
+                on_stop,
                 stop_inputs,
                 stop_sent: stopped.sent,
                 stop_delivered: stopped.delivered,
@@ -540,7 +561,17 @@ impl Loop {
         );
         let text = serde_json::to_string_pretty(&summary)
             .map_err(|e| LoopError::io(dir.join(SUMMARY_FILE), std::io::Error::other(e)))?;
-        let summary_path = write_atomic(dir, SUMMARY_FILE, format!("{text}\n").as_bytes())?;
+        let summary_path = write_atomic(dir, SUMMARY_FILE, format!("{text}\n").as_bytes());
+        if let Some(c) = &control {
+            let d = &summary.details;
+            c.finish(
+                summary.run.stop_reason.name(),
+                &d.stop_detail,
+                &d.stop_inputs,
+                &d.stop_status,
+            );
+        }
+        let summary_path = summary_path?;
         if let Some(e) = write_problem {
             return Err(e);
         }
@@ -663,7 +694,7 @@ impl Loop {
             last_y: st.last_y,
             final_measured: end.final_measured,
             stop_detail: end.detail,
-            on_stop: self.spec.on_stop.name().into(),
+            on_stop: end.on_stop.name().into(),
             stop_inputs: end.stop_inputs,
             stop_sent: end.stop_sent,
             stop_delivered: end.stop_delivered,
@@ -681,6 +712,7 @@ impl Loop {
             stop_error: end.stop_error,
             stray_lines: st.stray_lines,
             ramp_samples: st.ramp_samples,
+            paused_samples: st.paused_samples,
             bounds: limits.map(|l| BoundsReport {
                 lower: finite(&l.lower),
                 upper: finite(&l.upper),
@@ -698,6 +730,7 @@ impl Loop {
 /// How the run ended, for the summary.
 struct LoopEnd {
     detail: String,
+    on_stop: OnStop,
     stop_inputs: Vec<f64>,
     stop_sent: bool,
     stop_delivered: bool,

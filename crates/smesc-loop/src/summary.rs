@@ -112,6 +112,9 @@ pub struct LoopDetails {
     /// Samples sent to ramp the plant from its inputs to a resumed run's input at the rate
     /// limits, before the run's first sample (not in the trace; 0 for a fresh run).
     pub ramp_samples: u64,
+    /// Samples taken while an operator held the inputs or sent them to the best input (0
+    /// without one): the controller did not step at them.
+    pub paused_samples: u64,
     /// The bounds enforced, if any.
     pub bounds: Option<BoundsReport>,
     /// Sessions with a plant this run has had (1, plus one per resume).
