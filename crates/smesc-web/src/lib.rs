@@ -19,6 +19,7 @@ mod live;
 
 mod net;
 
+mod plants;
 mod routes;
 
 use std::io::Write;
@@ -32,6 +33,7 @@ pub use options::{
     DEFAULT_PORT, DEFAULT_READ_TIMEOUT, DEFAULT_SCENARIOS_DIR, DEFAULT_WORK_TIMEOUT,
     DEFAULT_WRITE_TIMEOUT,
 };
+pub use plants::{read_plants_file, PlantEntry};
 pub use shipped::shipped_scenarios;
 
 /// A bound, not yet running server: [`Server::bind`] then [`Server::run`]. Tests use it to learn
@@ -42,6 +44,7 @@ pub struct Server {
     addr: SocketAddr,
     app: axum::Router,
     net: net::NetOptions,
+    console: Arc<plants::Console>,
 }
 
 impl Server {
@@ -65,12 +68,15 @@ impl Server {
             read_timeout: opts.read_timeout,
             write_timeout: opts.write_timeout,
         };
-        let app = routes::router(Arc::new(state::AppState::new(opts)));
+        let state = Arc::new(state::AppState::new(opts));
+        let console = Arc::clone(&state.console);
+        let app = routes::router(state);
         Ok(Self {
             listener,
             addr,
             app,
             net,
+            console,
         })
     }
 
@@ -90,11 +96,26 @@ impl Server {
     pub async fn run(self) -> Result<(), WebError> {
         net::serve(self.listener, self.app, self.net).await
     }
+
+    /// Serves until `shutdown` completes, then stops every live plant safely (each run's
+    /// interrupt flag, as a signal stops `smesc loop`) and waits for their stops (at most
+    /// 15 s); returns how many plants were stopped.
+    pub async fn run_until(
+        self,
+        shutdown: impl std::future::Future<Output = ()>,
+    ) -> Result<usize, WebError> {
+        let console = Arc::clone(&self.console);
+        tokio::select! {
+            served = net::serve(self.listener, self.app, self.net) => served.map(|()| 0),
+            () = shutdown => Ok(console.shutdown().await),
+        }
+    }
 }
 
 /// Binds, prints `smesc serve: listening on http://HOST:PORT/`, and serves until the process
 /// ends.
 pub async fn serve(opts: ServeOptions) -> Result<(), WebError> {
+    let live_plants = !opts.plants.is_empty();
     let server = Server::bind(opts).await?;
     // Not `println!`: a closed standard output must not stop the server.
     let _ = writeln!(
@@ -102,7 +123,25 @@ pub async fn serve(opts: ServeOptions) -> Result<(), WebError> {
         "smesc serve: listening on {}",
         server.url()
     );
-    server.run().await
+    if !live_plants {
+        return server.run().await;
+    }
+    // With live plants, Ctrl-C and SIGTERM stop each one safely before the server exits
+    // (with status 130, as `smesc loop` does); a second signal exits at once.
+    let flag =
+        smesc_loop::stop_on_signals().map_err(|e| WebError::Runtime(std::io::Error::other(e)))?;
+    let signalled = async move {
+        while !flag.load(std::sync::atomic::Ordering::SeqCst) {
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+    };
+    let stopped = server.run_until(signalled).await?;
+    let _ = writeln!(
+        std::io::stderr(),
+        "smesc serve: stopped {stopped} live plant{}; exiting",
+        if stopped == 1 { "" } else { "s" }
+    );
+    std::process::exit(130);
 }
 
 /// [`serve`] on a runtime of its own, for callers that are not async. The options are checked

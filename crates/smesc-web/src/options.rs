@@ -72,6 +72,11 @@ pub struct ServeOptions {
     /// a trace download), waiting for a free worker included: past it the request is answered
     /// 503 (no worker was free) or 422 (the work itself took longer).
     pub work_timeout: Duration,
+    /// The live plants the console may run, by name (`--plant`, `--plants FILE`); none by
+    /// default, and the page then has no console.
+    pub plants: Vec<crate::plants::PlantEntry>,
+    /// Where the console's runs write their folders (`NAME-SECONDS-ID`), default `out/console`.
+    pub plants_out: PathBuf,
 }
 
 impl Default for ServeOptions {
@@ -89,6 +94,8 @@ impl Default for ServeOptions {
             max_step_time: DEFAULT_MAX_STEP_TIME,
             max_run_time: DEFAULT_MAX_RUN_TIME,
             work_timeout: DEFAULT_WORK_TIMEOUT,
+            plants: Vec::new(),
+            plants_out: PathBuf::from("out/console"),
         }
     }
 }

@@ -39,6 +39,8 @@ pub(crate) fn router(state: Arc<AppState>) -> Router {
         .route("/api/run", post(run))
         .route("/api/runs/{id}/stop", post(stop_run))
         .route("/api/runs/{id}/{file}", get(trace_csv))
+        // The operator's console of live plants (`--plant`): its routes are its own.
+        .merge(crate::plants::routes())
         .layer(middleware::from_fn_with_state(body, read_body))
         // The body arrives read and within `max_bytes`; the extractors need no cap of their own.
         .layer(DefaultBodyLimit::disable())

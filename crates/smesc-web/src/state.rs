@@ -26,6 +26,8 @@ pub(crate) struct AppState {
     traces: Mutex<TraceStore>,
     /// The runs in progress, by id: their cancel flags, which a stop request raises.
     in_progress: Mutex<HashMap<u64, Arc<AtomicBool>>>,
+    /// The live plants and their runs.
+    pub(crate) console: Arc<crate::plants::Console>,
 }
 
 #[derive(Default)]
@@ -49,6 +51,10 @@ pub(crate) fn trace_values(trace: &Trace) -> usize {
 impl AppState {
     pub(crate) fn new(opts: ServeOptions) -> Self {
         Self {
+            console: Arc::new(crate::plants::Console::new(
+                opts.plants.clone(),
+                opts.plants_out.clone(),
+            )),
             runs: Arc::new(Semaphore::new(opts.max_concurrent_runs)),
             work: Work::new(opts.work_timeout),
             opts,

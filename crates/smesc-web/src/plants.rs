@@ -1,0 +1,936 @@
+//! The operator's console: live plants named on the server's command line (`--plant`,
+//! `--plants FILE`), run by the loop engine of `smesc loop` (smesc-loop) with an operator's
+//! [`LoopControl`], and streamed to the page.
+//!
+//! The page picks a plant by its name only: no request names a command or an address. One run
+//! per plant at a time; it runs on a thread of its own, whatever the pages do, and its
+//! samples are gathered (decimated) by a task that sends them, with the loop's status, to
+//! every page that watches. The first page to start a run holds its control lease (a random
+//! id); another page watches read-only until it takes control with an explicit request, which
+//! ends the first page's lease.
+
+use std::collections::hash_map::RandomState;
+use std::collections::HashMap;
+use std::convert::Infallible;
+use std::hash::{BuildHasher, Hasher};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use axum::body::Bytes;
+use axum::extract::{Path as UrlPath, State};
+use axum::http::StatusCode;
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use futures_util::stream;
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+use smesc_link::Endpoint;
+use smesc_loop::{
+    LiveSample, Loop, LoopControl, LoopError, LoopOptions, LoopStatus, Mode, OnStop, PlantInfo,
+};
+use smesc_sim::overrides::parse_assignment;
+use smesc_sim::{Scenario, ScenarioError};
+use tokio::sync::{broadcast, oneshot};
+
+use crate::error::ApiError;
+use crate::requests::decode;
+use crate::state::AppState;
+
+/// Samples kept per run for a page that opens later; past it, every other one is dropped and
+/// the stride doubles.
+const HISTORY: usize = 4000;
+/// How often the samples and the status go out.
+const BATCH_EVERY: Duration = Duration::from_millis(50);
+/// A comment after this long without an event.
+const HEARTBEAT: Duration = Duration::from_millis(500);
+/// Events a slow page may fall behind by before it skips some.
+const CHANNEL: usize = 256;
+/// How long a shutdown waits for the live plants' safe stops.
+const SHUTDOWN_WAIT: Duration = Duration::from_secs(15);
+
+/// A plant the server may run: its name in the page, and where it is.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PlantEntry {
+    /// The name the page shows and asks for (letters, digits, `-`, `_`, `.`; at most 64).
+    pub name: String,
+    /// `tcp:HOST:PORT` or `cmd:COMMAND`.
+    pub address: String,
+}
+
+impl PlantEntry {
+    /// A plant `NAME=tcp:HOST:PORT` or `NAME=cmd:COMMAND`, as `smesc serve --plant` takes it.
+    ///
+    /// # Errors
+    /// The reason in words, without the flag's name.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let (name, address) = text
+            .split_once('=')
+            .ok_or_else(|| format!("`{text}` is not NAME=tcp:HOST:PORT or NAME=cmd:COMMAND"))?;
+        Self::new(name.trim(), address.trim())
+    }
+
+    /// A plant of this name at this address (`tcp:HOST:PORT` or `cmd:COMMAND`).
+    ///
+    /// # Errors
+    /// The reason in words: a name of other characters or over 64, an address of another
+    /// kind, a command that does not split into words, a TCP address without a port.
+    pub fn new(name: &str, address: &str) -> Result<Self, String> {
+        let name_ok = !name.is_empty()
+            && name.len() <= 64
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+        if !name_ok {
+            return Err(format!(
+                "plant name {name:?}: must be 1 to 64 letters, digits, `-`, `_` or `.`"
+            ));
+        }
+        let entry = Self {
+            name: name.into(),
+            address: address.into(),
+        };
+        entry.endpoint()?;
+        Ok(entry)
+    }
+
+    /// The link's endpoint.
+    ///
+    /// # Errors
+    /// As [`PlantEntry::new`].
+    pub fn endpoint(&self) -> Result<Endpoint, String> {
+        let name = &self.name;
+        if let Some(addr) = self.address.strip_prefix("tcp:") {
+            let port = addr.rsplit_once(':').map(|(_, p)| p.parse::<u16>());
+            if addr.trim().is_empty() || !matches!(port, Some(Ok(_))) {
+                return Err(format!(
+                    "plant {name}: `tcp:{addr}` is not tcp:HOST:PORT (a port of 0 to 65535)"
+                ));
+            }
+            Ok(Endpoint::tcp(addr.trim()))
+        } else if let Some(cmd) = self.address.strip_prefix("cmd:") {
+            if cmd.trim().is_empty() {
+                return Err(format!("plant {name}: `cmd:` names no command"));
+            }
+            Endpoint::command_line(cmd).map_err(|e| format!("plant {name}: cmd:{cmd}: {e}"))
+        } else {
+            Err(format!(
+                "plant {name}: `{}` is neither tcp:HOST:PORT nor cmd:COMMAND",
+                self.address
+            ))
+        }
+    }
+}
+
+/// The plants of a TOML file's `[plants]` table (`NAME = "tcp:HOST:PORT"` or
+/// `NAME = "cmd:COMMAND"`), as `smesc serve --plants FILE` reads it.
+///
+/// # Errors
+/// The reason, naming the file and the key: it cannot be read, is not TOML, has another
+/// table or key than `[plants]`, or a plant that [`PlantEntry::new`] refuses.
+pub fn read_plants_file(path: &Path) -> Result<Vec<PlantEntry>, String> {
+    let file = path.display();
+    let meta = std::fs::metadata(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
+    if !meta.is_file() || meta.len() > 1 << 20 {
+        return Err(format!("{file}: not a regular file of at most 1 MiB"));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
+    let table: toml::Table = text.parse().map_err(|e| format!("{file}: not TOML: {e}"))?;
+    if let Some(other) = table.keys().find(|k| *k != "plants") {
+        return Err(format!(
+            "{file}: key `{other}`: unknown key; the file has one table, [plants]"
+        ));
+    }
+    let Some(plants) = table.get("plants").and_then(toml::Value::as_table) else {
+        return Err(format!(
+            "{file}: no [plants] table of NAME = \"tcp:...\" | \"cmd:...\""
+        ));
+    };
+    plants
+        .iter()
+        .map(|(name, v)| {
+            let address = v.as_str().ok_or_else(|| {
+                format!("{file}: key `plants.{name}`: must be a string \"tcp:HOST:PORT\" or \"cmd:COMMAND\"")
+            })?;
+            PlantEntry::new(name, address).map_err(|e| format!("{file}: key `plants.{name}`: {e}"))
+        })
+        .collect()
+}
+
+/// The live plants and their runs.
+pub(crate) struct Console {
+    plants: Vec<PlantEntry>,
+    out: PathBuf,
+    runs: Mutex<HashMap<String, Arc<LiveRun>>>,
+    next_id: AtomicU64,
+    /// Set once the server shuts down: no new run starts.
+    closing: AtomicBool,
+}
+
+impl std::fmt::Debug for Console {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Console")
+            .field("plants", &self.plants)
+            .field("out", &self.out)
+            .finish_non_exhaustive()
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// A random id, for a lease.
+fn random_id() -> String {
+    let nanos = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    let word = |salt: u128| {
+        let mut h = RandomState::new().build_hasher();
+        h.write_u128(nanos ^ salt);
+        h.finish()
+    };
+    format!("{:016x}{:016x}", word(1), word(2))
+}
+
+impl Console {
+    pub(crate) fn new(plants: Vec<PlantEntry>, out: PathBuf) -> Self {
+        Self {
+            plants,
+            out,
+            runs: Mutex::default(),
+            next_id: AtomicU64::new(1),
+            closing: AtomicBool::new(false),
+        }
+    }
+
+    fn entry(&self, name: &str) -> Result<&PlantEntry, ApiError> {
+        self.plants.iter().find(|p| p.name == name).ok_or_else(|| {
+            ApiError::new(
+                StatusCode::NOT_FOUND,
+                format!("no plant named {name:?} on this server"),
+                None,
+            )
+        })
+    }
+
+    fn run_of(&self, name: &str) -> Result<Arc<LiveRun>, ApiError> {
+        self.entry(name)?;
+        lock(&self.runs).get(name).cloned().ok_or_else(|| {
+            ApiError::new(
+                StatusCode::NOT_FOUND,
+                format!("plant {name} has no run; start one"),
+                None,
+            )
+        })
+    }
+
+    /// Asks every live plant to stop safely (the interrupt flag, as a signal does) and waits
+    /// for their stops, at most [`SHUTDOWN_WAIT`]; returns how many were stopped.
+    pub(crate) async fn shutdown(&self) -> usize {
+        self.closing.store(true, Ordering::SeqCst);
+        let live: Vec<Arc<LiveRun>> = lock(&self.runs)
+            .values()
+            .filter(|r| !r.done.load(Ordering::SeqCst))
+            .cloned()
+            .collect();
+        for r in &live {
+            r.interrupt.store(true, Ordering::SeqCst);
+        }
+        let start = Instant::now();
+        while live.iter().any(|r| !r.done.load(Ordering::SeqCst)) && start.elapsed() < SHUTDOWN_WAIT
+        {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        live.len()
+    }
+}
+
+/// One run of a plant.
+struct LiveRun {
+    id: u64,
+    plant: String,
+    scenario: String,
+    method: String,
+    dir: PathBuf,
+    control: Arc<LoopControl>,
+    interrupt: Arc<AtomicBool>,
+    /// The control lease and how many times it was taken.
+    lease: Mutex<(String, u64)>,
+    hello: Mutex<Value>,
+    feed: Mutex<Feed>,
+    /// `{summary}` or `{error}` once the loop has ended.
+    outcome: Mutex<Option<Value>>,
+    done: AtomicBool,
+    started: Instant,
+    /// Server-sent messages written to pages (all of them).
+    messages: AtomicU64,
+}
+
+/// The samples kept for pages that open later, and the channel to those watching.
+struct Feed {
+    t: Vec<f64>,
+    y: Vec<Option<f64>>,
+    best: Vec<Option<f64>>,
+    x: Vec<Vec<f64>>,
+    fault: Vec<u8>,
+    /// 1 for a sample taken with the inputs held or on the way to the best input.
+    held: Vec<u8>,
+    stride: u64,
+    /// Samples seen (kept or not).
+    seen: u64,
+    tx: broadcast::Sender<(&'static str, Arc<String>)>,
+}
+
+/// Samples as the page plots them, one column each.
+#[derive(Serialize)]
+struct Columns<'a> {
+    t: &'a [f64],
+    y: &'a [Option<f64>],
+    best: &'a [Option<f64>],
+    x: &'a [Vec<f64>],
+    fault: &'a [u8],
+    held: &'a [u8],
+}
+
+impl Feed {
+    fn new(n: usize) -> Self {
+        Self {
+            t: Vec::new(),
+            y: Vec::new(),
+            best: Vec::new(),
+            x: vec![Vec::new(); n],
+            fault: Vec::new(),
+            held: Vec::new(),
+            stride: 1,
+            seen: 0,
+            tx: broadcast::channel(CHANNEL).0,
+        }
+    }
+
+    fn columns(&self) -> Columns<'_> {
+        Columns {
+            t: &self.t,
+            y: &self.y,
+            best: &self.best,
+            x: &self.x,
+            fault: &self.fault,
+            held: &self.held,
+        }
+    }
+
+    /// Keeps every `stride`-th sample of `samples`, returns those kept (to send).
+    fn push(&mut self, samples: &[LiveSample]) -> Feed {
+        let mut fresh = Feed::new(self.x.len());
+        for s in samples {
+            if self.seen % self.stride == 0 {
+                for f in [&mut *self, &mut fresh] {
+                    f.t.push(s.t);
+                    f.y.push(s.y);
+                    f.best.push(s.best_y);
+                    for (col, v) in f.x.iter_mut().zip(&s.x) {
+                        col.push(*v);
+                    }
+                    f.fault.push(u8::from(s.fault.is_some()));
+                    f.held.push(u8::from(s.mode != Mode::Running));
+                }
+            }
+            self.seen += 1;
+            if self.t.len() > HISTORY {
+                fn halve<T>(v: &mut Vec<T>) {
+                    let mut i = 0;
+                    v.retain(|_| {
+                        i += 1;
+                        i % 2 == 1
+                    });
+                }
+                halve(&mut self.t);
+                halve(&mut self.y);
+                halve(&mut self.best);
+                halve(&mut self.fault);
+                halve(&mut self.held);
+                self.x.iter_mut().for_each(halve);
+                self.stride *= 2;
+            }
+        }
+        fresh
+    }
+}
+
+#[derive(Serialize)]
+struct RunView<'a> {
+    run: u64,
+    plant: &'a str,
+    scenario: &'a str,
+    method: &'a str,
+    /// Where the loop writes its trace, faults and summary.
+    dir: String,
+    hello: Value,
+    status: StatusView,
+    outcome: Option<Value>,
+}
+
+/// The loop's status, with what the console adds: the run's wall time, how many times the
+/// control lease was taken (a page whose lease is older is read-only), and the messages sent.
+#[derive(Serialize)]
+struct StatusView {
+    #[serde(flatten)]
+    status: LoopStatus,
+    wall_s: f64,
+    lease_epoch: u64,
+    messages: u64,
+    dropped_samples: u64,
+}
+
+impl LiveRun {
+    fn status(&self) -> StatusView {
+        StatusView {
+            status: self.control.status(),
+            wall_s: self.started.elapsed().as_secs_f64(),
+            lease_epoch: lock(&self.lease).1,
+            messages: self.messages.load(Ordering::Relaxed),
+            dropped_samples: self.control.dropped_samples(),
+        }
+    }
+
+    fn view(&self) -> RunView<'_> {
+        RunView {
+            run: self.id,
+            plant: &self.plant,
+            scenario: &self.scenario,
+            method: &self.method,
+            dir: self.dir.display().to_string(),
+            hello: lock(&self.hello).clone(),
+            status: self.status(),
+            outcome: lock(&self.outcome).clone(),
+        }
+    }
+
+    fn check_lease(&self, lease: &str) -> Result<(), ApiError> {
+        if lock(&self.lease).0 != lease {
+            return Err(ApiError::new(
+                StatusCode::FORBIDDEN,
+                format!(
+                    "another page holds the control of plant {}; take control first",
+                    self.plant
+                ),
+                Some("lease"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The pump: every [`BATCH_EVERY`], the new samples and the status to every page; the
+    /// `end` event once the loop has stopped.
+    async fn pump(self: Arc<Self>) {
+        loop {
+            tokio::time::sleep(BATCH_EVERY).await;
+            // Read before draining: the samples drained after it include the last ones.
+            let done = self.done.load(Ordering::SeqCst);
+            let samples = self.control.drain_samples();
+            let status = event_text(&self.status());
+            let mut feed = lock(&self.feed);
+            if !samples.is_empty() {
+                let fresh = feed.push(&samples);
+                let _ = feed
+                    .tx
+                    .send(("samples", Arc::new(event_text(&fresh.columns()))));
+            }
+            let _ = feed.tx.send(("status", Arc::new(status)));
+            if done {
+                let _ = feed.tx.send(("end", Arc::new(event_text(&self.view()))));
+                return;
+            }
+        }
+    }
+}
+
+fn event_text(data: &impl Serialize) -> String {
+    serde_json::to_string(data).unwrap_or_else(|e| json!({ "error": e.to_string() }).to_string())
+}
+
+fn hello_json(info: &PlantInfo) -> Value {
+    let finite =
+        |v: &[f64]| -> Vec<Option<f64>> { v.iter().map(|x| x.is_finite().then_some(*x)).collect() };
+    json!({
+        "name": info.name,
+        "endpoint": info.endpoint,
+        "inputs": info.inputs,
+        "values": info.values,
+        "lower": finite(&info.lower),
+        "upper": finite(&info.upper),
+    })
+}
+
+/// What the page sends to start a run.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StartRequest {
+    /// The scenario, as TOML text.
+    toml: String,
+    /// Its name in messages.
+    #[serde(default)]
+    file: Option<String>,
+    /// A method other than the scenario's.
+    #[serde(default)]
+    method: Option<String>,
+    /// `KEY=VALUE` overrides, as `--set` takes them.
+    #[serde(default)]
+    sets: Vec<String>,
+    /// Per input, a lower bound at or above the scenario's (`null`: the scenario's).
+    #[serde(default)]
+    lower: Option<Vec<Option<f64>>>,
+    /// Per input, an upper bound at or below the scenario's.
+    #[serde(default)]
+    upper: Option<Vec<Option<f64>>>,
+    /// Per input, a rate limit at or below the scenario's.
+    #[serde(default)]
+    max_rate: Option<Vec<Option<f64>>>,
+    /// `last`, `best` or `initial`: where a stop other than the operator's leaves the plant.
+    #[serde(default)]
+    on_stop: Option<String>,
+}
+
+/// `[loop]` keys that say where the plant is or where files go: the server decides them.
+const SERVER_KEYS: [&str; 4] = [
+    "loop.plant_cmd",
+    "loop.connect",
+    "loop.out",
+    "loop.plant_log",
+];
+
+fn loop_error(e: LoopError) -> ApiError {
+    match e {
+        LoopError::Scenario(s) | LoopError::ScenarioFile(s) => ApiError::from(s),
+        other => ApiError::unprocessable(other.to_string(), None),
+    }
+}
+
+impl StartRequest {
+    /// The scenario the run uses: the text, the method, the sets, the bounds tightened.
+    fn scenario(self) -> Result<Scenario, ApiError> {
+        let file = self.file.unwrap_or_else(|| "scenario.toml".into());
+        let table: toml::Table = self.toml.parse().unwrap_or_default();
+        let in_table = |key: &str| {
+            let (t, k) = key.split_once('.').unwrap_or_default();
+            table
+                .get(t)
+                .and_then(toml::Value::as_table)
+                .is_some_and(|l| l.contains_key(k))
+        };
+        let mut sets = Vec::new();
+        for text in &self.sets {
+            let (key, value) = parse_assignment(text)
+                .map_err(|m| ApiError::unprocessable(format!("sets: {m}"), Some("sets")))?;
+            sets.push((key, value));
+        }
+        for key in SERVER_KEYS {
+            if in_table(key) || sets.iter().any(|(k, _)| k == key) {
+                return Err(ApiError::unprocessable(
+                    format!(
+                        "{file}: key `{key}`: set by the server for a live plant; remove it \
+                         (the plant is chosen by its name, the output folder by the server)"
+                    ),
+                    Some(key),
+                ));
+            }
+        }
+        if let Some(m) = &self.method {
+            sets.push(("controller.method".into(), toml::Value::String(m.clone())));
+        }
+        if let Some(to) = &self.on_stop {
+            sets.push(("loop.on_stop".into(), toml::Value::String(to.clone())));
+        }
+        let mut scenario = Scenario::from_toml(&self.toml, &file).map_err(ApiError::from)?;
+        if !sets.is_empty() {
+            scenario = scenario.with_overrides(&sets).map_err(ApiError::from)?;
+        }
+        let n = scenario.inputs();
+        let limits = scenario
+            .input_limits(scenario.method)
+            .map_err(ApiError::from)?;
+        let (lo, hi, rate) = match &limits {
+            Some(l) => (
+                l.lower.clone(),
+                l.upper.clone(),
+                l.max_rate.clone().unwrap_or_else(|| vec![f64::INFINITY; n]),
+            ),
+            None => (
+                vec![f64::NEG_INFINITY; n],
+                vec![f64::INFINITY; n],
+                vec![f64::INFINITY; n],
+            ),
+        };
+        let mut tightened = Vec::new();
+        let tighten = |key: &str,
+                       asked: &Option<Vec<Option<f64>>>,
+                       ours: &[f64],
+                       allowed: &dyn Fn(f64, f64) -> bool,
+                       words: &str|
+         -> Result<Option<toml::Value>, ApiError> {
+            let Some(asked) = asked else {
+                return Ok(None);
+            };
+            if asked.len() != n {
+                return Err(ApiError::unprocessable(
+                    format!("{key}: {} values for {n} inputs", asked.len()),
+                    Some(key),
+                ));
+            }
+            let mut out = Vec::with_capacity(n);
+            for (i, (a, o)) in asked.iter().zip(ours).enumerate() {
+                let v = a.unwrap_or(*o);
+                if v.is_nan() || !allowed(v, *o) {
+                    return Err(ApiError::unprocessable(
+                        format!(
+                            "{key}[{i}]: the operator may only tighten the scenario's limits: \
+                             {words} {o}, got {v}"
+                        ),
+                        Some(key),
+                    ));
+                }
+                out.push(toml::Value::Float(v));
+            }
+            Ok(Some(toml::Value::Array(out)))
+        };
+        if let Some(v) = tighten(
+            "controller.lower",
+            &self.lower,
+            &lo,
+            &|v, o| v >= o && v < f64::INFINITY,
+            "must be at or above",
+        )? {
+            tightened.push(("controller.lower".to_string(), v));
+        }
+        if let Some(v) = tighten(
+            "controller.upper",
+            &self.upper,
+            &hi,
+            &|v, o| v <= o && v > f64::NEG_INFINITY,
+            "must be at or below",
+        )? {
+            tightened.push(("controller.upper".to_string(), v));
+        }
+        if let Some(v) = tighten(
+            "controller.max_rate",
+            &self.max_rate,
+            &rate,
+            &|v, o| v <= o && v > 0.0,
+            "must be > 0 and at or below",
+        )? {
+            tightened.push(("controller.max_rate".to_string(), v));
+        }
+        if !tightened.is_empty() {
+            scenario = scenario
+                .with_overrides(&tightened)
+                .map_err(|e: ScenarioError| ApiError::from(e))?;
+        }
+        Ok(scenario)
+    }
+}
+
+#[derive(Serialize)]
+struct Listed {
+    name: String,
+    address: String,
+    run: Option<Value>,
+}
+
+/// `GET /api/plants`: the plants the server may run, and each one's run if it has one.
+async fn list(State(state): State<Arc<AppState>>) -> Json<Vec<Listed>> {
+    let console = &state.console;
+    let runs = lock(&console.runs).clone();
+    Json(
+        console
+            .plants
+            .iter()
+            .map(|p| Listed {
+                name: p.name.clone(),
+                address: p.address.clone(),
+                run: runs.get(&p.name).map(|r| {
+                    json!({
+                        "run": r.id,
+                        "scenario": r.scenario,
+                        "method": r.method,
+                        "stopped": r.done.load(Ordering::SeqCst),
+                    })
+                }),
+            })
+            .collect(),
+    )
+}
+
+#[derive(Serialize)]
+struct Started {
+    run: u64,
+    lease: String,
+    #[serde(flatten)]
+    view: Value,
+}
+
+/// `POST /api/plants/{name}/start`: checks the scenario, opens the session with the plant
+/// (its handshake), and runs the loop on a thread of its own; answers once the plant has
+/// answered the handshake, with the control lease.
+async fn start(
+    State(state): State<Arc<AppState>>,
+    UrlPath(name): UrlPath<String>,
+    body: Bytes,
+) -> Result<Json<Started>, ApiError> {
+    let console = &state.console;
+    let entry = console.entry(&name)?.clone();
+    if console.closing.load(Ordering::SeqCst) {
+        return Err(ApiError::busy("the server is shutting down"));
+    }
+    if let Some(r) = lock(&console.runs).get(&name) {
+        if !r.done.load(Ordering::SeqCst) {
+            return Err(ApiError::new(
+                StatusCode::CONFLICT,
+                format!("plant {name} has a live run ({}); stop it first", r.id),
+                None,
+            ));
+        }
+    }
+    let id = console.next_id.fetch_add(1, Ordering::Relaxed);
+    let stamp = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let dir = console.out.join(format!("{name}-{stamp}-{id}"));
+    let control = Arc::new(LoopControl::new());
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let options = LoopOptions {
+        out: Some(dir.clone()),
+        overwrite: false,
+        interrupt: Some(Arc::clone(&interrupt)),
+        control: Some(Arc::clone(&control)),
+        ..LoopOptions::default()
+    };
+    let lp = state
+        .work
+        .run("checking the scenario", move |_| {
+            let scenario = decode::<StartRequest>(&body)?.scenario()?;
+            Loop::new(scenario, options).map_err(loop_error)
+        })
+        .await?;
+    let endpoint = entry
+        .endpoint()
+        .map_err(|e| ApiError::internal(e.to_string()))?;
+    let n = lp.scenario().inputs();
+    let lease = random_id();
+    let run = Arc::new(LiveRun {
+        id,
+        plant: name.clone(),
+        scenario: lp.scenario().name.clone(),
+        method: lp.scenario().method.name().to_string(),
+        dir,
+        control,
+        interrupt,
+        lease: Mutex::new((lease.clone(), 1)),
+        hello: Mutex::new(Value::Null),
+        feed: Mutex::new(Feed::new(n)),
+        outcome: Mutex::new(None),
+        done: AtomicBool::new(false),
+        started: Instant::now(),
+        messages: AtomicU64::new(0),
+    });
+    {
+        // Claimed before the handshake, so that two starts cannot both open the plant.
+        let mut runs = lock(&console.runs);
+        if runs
+            .get(&name)
+            .is_some_and(|r| !r.done.load(Ordering::SeqCst))
+        {
+            return Err(ApiError::new(
+                StatusCode::CONFLICT,
+                format!("plant {name} has a live run; stop it first"),
+                None,
+            ));
+        }
+        runs.insert(name.clone(), Arc::clone(&run));
+    }
+    let (tx, rx) = oneshot::channel::<Result<(), String>>();
+    let looping = Arc::clone(&run);
+    std::thread::spawn(move || {
+        let run = looping;
+        match lp.connect(Some(endpoint)) {
+            Err(e) => {
+                *lock(&run.outcome) = Some(json!({ "error": e.to_string() }));
+                run.done.store(true, Ordering::SeqCst);
+                let _ = tx.send(Err(e.to_string()));
+            }
+            Ok((connection, info)) => {
+                *lock(&run.hello) = hello_json(&info);
+                let _ = tx.send(Ok(()));
+                let outcome = match lp.run(connection, info) {
+                    Ok(report) => json!({ "summary": report.summary }),
+                    Err(e) => json!({ "error": e.to_string() }),
+                };
+                *lock(&run.outcome) = Some(outcome);
+                run.done.store(true, Ordering::SeqCst);
+            }
+        }
+    });
+    match rx.await {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => {
+            lock(&console.runs).remove(&name);
+            return Err(ApiError::new(
+                StatusCode::BAD_GATEWAY,
+                format!("plant {name}: {e}"),
+                None,
+            ));
+        }
+        Err(_) => return Err(ApiError::internal("the loop's thread ended")),
+    }
+    tokio::spawn(Arc::clone(&run).pump());
+    let view = serde_json::to_value(run.view()).unwrap_or(Value::Null);
+    Ok(Json(Started {
+        run: id,
+        lease,
+        view,
+    }))
+}
+
+/// `GET /api/plants/{name}/run`: the plant's run: its hello, status and outcome.
+async fn view(
+    State(state): State<Arc<AppState>>,
+    UrlPath(name): UrlPath<String>,
+) -> Result<Response, ApiError> {
+    let run = state.console.run_of(&name)?;
+    let view = run.view();
+    Ok(Json(view).into_response())
+}
+
+/// `GET /api/plants/{name}/events`: a `text/event-stream` of the plant's run: `run` (as
+/// `GET .../run`), `samples` (everything kept so far, then each new batch), `status`, and
+/// `end` once the loop has stopped.
+async fn events(
+    State(state): State<Arc<AppState>>,
+    UrlPath(name): UrlPath<String>,
+) -> Result<Response, ApiError> {
+    let run = state.console.run_of(&name)?;
+    let (first, rx) = {
+        let feed = lock(&run.feed);
+        let mut first = vec![
+            ("run", event_text(&run.view())),
+            ("samples", event_text(&feed.columns())),
+            ("status", event_text(&run.status())),
+        ];
+        if run.done.load(Ordering::SeqCst) && lock(&run.outcome).is_some() {
+            first.push(("end", event_text(&run.view())));
+        }
+        (first, feed.tx.subscribe())
+    };
+    let ended = first.iter().any(|(n, _)| *n == "end");
+    let counter = Arc::clone(&run);
+    let head = stream::iter(first.into_iter().map(|(n, d)| (n, Arc::new(d))));
+    let tail = stream::unfold((rx, ended), |(mut rx, ended)| async move {
+        if ended {
+            return None;
+        }
+        loop {
+            match rx.recv().await {
+                Ok((n, d)) => return Some(((n, d), (rx, n == "end"))),
+                Err(broadcast::error::RecvError::Lagged(_)) => continue,
+                Err(broadcast::error::RecvError::Closed) => return None,
+            }
+        }
+    });
+    use futures_util::StreamExt;
+    let events = head.chain(tail).map(move |(n, d)| {
+        counter.messages.fetch_add(1, Ordering::Relaxed);
+        Ok::<_, Infallible>(Event::default().event(n).data(d.as_str()))
+    });
+    Ok(Sse::new(events)
+        .keep_alive(KeepAlive::new().interval(HEARTBEAT))
+        .into_response())
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ControlRequest {
+    lease: String,
+    /// `pause`, `resume`, `go-to-best` or `stop`.
+    action: String,
+    /// For `stop`: `last` (default), `best` or `initial`.
+    #[serde(default)]
+    to: Option<String>,
+}
+
+/// `POST /api/plants/{name}/control`: pause, resume, go to the best input, or stop, for the
+/// page that holds the lease.
+async fn control(
+    State(state): State<Arc<AppState>>,
+    UrlPath(name): UrlPath<String>,
+    body: Bytes,
+) -> Result<Response, ApiError> {
+    let run = state.console.run_of(&name)?;
+    let req: ControlRequest = decode(&body)?;
+    run.check_lease(&req.lease)?;
+    if run.done.load(Ordering::SeqCst) || run.control.status().stopped {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!("the run of plant {name} has stopped"),
+            None,
+        ));
+    }
+    let c = &run.control;
+    match req.action.as_str() {
+        "pause" => c.pause(),
+        "resume" => c.resume(),
+        "go-to-best" => c.go_to_best(),
+        "stop" => {
+            let to = match req.to.as_deref().unwrap_or("last") {
+                "last" => OnStop::Last,
+                "best" => OnStop::Best,
+                "initial" => OnStop::Initial,
+                other => {
+                    return Err(ApiError::unprocessable(
+                        format!("to: {other:?}: expected one of \"last\", \"best\", \"initial\""),
+                        Some("to"),
+                    ))
+                }
+            };
+            c.stop(to);
+        }
+        other => {
+            return Err(ApiError::unprocessable(
+                format!(
+                    "action: {other:?}: expected one of \"pause\", \"resume\", \"go-to-best\", \"stop\""
+                ),
+                Some("action"),
+            ))
+        }
+    }
+    Ok(Json(run.status()).into_response())
+}
+
+/// `POST /api/plants/{name}/lease`: takes the control of the run (the page that held it is
+/// read-only from then on); answers the new lease.
+async fn take_lease(
+    State(state): State<Arc<AppState>>,
+    UrlPath(name): UrlPath<String>,
+) -> Result<Response, ApiError> {
+    let run = state.console.run_of(&name)?;
+    let lease = random_id();
+    let epoch = {
+        let mut l = lock(&run.lease);
+        l.0.clone_from(&lease);
+        l.1 += 1;
+        l.1
+    };
+    Ok(Json(json!({ "lease": lease, "lease_epoch": epoch })).into_response())
+}
+
+/// The console's routes, merged into the server's router.
+pub(crate) fn routes() -> Router<Arc<AppState>> {
+    Router::new()
+        .route("/api/plants", get(list))
+        .route("/api/plants/{name}/start", post(start))
+        .route("/api/plants/{name}/run", get(view))
+        .route("/api/plants/{name}/events", get(events))
+        .route("/api/plants/{name}/control", post(control))
+        .route("/api/plants/{name}/lease", post(take_lease))
+}
