@@ -55,9 +55,39 @@ pub(crate) struct ServeArgs {
     /// Seconds a request may take to check a scenario or draw its level sets, waiting included.
     #[arg(long, value_name = "SECONDS", default_value_t = smesc_web::DEFAULT_WORK_TIMEOUT.as_secs_f64())]
     work_timeout: f64,
+    /// A live plant the operator's console may run, by name: NAME=tcp:HOST:PORT or
+    /// NAME=cmd:'COMMAND' (repeatable). The page picks among them by name only; no request
+    /// names a command or an address.
+    #[arg(long = "plant", value_name = "NAME=tcp:HOST:PORT|NAME=cmd:COMMAND")]
+    plant: Vec<String>,
+    /// A TOML file of live plants: a [plants] table of NAME = "tcp:HOST:PORT" | "cmd:COMMAND".
+    #[arg(long, value_name = "FILE")]
+    plants: Option<PathBuf>,
+    /// Folder of the console's runs (one folder each: trace, faults, summary).
+    #[arg(long, value_name = "DIR", default_value = "out/console")]
+    plants_out: PathBuf,
+}
+
+/// The plants of `--plants FILE` and `--plant` (in that order); a name given twice is refused.
+fn plants(args: &ServeArgs) -> anyhow::Result<Vec<smesc_web::PlantEntry>> {
+    let bad = |flag: &str, m: String| crate::InputError(anyhow::anyhow!("{flag}: {m}"));
+    let mut all = match &args.plants {
+        Some(file) => smesc_web::read_plants_file(file).map_err(|m| bad("--plants", m))?,
+        None => Vec::new(),
+    };
+    for text in &args.plant {
+        all.push(smesc_web::PlantEntry::parse(text).map_err(|m| bad("--plant", m))?);
+    }
+    for (i, p) in all.iter().enumerate() {
+        if all[..i].iter().any(|q| q.name == p.name) {
+            return Err(bad("--plant", format!("plant {} is named twice", p.name)).into());
+        }
+    }
+    Ok(all)
 }
 
 pub(crate) fn run(args: &ServeArgs) -> anyhow::Result<()> {
+    let plants = plants(args)?;
     let options = || -> Result<ServeOptions, WebError> {
         Ok(ServeOptions {
             host: args.host,
@@ -72,6 +102,8 @@ pub(crate) fn run(args: &ServeArgs) -> anyhow::Result<()> {
             work_timeout: seconds("work_timeout", args.work_timeout)?,
             max_step_time: seconds("max_step_time", args.max_step_time)?,
             max_run_time: seconds("max_run_time", args.max_run_time)?,
+            plants: plants.clone(),
+            plants_out: args.plants_out.clone(),
         })
     };
     let serve = options().and_then(smesc_web::serve_command);
