@@ -1,0 +1,425 @@
+//! The operator's console in a real browser: `smesc serve` with the example plant as a live
+//! plant, driven in headless Chromium through WebDriver: start the ch. 2.8 controller on it at
+//! 1 ms real-time pacing, see its inputs change, pause (they hold), see a second browser
+//! read-only, resume (they move), stop to the best input. Screenshots go to
+//! `target/e2e/console-*.png`.
+//!
+//! Needs `chromium` and `chromedriver`, as `tests/e2e.rs` does (the same variables:
+//! `SMESC_CHROMEDRIVER`, `SMESC_CHROMIUM`, `SMESC_SKIP_BROWSER=1`, `CI`).
+
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use fantoccini::{Client, ClientBuilder, Locator};
+use serde_json::{json, Value};
+use smesc_web::{PlantEntry, ServeOptions, Server};
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace().join("target"))
+}
+
+fn find_program(var: &str, candidates: &[&str]) -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os(var) {
+        let p = PathBuf::from(p);
+        return p.is_file().then_some(p);
+    }
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    for name in candidates {
+        let p = Path::new(name);
+        if p.is_absolute() && p.is_file() {
+            return Some(p.to_path_buf());
+        }
+        for dir in std::env::split_paths(&path) {
+            if dir.join(name).is_file() {
+                return Some(dir.join(name));
+            }
+        }
+    }
+    None
+}
+
+struct Driver(Child);
+
+impl Drop for Driver {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+struct TempDir(PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn start_driver(chromedriver: &Path, log: &Path) -> (Driver, u16) {
+    let port = free_port();
+    let child = Command::new(chromedriver)
+        .arg(format!("--port={port}"))
+        .arg(format!("--log-path={}", log.display()))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start {}: {e}", chromedriver.display()));
+    let driver = Driver(child);
+    let addr = SocketAddr::from(([127, 0, 0, 1], port));
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while TcpStream::connect_timeout(&addr, Duration::from_millis(200)).is_err() {
+        assert!(
+            Instant::now() < deadline,
+            "chromedriver did not listen within 20 s"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    (driver, port)
+}
+
+async fn browser(port: u16, chromium: &Path, profile: &Path) -> Client {
+    let mut caps = serde_json::Map::new();
+    caps.insert(
+        "goog:chromeOptions".into(),
+        json!({
+            "binary": chromium,
+            "args": [
+                "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                format!("--user-data-dir={}", profile.display()),
+                "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                "--no-first-run", "--window-size=1400,1000",
+            ],
+        }),
+    );
+    ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
+        .capabilities(caps)
+        .connect(&format!("http://127.0.0.1:{port}"))
+        .await
+        .expect("a WebDriver session with headless chromium")
+}
+
+/// Polls `script` until `ready` accepts its result.
+async fn wait_until(
+    client: &Client,
+    what: &str,
+    timeout: Duration,
+    script: &str,
+    ready: impl Fn(&Value) -> bool,
+) -> Result<Value, String> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let v = client
+            .execute(script, vec![])
+            .await
+            .map_err(|e| format!("{what}: {e}"))?;
+        if ready(&v) {
+            return Ok(v);
+        }
+        if Instant::now() > deadline {
+            let strip = client
+                .execute(
+                    "return document.getElementById('c-status').textContent",
+                    vec![],
+                )
+                .await
+                .unwrap_or_default();
+            return Err(format!(
+                "timed out waiting for {what}: last {v}; strip {strip}"
+            ));
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+async fn click(client: &Client, id: &str) -> Result<(), String> {
+    client
+        .find(Locator::Id(id))
+        .await
+        .map_err(|e| format!("#{id}: {e}"))?
+        .click()
+        .await
+        .map_err(|e| format!("#{id}: {e}"))
+}
+
+/// Clicks the button, then the confirmation bar's Confirm.
+async fn confirmed(client: &Client, id: &str) -> Result<(), String> {
+    click(client, id).await?;
+    wait_until(
+        client,
+        "the confirmation",
+        Duration::from_secs(5),
+        "return !document.getElementById('c-confirm').hidden",
+        |v| v == true,
+    )
+    .await?;
+    click(client, "c-yes").await
+}
+
+async fn screenshot(client: &Client, path: &Path) -> Result<(), String> {
+    let png = client.screenshot().await.map_err(|e| e.to_string())?;
+    std::fs::write(path, png).map_err(|e| e.to_string())?;
+    eprintln!("screenshot: {}", path.display());
+    Ok(())
+}
+
+const STATUS: &str = "return window.smescConsole.status";
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_console_drives_a_live_plant_in_chromium() {
+    let skip = std::env::var("SMESC_SKIP_BROWSER").is_ok_and(|v| v == "1")
+        || !std::env::var("CI").is_ok_and(|v| v == "true");
+    let chromedriver = find_program(
+        "SMESC_CHROMEDRIVER",
+        &["/usr/bin/chromedriver", "chromedriver"],
+    );
+    let chromium = find_program(
+        "SMESC_CHROMIUM",
+        &["/usr/bin/chromium", "chromium", "chromium-browser"],
+    );
+    let (chromedriver, chromium) = match (chromedriver, chromium) {
+        (Some(d), Some(c)) => (d, c),
+        _ if skip => {
+            eprintln!("SKIPPED: the console's browser test needs chromium and chromedriver");
+            return;
+        }
+        (d, c) => panic!(
+            "the browser test needs chromium and chromedriver (found {d:?}, {c:?}); set \
+             SMESC_SKIP_BROWSER=1 to skip it"
+        ),
+    };
+    let out = target_dir().join("e2e");
+    std::fs::create_dir_all(&out).unwrap();
+    let out = out.canonicalize().unwrap();
+    let runs = out.join(format!("console-runs-{}", std::process::id()));
+    let plant = format!(
+        "cmd:python3 {}",
+        workspace().join("examples/plants/ch28_plant.py").display()
+    );
+    let server = Server::bind(ServeOptions {
+        host: "127.0.0.1".parse().unwrap(),
+        port: 0,
+        scenarios_dir: Some(workspace().join("scenarios")),
+        plants: vec![PlantEntry::new("ch28", &plant).unwrap()],
+        plants_out: runs.clone(),
+        ..ServeOptions::default()
+    })
+    .await
+    .unwrap();
+    let url = server.url();
+    tokio::spawn(server.run());
+
+    let (_driver, port) = start_driver(&chromedriver, &out.join("chromedriver-console.log"));
+    let p1 = TempDir(out.join(format!("console-profile-1-{}", std::process::id())));
+    let p2 = TempDir(out.join(format!("console-profile-2-{}", std::process::id())));
+    let first = browser(port, &chromium, &p1.0).await;
+    let result = drive(&first, &url, &out, port, &chromium, &p2.0).await;
+    let _ = first.close().await;
+    let _ = std::fs::remove_dir_all(&runs);
+    result.unwrap();
+}
+
+async fn drive(
+    client: &Client,
+    url: &str,
+    out: &Path,
+    port: u16,
+    chromium: &Path,
+    profile2: &Path,
+) -> Result<(), String> {
+    client.goto(url).await.map_err(|e| e.to_string())?;
+    wait_until(
+        client,
+        "the console",
+        Duration::from_secs(20),
+        "return [!document.getElementById('console').hidden, document.querySelectorAll('#scenario-select option').length]",
+        |v| v[0] == true && v[1].as_u64().unwrap_or(0) > 1,
+    )
+    .await?;
+    client
+        .find(Locator::Css(
+            "#scenario-select option[value='thesis-fig-2.8.toml']",
+        ))
+        .await
+        .map_err(|e| e.to_string())?
+        .click()
+        .await
+        .map_err(|e| e.to_string())?;
+    wait_until(
+        client,
+        "the scenario text",
+        Duration::from_secs(10),
+        "return document.getElementById('toml').value",
+        |v| v.as_str().unwrap_or("").contains("thesis-fig-2.8"),
+    )
+    .await?;
+    client
+        .execute(
+            "document.getElementById('c-options').open = true; document.getElementById('c-sets').value = 'dt = 0.001\\nloop.pacing = \"realtime\"\\nloop.t_end = 600\\nloop.reply_timeout = 0.2\\nloop.faults_in_a_row = 100000'; return true",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+
+    // Start: the inputs change.
+    confirmed(client, "c-start").await?;
+    let a = wait_until(
+        client,
+        "200 samples",
+        Duration::from_secs(30),
+        STATUS,
+        |s| s["samples"].as_u64() > Some(200),
+    )
+    .await?;
+    let b = wait_until(
+        client,
+        "200 more samples",
+        Duration::from_secs(30),
+        STATUS,
+        |s| s["samples"].as_u64() > a["samples"].as_u64().map(|n| n + 200),
+    )
+    .await?;
+    if a["x"] == b["x"] || b["mode"] != "running" {
+        return Err(format!("the inputs did not move: {a} then {b}"));
+    }
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    screenshot(client, &out.join("console-running.png")).await?;
+
+    // Pause: the inputs hold.
+    confirmed(client, "c-pause").await?;
+    let p = wait_until(client, "paused", Duration::from_secs(10), STATUS, |s| {
+        s["mode"] == "paused" && s["paused_samples"].as_u64() > Some(50)
+    })
+    .await?;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let q = client
+        .execute(STATUS, vec![])
+        .await
+        .map_err(|e| e.to_string())?;
+    if p["x"] != q["x"] || q["samples"].as_u64() <= p["samples"].as_u64() {
+        return Err(format!(
+            "paused: the inputs moved or sampling stopped: {p} then {q}"
+        ));
+    }
+    let strip = client
+        .execute(
+            "return document.getElementById('c-status').textContent",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    if !strip.as_str().unwrap_or("").starts_with("paused:") {
+        return Err(format!("the strip while paused: {strip}"));
+    }
+    screenshot(client, &out.join("console-paused.png")).await?;
+
+    // A second browser sees the run, read-only.
+    let second = browser(port, chromium, profile2).await;
+    let seen = async {
+        second.goto(url).await.map_err(|e| e.to_string())?;
+        let v = wait_until(
+            &second,
+            "the second page's view",
+            Duration::from_secs(20),
+            "const c = window.smescConsole; return [document.getElementById('console').dataset.control, document.getElementById('c-pause').disabled, document.getElementById('c-resume').disabled, !document.getElementById('c-take').hidden, c.data ? c.data.t.length : 0]",
+            |v| v[0] == "read-only" && v[4].as_u64() > Some(100),
+        )
+        .await?;
+        if v[1] != true || v[2] != true || v[3] != true {
+            return Err(format!("the second page is not read-only: {v}"));
+        }
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        screenshot(&second, &out.join("console-read-only.png")).await
+    }
+    .await;
+    if let Err(e) = seen {
+        let _ = second.close().await;
+        return Err(e);
+    }
+
+    // Resume: the inputs move again.
+    confirmed(client, "c-resume").await?;
+    let r = wait_until(
+        client,
+        "running again",
+        Duration::from_secs(10),
+        STATUS,
+        |s| {
+            s["mode"] == "running" && s["samples"].as_u64() > q["samples"].as_u64().map(|n| n + 200)
+        },
+    )
+    .await?;
+    if r["x"] == q["x"] {
+        return Err(format!("the resume did not move the inputs: {r}"));
+    }
+
+    // Stop to the best input.
+    client
+        .execute(
+            "document.getElementById('c-stop-to').value = 'best'; return true",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    confirmed(client, "c-stop").await?;
+    let end = wait_until(client, "the stop", Duration::from_secs(15), STATUS, |s| {
+        s["stopped"] == true
+    })
+    .await?;
+    if end["stop_reason"] != "cancelled" || end["stop_inputs"] != end["best_x"] {
+        return Err(format!("the stop to best: {end}"));
+    }
+    let strip = client
+        .execute(
+            "return document.getElementById('c-status').textContent",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    if !strip
+        .as_str()
+        .unwrap_or("")
+        .starts_with("stopped (cancelled)")
+    {
+        return Err(format!("the strip after the stop: {strip}"));
+    }
+    // The plots were drawn: the first input's colour is on the inputs' canvas.
+    let ink = client
+        .execute(
+            "let t = 0; for (const c of document.querySelectorAll('#c-chart-x canvas')) { const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; for (let i = 0; i < d.length; i += 4) if (d[i+3] > 200 && Math.abs(d[i]-0x1f) < 40 && Math.abs(d[i+1]-0x77) < 40 && Math.abs(d[i+2]-0xb4) < 40) t++; } return t",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    if ink.as_u64().unwrap_or(0) < 50 {
+        return Err(format!("the inputs' plot: {ink} pixels of x1's colour"));
+    }
+    screenshot(client, &out.join("console-stopped.png")).await?;
+    // The second page sees the stop too.
+    let other = wait_until(
+        &second,
+        "the stop in the second page",
+        Duration::from_secs(10),
+        "return document.getElementById('c-status').textContent",
+        |v| v.as_str().unwrap_or("").starts_with("stopped (cancelled)"),
+    )
+    .await;
+    let _ = second.close().await;
+    other.map(|_| ())
+}
