@@ -527,3 +527,65 @@ fn plant_flags_and_files_are_checked() {
     let e = smesc_web::read_plants_file(&f).unwrap_err();
     assert!(e.contains("key `plant`: unknown key"), "{e}");
 }
+
+/// The console's cost per sample: the same 10 s run at 1 ms real-time pacing on the example
+/// plant, by the loop alone and through the console with a page watching; prints the mean round
+/// trip and the late samples of both summaries and the page's messages per second.
+/// `cargo test -p smesc-web --test plants -- --ignored --nocapture`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "a measurement, not a check: run it by name"]
+async fn measure_the_console_against_the_loop_alone() {
+    let sets = ["dt=0.001", "loop.pacing=\"realtime\"", "loop.t_end=10"];
+    let out = tempdir("measure");
+    let scenario = smesc_sim::Scenario::from_toml(&ch2_8(), "ch2.8.toml").unwrap();
+    let parsed: Vec<_> = sets
+        .iter()
+        .map(|s| smesc_sim::overrides::parse_assignment(s).unwrap())
+        .collect();
+    let scenario = scenario.with_overrides(&parsed).unwrap();
+    let alone_dir = out.join("alone");
+    let options = smesc_loop::LoopOptions {
+        out: Some(alone_dir.clone()),
+        ..smesc_loop::LoopOptions::default()
+    };
+    let endpoint = smesc_link::Endpoint::command_line(&example_plant()).unwrap();
+    let alone = tokio::task::spawn_blocking(move || {
+        smesc_loop::Loop::new(scenario, options)
+            .unwrap()
+            .run_link(Some(endpoint))
+            .unwrap()
+    })
+    .await
+    .unwrap();
+    let a = &alone.summary.details;
+
+    let addr = start_console(vec![cmd_plant("m")], &out).await;
+    let r = post(addr, "/api/plants/m/start", start_body(&sets)).await;
+    assert_eq!(r.status, 200, "{}", r.body);
+    let t0 = Instant::now();
+    let events = read_events(addr, "m", "event: end", Duration::from_secs(60)).await;
+    let wall = t0.elapsed().as_secs_f64();
+    let view = call(addr, "GET", "/api/plants/m/run", None).await.json();
+    let c = &view["outcome"]["summary"]["loop"];
+    eprintln!(
+        "loop alone: {} samples, mean round trip {:.1} us, max {:.1} us, late {}, skipped {}",
+        a.samples,
+        a.mean_round_trip_s * 1e6,
+        a.max_round_trip_s * 1e6,
+        a.late,
+        a.skipped
+    );
+    eprintln!(
+        "console:    {} samples, mean round trip {:.1} us, max {:.1} us, late {}, skipped {}",
+        c["samples"],
+        c["mean_round_trip_s"].as_f64().unwrap() * 1e6,
+        c["max_round_trip_s"].as_f64().unwrap() * 1e6,
+        c["late"],
+        c["skipped"]
+    );
+    eprintln!(
+        "page: {} SSE messages in {wall:.1} s = {:.1} per s",
+        events.len(),
+        events.len() as f64 / wall
+    );
+}
