@@ -772,6 +772,9 @@ async fn start(
             }
         }
     });
+    // The pump runs whatever becomes of this request (a page that leaves during the
+    // handshake leaves a run that others can watch); it ends with the loop.
+    tokio::spawn(Arc::clone(&run).pump());
     match rx.await {
         Ok(Ok(())) => {}
         Ok(Err(e)) => {
@@ -784,7 +787,6 @@ async fn start(
         }
         Err(_) => return Err(ApiError::internal("the loop's thread ended")),
     }
-    tokio::spawn(Arc::clone(&run).pump());
     let view = serde_json::to_value(run.view()).unwrap_or(Value::Null);
     Ok(Json(Started {
         run: id,
