@@ -14,6 +14,11 @@ use smesc_web::{seconds, ServeOptions, WebError};
 /// page goes away is cancelled. Connections are capped, and clients that send slowly or do not
 /// read their replies are disconnected after the read and write timeouts.
 ///
+/// With --plant or --plants, the page is also the operator's console of those live plants: the
+/// scenario in the editor runs on a plant by the loop of `smesc loop`, which the page pauses,
+/// resumes, sends to its best input or stops (docs/console.md). Ctrl-C or SIGTERM then stops
+/// every live plant safely before the server exits with status 130.
+///
 /// Example: smesc serve --port 8740, then open http://127.0.0.1:8740/
 #[derive(Debug, Args)]
 pub(crate) struct ServeArgs {

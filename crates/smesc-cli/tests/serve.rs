@@ -133,3 +133,131 @@ fn serve_outside_the_repository_lists_the_shipped_scenarios() {
         "{err}"
     );
 }
+
+#[test]
+fn a_bad_plant_flag_or_file_exits_2_naming_it() {
+    for (args, message) in [
+        (
+            &["--plant", "rig"][..],
+            "error: --plant: `rig` is not NAME=tcp:HOST:PORT or NAME=cmd:COMMAND",
+        ),
+        (
+            &["--plant", "rig=udp:h:1"][..],
+            "error: --plant: plant rig: `udp:h:1` is neither tcp:HOST:PORT nor cmd:COMMAND",
+        ),
+        (
+            &[
+                "--plant",
+                "a=tcp:127.0.0.1:1",
+                "--plant",
+                "a=tcp:127.0.0.1:2",
+            ][..],
+            "error: --plant: plant a is named twice",
+        ),
+        (
+            &["--plants", "no/such/plants.toml"][..],
+            "error: --plants: no/such/plants.toml: cannot read",
+        ),
+    ] {
+        let (code, err) = serve(args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.starts_with(message), "{args:?}: {err}");
+    }
+}
+
+/// One HTTP/1.1 request to 127.0.0.1:`port`; the reply's body.
+fn http(port: u16, method: &str, path: &str, body: &str) -> String {
+    use std::io::Write;
+    let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nhost: localhost\r\nconnection: close\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}",
+        body.len()
+    )
+    .unwrap();
+    let mut reply = String::new();
+    s.read_to_string(&mut reply).unwrap();
+    reply
+}
+
+#[test]
+fn sigterm_stops_every_live_plant_safely_then_exits_130() {
+    use std::io::BufRead;
+    let out = common::repo().join("target/tmp-serve-sigterm");
+    let _ = std::fs::remove_dir_all(&out);
+    let plant = format!(
+        "p=cmd:python3 {}",
+        common::repo()
+            .join("examples/plants/ch28_plant.py")
+            .display()
+    );
+    let mut child = Command::new(env!("CARGO_BIN_EXE_smesc"))
+        .args(["serve", "--port", "0", "--plant", &plant, "--plants-out"])
+        .arg(&out)
+        .current_dir(common::repo())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let port: u16 = line
+        .trim()
+        .trim_end_matches('/')
+        .rsplit(':')
+        .next()
+        .and_then(|p| p.parse().ok())
+        .unwrap_or_else(|| panic!("no port in {line:?}"));
+    let toml =
+        std::fs::read_to_string(common::repo().join("scenarios/thesis-fig-2.8.toml")).unwrap();
+    let body = serde_json::json!({ "toml": toml, "sets": ["loop.t_end=10000"] }).to_string();
+    let reply = http(port, "POST", "/api/plants/p/start", &body);
+    assert!(reply.starts_with("HTTP/1.1 200"), "{reply}");
+    let t = Instant::now();
+    while !http(port, "GET", "/api/plants/p/run", "").contains("\"samples\":1") {
+        assert!(t.elapsed() < Duration::from_secs(20), "no samples");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let t = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "still serving 20 s after SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("smesc serve: stopped 1 live plant; exiting"),
+        "{err}"
+    );
+    let run = std::fs::read_dir(&out)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["stop_reason"], "interrupted");
+    assert_eq!(summary["loop"]["stop_status"], "acknowledged");
+    let _ = std::fs::remove_dir_all(&out);
+}
