@@ -82,7 +82,7 @@ pub struct LiveSample {
 
 /// A snapshot of a loop, for a console to show.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct LoopStatus {
+pub struct ControlStatus {
     /// Whether the loop has taken its first sample.
     pub started: bool,
     /// The mode (`running`, `paused`, `going-to-best`); `None` before the first sample.
@@ -131,7 +131,7 @@ pub struct LoopStatus {
 
 #[derive(Default)]
 struct Shared {
-    status: LoopStatus,
+    status: ControlStatus,
     samples: VecDeque<LiveSample>,
     dropped: u64,
 }
@@ -222,7 +222,7 @@ impl LoopControl {
 
     /// The loop now.
     #[must_use]
-    pub fn status(&self) -> LoopStatus {
+    pub fn status(&self) -> ControlStatus {
         let mut s = self.shared().status.clone();
         if s.started && !s.stopped {
             let mode = self.mode();
@@ -252,7 +252,7 @@ impl LoopControl {
     }
 
     /// One sample of the run, taken in `mode`.
-    pub(crate) fn record(&self, sample: LiveSample, update: impl FnOnce(&mut LoopStatus)) {
+    pub(crate) fn record(&self, sample: LiveSample, update: impl FnOnce(&mut ControlStatus)) {
         let mut sh = self.shared();
         let st = &mut sh.status;
         st.started = true;

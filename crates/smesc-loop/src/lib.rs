@@ -14,7 +14,7 @@ mod summary;
 
 pub use checkpoint::{Checkpoint, FileMark, LoopState};
 pub use command::{endpoint, parse_sets, stop_on_signals};
-pub use control::{LiveSample, LoopControl, LoopStatus, Mode, SAMPLE_BUFFER};
+pub use control::{ControlStatus, LiveSample, LoopControl, Mode, SAMPLE_BUFFER};
 pub use error::LoopError;
 pub use plant::{Connection, LinkConnection, PlantFault, PlantInfo, Reading, StopOutcome};
 pub use run::{Loop, LoopOptions, LoopReport, SCENARIO_FILE, SUMMARY_FILE};

@@ -30,7 +30,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use smesc_link::Endpoint;
 use smesc_loop::{
-    LiveSample, Loop, LoopControl, LoopError, LoopOptions, LoopStatus, Mode, OnStop, PlantInfo,
+    ControlStatus, LiveSample, Loop, LoopControl, LoopError, LoopOptions, Mode, OnStop, PlantInfo,
 };
 use smesc_sim::overrides::parse_assignment;
 use smesc_sim::{Scenario, ScenarioError};
@@ -378,7 +378,7 @@ struct RunView<'a> {
 #[derive(Serialize)]
 struct StatusView {
     #[serde(flatten)]
-    status: LoopStatus,
+    status: ControlStatus,
     wall_s: f64,
     lease_epoch: u64,
     messages: u64,
