@@ -286,8 +286,10 @@ average = 4
     );
 }
 
-/// A lost connection: the samples fail as `disconnected` (the input held, not fatal), the
-/// connection is reopened no sooner than the backoff allows, and the samples after it succeed.
+/// A lost connection: the sample that finds it fails as `disconnected` (the input held, not
+/// fatal); the next ones reopen it, each first waiting out the backoff when it is shorter than a
+/// request's `timeout` (so that lockstep samples do not all fail before an attempt is due), the
+/// wait doubling after a failed attempt; once reopened, the samples succeed.
 #[test]
 fn a_lost_connection_is_reopened_with_backoff() {
     let text = PLANT.replace("poll = 0.0", "poll = 0.0\nreconnect_backoff = 0.05");
@@ -304,17 +306,48 @@ fn a_lost_connection_is_reopened_with_backoff() {
     }
     let f = conn.sample(&[0.1, 0.1], deadline()).unwrap_err();
     assert_eq!((f.kind, f.fatal), (FaultKind::Disconnected, false));
-    // Within the backoff: no attempt yet.
+    assert_eq!(state.lock().unwrap().reconnects, 0);
+    // The attempt, after the backoff, fails (the outage's second request).
+    let t0 = Instant::now();
     let f = conn.sample(&[0.1, 0.1], deadline()).unwrap_err();
     assert_eq!(f.kind, FaultKind::Disconnected);
-    assert!(f.message.contains("next attempt"), "{}", f.message);
-    assert_eq!(state.lock().unwrap().reconnects, 0);
-    std::thread::sleep(Duration::from_millis(60));
-    // The attempt fails (the second request of the outage): the backoff doubles.
-    assert!(conn.sample(&[0.1, 0.1], deadline()).is_err());
+    assert!(
+        t0.elapsed() >= Duration::from_millis(45),
+        "{:?}",
+        t0.elapsed()
+    );
     assert_eq!(state.lock().unwrap().reconnects, 1);
-    std::thread::sleep(Duration::from_millis(120));
     let r = conn.sample(&[0.2, 0.1], deadline()).unwrap();
     assert_eq!(r.y, ch28(0.2, 0.1));
     assert_eq!(state.lock().unwrap().reconnects, 2);
+}
+
+/// A backoff longer than a request's `timeout` is not waited in a sample: the sample fails at
+/// once, saying when the next attempt is due.
+#[test]
+fn a_backoff_longer_than_a_request_fails_the_sample_at_once() {
+    let text = PLANT.replace(
+        "poll = 0.0",
+        "poll = 0.0\nreconnect_backoff = 5.0\ntimeout = 0.5",
+    );
+    let t: toml::Table = toml::from_str(&text).unwrap();
+    let spec = ConnectorSpec::from_table(t["loop"]["plant"].as_table().unwrap(), 2).unwrap();
+    let (device, state) = Fake::new([0.0, 0.0]);
+    let (mut conn, _) = DeviceConnection::new(device, spec, None).unwrap();
+    let deadline = || Instant::now() + Duration::from_secs(1);
+    {
+        let mut st = state.lock().unwrap();
+        st.down_from = Some(st.requests + 1);
+        st.down = 1;
+    }
+    assert!(conn.sample(&[0.1, 0.1], deadline()).is_err());
+    let t0 = Instant::now();
+    let f = conn.sample(&[0.1, 0.1], deadline()).unwrap_err();
+    assert!(
+        t0.elapsed() < Duration::from_millis(400),
+        "{:?}",
+        t0.elapsed()
+    );
+    assert!(f.message.contains("next attempt"), "{}", f.message);
+    assert_eq!(state.lock().unwrap().reconnects, 0);
 }

@@ -23,6 +23,7 @@ mod live;
 mod net;
 
 mod history;
+mod plants;
 mod routes;
 
 use std::io::Write;
@@ -36,6 +37,7 @@ pub use options::{
     DEFAULT_MAX_STEP_TIME, DEFAULT_PORT, DEFAULT_READ_TIMEOUT, DEFAULT_SCENARIOS_DIR,
     DEFAULT_WORK_TIMEOUT, DEFAULT_WRITE_TIMEOUT, MIN_TOKEN_LEN,
 };
+pub use plants::{read_plants_file, PlantEntry};
 pub use shipped::shipped_scenarios;
 
 /// A bound, not yet running server: [`Server::bind`] then [`Server::run`]. Tests use it to learn
@@ -48,6 +50,7 @@ pub struct Server {
     net: net::NetOptions,
     token: Option<String>,
     token_drawn: bool,
+    console: Arc<plants::Console>,
 }
 
 impl Server {
@@ -84,8 +87,10 @@ impl Server {
         };
         let (token, token_drawn) = guard::access_token(&opts)?;
         let guard = Arc::new(guard::Guard::new(&opts, addr, token.clone()));
+        let state = Arc::new(state::AppState::new(opts));
+        let console = Arc::clone(&state.console);
         // Outermost, so that no route, and no body, is read for a request it refuses.
-        let app = routes::router(Arc::new(state::AppState::new(opts)))
+        let app = routes::router(state)
             .layer(axum::middleware::from_fn_with_state(guard, guard::check));
         Ok(Self {
             listener,
@@ -94,6 +99,7 @@ impl Server {
             net,
             token,
             token_drawn,
+            console,
         })
     }
 
@@ -141,12 +147,27 @@ impl Server {
     pub async fn run(self) -> Result<(), WebError> {
         net::serve(self.listener, self.app, self.net).await
     }
+
+    /// Serves until `shutdown` completes, then stops every live plant safely (each run's
+    /// interrupt flag, as a signal stops `smesc loop`) and waits for their stops (at most
+    /// 15 s); returns how many plants were stopped.
+    pub async fn run_until(
+        self,
+        shutdown: impl std::future::Future<Output = ()>,
+    ) -> Result<usize, WebError> {
+        let console = Arc::clone(&self.console);
+        tokio::select! {
+            served = net::serve(self.listener, self.app, self.net) => served.map(|()| 0),
+            () = shutdown => Ok(console.shutdown().await),
+        }
+    }
 }
 
 /// Binds, prints `smesc serve: listening on http://HOST:PORT/`, and serves until the process
 /// ends. A token drawn at random is printed on the next line, in the address that lets a
 /// browser in (`smesc serve: open http://HOST:PORT/?token=TOKEN`); a token given is not.
 pub async fn serve(opts: ServeOptions) -> Result<(), WebError> {
+    let live_plants = !opts.plants.is_empty();
     let server = Server::bind(opts).await?;
     // Not `println!`: a closed standard output must not stop the server.
     let mut out = std::io::stdout();
@@ -161,7 +182,25 @@ pub async fn serve(opts: ServeOptions) -> Result<(), WebError> {
         );
     }
     let _ = out.flush();
-    server.run().await
+    if !live_plants {
+        return server.run().await;
+    }
+    // With live plants, Ctrl-C and SIGTERM stop each one safely before the server exits
+    // (with status 130, as `smesc loop` does); a second signal exits at once.
+    let flag =
+        smesc_loop::stop_on_signals().map_err(|e| WebError::Runtime(std::io::Error::other(e)))?;
+    let signalled = async move {
+        while !flag.load(std::sync::atomic::Ordering::SeqCst) {
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+    };
+    let stopped = server.run_until(signalled).await?;
+    let _ = writeln!(
+        std::io::stderr(),
+        "smesc serve: stopped {stopped} live plant{}; exiting",
+        if stopped == 1 { "" } else { "s" }
+    );
+    std::process::exit(130);
 }
 
 /// [`serve`] on a runtime of its own, for callers that are not async. The options are checked

@@ -90,6 +90,11 @@ pub struct ServeOptions {
     pub token: Option<String>,
     /// A read-only token: it lets a client read (GET), never change anything.
     pub view_token: Option<String>,
+    /// The live plants the console may run, by name (`--plant`, `--plants FILE`); none by
+    /// default, and the page then has no console.
+    pub plants: Vec<crate::plants::PlantEntry>,
+    /// Where the console's runs write their folders (`NAME-SECONDS-ID`), default `out/console`.
+    pub plants_out: PathBuf,
 }
 
 impl Default for ServeOptions {
@@ -111,6 +116,8 @@ impl Default for ServeOptions {
             allowed_hosts: Vec::new(),
             token: None,
             view_token: None,
+            plants: Vec::new(),
+            plants_out: PathBuf::from("out/console"),
         }
     }
 }
