@@ -90,8 +90,8 @@ impl Server {
         let state = Arc::new(state::AppState::new(opts));
         let console = Arc::clone(&state.console);
         // Outermost, so that no route, and no body, is read for a request it refuses.
-        let app = routes::router(state)
-            .layer(axum::middleware::from_fn_with_state(guard, guard::check));
+        let app =
+            routes::router(state).layer(axum::middleware::from_fn_with_state(guard, guard::check));
         Ok(Self {
             listener,
             addr,
