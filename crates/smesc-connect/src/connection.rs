@@ -551,21 +551,6 @@ pub fn open(lp: &Loop) -> Result<(DeviceConnection<Box<dyn Device>>, PlantInfo),
     DeviceConnection::new(device, spec, lp.interrupt())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::substitute;
-
-    #[test]
-    fn reading_names_become_variables_as_whole_words() {
-        let names = vec!["v".to_string(), "i".to_string(), "loss_2".to_string()];
-        assert_eq!(substitute("v * i", &names), "x1 * x2");
-        assert_eq!(
-            substitute("-(loss_2 + sin(v)) * vi", &names),
-            "-(x3 + sin(x1)) * vi"
-        );
-    }
-}
-
 /// Runs the loop on the device of its `[loop.plant]` table, as `smesc loop` does
 /// ([`Loop::run_announced_with`]); `endpoint_given` says a command line also named a plant
 /// (`--plant-cmd`, `--connect`), which is refused: the table says where the plant is.
@@ -586,4 +571,19 @@ pub fn run_announced(
         });
     }
     lp.run_announced_with(open, announce)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::substitute;
+
+    #[test]
+    fn reading_names_become_variables_as_whole_words() {
+        let names = vec!["v".to_string(), "i".to_string(), "loss_2".to_string()];
+        assert_eq!(substitute("v * i", &names), "x1 * x2");
+        assert_eq!(
+            substitute("-(loss_2 + sin(v)) * vi", &names),
+            "-(x3 + sin(x1)) * vi"
+        );
+    }
 }
