@@ -306,7 +306,7 @@ fn an_exception_answer_holds_the_input_and_three_stop_the_loop_safely() {
 
 /// A readback that never agrees (x1's stays where it was): a `readback` fault per sample after
 /// its settle time (20 ms), then the safe stop, whose write the server logs; its readback does
-/// not agree either, and the summary says so.
+/// not agree either, and the summary says so (delivered, not acknowledged).
 #[test]
 fn a_readback_that_never_agrees_stops_the_loop_safely() {
     let dir = tempfile::tempdir().unwrap();
@@ -323,8 +323,9 @@ fn a_readback_that_never_agrees_stops_the_loop_safely() {
         "readback of x1 (ir:0)",
         [-1.5, -1.5],
     );
+    // Written (delivered), but not confirmed by its readback (not acknowledged).
     let d = &report.summary.details;
-    assert!(!d.stop_delivered);
+    assert!(d.stop_delivered && !d.stop_acknowledged);
     assert!(
         d.stop_error
             .as_deref()
