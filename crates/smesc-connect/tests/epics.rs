@@ -171,11 +171,21 @@ fn pva_lockstep_is_smesc_run_bit_for_bit() {
 /// ||x - x*|| < 0.1 (the thesis' reach band) and |y - y*| < 0.01 at the end.
 #[test]
 fn ca_loop_reaches_the_optimum_through_lagging_readbacks() {
+    reaches_the_optimum("ca");
+}
+
+/// The same over PV Access, against the p4p server.
+#[test]
+fn pva_loop_reaches_the_optimum_through_lagging_readbacks() {
+    reaches_the_optimum("pva");
+}
+
+fn reaches_the_optimum(protocol: &str) {
     let Some(_) = python() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let srv = server("ca", &["--lag", "0.0005"], dir.path());
+    let srv = server(protocol, &["--lag", "0.0005"], dir.path());
     let text = scenario(
-        "ca",
+        protocol,
         srv.port,
         "t_end = 7.0\ndt = 5e-3\nrecord_every = 10",
         "record_every = 10",
