@@ -292,12 +292,19 @@ fn ca_ioc_killed_mid_run_ends_in_faults_and_an_undelivered_stop() {
     let r = &report.summary.run;
     let d = &report.summary.details;
     assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
+    // Mostly timeouts (the channels are gone); a put in flight when the IOC dies may instead
+    // come back refused by the client (`device`).
+    assert!(d.faults.values().sum::<u64>() >= 3, "{:?}", d.faults);
     assert!(
-        d.faults.get("timeout").copied().unwrap_or(0) >= 3,
+        d.faults.get("timeout").copied().unwrap_or(0) >= 2,
         "{:?}",
         d.faults
     );
-    assert_eq!(d.faults.len(), 1, "{:?}", d.faults);
+    assert!(
+        d.faults.keys().all(|k| k == "timeout" || k == "device"),
+        "{:?}",
+        d.faults
+    );
     assert!(!d.stop_delivered, "{d:?}");
     let f = faults_csv(&out);
     assert!(f.contains("timeout") && f.contains("X1"), "{f}");
