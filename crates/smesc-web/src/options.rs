@@ -93,7 +93,9 @@ pub struct ServeOptions {
     /// The live plants the console may run, by name (`--plant`, `--plants FILE`); none by
     /// default, and the page then has no console.
     pub plants: Vec<crate::plants::PlantEntry>,
-    /// Where the console's runs write their folders (`NAME-SECONDS-ID`), default `out/console`.
+    /// Where the console's runs write their folders (`NAME-SECONDS-ID`) when the server keeps
+    /// no archive (`archive_dir` is `None`), default `out/console`; with an archive, each run
+    /// is a run folder of the archive.
     pub plants_out: PathBuf,
 }
 

@@ -8,6 +8,12 @@
 //! every page that watches. The first page to start a run holds its control lease (a random
 //! id); another page watches read-only until it takes control with an explicit request, which
 //! ends the first page's lease.
+//!
+//! When the server keeps an archive, every run is a run folder of it (kind loop, made by
+//! [`Archive::new_run`]), so the History lists it while it runs and once it has ended; a loop
+//! run of the archive with a checkpoint can be resumed on a named plant
+//! (`POST /api/plants/{name}/resume`), under the same lease rules as a start. Without an
+//! archive, the runs go to folders of their own under the console's `out`.
 
 use std::collections::hash_map::RandomState;
 use std::collections::HashMap;
@@ -32,6 +38,7 @@ use smesc_link::Endpoint;
 use smesc_loop::{
     ControlStatus, LiveSample, Loop, LoopControl, LoopError, LoopOptions, Mode, OnStop, PlantInfo,
 };
+use smesc_sim::archive::{Archive, RunDir, Status, CHECKPOINT_FILE, RUNNING_FILE};
 use smesc_sim::overrides::parse_assignment;
 use smesc_sim::{Scenario, ScenarioError};
 use tokio::sync::{broadcast, oneshot};
@@ -164,6 +171,8 @@ pub fn read_plants_file(path: &Path) -> Result<Vec<PlantEntry>, String> {
 pub(crate) struct Console {
     plants: Vec<PlantEntry>,
     out: PathBuf,
+    /// The server's archive: each run is a run folder of it.
+    archive: Option<PathBuf>,
     runs: Mutex<HashMap<String, Arc<LiveRun>>>,
     next_id: AtomicU64,
     /// Set once the server shuts down: no new run starts.
@@ -175,6 +184,7 @@ impl std::fmt::Debug for Console {
         f.debug_struct("Console")
             .field("plants", &self.plants)
             .field("out", &self.out)
+            .field("archive", &self.archive)
             .finish_non_exhaustive()
     }
 }
@@ -197,10 +207,11 @@ fn random_id() -> String {
 }
 
 impl Console {
-    pub(crate) fn new(plants: Vec<PlantEntry>, out: PathBuf) -> Self {
+    pub(crate) fn new(plants: Vec<PlantEntry>, out: PathBuf, archive: Option<PathBuf>) -> Self {
         Self {
             plants,
             out,
+            archive,
             runs: Mutex::default(),
             next_id: AtomicU64::new(1),
             closing: AtomicBool::new(false),
@@ -215,6 +226,24 @@ impl Console {
                 None,
             )
         })
+    }
+
+    /// Refuses a new run of plant `name` while the server shuts down or the plant has a live
+    /// run.
+    fn check_free(&self, name: &str) -> Result<(), ApiError> {
+        if self.closing.load(Ordering::SeqCst) {
+            return Err(ApiError::busy("the server is shutting down"));
+        }
+        if let Some(r) = lock(&self.runs).get(name) {
+            if !r.done.load(Ordering::SeqCst) {
+                return Err(ApiError::new(
+                    StatusCode::CONFLICT,
+                    format!("plant {name} has a live run ({}); stop it first", r.id),
+                    None,
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn run_of(&self, name: &str) -> Result<Arc<LiveRun>, ApiError> {
@@ -256,6 +285,10 @@ struct LiveRun {
     scenario: String,
     method: String,
     dir: PathBuf,
+    /// The run's id in the archive, when it is a run folder of it.
+    archive_id: Option<String>,
+    /// The step a resumed run continued at.
+    resumed_at: Option<u64>,
     control: Arc<LoopControl>,
     interrupt: Arc<AtomicBool>,
     /// The control lease and how many times it was taken.
@@ -368,6 +401,10 @@ struct RunView<'a> {
     method: &'a str,
     /// Where the loop writes its trace, faults and summary.
     dir: String,
+    /// The run's id in the archive (`GET /api/history/{id}`), when the server keeps one.
+    archive_id: Option<&'a str>,
+    /// The step a resumed run continued at; `null` for a fresh run.
+    resumed_at: Option<u64>,
     hello: Value,
     status: StatusView,
     outcome: Option<Value>,
@@ -403,6 +440,8 @@ impl LiveRun {
             scenario: &self.scenario,
             method: &self.method,
             dir: self.dir.display().to_string(),
+            archive_id: self.archive_id.as_deref(),
+            resumed_at: self.resumed_at,
             hello: lock(&self.hello).clone(),
             status: self.status(),
             outcome: lock(&self.outcome).clone(),
@@ -671,6 +710,76 @@ struct Started {
     view: Value,
 }
 
+/// The folder a console run writes to, and what becomes of it when the loop ends.
+enum Folder {
+    /// A run folder made in the archive for this run: finished when the loop ends, removed
+    /// when the plant never answered.
+    Made(RunDir),
+    /// A run folder of the archive that a resumed run writes to again: its running marker
+    /// goes when the loop ends.
+    Reopened(PathBuf),
+    /// A folder of its own under the console's `out` (the server keeps no archive).
+    Plain,
+}
+
+impl Folder {
+    fn id(&self) -> Option<String> {
+        match self {
+            Self::Made(d) => Some(d.id().to_string()),
+            Self::Reopened(p) => p.file_name().map(|n| n.to_string_lossy().into_owned()),
+            Self::Plain => None,
+        }
+    }
+
+    /// The loop has ended: the folder is listed as what its files say.
+    fn finish(self) {
+        match self {
+            Self::Made(d) => d.finish(),
+            Self::Reopened(p) => {
+                let _ = std::fs::remove_file(p.join(RUNNING_FILE));
+            }
+            Self::Plain => {}
+        }
+    }
+
+    /// The loop never ran (the plant did not answer).
+    fn abandon(self) {
+        match self {
+            Self::Made(d) => d.discard(),
+            other => other.finish(),
+        }
+    }
+}
+
+/// The file in a console run's folder that names the plant it ran on.
+const CONSOLE_FILE: &str = "console.json";
+
+fn warn_unarchived(e: &dyn std::fmt::Display) {
+    eprintln!("smesc serve: warning: the console run is not archived: {e}");
+}
+
+/// A run folder of the archive at `root` for a console run of `scenario` on plant `plant`;
+/// `None`, with a warning, when it cannot be made (the run then goes to the console's `out`).
+fn archive_folder(root: &Path, scenario: &Scenario, plant: &str) -> Option<RunDir> {
+    let made = Archive::open(root)
+        .and_then(|a| a.new_run(SystemTime::now(), &scenario.name, scenario.method.name()));
+    match made {
+        Ok(d) => {
+            let marker = json!({ "plant": plant }).to_string();
+            if let Err(e) = std::fs::write(d.path().join(CONSOLE_FILE), marker) {
+                warn_unarchived(&e);
+                d.discard();
+                return None;
+            }
+            Some(d)
+        }
+        Err(e) => {
+            warn_unarchived(&e);
+            None
+        }
+    }
+}
+
 /// `POST /api/plants/{name}/start`: checks the scenario, opens the session with the plant
 /// (its handshake), and runs the loop on a thread of its own; answers once the plant has
 /// answered the handshake, with the control lease.
@@ -679,52 +788,155 @@ async fn start(
     UrlPath(name): UrlPath<String>,
     body: Bytes,
 ) -> Result<Json<Started>, ApiError> {
-    let console = &state.console;
+    let console = Arc::clone(&state.console);
     let entry = console.entry(&name)?.clone();
-    if console.closing.load(Ordering::SeqCst) {
-        return Err(ApiError::busy("the server is shutting down"));
-    }
-    if let Some(r) = lock(&console.runs).get(&name) {
-        if !r.done.load(Ordering::SeqCst) {
-            return Err(ApiError::new(
-                StatusCode::CONFLICT,
-                format!("plant {name} has a live run ({}); stop it first", r.id),
-                None,
-            ));
-        }
-    }
+    console.check_free(&name)?;
     let id = console.next_id.fetch_add(1, Ordering::Relaxed);
     let stamp = SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
-    let dir = console.out.join(format!("{name}-{stamp}-{id}"));
+    let plain = console.out.join(format!("{name}-{stamp}-{id}"));
     let control = Arc::new(LoopControl::new());
     let interrupt = Arc::new(AtomicBool::new(false));
-    let options = LoopOptions {
-        out: Some(dir.clone()),
+    let mut options = LoopOptions {
+        out: None,
         overwrite: false,
         interrupt: Some(Arc::clone(&interrupt)),
         control: Some(Arc::clone(&control)),
         ..LoopOptions::default()
     };
-    let lp = state
+    let archive = console.archive.clone();
+    let plant = name.clone();
+    let (lp, folder) = state
         .work
         .run("checking the scenario", move |_| {
             let scenario = decode::<StartRequest>(&body)?.scenario()?;
-            Loop::new(scenario, options).map_err(loop_error)
+            let made = archive
+                .as_deref()
+                .and_then(|root| archive_folder(root, &scenario, &plant));
+            options.out = Some(made.as_ref().map_or(plain, |d| d.path().to_path_buf()));
+            match Loop::new(scenario, options) {
+                Ok(lp) => Ok((lp, made.map_or(Folder::Plain, Folder::Made))),
+                Err(e) => {
+                    if let Some(d) = made {
+                        d.discard();
+                    }
+                    Err(loop_error(e))
+                }
+            }
         })
         .await?;
-    let endpoint = entry
-        .endpoint()
-        .map_err(|e| ApiError::internal(e.to_string()))?;
+    launch(&console, &name, &entry, id, lp, folder, control, interrupt).await
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ResumeRequest {
+    /// The id of a loop run of the archive, as `GET /api/history` lists it.
+    run: String,
+}
+
+/// `POST /api/plants/{name}/resume`: continues a loop run of the archive from its checkpoint
+/// on this plant (`Loop::resume`: the inputs ramp in at the rate limits from where the plant
+/// is), writing on in the run's folder; answers as a start does, with the control lease.
+async fn resume(
+    State(state): State<Arc<AppState>>,
+    UrlPath(name): UrlPath<String>,
+    body: Bytes,
+) -> Result<Json<Started>, ApiError> {
+    let console = Arc::clone(&state.console);
+    let entry = console.entry(&name)?.clone();
+    console.check_free(&name)?;
+    let req: ResumeRequest = decode(&body)?;
+    let Some(root) = console.archive.clone() else {
+        return Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "this server keeps no archive: no run to resume",
+            Some("run"),
+        ));
+    };
+    let id = console.next_id.fetch_add(1, Ordering::Relaxed);
+    let control = Arc::new(LoopControl::new());
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let options = LoopOptions {
+        interrupt: Some(Arc::clone(&interrupt)),
+        control: Some(Arc::clone(&control)),
+        ..LoopOptions::default()
+    };
+    let plant = name.clone();
+    let (lp, folder) = state
+        .work
+        .run("reading the run to resume", move |_| {
+            let run = req.run;
+            let conflict = |m: String| ApiError::new(StatusCode::CONFLICT, m, Some("run"));
+            let archive = Archive::open(&root).map_err(|e| ApiError::internal(e.to_string()))?;
+            let e = archive.get(&run).map_err(|_| {
+                ApiError::new(
+                    StatusCode::NOT_FOUND,
+                    format!("run: no run {run:?} in the archive"),
+                    Some("run"),
+                )
+            })?;
+            if e.status == Status::Running {
+                return Err(conflict(format!("run {run}: it is still running")));
+            }
+            if e.checkpoint.is_none() {
+                return Err(conflict(format!(
+                    "run {run}: it has no {CHECKPOINT_FILE}; only a loop run can be resumed"
+                )));
+            }
+            let ran_on = std::fs::read_to_string(e.path.join(CONSOLE_FILE))
+                .ok()
+                .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+                .and_then(|v| v["plant"].as_str().map(str::to_string));
+            if let Some(other) = ran_on.filter(|p| *p != plant) {
+                return Err(conflict(format!(
+                    "run {run}: it ran on plant {other}, not {plant}; resume it there"
+                )));
+            }
+            let lp = Loop::resume(&e.path, &[], options).map_err(loop_error)?;
+            std::fs::write(
+                e.path.join(RUNNING_FILE),
+                format!("{}\n", std::process::id()),
+            )
+            .map_err(|err| ApiError::internal(format!("{}: {err}", e.path.display())))?;
+            Ok((lp, Folder::Reopened(e.path)))
+        })
+        .await?;
+    launch(&console, &name, &entry, id, lp, folder, control, interrupt).await
+}
+
+/// Claims plant `name` for the loop `lp` (its folder `folder`), opens the session with the
+/// plant, and runs the loop on a thread of its own; answers once the plant has answered the
+/// handshake, with the control lease.
+#[allow(clippy::too_many_arguments)]
+async fn launch(
+    console: &Console,
+    name: &str,
+    entry: &PlantEntry,
+    id: u64,
+    lp: Loop,
+    folder: Folder,
+    control: Arc<LoopControl>,
+    interrupt: Arc<AtomicBool>,
+) -> Result<Json<Started>, ApiError> {
+    let endpoint = match entry.endpoint() {
+        Ok(e) => e,
+        Err(e) => {
+            folder.abandon();
+            return Err(ApiError::internal(e));
+        }
+    };
     let n = lp.scenario().inputs();
     let lease = random_id();
     let run = Arc::new(LiveRun {
         id,
-        plant: name.clone(),
+        plant: name.to_string(),
         scenario: lp.scenario().name.clone(),
         method: lp.scenario().method.name().to_string(),
-        dir,
+        dir: lp.dir().to_path_buf(),
+        archive_id: folder.id(),
+        resumed_at: lp.resumes_at(),
         control,
         interrupt,
         lease: Mutex::new((lease.clone(), 1)),
@@ -736,19 +948,29 @@ async fn start(
         messages: AtomicU64::new(0),
     });
     {
-        // Claimed before the handshake, so that two starts cannot both open the plant.
+        // Claimed before the handshake, so that two starts cannot both open the plant, nor
+        // two plants write on in one folder.
         let mut runs = lock(&console.runs);
-        if runs
-            .get(&name)
-            .is_some_and(|r| !r.done.load(Ordering::SeqCst))
-        {
-            return Err(ApiError::new(
-                StatusCode::CONFLICT,
-                format!("plant {name} has a live run; stop it first"),
-                None,
-            ));
+        let live = |r: &Arc<LiveRun>| !r.done.load(Ordering::SeqCst);
+        let sharing = runs.values().find(|r| live(r) && r.dir == run.dir);
+        let refusal = if let Some(r) = sharing {
+            Some(format!(
+                "plant {} is running on in that run's folder",
+                r.plant
+            ))
+        } else if runs.get(name).is_some_and(live) {
+            Some(format!("plant {name} has a live run; stop it first"))
+        } else {
+            None
+        };
+        if let Some(m) = refusal {
+            // A folder another run writes in is not this run's to close.
+            if sharing.is_none() {
+                folder.abandon();
+            }
+            return Err(ApiError::new(StatusCode::CONFLICT, m, None));
         }
-        runs.insert(name.clone(), Arc::clone(&run));
+        runs.insert(name.to_string(), Arc::clone(&run));
     }
     let (tx, rx) = oneshot::channel::<Result<(), String>>();
     let looping = Arc::clone(&run);
@@ -756,6 +978,7 @@ async fn start(
         let run = looping;
         match lp.connect(Some(endpoint)) {
             Err(e) => {
+                folder.abandon();
                 *lock(&run.outcome) = Some(json!({ "error": e.to_string() }));
                 run.done.store(true, Ordering::SeqCst);
                 let _ = tx.send(Err(e.to_string()));
@@ -767,6 +990,7 @@ async fn start(
                     Ok(report) => json!({ "summary": report.summary }),
                     Err(e) => json!({ "error": e.to_string() }),
                 };
+                folder.finish();
                 *lock(&run.outcome) = Some(outcome);
                 run.done.store(true, Ordering::SeqCst);
             }
@@ -778,7 +1002,7 @@ async fn start(
     match rx.await {
         Ok(Ok(())) => {}
         Ok(Err(e)) => {
-            lock(&console.runs).remove(&name);
+            lock(&console.runs).remove(name);
             return Err(ApiError::new(
                 StatusCode::BAD_GATEWAY,
                 format!("plant {name}: {e}"),
@@ -931,6 +1155,7 @@ pub(crate) fn routes() -> Router<Arc<AppState>> {
     Router::new()
         .route("/api/plants", get(list))
         .route("/api/plants/{name}/start", post(start))
+        .route("/api/plants/{name}/resume", post(resume))
         .route("/api/plants/{name}/run", get(view))
         .route("/api/plants/{name}/events", get(events))
         .route("/api/plants/{name}/control", post(control))

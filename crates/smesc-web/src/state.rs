@@ -54,6 +54,7 @@ impl AppState {
             console: Arc::new(crate::plants::Console::new(
                 opts.plants.clone(),
                 opts.plants_out.clone(),
+                opts.archive_dir.clone(),
             )),
             runs: Arc::new(Semaphore::new(opts.max_concurrent_runs)),
             work: Work::new(opts.work_timeout),
