@@ -115,7 +115,13 @@ async fn read_events(
     let mut buf = [0u8; 16384];
     let deadline = tokio::time::Instant::now() + within;
     use tokio::io::AsyncReadExt;
-    while !String::from_utf8_lossy(&seen).contains(needle) {
+    // Read past the needle to the end of its event (its data line may come in a later read).
+    let whole = |seen: &[u8]| {
+        let text = String::from_utf8_lossy(seen);
+        text.find(needle)
+            .is_some_and(|at| text[at..].contains("\n\n"))
+    };
+    while !whole(&seen) {
         match tokio::time::timeout_at(deadline, stream.read(&mut buf)).await {
             Ok(Ok(n)) if n > 0 => seen.extend_from_slice(&buf[..n]),
             _ => break,
