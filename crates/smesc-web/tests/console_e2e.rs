@@ -1,8 +1,8 @@
 //! The operator's console in a real browser: `smesc serve` with the example plant as a live
 //! plant, driven in headless Chromium through WebDriver: start the ch. 2.8 controller on it at
 //! 1 ms real-time pacing, see its inputs change, pause (they hold), see a second browser
-//! read-only, resume (they move), stop to the best input. Screenshots go to
-//! `target/e2e/console-*.png`.
+//! read-only, resume (they move), stop to the best input, then resume the stopped run from the
+//! History (it goes on from its checkpoint). Screenshots go to `target/e2e/console-*.png`.
 //!
 //! Needs `chromium` and `chromedriver`, as `tests/e2e.rs` does (the same variables:
 //! `SMESC_CHROMEDRIVER`, `SMESC_CHROMIUM`, `SMESC_SKIP_BROWSER=1`, `CI`).
@@ -218,6 +218,7 @@ async fn the_console_drives_a_live_plant_in_chromium() {
         scenarios_dir: Some(workspace().join("scenarios")),
         plants: vec![PlantEntry::new("ch28", &plant).unwrap()],
         plants_out: runs.clone(),
+        archive_dir: Some(runs.join("archive")),
         ..ServeOptions::default()
     })
     .await
@@ -421,5 +422,60 @@ async fn drive(
     )
     .await;
     let _ = second.close().await;
-    other.map(|_| ())
+    other?;
+
+    // The stopped run is in the History, as a live plant's; *resume* continues it on the plant
+    // from its checkpoint, and this page holds the control.
+    let before = client
+        .execute(STATUS, vec![])
+        .await
+        .map_err(|e| e.to_string())?;
+    click(client, "tab-history").await?;
+    wait_until(
+        client,
+        "the run's resume button in the History",
+        Duration::from_secs(10),
+        "return document.querySelectorAll('#history-rows button.resume').length",
+        |v| v.as_u64() == Some(1),
+    )
+    .await?;
+    client
+        .find(Locator::Css("#history-rows button.resume"))
+        .await
+        .map_err(|e| e.to_string())?
+        .click()
+        .await
+        .map_err(|e| e.to_string())?;
+    wait_until(
+        client,
+        "the resume's confirmation",
+        Duration::from_secs(5),
+        "return !document.getElementById('c-confirm').hidden",
+        |v| v == true,
+    )
+    .await?;
+    click(client, "c-yes").await?;
+    let resumed = wait_until(
+        client,
+        "the resumed run going on",
+        Duration::from_secs(30),
+        "const c = window.smescConsole; return [c.run && c.run.resumed_at, c.status && c.status.samples, c.status && c.status.mode, document.getElementById('console').dataset.control]",
+        |v| v[0].as_u64().is_some() && v[1].as_u64() > Some(100) && v[2] == "running" && v[3] == "control",
+    )
+    .await?;
+    let at = resumed[0].as_u64().unwrap_or(0);
+    if at + 1 < before["samples"].as_u64().unwrap_or(0) {
+        return Err(format!("resumed at step {at}, the run had {before}"));
+    }
+    screenshot(client, &out.join("console-resumed.png")).await?;
+    confirmed(client, "c-stop").await?;
+    wait_until(
+        client,
+        "the resumed run's stop",
+        Duration::from_secs(20),
+        "return document.getElementById('c-status').textContent",
+        |v| v.as_str().unwrap_or("").starts_with("stopped (cancelled)"),
+    )
+    .await
+    .map(|_| ())
 }

@@ -122,7 +122,11 @@
       `<td id="c-x-${i}">${num((run.status.x || [])[i] ?? h.values[i])}</td>` +
       `<td>${num(h.values[i])}</td><td>${num(h.lower[i])}</td><td>${num(h.upper[i])}</td></tr>`);
     $("c-hello").innerHTML = `<p class="muted">${h.name || "the plant"} at ${h.endpoint || ""}: ` +
-      `run ${run.run}, ${run.scenario}, ${run.method}; files in <code>${run.dir}</code></p>` +
+      `run ${run.run}, ${run.scenario}, ${run.method}` +
+      (run.resumed_at !== null && run.resumed_at !== undefined
+        ? `, resumed at step ${run.resumed_at}` : "") +
+      `; files in <code>${run.dir}</code>` +
+      (run.archive_id ? ` (in the History as ${run.archive_id})` : "") + "</p>" +
       `<table class="summary"><tr><td>input</td><td>now</td><td>at the start</td><td>plant min</td>` +
       `<td>plant max</td></tr>${rows.join("")}</table>`;
   }
@@ -235,6 +239,31 @@
     C.run = r.data;
     watch(C.plant);
   }
+
+  // Resumes run `id` of the archive (a loop run with a checkpoint) on plant `plant`, from the
+  // History: the console shows that plant, and this page holds the new run's lease.
+  async function resumeRun(id, plant) {
+    const sel = $("c-plant");
+    if (sel.value !== plant) {
+      sel.value = plant;
+      await openPlant(plant);
+    }
+    strip(`resuming run ${id} on ${plant}: the plant's handshake ...`, "starting");
+    const r = await api(`/api/plants/${encodeURIComponent(plant)}/resume`, { run: id });
+    if (!r.ok) {
+      strip(`not resumed: ${r.data.error}`, "fault");
+      return r;
+    }
+    keepLease(r.data.lease, 1);
+    C.run = r.data;
+    watch(plant);
+    return r;
+  }
+  C.resumeRun = (id, plant) => {
+    document.getElementById("tab-run").click();
+    confirmThen(`Resume run ${id} on plant ${plant}, from its checkpoint (the inputs ramp in ` +
+      "at the rate limits from where the plant is)?", () => resumeRun(id, plant));
+  };
 
   async function act(action, to) {
     const r = await api(`/api/plants/${encodeURIComponent(C.plant)}/control`,

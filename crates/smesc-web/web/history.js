@@ -1,6 +1,6 @@
 // The History view of the smesc serve page: the archive's runs in a table (/api/history), one
 // or two opened side by side with their plots drawn from their trace CSV, and their files to
-// download.
+// download; a live plant's run with a checkpoint resumes on a plant of the console.
 "use strict";
 
 (() => {
@@ -10,6 +10,8 @@
   // Runs opened side by side, at most two: their ids.
   let opened = [];
   let entries = [];
+  // The server's live plants (`/api/plants`), on which a loop run with a checkpoint resumes.
+  let plants = [];
   // For tests and the console.
   window.smescHistory = { entries: () => entries, opened: () => opened.slice() };
 
@@ -58,6 +60,12 @@
       return;
     }
     entries = list.entries;
+    try {
+      const p = await fetch("/api/plants");
+      plants = p.ok ? (await p.json()).map((x) => x.name) : [];
+    } catch (_) {
+      plants = [];
+    }
     const body = byId("history-rows");
     body.innerHTML = "";
     for (const e of entries) body.appendChild(row(e));
@@ -107,6 +115,19 @@
       files.appendChild(link(base + "summary.json", "summary.json", e.id + "-summary.json"));
     }
     if (e.has_scenario) files.appendChild(link(base + "scenario.toml", "scenario.toml", e.id + ".toml"));
+    if (e.kind === "loop" && e.checkpoint && e.status !== "running" && plants.length > 0 &&
+        window.smescConsole && window.smescConsole.resumeRun) {
+      const on = document.createElement("select");
+      on.className = "resume-plant";
+      on.title = "the plant to resume the run on";
+      for (const name of plants) on.appendChild(text("option", name));
+      const resume = text("button", "resume", "resume");
+      resume.type = "button";
+      resume.title = "continue this run from its checkpoint on the plant chosen, in the console";
+      resume.addEventListener("click", () => window.smescConsole.resumeRun(e.id, on.value));
+      files.appendChild(on);
+      files.appendChild(resume);
+    }
     tr.appendChild(files);
     return tr;
   }
