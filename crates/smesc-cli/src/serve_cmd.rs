@@ -99,7 +99,8 @@ pub(crate) struct ServeArgs {
     /// A TOML file of live plants: a [plants] table of NAME = "tcp:HOST:PORT" | "cmd:COMMAND".
     #[arg(long, value_name = "FILE")]
     plants: Option<PathBuf>,
-    /// Folder of the console's runs (one folder each: trace, faults, summary).
+    /// Folder of the console's runs (one folder each: trace, faults, summary) when they cannot
+    /// be kept in the archive; each is a run folder of --archive otherwise.
     #[arg(long, value_name = "DIR", default_value = "out/console")]
     plants_out: PathBuf,
 }

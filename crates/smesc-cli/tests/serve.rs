@@ -372,7 +372,9 @@ fn sigterm_stops_every_live_plant_safely_then_exits_130() {
     );
     let mut child = Command::new(env!("CARGO_BIN_EXE_smesc"))
         .args(["serve", "--port", "0", "--plant", &plant, "--plants-out"])
-        .arg(&out)
+        .arg(out.join("plain"))
+        .arg("--archive")
+        .arg(out.join("archive"))
         .current_dir(common::repo())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -427,12 +429,15 @@ fn sigterm_stops_every_live_plant_safely_then_exits_130() {
         err.contains("smesc serve: stopped 1 live plant; exiting"),
         "{err}"
     );
-    let run = std::fs::read_dir(&out)
+    // The run is a folder of the archive, finished: no `.running` marker left.
+    assert!(!out.join("plain").exists());
+    let run = std::fs::read_dir(out.join("archive"))
         .unwrap()
         .next()
         .unwrap()
         .unwrap()
         .path();
+    assert!(!run.join(".running").exists());
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["stop_reason"], "interrupted");
