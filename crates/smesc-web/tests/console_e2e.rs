@@ -354,7 +354,8 @@ async fn drive(
         return Err(e);
     }
 
-    // Resume: the inputs move again.
+    // Resume: the inputs move again (not necessarily within the first 200 samples: the
+    // controller may hold an input for a while of its own accord).
     confirmed(client, "c-resume").await?;
     let r = wait_until(
         client,
@@ -366,7 +367,15 @@ async fn drive(
         },
     )
     .await?;
-    if r["x"] == q["x"] {
+    let moved = wait_until(
+        client,
+        "the inputs moving after the resume",
+        Duration::from_secs(15),
+        STATUS,
+        |s| s["mode"] == "running" && s["x"] != q["x"],
+    )
+    .await;
+    if moved.is_err() {
         return Err(format!("the resume did not move the inputs: {r}"));
     }
 
