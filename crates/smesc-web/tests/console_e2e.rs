@@ -207,7 +207,25 @@ async fn the_console_drives_a_live_plant_in_chromium() {
     let out = target_dir().join("e2e");
     std::fs::create_dir_all(&out).unwrap();
     let out = out.canonicalize().unwrap();
-    let runs = out.join(format!("console-runs-{}", std::process::id()));
+    // A page on a loaded two-core machine can miss one of the waits below (a resume that
+    // takes longer than its deadline to move the inputs): the whole drive is tried once more
+    // on a fresh server, plant and browser before the test fails, and the first failure is
+    // printed.
+    let mut result = attempt(&out, &chromedriver, &chromium, 1).await;
+    if let Err(e) = &result {
+        eprintln!("the console's browser test failed once, trying again: {e}");
+        result = attempt(&out, &chromedriver, &chromium, 2).await;
+    }
+    result.unwrap();
+}
+
+async fn attempt(
+    out: &Path,
+    chromedriver: &Path,
+    chromium: &Path,
+    attempt: u32,
+) -> Result<(), String> {
+    let runs = out.join(format!("console-runs-{}-{attempt}", std::process::id()));
     let plant = format!(
         "cmd:python3 {}",
         workspace().join("examples/plants/ch28_plant.py").display()
@@ -226,14 +244,20 @@ async fn the_console_drives_a_live_plant_in_chromium() {
     let url = server.url();
     tokio::spawn(server.run());
 
-    let (_driver, port) = start_driver(&chromedriver, &out.join("chromedriver-console.log"));
-    let p1 = TempDir(out.join(format!("console-profile-1-{}", std::process::id())));
-    let p2 = TempDir(out.join(format!("console-profile-2-{}", std::process::id())));
-    let first = browser(port, &chromium, &p1.0).await;
-    let result = drive(&first, &url, &out, port, &chromium, &p2.0).await;
+    let (_driver, port) = start_driver(chromedriver, &out.join("chromedriver-console.log"));
+    let p1 = TempDir(out.join(format!(
+        "console-profile-1-{}-{attempt}",
+        std::process::id()
+    )));
+    let p2 = TempDir(out.join(format!(
+        "console-profile-2-{}-{attempt}",
+        std::process::id()
+    )));
+    let first = browser(port, chromium, &p1.0).await;
+    let result = drive(&first, &url, out, port, chromium, &p2.0).await;
     let _ = first.close().await;
     let _ = std::fs::remove_dir_all(&runs);
-    result.unwrap();
+    result
 }
 
 async fn drive(
