@@ -354,7 +354,17 @@ async fn trace_csv(
             Ok(buf)
         })
         .await?;
-    let name: String = format!("{scenario}-{}.csv", method.name())
+    Ok((
+        csv_download(&format!("{scenario}-{}.csv", method.name())),
+        body,
+    )
+        .into_response())
+}
+
+/// The headers of a CSV file downloaded as `name` (each character but letters, digits and
+/// `-_.` written `_`, so that no name can break the header).
+pub(crate) fn csv_download(name: &str) -> [(header::HeaderName, HeaderValue); 2] {
+    let name: String = name
         .chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || "-_.".contains(c) {
@@ -366,15 +376,11 @@ async fn trace_csv(
         .collect();
     let disposition = HeaderValue::from_str(&format!("attachment; filename=\"{name}\""))
         .unwrap_or_else(|_| HeaderValue::from_static("attachment"));
-    Ok((
-        [
-            (
-                header::CONTENT_TYPE,
-                HeaderValue::from_static("text/csv; charset=utf-8"),
-            ),
-            (header::CONTENT_DISPOSITION, disposition),
-        ],
-        body,
-    )
-        .into_response())
+    [
+        (
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("text/csv; charset=utf-8"),
+        ),
+        (header::CONTENT_DISPOSITION, disposition),
+    ]
 }
