@@ -46,20 +46,17 @@ fi
 venv=target/venv-py
 venv "$venv" crates/smesc-py/requirements-test.txt
 export PATH="$PWD/$venv/bin:$PATH"
-# The package as a user installs it: a wheel built once by the pinned maturin, installed here
-# and, by tests/test_cli.py, in a fresh environment of its own (SMESC_WHEEL). Here it is built
-# with the test profile (optimized, the debug assertions and overflow checks on), whose compiled
-# dependencies the Rust tests above already built.
+# The package as a user installs it: a wheel built once by the pinned maturin (release), installed
+# here and, by tests/test_cli.py, in a fresh environment of its own (SMESC_WHEEL).
 rm -f target/wheels/smesc-*.whl
-MATURIN_PEP517_ARGS="--profile test" \
-  pip wheel -q --no-deps --no-build-isolation -w target/wheels ./crates/smesc-py
+pip wheel -q --no-deps --no-build-isolation -w target/wheels ./crates/smesc-py
 wheel=$(echo target/wheels/smesc-*.whl)
 pip install -q --force-reinstall --no-deps "$wheel"
 export SMESC_WHEEL=$PWD/$wheel
 
 # The Rust programs the Python tests compare with: those `cargo test` built (test profile).
 if [[ $what == --python ]]; then
-  cargo build --profile test -q -p smesc-cli --bin smesc -p smesc-py --example drive_plant
+  cargo test --no-run -q -p smesc-cli -p smesc-py
 fi
 export SMESC_BIN=$PWD/target/debug/smesc
 export SMESC_DRIVE_PLANT=$PWD/target/debug/examples/drive_plant
