@@ -222,7 +222,8 @@ def test_ask_tell_finds_the_beam_over_channel_access(ca_env, ioc, tmp_path):
     # It said what it was doing while it ran, and how it ended.
     lines = progress_lines(stdout, "pyloop")
     assert_progress(lines, total=SAMPLES)
-    assert lines[-1][5] <= s["best_y"]
+    # The lines print the best signal to 4 decimals: the last one is the final best, rounded.
+    assert lines[-1][5] <= s["best_y"] + 5e-5
     assert stdout.splitlines()[-1].startswith(f"pyloop: stopped (end) after {SAMPLES} samples")
     ioc.assert_clean_log()
     assert s["stop_reason"] == "end" and s["samples"] == SAMPLES and s["faults"] == {}
