@@ -533,12 +533,14 @@ struct StartRequest {
     on_stop: Option<String>,
 }
 
-/// `[loop]` keys that say where the plant is or where files go: the server decides them.
-const SERVER_KEYS: [&str; 4] = [
+/// `[loop]` keys that say where the plant is or where files go: the server decides them
+/// (`loop.plant` is a connector's table: a device's address, with all its keys).
+const SERVER_KEYS: [&str; 5] = [
     "loop.plant_cmd",
     "loop.connect",
     "loop.out",
     "loop.plant_log",
+    "loop.plant",
 ];
 
 fn loop_error(e: LoopError) -> ApiError {
@@ -567,7 +569,12 @@ impl StartRequest {
             sets.push((key, value));
         }
         for key in SERVER_KEYS {
-            if in_table(key) || sets.iter().any(|(k, _)| k == key) {
+            let names = |k: &String| {
+                k == key
+                    || k.strip_prefix(key)
+                        .is_some_and(|rest| rest.starts_with('.'))
+            };
+            if in_table(key) || sets.iter().any(|(k, _)| names(k)) {
                 return Err(ApiError::unprocessable(
                     format!(
                         "{file}: key `{key}`: set by the server for a live plant; remove it \

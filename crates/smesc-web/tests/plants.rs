@@ -443,6 +443,22 @@ async fn requests_name_plants_only_and_may_only_tighten_the_limits() {
     let toml = ch2_8().replace("[controller]", "[loop]\nplant_cmd = \"sh\"\n\n[controller]");
     let r = post(addr, "/api/plants/p/start", json!({ "toml": toml })).await;
     assert_eq!(r.status, 422, "{}", r.body);
+    // Nor may it name a device of its own: a connector table, in the text or in a set.
+    let device = ch2_8().replace(
+        "[controller]",
+        "[loop.plant]\nkind = \"modbus\"\nendpoint = \"127.0.0.1:1\"\n\n[controller]",
+    );
+    let r = post(addr, "/api/plants/p/start", json!({ "toml": device })).await;
+    assert_eq!(r.status, 422, "{}", r.body);
+    assert_eq!(r.json()["key"], "loop.plant", "{}", r.body);
+    let r = post(
+        addr,
+        "/api/plants/p/start",
+        start_body(&["loop.plant.endpoint=\"127.0.0.1:1\""]),
+    )
+    .await;
+    assert_eq!(r.status, 422, "{}", r.body);
+    assert_eq!(r.json()["key"], "loop.plant", "{}", r.body);
     // Bounds: tightening is taken, loosening refused with the allowed range.
     let with_box = ch2_8().replace(
         "[controller]",
