@@ -247,6 +247,7 @@ impl<D: Device> DeviceConnection<D> {
             values,
             lower: lower.clone(),
             upper: upper.clone(),
+            units: vec![None; spec.inputs.len()],
         };
         let n_readings = readings.len();
         let backoff = Duration::from_secs_f64(spec.reconnect_backoff_s);

@@ -32,6 +32,8 @@ pub struct PlantInfo {
     pub lower: Vec<f64>,
     /// The plant's upper bound of each input (`+inf` for none).
     pub upper: Vec<f64>,
+    /// The unit of each input, where the plant names one (for display only).
+    pub units: Vec<Option<String>>,
 }
 
 impl PlantInfo {
@@ -46,6 +48,7 @@ impl PlantInfo {
             values,
             lower: vec![f64::NEG_INFINITY; n],
             upper: vec![f64::INFINITY; n],
+            units: vec![None; n],
         }
     }
 }
@@ -229,6 +232,7 @@ impl LinkConnection {
                 .iter()
                 .map(|i| i.max.unwrap_or(f64::INFINITY))
                 .collect(),
+            units: inputs.iter().map(|i| i.unit.clone()).collect(),
         };
         Ok((
             Self {

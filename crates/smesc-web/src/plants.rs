@@ -501,6 +501,7 @@ fn hello_json(info: &PlantInfo) -> Value {
         "values": info.values,
         "lower": finite(&info.lower),
         "upper": finite(&info.upper),
+        "units": info.units,
     })
 }
 

@@ -19,6 +19,11 @@
     const a = Math.abs(v);
     return a >= 1e5 || a < 1e-3 ? v.toExponential(3) : String(Number(v.toPrecision(4)));
   }
+  // Text from a plant or a file, made safe to put into HTML.
+  function esc(v) {
+    return String(v ?? "").replace(/[&<>"']/g, (c) =>
+      ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" })[c]);
+  }
   function vec(v) { return v ? `[${v.map(num).join(", ")}]` : "—"; }
   function list(text) {
     const t = text.trim();
@@ -118,16 +123,17 @@
 
   function showHello(run) {
     const h = run.hello || {};
-    const rows = (h.inputs || []).map((name, i) => `<tr><td>${name}</td>` +
+    const units = h.units || [];
+    const rows = (h.inputs || []).map((name, i) => `<tr><td>${esc(name)}</td><td>${esc(units[i])}</td>` +
       `<td id="c-x-${i}">${num((run.status.x || [])[i] ?? h.values[i])}</td>` +
       `<td>${num(h.values[i])}</td><td>${num(h.lower[i])}</td><td>${num(h.upper[i])}</td></tr>`);
-    $("c-hello").innerHTML = `<p class="muted">${h.name || "the plant"} at ${h.endpoint || ""}: ` +
-      `run ${run.run}, ${run.scenario}, ${run.method}` +
+    $("c-hello").innerHTML = `<p class="muted">${esc(h.name || "the plant")} at ${esc(h.endpoint)}: ` +
+      `run ${run.run}, ${esc(run.scenario)}, ${esc(run.method)}` +
       (run.resumed_at !== null && run.resumed_at !== undefined
         ? `, resumed at step ${run.resumed_at}` : "") +
-      `; files in <code>${run.dir}</code>` +
-      (run.archive_id ? ` (in the History as ${run.archive_id})` : "") + "</p>" +
-      `<table class="summary"><tr><td>input</td><td>now</td><td>at the start</td><td>plant min</td>` +
+      `; files in <code>${esc(run.dir)}</code>` +
+      (run.archive_id ? ` (in the History as ${esc(run.archive_id)})` : "") + "</p>" +
+      `<table class="summary"><tr><td>input</td><td>unit</td><td>now</td><td>at the start</td><td>plant min</td>` +
       `<td>plant max</td></tr>${rows.join("")}</table>`;
   }
 
