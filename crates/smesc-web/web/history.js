@@ -147,16 +147,39 @@
     draw();
   }
 
-  // A trace CSV as columns: { names, cols }, numbers (empty or NaN cells as null).
+  // The rows of a CSV text (RFC 4180: a field in double quotes may hold commas, quotes doubled
+  // and line breaks), each an array of its fields.
+  function csvRows(text) {
+    const rows = [];
+    let row = [], field = "", quoted = false;
+    for (let i = 0; i < text.length; i++) {
+      const c = text[i];
+      if (quoted) {
+        if (c === '"' && text[i + 1] === '"') { field += '"'; i++; }
+        else if (c === '"') quoted = false;
+        else field += c;
+      } else if (c === '"') quoted = true;
+      else if (c === ",") { row.push(field); field = ""; }
+      else if (c === "\n" || c === "\r") {
+        if (c === "\r" && text[i + 1] === "\n") i++;
+        row.push(field); field = "";
+        rows.push(row); row = [];
+      } else field += c;
+    }
+    if (field !== "" || row.length > 0) { row.push(field); rows.push(row); }
+    return rows.filter((r) => !(r.length === 1 && r[0] === ""));
+  }
+
+  // A trace CSV as columns: { names, cols }, numbers (empty, NaN or text cells as null).
   function parseCsv(csv) {
-    const lines = csv.split("\n").filter((l) => l.length > 0);
-    const names = lines[0].split(",");
+    const lines = csvRows(csv);
+    const names = lines[0];
     const cols = names.map(() => []);
     for (let i = 1; i < lines.length; i++) {
-      const cells = lines[i].split(",");
+      const cells = lines[i];
       for (let j = 0; j < names.length; j++) {
         const v = Number(cells[j]);
-        cols[j].push(cells[j] === "" || !Number.isFinite(v) ? null : v);
+        cols[j].push(cells[j] === undefined || cells[j] === "" || !Number.isFinite(v) ? null : v);
       }
     }
     return { names, cols };
