@@ -429,6 +429,14 @@ fn sigterm_stops_every_live_plant_safely_then_exits_130() {
         err.contains("smesc serve: stopped 1 live plant; exiting"),
         "{err}"
     );
+    // The signal is announced as the server's, not as `smesc loop`'s.
+    assert!(
+        err.contains(
+            "smesc serve: stopping after the sample in flight of each live plant (again to exit \
+             at once)"
+        ) && !err.contains("smesc loop:"),
+        "{err}"
+    );
     // The run is a folder of the archive, finished: no `.running` marker left.
     assert!(!out.join("plain").exists());
     let run = std::fs::read_dir(out.join("archive"))

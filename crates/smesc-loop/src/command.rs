@@ -119,23 +119,36 @@ impl fmt::Display for LoopReport {
 /// Installs the process's Ctrl-C / SIGTERM handler and returns the flag it sets, for
 /// [`crate::LoopOptions::interrupt`]: the first signal stops the loop after the sample in
 /// flight, with the plant left as configured; a second one exits the process at once with
-/// status 130 (the plant then sees its input close and holds). Each is announced on stderr.
+/// status 130 (the plant then sees its input close and holds). Each is announced on stderr, as
+/// `smesc loop`'s.
 ///
 /// # Errors
 /// [`LoopError::Signals`] when the handler cannot be installed (a process has only one, so a
 /// second call fails).
 pub fn stop_on_signals() -> Result<Arc<AtomicBool>, LoopError> {
+    stop_on_signals_as("smesc loop", "the sample in flight")
+}
+
+/// [`stop_on_signals`] for another program: its announcements start with `who` and say that it
+/// stops after `after` (`smesc serve`: "stopping every live plant safely").
+///
+/// # Errors
+/// As [`stop_on_signals`].
+pub fn stop_on_signals_as(
+    who: &'static str,
+    after: &'static str,
+) -> Result<Arc<AtomicBool>, LoopError> {
     let interrupt = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&interrupt);
     ctrlc::set_handler(move || {
         if flag.swap(true, Ordering::SeqCst) {
             say(format_args!(
-                "smesc loop: interrupted again, exiting without a safe stop"
+                "{who}: interrupted again, exiting without a safe stop"
             ));
             std::process::exit(130);
         }
         say(format_args!(
-            "smesc loop: stopping after the sample in flight (again to exit at once)"
+            "{who}: stopping after {after} (again to exit at once)"
         ));
     })
     .map_err(LoopError::Signals)?;

@@ -14,7 +14,7 @@ mod status;
 mod summary;
 
 pub use checkpoint::{Checkpoint, FileMark, LoopState};
-pub use command::{endpoint, parse_sets, stop_on_signals};
+pub use command::{endpoint, parse_sets, stop_on_signals, stop_on_signals_as};
 pub use control::{ControlStatus, LiveSample, LoopControl, Mode, SAMPLE_BUFFER};
 pub use error::LoopError;
 pub use plant::{Connection, LinkConnection, PlantFault, PlantInfo, Reading, StopOutcome};

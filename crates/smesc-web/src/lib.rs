@@ -188,7 +188,8 @@ pub async fn serve(opts: ServeOptions) -> Result<(), WebError> {
     // With live plants, Ctrl-C and SIGTERM stop each one safely before the server exits
     // (with status 130, as `smesc loop` does); a second signal exits at once.
     let flag =
-        smesc_loop::stop_on_signals().map_err(|e| WebError::Runtime(std::io::Error::other(e)))?;
+        smesc_loop::stop_on_signals_as("smesc serve", "the sample in flight of each live plant")
+            .map_err(|e| WebError::Runtime(std::io::Error::other(e)))?;
     let signalled = async move {
         while !flag.load(std::sync::atomic::Ordering::SeqCst) {
             tokio::time::sleep(std::time::Duration::from_millis(20)).await;
