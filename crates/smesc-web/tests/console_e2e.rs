@@ -1,8 +1,11 @@
 //! The operator's console in a real browser: `smesc serve` with the example plant as a live
-//! plant, driven in headless Chromium through WebDriver: start the ch. 2.8 controller on it at
-//! 1 ms real-time pacing, see its inputs change, pause (they hold), see a second browser
-//! read-only, resume (they move), stop to the best input, then resume the stopped run from the
-//! History (it goes on from its checkpoint). Screenshots go to `target/e2e/console-*.png`.
+//! plant (with a log of what it was sent: `tests/plants/logged_plant.py`), driven in headless
+//! Chromium through WebDriver: start the ch. 2.8 controller on it at 1 ms real-time pacing, see
+//! its inputs change, pause (they hold, in the plant's own log too), see a second browser
+//! read-only, resume (they move), stop to the best input (the plant is left there), open the run
+//! in the History and resume it from there (it goes on from its checkpoint), then start a run
+//! and kill the plant under it (the page shows the fault and the safe stop). Screenshots go to
+//! `target/e2e/console-*.png`.
 //!
 //! Needs `chromium` and `chromedriver`, as `tests/e2e.rs` does (the same variables:
 //! `SMESC_CHROMEDRIVER`, `SMESC_CHROMIUM`, `SMESC_SKIP_BROWSER=1`, `CI`).
@@ -207,6 +210,15 @@ async fn the_console_drives_a_live_plant_in_chromium() {
     let out = target_dir().join("e2e");
     std::fs::create_dir_all(&out).unwrap();
     let out = out.canonicalize().unwrap();
+    // The page shows the plant's command line and the run's folder: from the workspace, as an
+    // operator who started the server there would see them (this file has one test, so the
+    // process's folder is its own).
+    let root = workspace().canonicalize().unwrap();
+    std::env::set_current_dir(&root).unwrap();
+    let out = out
+        .strip_prefix(&root)
+        .map(Path::to_path_buf)
+        .unwrap_or(out);
     // A page on a loaded two-core machine can miss one of the waits below (a resume that
     // takes longer than its deadline to move the inputs): the whole drive is tried once more
     // on a fresh server, plant and browser before the test fails, and the first failure is
@@ -225,15 +237,18 @@ async fn attempt(
     chromium: &Path,
     attempt: u32,
 ) -> Result<(), String> {
-    let runs = out.join(format!("console-runs-{}-{attempt}", std::process::id()));
+    let runs = out.join(format!("console-{attempt}"));
+    let _ = std::fs::remove_dir_all(&runs);
+    std::fs::create_dir_all(&runs).map_err(|e| format!("{}: {e}", runs.display()))?;
+    let log = runs.join("plant.jsonl");
     let plant = format!(
-        "cmd:python3 {}",
-        workspace().join("examples/plants/ch28_plant.py").display()
+        "cmd:python3 crates/smesc-web/tests/plants/logged_plant.py --log {}",
+        log.display()
     );
     let server = Server::bind(ServeOptions {
         host: "127.0.0.1".parse().unwrap(),
         port: 0,
-        scenarios_dir: Some(workspace().join("scenarios")),
+        scenarios_dir: Some(PathBuf::from("scenarios")),
         plants: vec![PlantEntry::new("ch28", &plant).unwrap()],
         plants_out: runs.clone(),
         archive_dir: Some(runs.join("archive")),
@@ -254,10 +269,26 @@ async fn attempt(
         std::process::id()
     )));
     let first = browser(port, chromium, &p1.0).await;
-    let result = drive(&first, &url, out, port, chromium, &p2.0).await;
+    let result = drive(&first, &url, out, port, chromium, &p2.0, &log).await;
     let _ = first.close().await;
     let _ = std::fs::remove_dir_all(&runs);
     result
+}
+
+/// The plant's log: its complete lines (the last one may be half written).
+fn plant_log(path: &Path) -> Vec<Value> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let complete = text.rfind('\n').map_or("", |end| &text[..end]);
+    complete
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect()
+}
+
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .map(|a| a.iter().filter_map(Value::as_f64).collect())
+        .unwrap_or_default()
 }
 
 async fn drive(
@@ -267,6 +298,7 @@ async fn drive(
     port: u16,
     chromium: &Path,
     profile2: &Path,
+    log: &Path,
 ) -> Result<(), String> {
     client.goto(url).await.map_err(|e| e.to_string())?;
     wait_until(
@@ -352,6 +384,24 @@ async fn drive(
     if !strip.as_str().unwrap_or("").starts_with("paused:") {
         return Err(format!("the strip while paused: {strip}"));
     }
+    // The plant's own log: every sample it was sent while paused carries the held inputs.
+    let (from, to) = (
+        p["samples"].as_u64().unwrap_or(0) + 2,
+        q["samples"].as_u64().unwrap_or(0).saturating_sub(2),
+    );
+    let held: Vec<Vec<f64>> = plant_log(log)
+        .iter()
+        .filter(|e| e["seq"].as_u64().is_some_and(|k| (from..=to).contains(&k)))
+        .map(|e| floats(&e["inputs"]))
+        .collect();
+    if held.len() < 100 || held.iter().any(|x| *x != floats(&q["x"])) {
+        return Err(format!(
+            "the plant's log while paused (samples {from} to {to}): {} samples, held at {}: {:?}",
+            held.len(),
+            q["x"],
+            held.iter().find(|x| **x != floats(&q["x"]))
+        ));
+    }
     screenshot(client, &out.join("console-paused.png")).await?;
 
     // A second browser sees the run, read-only.
@@ -419,6 +469,14 @@ async fn drive(
     if end["stop_reason"] != "cancelled" || end["stop_inputs"] != end["best_x"] {
         return Err(format!("the stop to best: {end}"));
     }
+    // The plant was left at the best input: the last thing it was sent.
+    let left = plant_log(log).last().map(|e| floats(&e["stop"]));
+    if left != Some(floats(&end["best_x"])) {
+        return Err(format!(
+            "the plant was left at {left:?}, the best input is {}",
+            end["best_x"]
+        ));
+    }
     let strip = client
         .execute(
             "return document.getElementById('c-status').textContent",
@@ -472,6 +530,41 @@ async fn drive(
         |v| v.as_u64() == Some(1),
     )
     .await?;
+    // It opens: its plots drawn from its trace, one row a sample.
+    client
+        .find(Locator::Css("#history-rows td.files > button:not(.resume)"))
+        .await
+        .map_err(|e| e.to_string())?
+        .click()
+        .await
+        .map_err(|e| e.to_string())?;
+    let opened = wait_until(
+        client,
+        "the run's plots in the History",
+        Duration::from_secs(10),
+        "const p = document.querySelector('#history-panels .history-panel'); return p ? [p.dataset.drawn || null, Number(p.dataset.rows || 0), p.querySelectorAll('canvas').length] : null",
+        |v| v[0] == "true",
+    )
+    .await?;
+    let samples = before["samples"].as_u64().unwrap_or(0);
+    if opened[1].as_u64().map_or(true, |rows| rows + 1 < samples) || opened[2].as_u64() < Some(2) {
+        return Err(format!(
+            "the History's view of a run of {samples} samples: {opened}"
+        ));
+    }
+    client
+        .execute(
+            "document.getElementById('history-rows').scrollIntoView(); return true",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    screenshot(client, &out.join("console-history.png")).await?;
+    client
+        .execute("window.scrollTo(0, 0); return true", vec![])
+        .await
+        .map_err(|e| e.to_string())?;
     client
         .find(Locator::Css("#history-rows button.resume"))
         .await
@@ -509,6 +602,58 @@ async fn drive(
         "return document.getElementById('c-status').textContent",
         |v| v.as_str().unwrap_or("").starts_with("stopped (cancelled)"),
     )
-    .await
-    .map(|_| ())
+    .await?;
+
+    // A plant killed under a run: the page says it was lost, and how the loop stopped.
+    let resumed_pid = plant_log(log).first().map(|e| e["pid"].clone());
+    let last_run = client
+        .execute("return window.smescConsole.run.run", vec![])
+        .await
+        .map_err(|e| e.to_string())?;
+    confirmed(client, "c-start").await?;
+    wait_until(
+        client,
+        "200 samples of a new run",
+        Duration::from_secs(30),
+        "const c = window.smescConsole; return [c.run && c.run.run, c.status && c.status.samples, c.status && c.status.mode]",
+        |v| v[0] != last_run && !v[0].is_null() && v[1].as_u64() > Some(200) && v[2] == "running",
+    )
+    .await?;
+    let pid = plant_log(log)
+        .first()
+        .and_then(|e| e["pid"].as_u64())
+        .filter(|p| Some(json!(p)) != resumed_pid)
+        .ok_or_else(|| format!("no new plant's pid in {}", log.display()))?;
+    let killed = Command::new("kill")
+        .args(["-KILL", &pid.to_string()])
+        .status()
+        .map_err(|e| format!("kill {pid}: {e}"))?;
+    if !killed.success() {
+        return Err(format!("kill {pid}: {killed}"));
+    }
+    let strip = wait_until(
+        client,
+        "the lost plant on the page",
+        Duration::from_secs(20),
+        "return document.getElementById('c-status').textContent",
+        |v| v.as_str().unwrap_or("").starts_with("stopped (plant-lost)"),
+    )
+    .await?;
+    let st = client
+        .execute(
+            "return [window.smescConsole.status, document.getElementById('console').dataset.control]",
+            vec![],
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    let text = strip.as_str().unwrap_or("");
+    if !text.contains("the plant was left at")
+        || !text.starts_with("stopped (plant-lost): exited: the plant process exited (signal: 9")
+        || st[0]["stop_status"] != "not-sent"
+        || st[1] != "none"
+    {
+        return Err(format!("the lost plant: strip {strip}; {st}"));
+    }
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    screenshot(client, &out.join("console-plant-lost.png")).await
 }

@@ -168,7 +168,9 @@
         `(${st.faults_in_a_row} in a row), late ${st.late}, ${st.pacing}` +
         (st.stop_requested ? `; stopping to ${st.stop_requested}` : "");
     }
-    if (st.last_fault) text += ` — last fault: ${st.last_fault}`;
+    if (st.last_fault && !(st.stopped && st.stop_detail === st.last_fault)) {
+      text += ` — last fault: ${st.last_fault}`;
+    }
     text += C.readOnly && !st.stopped ? " — read-only: another page has the control" : "";
     strip(text, st.stopped ? (["faults", "plant-lost", "write-failed"].includes(st.stop_reason)
       ? "fault" : "stopped") : st.mode);
