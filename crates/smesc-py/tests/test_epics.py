@@ -350,3 +350,85 @@ def test_the_bridge_reports_a_dead_ioc_and_the_link_stops(drive_plant_bin, ca_en
     rec = json.loads(record.read_text())
     assert rec["ended"] == "stopped" and rec["stop"]["applied"] is False
     assert rec["stop"]["inputs"] == report["x_final"]
+
+
+# -- the operator's console: `smesc serve` with the bridge as a live plant ----------------------
+
+
+def http(url: str, body=None):
+    """A GET (or a JSON POST of `body`) to the console; the JSON reply."""
+    import urllib.error
+    import urllib.request
+
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(url, data=data, method="GET" if body is None else "POST")
+    if body is not None:
+        req.add_header("Content-Type", "application/json")
+    try:
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return json.loads(r.read())
+    except urllib.error.HTTPError as e:
+        raise AssertionError(f"{url}: {e.code} {e.read().decode()}") from None
+
+
+def test_the_console_runs_the_beamline_through_the_bridge(smesc_bin, ca_env, ioc, tmp_path):
+    """The EPICS example from the operator's console: `smesc serve --plant beam=cmd:'... bridge.py'`
+    runs examples/epics/beamline.toml on the IOC, started as the page starts it (the bounds and
+    the rate limit of the ask/tell run above, tightened within the plant's own), to its end; the
+    beam is found, the magnets are left at the best input, and the run is in the History."""
+    record = tmp_path / "bridge.json"
+    bridge = " ".join([PYTHON, str(EPICS / "bridge.py"), "--prefix", "SIM:", "--record",
+                       str(record)])
+    serve = subprocess.Popen(
+        [str(smesc_bin), "serve", "--port", "0", "--plant", f"beam=cmd:{bridge}",
+         "--plants-out", str(tmp_path / "plants"), "--archive", str(tmp_path / "archive")],
+        env=ca_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        line = serve.stdout.readline()
+        assert line.startswith("smesc serve: listening on http://"), serve.stderr.read()
+        url = line.split("listening on ", 1)[1].strip().rstrip("/")
+        started = http(f"{url}/api/plants/beam/start", {
+            "toml": SCENARIO.read_text(), "file": "beamline.toml", "lower": list(LOWER),
+            "upper": list(UPPER), "max_rate": [MAX_RATE, MAX_RATE], "on_stop": "best",
+        })
+        # The plant's hello, as the page shows it: the setpoints, their limits and units.
+        hello = started["hello"]
+        assert hello["inputs"] == ["SIM:H:SP", "SIM:V:SP"]
+        assert hello["values"] == list(START)
+        assert hello["lower"] == [-3.0, -3.0] and hello["upper"] == [3.0, 3.0]
+        assert hello["units"] == ["A", "A"]
+        deadline = time.monotonic() + 300
+        while True:
+            st = http(f"{url}/api/plants/beam/run")["status"]
+            if st["stopped"] or time.monotonic() > deadline:
+                break
+            time.sleep(0.2)
+        assert st["stopped"], st
+        assert st["stop_reason"] == "end" and st["samples"] == SAMPLES, st
+        assert st["faults_total"] == 0, st
+        # The beam found: the best input within 0.2 A of the peak, where the signal is within
+        # 2 % of it, and the magnets left there (the stop acknowledged, the puts applied).
+        assert math.dist(st["best_x"], OPTIMUM) < 0.2 and st["best_y"] > 0.98 * PEAK, st
+        assert st["stop_inputs"] == st["best_x"] and st["stop_status"] == "acknowledged", st
+        rec = json.loads(record.read_text())
+        assert rec["stop"]["inputs"] == st["best_x"] and rec["stop"]["applied"] is True
+        # Within the bounds tightened at the start, at the plant.
+        applied = inputs_of(ioc.puts())
+        assert len(applied) > SAMPLES
+        for h, v in applied:
+            assert LOWER[0] <= h <= UPPER[0] and LOWER[1] <= v <= UPPER[1]
+        during = applied[:SAMPLES]
+        moves = [max(abs(a[0] - b[0]), abs(a[1] - b[1])) for a, b in zip(during, during[1:])]
+        assert max(moves) <= MAX_RATE * DT * (1 + 1e-9)
+        assert list(applied[-1]) == st["best_x"]
+        ioc.assert_clean_log()
+        # The run is in the History, as the plant's.
+        listed = http(f"{url}/api/history")["entries"]
+        assert len(listed) == 1 and listed[0]["kind"] == "loop", listed
+        # (its samples, as the summary's `loop.samples`, count the final measurement too)
+        assert listed[0]["stop_reason"] == "end" and listed[0]["samples"] == SAMPLES + 1, listed
+        assert listed[0]["scenario"] == "epics-beamline", listed
+    finally:
+        serve.terminate()
+        serve.wait(timeout=30)
