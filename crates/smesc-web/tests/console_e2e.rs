@@ -10,113 +10,16 @@
 //! Needs `chromium` and `chromedriver`, as `tests/e2e.rs` does (the same variables:
 //! `SMESC_CHROMEDRIVER`, `SMESC_CHROMIUM`, `SMESC_SKIP_BROWSER=1`, `CI`).
 
-use std::net::{SocketAddr, TcpListener, TcpStream};
+mod browser;
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
-use fantoccini::{Client, ClientBuilder, Locator};
+use browser::{browser, click, screenshot, workspace, Programs, TempDir};
+use fantoccini::{Client, Locator};
 use serde_json::{json, Value};
 use smesc_web::{PlantEntry, ServeOptions, Server};
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| workspace().join("target"))
-}
-
-fn find_program(var: &str, candidates: &[&str]) -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os(var) {
-        let p = PathBuf::from(p);
-        return p.is_file().then_some(p);
-    }
-    let path = std::env::var_os("PATH").unwrap_or_default();
-    for name in candidates {
-        let p = Path::new(name);
-        if p.is_absolute() && p.is_file() {
-            return Some(p.to_path_buf());
-        }
-        for dir in std::env::split_paths(&path) {
-            if dir.join(name).is_file() {
-                return Some(dir.join(name));
-            }
-        }
-    }
-    None
-}
-
-struct Driver(Child);
-
-impl Drop for Driver {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-struct TempDir(PathBuf);
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-fn start_driver(chromedriver: &Path, log: &Path) -> (Driver, u16) {
-    let port = free_port();
-    let child = Command::new(chromedriver)
-        .arg(format!("--port={port}"))
-        .arg(format!("--log-path={}", log.display()))
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot start {}: {e}", chromedriver.display()));
-    let driver = Driver(child);
-    let addr = SocketAddr::from(([127, 0, 0, 1], port));
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while TcpStream::connect_timeout(&addr, Duration::from_millis(200)).is_err() {
-        assert!(
-            Instant::now() < deadline,
-            "chromedriver did not listen within 20 s"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    (driver, port)
-}
-
-async fn browser(port: u16, chromium: &Path, profile: &Path) -> Client {
-    let mut caps = serde_json::Map::new();
-    caps.insert(
-        "goog:chromeOptions".into(),
-        json!({
-            "binary": chromium,
-            "args": [
-                "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                format!("--user-data-dir={}", profile.display()),
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                "--no-first-run", "--window-size=1400,1000",
-            ],
-        }),
-    );
-    ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
-        .capabilities(caps)
-        .connect(&format!("http://127.0.0.1:{port}"))
-        .await
-        .expect("a WebDriver session with headless chromium")
-}
 
 /// Polls `script` until `ready` accepts its result.
 async fn wait_until(
@@ -151,16 +54,6 @@ async fn wait_until(
     }
 }
 
-async fn click(client: &Client, id: &str) -> Result<(), String> {
-    client
-        .find(Locator::Id(id))
-        .await
-        .map_err(|e| format!("#{id}: {e}"))?
-        .click()
-        .await
-        .map_err(|e| format!("#{id}: {e}"))
-}
-
 /// Clicks the button, then the confirmation bar's Confirm.
 async fn confirmed(client: &Client, id: &str) -> Result<(), String> {
     click(client, id).await?;
@@ -175,68 +68,37 @@ async fn confirmed(client: &Client, id: &str) -> Result<(), String> {
     click(client, "c-yes").await
 }
 
-async fn screenshot(client: &Client, path: &Path) -> Result<(), String> {
-    let png = client.screenshot().await.map_err(|e| e.to_string())?;
-    std::fs::write(path, png).map_err(|e| e.to_string())?;
-    eprintln!("screenshot: {}", path.display());
-    Ok(())
-}
-
 const STATUS: &str = "return window.smescConsole.status";
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_console_drives_a_live_plant_in_chromium() {
-    let skip = std::env::var("SMESC_SKIP_BROWSER").is_ok_and(|v| v == "1")
-        || !std::env::var("CI").is_ok_and(|v| v == "true");
-    let chromedriver = find_program(
-        "SMESC_CHROMEDRIVER",
-        &["/usr/bin/chromedriver", "chromedriver"],
-    );
-    let chromium = find_program(
-        "SMESC_CHROMIUM",
-        &["/usr/bin/chromium", "chromium", "chromium-browser"],
-    );
-    let (chromedriver, chromium) = match (chromedriver, chromium) {
-        (Some(d), Some(c)) => (d, c),
-        _ if skip => {
-            eprintln!("SKIPPED: the console's browser test needs chromium and chromedriver");
-            return;
-        }
-        (d, c) => panic!(
-            "the browser test needs chromium and chromedriver (found {d:?}, {c:?}); set \
-             SMESC_SKIP_BROWSER=1 to skip it"
-        ),
+    let Some(programs) = browser::programs("the console's browser test") else {
+        return;
     };
-    let out = target_dir().join("e2e");
-    std::fs::create_dir_all(&out).unwrap();
-    let out = out.canonicalize().unwrap();
+    let abs = browser::e2e_dir();
     // The page shows the plant's command line and the run's folder: from the workspace, as an
     // operator who started the server there would see them (this file has one test, so the
     // process's folder is its own).
     let root = workspace().canonicalize().unwrap();
     std::env::set_current_dir(&root).unwrap();
-    let out = out
+    let out = abs
         .strip_prefix(&root)
-        .map(Path::to_path_buf)
-        .unwrap_or(out);
+        .map_or_else(|_| abs.clone(), Path::to_path_buf);
     // A page on a loaded two-core machine can miss one of the waits below (a resume that
     // takes longer than its deadline to move the inputs): the whole drive is tried once more
     // on a fresh server, plant and browser before the test fails, and the first failure is
     // printed.
-    let mut result = attempt(&out, &chromedriver, &chromium, 1).await;
+    let mut result = attempt(&out, &abs, &programs, 1).await;
     if let Err(e) = &result {
         eprintln!("the console's browser test failed once, trying again: {e}");
-        result = attempt(&out, &chromedriver, &chromium, 2).await;
+        result = attempt(&out, &abs, &programs, 2).await;
     }
     result.unwrap();
 }
 
-async fn attempt(
-    out: &Path,
-    chromedriver: &Path,
-    chromium: &Path,
-    attempt: u32,
-) -> Result<(), String> {
+/// One drive of the console, its files under `out` (relative to the workspace, as the page
+/// shows them) and the browsers' profiles under `abs` (the same folder, canonical).
+async fn attempt(out: &Path, abs: &Path, programs: &Programs, attempt: u32) -> Result<(), String> {
     let runs = out.join(format!("console-{attempt}"));
     let _ = std::fs::remove_dir_all(&runs);
     std::fs::create_dir_all(&runs).map_err(|e| format!("{}: {e}", runs.display()))?;
@@ -259,17 +121,19 @@ async fn attempt(
     let url = server.url();
     tokio::spawn(server.run());
 
-    let (_driver, port) = start_driver(chromedriver, &out.join("chromedriver-console.log"));
-    let p1 = TempDir(out.join(format!(
-        "console-profile-1-{}-{attempt}",
-        std::process::id()
-    )));
-    let p2 = TempDir(out.join(format!(
-        "console-profile-2-{}-{attempt}",
-        std::process::id()
-    )));
-    let first = browser(port, chromium, &p1.0).await;
-    let result = drive(&first, &url, out, port, chromium, &p2.0, &log).await;
+    let driver = browser::start_driver(
+        &programs.chromedriver,
+        &abs.join("chromedriver-console.log"),
+    );
+    let profile = |k| {
+        TempDir::fresh(abs.join(format!(
+            "console-profile-{k}-{}-{attempt}",
+            std::process::id()
+        )))
+    };
+    let (p1, p2) = (profile(1), profile(2));
+    let first = browser(&driver, &programs.chromium, &p1.0).await;
+    let result = drive(&first, &url, out, &driver, &programs.chromium, &p2.0, &log).await;
     let _ = first.close().await;
     let _ = std::fs::remove_dir_all(&runs);
     result
@@ -295,7 +159,7 @@ async fn drive(
     client: &Client,
     url: &str,
     out: &Path,
-    port: u16,
+    driver: &browser::Driver,
     chromium: &Path,
     profile2: &Path,
     log: &Path,
@@ -405,7 +269,7 @@ async fn drive(
     screenshot(client, &out.join("console-paused.png")).await?;
 
     // A second browser sees the run, read-only.
-    let second = browser(port, chromium, profile2).await;
+    let second = browser(driver, chromium, profile2).await;
     let seen = async {
         second.goto(url).await.map_err(|e| e.to_string())?;
         let v = wait_until(

@@ -8,99 +8,19 @@
 //! skipped, so `cargo test --workspace` works on a fresh machine. `SMESC_SKIP_BROWSER=1` skips
 //! it everywhere.
 
-use std::net::{SocketAddr, TcpListener, TcpStream};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+mod browser;
+
+use std::path::Path;
 use std::time::{Duration, Instant};
 
-use fantoccini::{ClientBuilder, Locator};
+use browser::{click, screenshot, workspace, TempDir};
+use fantoccini::Locator;
 use serde_json::{json, Value};
 use smesc_web::{ServeOptions, Server};
 
 const SCENARIO: &str = "thesis-fig-2.8.toml";
 /// The optimum of eq. (2.39).
 const OPTIMUM: [f64; 2] = [0.0, 0.0];
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| workspace().join("target"))
-}
-
-fn find_program(var: &str, candidates: &[&str]) -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os(var) {
-        let p = PathBuf::from(p);
-        return p.is_file().then_some(p);
-    }
-    let path = std::env::var_os("PATH").unwrap_or_default();
-    for name in candidates {
-        let p = Path::new(name);
-        if p.is_absolute() && p.is_file() {
-            return Some(p.to_path_buf());
-        }
-        for dir in std::env::split_paths(&path) {
-            if dir.join(name).is_file() {
-                return Some(dir.join(name));
-            }
-        }
-    }
-    None
-}
-
-/// The chromedriver process, ended when the test ends however it ends.
-struct Driver(Child);
-
-impl Drop for Driver {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// A fresh Chromium profile, removed when the test ends however it ends.
-struct TempDir(PathBuf);
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-fn start_driver(chromedriver: &Path, log: &Path) -> (Driver, u16) {
-    let port = free_port();
-    let child = Command::new(chromedriver)
-        .arg(format!("--port={port}"))
-        .arg(format!("--log-path={}", log.display()))
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot start {}: {e}", chromedriver.display()));
-    let driver = Driver(child);
-    let addr = SocketAddr::from(([127, 0, 0, 1], port));
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while TcpStream::connect_timeout(&addr, Duration::from_millis(200)).is_err() {
-        assert!(
-            Instant::now() < deadline,
-            "chromedriver did not listen on port {port} within 20 s (log: {})",
-            log.display()
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    (driver, port)
-}
 
 /// Polls `script` (a function body returning a value) until `ready` accepts its result.
 async fn wait_until(
@@ -161,36 +81,11 @@ async fn ink(client: &fantoccini::Client, selector: &str, rgb: [u8; 3]) -> u64 {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_page_runs_the_thesis_ch2_8_example_in_chromium() {
-    let skip = std::env::var("SMESC_SKIP_BROWSER").is_ok_and(|v| v == "1")
-        || !std::env::var("CI").is_ok_and(|v| v == "true");
-    let chromedriver = find_program(
-        "SMESC_CHROMEDRIVER",
-        &["/usr/bin/chromedriver", "chromedriver"],
-    );
-    let chromium = find_program(
-        "SMESC_CHROMIUM",
-        &["/usr/bin/chromium", "chromium", "chromium-browser"],
-    );
-    let (chromedriver, chromium) = match (chromedriver, chromium) {
-        (Some(d), Some(c)) => (d, c),
-        _ if skip => {
-            eprintln!(
-                "SKIPPED: the browser test of `smesc serve` needs chromium and chromedriver \
-                 (apt-get install -y chromium chromium-driver); CI installs them and runs it"
-            );
-            return;
-        }
-        (d, c) => panic!(
-            "the browser test needs chromium and chromedriver (found chromedriver: {d:?}, chromium: {c:?}); \
-             install them with `apt-get install -y chromium chromium-driver`, point SMESC_CHROMEDRIVER / \
-             SMESC_CHROMIUM at them, or set SMESC_SKIP_BROWSER=1 to skip this test"
-        ),
+    let Some(programs) = browser::programs("the browser test of `smesc serve`") else {
+        return;
     };
     let started = Instant::now();
-    let out = target_dir().join("e2e");
-    std::fs::create_dir_all(&out).unwrap();
-    // Chromium writes its DevTools port file under the canonical profile path.
-    let out = out.canonicalize().unwrap();
+    let out = browser::e2e_dir();
 
     let server = Server::bind(ServeOptions {
         host: "127.0.0.1".parse().unwrap(),
@@ -204,27 +99,9 @@ async fn the_page_runs_the_thesis_ch2_8_example_in_chromium() {
     let url = server.url();
     tokio::spawn(server.run());
 
-    let (_driver, port) = start_driver(&chromedriver, &out.join("chromedriver.log"));
-    let profile = TempDir(out.join(format!("chromium-profile-{}", std::process::id())));
-    let _ = std::fs::remove_dir_all(&profile.0);
-    let mut caps = serde_json::Map::new();
-    caps.insert(
-        "goog:chromeOptions".into(),
-        json!({
-            "binary": chromium,
-            "args": [
-                "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                format!("--user-data-dir={}", profile.0.display()),
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                "--no-first-run", "--window-size=1400,1000",
-            ],
-        }),
-    );
-    let client = ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
-        .capabilities(caps)
-        .connect(&format!("http://127.0.0.1:{port}"))
-        .await
-        .expect("a WebDriver session with headless chromium");
+    let driver = browser::start_driver(&programs.chromedriver, &out.join("chromedriver.log"));
+    let profile = TempDir::fresh(out.join(format!("chromium-profile-{}", std::process::id())));
+    let client = browser::browser(&driver, &programs.chromium, &profile.0).await;
 
     let result = drive(&client, &url, &out).await;
     let _ = client.close().await;
@@ -894,21 +771,4 @@ async fn a_run_of_nan_measurements_warns(
         ));
     }
     Ok(())
-}
-
-async fn screenshot(client: &fantoccini::Client, path: &Path) -> Result<(), String> {
-    let png = client.screenshot().await.map_err(|e| e.to_string())?;
-    std::fs::write(path, png).map_err(|e| e.to_string())?;
-    eprintln!("screenshot: {}", path.display());
-    Ok(())
-}
-
-async fn click(client: &fantoccini::Client, id: &str) -> Result<(), String> {
-    client
-        .find(Locator::Id(id))
-        .await
-        .map_err(|e| format!("#{id}: {e}"))?
-        .click()
-        .await
-        .map_err(|e| format!("#{id}: {e}"))
 }
