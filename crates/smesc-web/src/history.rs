@@ -114,10 +114,28 @@ fn archive(state: &AppState) -> Result<Option<Archive>, ApiError> {
         .transpose()
 }
 
+/// A run of the listing, with the console's plant it ran on (`null` for a run the console did
+/// not make).
+#[derive(Serialize)]
+struct Listed {
+    #[serde(flatten)]
+    entry: RunEntry,
+    console_plant: Option<String>,
+}
+
+impl From<RunEntry> for Listed {
+    fn from(entry: RunEntry) -> Self {
+        Self {
+            console_plant: crate::plants::console_plant(&entry.path),
+            entry,
+        }
+    }
+}
+
 #[derive(Serialize)]
 struct History {
     root: Option<PathBuf>,
-    entries: Vec<RunEntry>,
+    entries: Vec<Listed>,
     left_off: usize,
     max_entries: usize,
 }
@@ -140,9 +158,10 @@ async fn list(State(state): State<Arc<AppState>>) -> Result<Json<History>, ApiEr
                 .map_err(|e| ApiError::internal(e.to_string()))
         })
         .await?;
+    let entries = listing.entries.into_iter().map(Listed::from).collect();
     Ok(Json(History {
         root,
-        entries: listing.entries,
+        entries,
         left_off: listing.left_off,
         max_entries: MAX_LIST_ENTRIES,
     }))
@@ -169,8 +188,8 @@ async fn find(state: &AppState, id: String) -> Result<RunEntry, ApiError> {
 async fn entry(
     State(state): State<Arc<AppState>>,
     UrlPath(id): UrlPath<String>,
-) -> Result<Json<RunEntry>, ApiError> {
-    Ok(Json(find(&state, id).await?))
+) -> Result<Json<Listed>, ApiError> {
+    Ok(Json(Listed::from(find(&state, id).await?)))
 }
 
 async fn file(

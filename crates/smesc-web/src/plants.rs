@@ -762,6 +762,13 @@ impl Folder {
 /// The file in a console run's folder that names the plant it ran on.
 const CONSOLE_FILE: &str = "console.json";
 
+/// The console's plant a run of the archive ran on (its `console.json`), if the console ran it.
+pub(crate) fn console_plant(dir: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(dir.join(CONSOLE_FILE)).ok()?;
+    let v: Value = serde_json::from_str(&text).ok()?;
+    v["plant"].as_str().map(str::to_string)
+}
+
 fn warn_unarchived(e: &dyn std::fmt::Display) {
     eprintln!("smesc serve: warning: the console run is not archived: {e}");
 }
@@ -893,11 +900,7 @@ async fn resume(
                     "run {run}: it has no {CHECKPOINT_FILE}; only a loop run can be resumed"
                 )));
             }
-            let ran_on = std::fs::read_to_string(e.path.join(CONSOLE_FILE))
-                .ok()
-                .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-                .and_then(|v| v["plant"].as_str().map(str::to_string));
-            if let Some(other) = ran_on.filter(|p| *p != plant) {
+            if let Some(other) = console_plant(&e.path).filter(|p| *p != plant) {
                 return Err(conflict(format!(
                     "run {run}: it ran on plant {other}, not {plant}; resume it there"
                 )));

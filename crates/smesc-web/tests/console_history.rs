@@ -140,6 +140,8 @@ async fn a_console_run_is_in_the_history_and_resumes_from_it() {
     assert_eq!(first["kind"], "loop");
     assert_eq!(first["stop_reason"], "cancelled");
     assert_eq!(first["plant"], "ch2.8 map");
+    // and the console's plant it ran on, by its name on this server.
+    assert_eq!(first["console_plant"], "ch28", "{first}");
     assert!(first["checkpoint"].is_string(), "{first}");
     let steps1 = first["steps"].as_u64().unwrap();
     let samples1 = first["samples"].as_u64().unwrap();

@@ -92,7 +92,8 @@
     const tdPick = document.createElement("td");
     tdPick.appendChild(pick);
     tr.appendChild(tdPick);
-    const what = e.plant && e.scenario ? `${e.scenario} (${e.plant})` : (e.scenario || e.plant);
+    const plant = e.console_plant && e.plant ? `${e.plant}, on ${e.console_plant}` : (e.plant || e.console_plant);
+    const what = plant && e.scenario ? `${e.scenario} (${plant})` : (e.scenario || plant);
     const length = e.samples !== null ? `${e.samples} samples`
       : e.steps !== null ? `${e.steps} steps` : "—";
     const cells = [e.when, what, e.method, e.stop_reason, num(e.best_y), length];
@@ -121,6 +122,7 @@
       on.className = "resume-plant";
       on.title = "the plant to resume the run on";
       for (const name of plants) on.appendChild(text("option", name));
+      if (plants.includes(e.console_plant)) on.value = e.console_plant;
       const resume = text("button", "resume", "resume");
       resume.type = "button";
       resume.title = "continue this run from its checkpoint on the plant chosen, in the console";
