@@ -219,6 +219,25 @@ async fn drive(
     if a["x"] == b["x"] || b["mode"] != "running" {
         return Err(format!("the inputs did not move: {a} then {b}"));
     }
+    // How often the page is updated while a run goes (said, not checked: it is the machine's).
+    const RATE: &str = "const c = window.smescConsole; return [performance.now(), c.statusEvents, c.redraws, c.status.samples]";
+    let r0 = client
+        .execute(RATE, vec![])
+        .await
+        .map_err(|e| e.to_string())?;
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    let r1 = client
+        .execute(RATE, vec![])
+        .await
+        .map_err(|e| e.to_string())?;
+    let d = |i: usize| r1[i].as_f64().unwrap_or(0.0) - r0[i].as_f64().unwrap_or(0.0);
+    let s = d(0) / 1e3;
+    eprintln!(
+        "the page, running: {:.1} status messages, {:.1} plot redraws and {:.0} samples a second",
+        d(1) / s,
+        d(2) / s,
+        d(3) / s
+    );
     tokio::time::sleep(Duration::from_millis(300)).await;
     screenshot(client, &out.join("console-running.png")).await?;
 

@@ -9,6 +9,8 @@
   const C = window.smescConsole = {
     plant: null, lease: null, epoch: null, status: null, run: null, source: null,
     data: null, charts: [], pending: null, readOnly: true, ended: false,
+    // How often the page is told and draws: status messages received, plot redraws made.
+    statusEvents: 0, redraws: 0,
   };
   const COLORS = ["#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
 
@@ -113,6 +115,7 @@
       redrawTimer = null;
       const d = C.data;
       if (!d || !C.charts.length) return;
+      C.redraws += 1;
       C.charts[0].setData([d.t, ...d.x]);
       C.charts[1].setData([d.t, d.y, d.best]);
       C.charts[2].setData([d.t, d.faults, d.held]);
@@ -189,7 +192,7 @@
       showHello(run);
     });
     src.addEventListener("samples", (ev) => append(JSON.parse(ev.data)));
-    src.addEventListener("status", (ev) => showStatus(JSON.parse(ev.data)));
+    src.addEventListener("status", (ev) => { C.statusEvents += 1; showStatus(JSON.parse(ev.data)); });
     src.addEventListener("end", (ev) => {
       const run = JSON.parse(ev.data);
       C.run = run;
