@@ -329,7 +329,11 @@ impl LoopObserver {
             status.faults_in_a_row = st.faults_in_a_row;
             status.faults_total = st.faults.values().sum();
             status.late = st.late;
-            status.best_x = st.best.as_ref().map(|b| b.x.clone());
+            // A new best is rare: the copy is made only then.
+            let best = st.best.as_ref().map(|b| b.x.as_slice());
+            if status.best_x.as_deref() != best {
+                status.best_x = best.map(<[f64]>::to_vec);
+            }
             if let Some(f) = fault {
                 status.last_fault = Some(format!("{}: {}", f.kind.name(), f.message));
             }
