@@ -78,9 +78,7 @@ impl WebError {
     #[must_use]
     pub fn flag_message(&self) -> Option<String> {
         match self {
-            Self::BadOption { option, message } => {
-                Some(format!("{}: {message}", crate::options::flag(option)))
-            }
+            Self::BadOption { option, message } => Some(format!("{}: {message}", flag(option))),
             Self::NoScenarioDir(dir) => Some(format!(
                 "--scenarios {}: not a folder of scenario files",
                 dir.display()
@@ -160,5 +158,17 @@ impl IntoResponse for ApiError {
             Json(json!({ "error": self.error, "key": self.key })),
         )
             .into_response()
+    }
+}
+
+/// The flag of `smesc serve` that sets the [`crate::ServeOptions`] field `option`: `max_steps` is
+/// `--max-steps`, `scenarios_dir` is `--scenarios`.
+#[must_use]
+pub fn flag(option: &str) -> String {
+    match option {
+        "scenarios_dir" => "--scenarios".to_string(),
+        "archive_dir" => "--archive".to_string(),
+        "allowed_hosts" => "--allow-host".to_string(),
+        _ => format!("--{}", option.replace('_', "-")),
     }
 }

@@ -231,21 +231,10 @@ pub fn seconds(option: &'static str, s: f64) -> Result<Duration, WebError> {
     })
 }
 
-/// The flag of `smesc serve` that sets the [`ServeOptions`] field `option`: `max_steps` is
-/// `--max-steps`, `scenarios_dir` is `--scenarios`.
-#[must_use]
-pub fn flag(option: &str) -> String {
-    match option {
-        "scenarios_dir" => "--scenarios".to_string(),
-        "archive_dir" => "--archive".to_string(),
-        "allowed_hosts" => "--allow-host".to_string(),
-        _ => format!("--{}", option.replace('_', "-")),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::flag;
 
     #[test]
     fn fields_are_named_by_their_flags() {
