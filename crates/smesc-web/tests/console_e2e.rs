@@ -2,10 +2,10 @@
 //! plant (with a log of what it was sent: `tests/plants/logged_plant.py`), driven in headless
 //! Chromium through WebDriver: start the ch. 2.8 controller on it at 1 ms real-time pacing, see
 //! its inputs change, pause (they hold, in the plant's own log too), see a second browser
-//! read-only, resume (they move), stop to the best input (the plant is left there), open the run
-//! in the History and resume it from there (it goes on from its checkpoint), then start a run
-//! and kill the plant under it (the page shows the fault and the safe stop). Screenshots go to
-//! `target/e2e/console-*.png`.
+//! read-only until it takes the control (and the first takes it back), resume (they move),
+//! stop to the best input (the plant is left there), open the run in the History and resume it
+//! from there (it goes on from its checkpoint), then start a run and kill the plant under it
+//! (the page shows the fault and the safe stop). Screenshots go to `target/e2e/console-*.png`.
 //!
 //! Needs `chromium` and `chromedriver`, as `tests/e2e.rs` does (the same variables:
 //! `SMESC_CHROMEDRIVER`, `SMESC_CHROMIUM`, `SMESC_SKIP_BROWSER=1`, `CI`).
@@ -303,7 +303,29 @@ async fn drive(
             return Err(format!("the second page is not read-only: {v}"));
         }
         tokio::time::sleep(Duration::from_millis(300)).await;
-        screenshot(&second, &out.join("console-read-only.png")).await
+        screenshot(&second, &out.join("console-read-only.png")).await?;
+        // It takes the control by an explicit action: now the first page is the read-only
+        // one, until it takes the control back.
+        const CONTROL: &str = "return document.getElementById('console').dataset.control";
+        confirmed(&second, "c-take").await?;
+        wait_until(&second, "the second page in control", Duration::from_secs(10), CONTROL, |v| {
+            v == "control"
+        })
+        .await?;
+        wait_until(client, "the first page read-only", Duration::from_secs(10), CONTROL, |v| {
+            v == "read-only"
+        })
+        .await?;
+        confirmed(client, "c-take").await?;
+        wait_until(client, "the first page in control again", Duration::from_secs(10), CONTROL, |v| {
+            v == "control"
+        })
+        .await?;
+        wait_until(&second, "the second page read-only again", Duration::from_secs(10), CONTROL, |v| {
+            v == "read-only"
+        })
+        .await
+        .map(|_| ())
     }
     .await;
     if let Err(e) = seen {
