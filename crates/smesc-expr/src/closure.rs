@@ -14,64 +14,65 @@ use crate::ir::{Bin, Tree, Un, N};
 pub(crate) const MAX_DEPTH: usize = 64;
 
 /// Compiled closure.
-pub(crate) type F = Arc<dyn Fn(&[f64]) -> f64 + Send + Sync>;
+/// Its arguments are the inputs and the time.
+pub(crate) type F = Arc<dyn Fn(&[f64], f64) -> f64 + Send + Sync>;
 
 macro_rules! bin {
     ($a:expr, $b:expr, $fa:expr, $fb:expr, |$u:ident, $v:ident| $body:expr) => {{
         match ($a, $b) {
             (N::Var(i), N::Var(j)) => {
                 let (i, j) = (i as usize, j as usize);
-                Arc::new(move |x: &[f64]| {
+                Arc::new(move |x: &[f64], _: f64| {
                     let ($u, $v) = (x[i], x[j]);
                     $body
                 }) as F
             }
             (N::Var(i), N::Const(c)) => {
                 let (i, c) = (i as usize, f64::from_bits(c));
-                Arc::new(move |x: &[f64]| {
+                Arc::new(move |x: &[f64], _: f64| {
                     let ($u, $v) = (x[i], c);
                     $body
                 })
             }
             (N::Const(c), N::Var(j)) => {
                 let (c, j) = (f64::from_bits(c), j as usize);
-                Arc::new(move |x: &[f64]| {
+                Arc::new(move |x: &[f64], _: f64| {
                     let ($u, $v) = (c, x[j]);
                     $body
                 })
             }
             (N::Var(i), _) => {
                 let (i, fb) = (i as usize, $fb.clone());
-                Arc::new(move |x: &[f64]| {
-                    let ($u, $v) = (x[i], fb(x));
+                Arc::new(move |x: &[f64], t: f64| {
+                    let ($u, $v) = (x[i], fb(x, t));
                     $body
                 })
             }
             (_, N::Var(j)) => {
                 let (fa, j) = ($fa.clone(), j as usize);
-                Arc::new(move |x: &[f64]| {
-                    let ($u, $v) = (fa(x), x[j]);
+                Arc::new(move |x: &[f64], t: f64| {
+                    let ($u, $v) = (fa(x, t), x[j]);
                     $body
                 })
             }
             (_, N::Const(c)) => {
                 let (fa, c) = ($fa.clone(), f64::from_bits(c));
-                Arc::new(move |x: &[f64]| {
-                    let ($u, $v) = (fa(x), c);
+                Arc::new(move |x: &[f64], t: f64| {
+                    let ($u, $v) = (fa(x, t), c);
                     $body
                 })
             }
             (N::Const(c), _) => {
                 let (c, fb) = (f64::from_bits(c), $fb.clone());
-                Arc::new(move |x: &[f64]| {
-                    let ($u, $v) = (c, fb(x));
+                Arc::new(move |x: &[f64], t: f64| {
+                    let ($u, $v) = (c, fb(x, t));
                     $body
                 })
             }
             _ => {
                 let (fa, fb) = ($fa.clone(), $fb.clone());
-                Arc::new(move |x: &[f64]| {
-                    let ($u, $v) = (fa(x), fb(x));
+                Arc::new(move |x: &[f64], t: f64| {
+                    let ($u, $v) = (fa(x, t), fb(x, t));
                     $body
                 })
             }
@@ -84,15 +85,15 @@ macro_rules! un {
         match $a {
             N::Var(i) => {
                 let i = i as usize;
-                Arc::new(move |x: &[f64]| {
+                Arc::new(move |x: &[f64], _: f64| {
                     let $u = x[i];
                     $body
                 }) as F
             }
             _ => {
                 let fa = $fa.clone();
-                Arc::new(move |x: &[f64]| {
-                    let $u = fa(x);
+                Arc::new(move |x: &[f64], t: f64| {
+                    let $u = fa(x, t);
                     $body
                 })
             }
@@ -108,12 +109,13 @@ pub(crate) fn build(t: &Tree) -> F {
         let f: F = match *n {
             N::Const(bits) => {
                 let c = f64::from_bits(bits);
-                Arc::new(move |_| c)
+                Arc::new(move |_, _| c)
             }
             N::Var(i) => {
                 let i = i as usize;
-                Arc::new(move |x| x[i])
+                Arc::new(move |x, _| x[i])
             }
+            N::Time => Arc::new(move |_, t| t),
             N::Un(op, a) => {
                 let (na, fa) = (nodes[a as usize], &fs[a as usize]);
                 match op {

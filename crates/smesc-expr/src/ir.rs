@@ -122,6 +122,8 @@ pub(crate) enum N {
     Const(u64),
     /// Zero-based variable index (`x1` is `Var(0)`).
     Var(u32),
+    /// The time `t`.
+    Time,
     Un(Un, Id),
     Bin(Bin, Id, Id),
 }
@@ -130,7 +132,7 @@ impl N {
     /// Operand ids and their count.
     pub(crate) fn operands(&self) -> ([Id; 2], usize) {
         match *self {
-            N::Const(_) | N::Var(_) => ([0; 2], 0),
+            N::Const(_) | N::Var(_) | N::Time => ([0; 2], 0),
             N::Un(_, a) => ([a, 0], 1),
             N::Bin(_, a, b) => ([a, b], 2),
         }
@@ -193,6 +195,10 @@ impl Graph {
 
     pub(crate) fn var(&mut self, i: usize) -> Id {
         self.push(N::Var(i as u32))
+    }
+
+    pub(crate) fn time(&mut self) -> Id {
+        self.push(N::Time)
     }
 
     fn cval(&self, id: Id) -> Option<f64> {
@@ -351,15 +357,16 @@ impl Tree {
         depth.last().copied().unwrap_or(0)
     }
 
-    /// Direct evaluation, node by node, for checking the compiled program.
-    /// Allocates one value per node.
+    /// Direct evaluation at `x` and time `t`, node by node, for checking the
+    /// compiled program. Allocates one value per node.
     #[cfg(test)]
-    pub(crate) fn eval(&self, x: &[f64]) -> f64 {
+    pub(crate) fn eval(&self, x: &[f64], t: f64) -> f64 {
         let mut v = Vec::with_capacity(self.nodes.len());
         for n in &self.nodes {
             let val = match *n {
                 N::Const(bits) => f64::from_bits(bits),
                 N::Var(i) => x[i as usize],
+                N::Time => t,
                 N::Un(op, a) => op.func()(v[a as usize]),
                 N::Bin(op, a, b) => op.apply(v[a as usize], v[b as usize]),
             };
@@ -396,7 +403,8 @@ impl Tree {
         let mut d: Vec<Id> = Vec::with_capacity(self.nodes.len());
         for node in &self.nodes {
             let di = match *node {
-                N::Const(_) => zero,
+                // the inputs and the time are independent
+                N::Const(_) | N::Time => zero,
                 N::Var(i) => {
                     if i as usize == var {
                         one

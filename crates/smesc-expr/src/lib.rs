@@ -29,7 +29,7 @@ use prog::{Program, HEAP_REGS, LANES, MAX_REGS, NARROW_LANES};
 pub enum ExprError {
     /// The source text is empty or only whitespace.
     #[error(
-        "the objective expression is empty; write a formula in x1..xn such as `-(x1^2 + x2^2)`"
+        "the objective expression is empty; write a formula in x1..xn and t such as `-(x1^2 + x2^2)`"
     )]
     Empty,
     /// `n_vars` was zero, so no variable could be referenced.
@@ -46,7 +46,7 @@ pub enum ExprError {
         name: String,
         /// The source text (shortened).
         src: String,
-        /// Human-readable list of the allowed variables, e.g. `x1, x2`.
+        /// Human-readable list of the allowed variables, e.g. `x1, x2 and t`.
         allowed: String,
     },
     /// A name written like a function call, `name(...)`, that is not a known
@@ -184,7 +184,8 @@ pub enum ExprError {
     },
 }
 
-/// A parsed and compiled objective expression over `x1..x{n_vars}`.
+/// A parsed and compiled objective expression over `x1..x{n_vars}` and the
+/// time `t` (seconds).
 ///
 /// Cloning is cheap for the expression graph (shared) and copies the
 /// compiled program.
@@ -213,14 +214,20 @@ impl fmt::Debug for Expr {
 
 fn allowed_vars(n: usize) -> String {
     match n {
-        0 => "none".to_string(),
-        1..=3 => (1..=n)
-            .map(|i| format!("x{i}"))
-            .collect::<Vec<_>>()
-            .join(", "),
-        _ => format!("x1..x{n}"),
+        0 => "t".to_string(),
+        1..=3 => {
+            let xs = (1..=n)
+                .map(|i| format!("x{i}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            format!("{xs} and t")
+        }
+        _ => format!("x1..x{n} and t"),
     }
 }
+
+/// The name of the time variable.
+const TIME: &str = "t";
 
 /// One-based index of a variable name `x<k>`, if it has that form.
 fn var_number(name: &str) -> Option<usize> {
@@ -257,8 +264,8 @@ const SCALAR_TAIL: usize = 4;
 const ROW: usize = 32;
 
 impl Expr {
-    /// Parses `src` over variables `x1..x{n_vars}` with the default
-    /// [`ExprLimits`].
+    /// Parses `src` over variables `x1..x{n_vars}` and the time `t` with the
+    /// default [`ExprLimits`].
     ///
     /// Unknown identifiers (e.g. `x3` when `n_vars = 2`, `y`, `x0`) are an
     /// error naming the identifier and the allowed variables.
@@ -266,7 +273,7 @@ impl Expr {
         Expr::parse_with(src, n_vars, &ExprLimits::DEFAULT)
     }
 
-    /// Parses `src` over variables `x1..x{n_vars}`, rejecting a source that
+    /// Parses `src` over variables `x1..x{n_vars}` and `t`, rejecting a source that
     /// exceeds `limits` before parsing it. Derivatives taken with
     /// [`Expr::partial`] are held to the same limits.
     pub fn parse_with(src: &str, n_vars: usize, limits: &ExprLimits) -> Result<Expr, ExprError> {
@@ -319,7 +326,9 @@ impl Expr {
         })
     }
 
-    /// Evaluates the expression at `x`; `x[0]` is `x1`.
+    /// Evaluates the expression at `x` and time `t = 0`; `x[0]` is `x1`.
+    /// The same as [`Expr::eval_at`]`(x, 0.0)`, and for an expression that
+    /// does not use `t` ([`Expr::uses_time`]) the value at every time.
     ///
     /// Does not allocate, except once per thread for a program needing more
     /// than 256 registers (hundreds of values alive at once), which then
@@ -330,20 +339,27 @@ impl Expr {
     /// [`Expr::max_var_used`]).
     #[inline]
     pub fn eval(&self, x: &[f64]) -> f64 {
+        self.eval_at(x, 0.0)
+    }
+
+    /// Evaluates the expression at `x` and time `t` (seconds); `x[0]` is
+    /// `x1`. Allocation and panics as [`Expr::eval`].
+    #[inline]
+    pub fn eval_at(&self, x: &[f64], t: f64) -> f64 {
         let n = self.prog.n_regs();
         if n <= 8 {
-            self.prog.run::<8>(x)
+            self.prog.run::<8>(x, t)
         } else if n <= 32 {
-            self.prog.run::<32>(x)
+            self.prog.run::<32>(x, t)
         } else if n <= MAX_REGS {
-            self.prog.run::<MAX_REGS>(x)
+            self.prog.run::<MAX_REGS>(x, t)
         } else {
-            self.eval_heap(x)
+            self.eval_heap(x, t)
         }
     }
 
     #[cold]
-    fn eval_heap(&self, x: &[f64]) -> f64 {
+    fn eval_heap(&self, x: &[f64], t: f64) -> f64 {
         HEAP_FILE.with(|file| {
             let mut file = file.borrow_mut();
             let regs = file.get_or_insert_with(|| {
@@ -352,7 +368,7 @@ impl Expr {
                     .try_into()
                     .expect("length is HEAP_REGS")
             });
-            self.prog.exec(x, regs)
+            self.prog.exec(x, t, regs)
         })
     }
 
@@ -379,6 +395,15 @@ impl Expr {
     /// If `cols` has fewer than [`Expr::max_var_used`] columns or a used
     /// column is shorter than `out`.
     pub fn eval_batch(&self, cols: &[&[f64]], out: &mut [f64]) {
+        self.eval_batch_at(cols, 0.0, out);
+    }
+
+    /// [`Expr::eval_batch`] with every point at time `t` (seconds): the
+    /// value at point `p` is bit for bit [`Expr::eval_at`]`(point p, t)`.
+    ///
+    /// # Panics
+    /// As [`Expr::eval_batch`].
+    pub fn eval_batch_at(&self, cols: &[&[f64]], t: f64, out: &mut [f64]) {
         let used = self.max_var;
         assert!(
             cols.len() >= used,
@@ -406,9 +431,9 @@ impl Expr {
             }
             let used = self.max_var;
             let tail = if used <= ROW { SCALAR_TAIL } else { 0 };
-            let done = self
-                .prog
-                .run_batch(cols, out, &mut wide[..len], &mut narrow[..len], tail);
+            let done =
+                self.prog
+                    .run_batch(cols, t, out, &mut wide[..len], &mut narrow[..len], tail);
             // a group of lanes costs about as much as four to six scalar
             // evaluations: the last few points go one by one (the same
             // operations, so the same values)
@@ -417,7 +442,7 @@ impl Expr {
                 for (r, c) in row.iter_mut().zip(&cols[..used]) {
                     *r = c[p];
                 }
-                *o = self.eval(&row);
+                *o = self.eval_at(&row, t);
             }
         })
     }
@@ -429,15 +454,23 @@ impl Expr {
     /// closure running the compiled program instead.
     #[doc(hidden)]
     pub fn closure_tree(&self) -> impl Fn(&[f64]) -> f64 + Send + Sync {
+        let f = self.closure_tree_at();
+        move |x: &[f64]| f(x, 0.0)
+    }
+
+    /// [`Expr::closure_tree`] taking the time as well, for the benchmark
+    /// only.
+    #[doc(hidden)]
+    pub fn closure_tree_at(&self) -> impl Fn(&[f64], f64) -> f64 + Send + Sync {
         let f = if self.tree.depth() <= closure::MAX_DEPTH {
             Some(closure::build(&self.tree))
         } else {
             None
         };
         let fallback = self.clone();
-        move |x: &[f64]| match &f {
-            Some(f) => f(x),
-            None => fallback.eval(x),
+        move |x: &[f64], t: f64| match &f {
+            Some(f) => f(x, t),
+            None => fallback.eval_at(x, t),
         }
     }
 
@@ -492,9 +525,17 @@ impl Expr {
     }
 
     /// Highest one-based variable number actually used (`3` if `x3` is the
-    /// highest), `0` if the expression uses no variable at all.
+    /// highest), `0` if the expression uses no input variable at all (the
+    /// time `t` is not counted).
     pub fn max_var_used(&self) -> usize {
         self.max_var
+    }
+
+    /// Whether the time `t` occurs in the expression (for a derivative taken
+    /// with [`Expr::partial`], in the derivative). An expression without it
+    /// evaluates exactly as before `t` existed: no time is copied in.
+    pub fn uses_time(&self) -> bool {
+        self.prog.uses_time()
     }
 }
 
@@ -562,6 +603,7 @@ fn trace(src: &str, n_vars: usize) -> Result<Tree, ExprError> {
             .iter()
             .map(|name| match var_number(name) {
                 Some(k) if k <= n_vars => Ok(H(ir::with_trace(|g| g.var(k - 1)))),
+                _ if name == TIME => Ok(H(ir::with_trace(|g| g.time()))),
                 _ => Err(ExprError::UnknownIdentifier {
                     name: excerpt(name, QUOTE_PART),
                     src: quote(src),

@@ -56,6 +56,8 @@ enum Ins {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 enum V {
     Var(usize),
+    /// The time `t`.
+    Time,
     /// Bit pattern of the constant.
     Const(u64),
     Un(Un, usize),
@@ -74,7 +76,7 @@ impl V {
     /// Operand ids (up to three) and their count.
     fn operands(&self) -> ([usize; 3], usize) {
         match *self {
-            V::Var(_) | V::Const(_) => ([0; 3], 0),
+            V::Var(_) | V::Time | V::Const(_) => ([0; 3], 0),
             V::Un(_, a) | V::Sq(a) | V::Powi(_, a) | V::PowC(a, _) => ([a, 0, 0], 1),
             V::Bin(_, a, b) | V::SqSub(a, b) => ([a, b, 0], 2),
             V::MulAdd(a, b, c) => ([a, b, c], 3),
@@ -146,6 +148,7 @@ impl Lower {
             let v = match *n {
                 N::Const(bits) => self.push(V::Const(bits)),
                 N::Var(i) => self.push(V::Var(i as usize)),
+                N::Time => self.push(V::Time),
                 N::Un(op, a) => self.push(V::Un(op, id[a as usize])),
                 N::Bin(Bin::Pow, a, b) if matches!(nodes[b as usize], N::Const(_)) => {
                     let N::Const(bits) = nodes[b as usize] else {
@@ -212,6 +215,9 @@ enum Out {
 pub(crate) struct Program {
     /// `(register, variable index)` copied in before the code runs.
     loads: Vec<(R, u32)>,
+    /// The register the time is copied into before the code runs, if the
+    /// expression uses it.
+    time: Option<R>,
     code: Vec<Ins>,
     out: Out,
     n_regs: usize,
@@ -313,16 +319,24 @@ impl Program {
         // a register index of R::MAX means the file overflowed (checked below)
 
         let mut loads = Vec::new();
+        let mut time = None;
         for (i, v) in vals.iter().enumerate() {
-            if let (V::Var(k), true) = (v, live[i]) {
-                reg[i] = alloc(&mut free);
-                loads.push((reg[i], *k as u32));
+            match (v, live[i]) {
+                (V::Var(k), true) => {
+                    reg[i] = alloc(&mut free);
+                    loads.push((reg[i], *k as u32));
+                }
+                (V::Time, true) => {
+                    reg[i] = alloc(&mut free);
+                    time = Some(reg[i]);
+                }
+                _ => {}
             }
         }
 
         let mut code = Vec::new();
         for (i, v) in vals.iter().enumerate() {
-            if matches!(v, V::Var(_)) || !in_reg[i] || !live[i] {
+            if matches!(v, V::Var(_) | V::Time) || !in_reg[i] || !live[i] {
                 continue;
             }
             // free operands whose last use is here, so the result may reuse one
@@ -339,7 +353,7 @@ impl Program {
             let r = |id: usize| reg[id];
             let imm = |id: usize| cval(id).filter(|_| !in_reg[id]);
             code.push(match *v {
-                V::Var(_) => unreachable!(),
+                V::Var(_) | V::Time => unreachable!(),
                 V::Const(bits) => Ins::Load(d, f64::from_bits(bits)),
                 V::Sq(a) => Ins::Sq(d, r(a)),
                 // (c - b)^2 == (b - c)^2 exactly
@@ -391,6 +405,7 @@ impl Program {
         }
         Ok(Program {
             loads,
+            time,
             code,
             out,
             n_regs,
@@ -407,24 +422,32 @@ impl Program {
         self.code.len()
     }
 
-    /// Runs the program with a zeroed stack register file of `N` (a power of
-    /// two) slots.
-    #[inline]
-    pub(crate) fn run<const N: usize>(&self, x: &[f64]) -> f64 {
-        let mut r = [0.0f64; N];
-        self.exec(x, &mut r)
+    /// Whether the program reads the time.
+    pub(crate) fn uses_time(&self) -> bool {
+        self.time.is_some()
     }
 
-    /// Runs the program on the register file `r`. Every register is written
+    /// Runs the program at `x` and time `t` with a zeroed stack register
+    /// file of `N` (a power of two) slots.
+    #[inline]
+    pub(crate) fn run<const N: usize>(&self, x: &[f64], t: f64) -> f64 {
+        let mut r = [0.0f64; N];
+        self.exec(x, t, &mut r)
+    }
+
+    /// Runs the program at `x` and time `t` on the register file `r`. Every register is written
     /// before it is read, so `r` may hold anything. Register indices are
     /// masked with `N - 1`, which lets the compiler drop bounds checks;
     /// compilation guarantees they are below `n_regs <= N` already.
     #[inline]
-    pub(crate) fn exec<const N: usize>(&self, x: &[f64], r: &mut [f64; N]) -> f64 {
+    pub(crate) fn exec<const N: usize>(&self, x: &[f64], t: f64, r: &mut [f64; N]) -> f64 {
         debug_assert!(N.is_power_of_two() && self.n_regs <= N);
         let m = N - 1;
         for &(d, k) in &self.loads {
             r[d as usize & m] = x[k as usize];
+        }
+        if let Some(d) = self.time {
+            r[d as usize & m] = t;
         }
         for ins in &self.code {
             match *ins {
@@ -501,7 +524,8 @@ fn lanes<const L: usize>(f: impl Fn(usize) -> f64) -> [f64; L] {
 
 impl Program {
     /// Runs the program for the points `base..base + n` (`n <= LANES`) of
-    /// the columns `cols` (`cols[k][p]` is variable `k` at point `p`) on the
+    /// the columns `cols` (`cols[k][p]` is variable `k` at point `p`), all at
+    /// time `t`, on the
     /// register file `r`, whose length is a power of two of at least
     /// `n_regs`. Lanes past `n` compute on zeros and are to be ignored.
     ///
@@ -511,6 +535,7 @@ impl Program {
     pub(crate) fn exec_lanes<const L: usize>(
         &self,
         cols: &[&[f64]],
+        t: f64,
         base: usize,
         n: usize,
         r: &mut [[f64; L]],
@@ -526,6 +551,9 @@ impl Program {
                 *reg = [0.0; L];
                 reg[..n].copy_from_slice(col);
             }
+        }
+        if let Some(d) = self.time {
+            r[d as usize & m] = [t; L];
         }
         for ins in &self.code {
             let (d, v) = match *ins {
@@ -654,7 +682,7 @@ impl Program {
         }
     }
 
-    /// Evaluates `out.len()` points given as columns, [`LANES`] at a time
+    /// Evaluates `out.len()` points given as columns, all at time `t`, [`LANES`] at a time
     /// on the register file `wide` and the remaining ones [`NARROW_LANES`] at
     /// a time on `narrow` (see [`Program::exec_lanes`]), except for a last
     /// group of fewer than `scalar_tail` points, which is left alone.
@@ -663,6 +691,7 @@ impl Program {
     pub(crate) fn run_batch(
         &self,
         cols: &[&[f64]],
+        t: f64,
         out: &mut [f64],
         wide: &mut [[f64; LANES]],
         narrow: &mut [[f64; NARROW_LANES]],
@@ -671,7 +700,7 @@ impl Program {
         let mut chunks = out.chunks_exact_mut(LANES);
         let mut base = 0;
         for chunk in &mut chunks {
-            chunk.copy_from_slice(&self.exec_lanes(cols, base, LANES, wide));
+            chunk.copy_from_slice(&self.exec_lanes(cols, t, base, LANES, wide));
             base += LANES;
         }
         for rest in chunks.into_remainder().chunks_mut(NARROW_LANES) {
@@ -679,7 +708,7 @@ impl Program {
             if n < scalar_tail {
                 break;
             }
-            rest.copy_from_slice(&self.exec_lanes(cols, base, n, narrow)[..n]);
+            rest.copy_from_slice(&self.exec_lanes(cols, t, base, n, narrow)[..n]);
             base += n;
         }
         base

@@ -75,7 +75,7 @@ proptest! {
                     prop_assert!(close(got, want, 1e-12), "{src} at {x:?}: compiled {got}, plain exmex {want}");
                 }
             }
-            let tree = e.tree.eval(&x);
+            let tree = e.tree.eval(&x, 0.0);
             prop_assert!(close(tree, want, 1e-12), "{src} at {x:?}: tree {tree}, exmex {want}");
         }
     }
@@ -187,7 +187,7 @@ fn many_live_values_use_the_heap_register_file() {
         let got = e.eval(&[0.3]);
         assert!((got - s * s).abs() < 1e-9 * s * s, "{got} vs {}", s * s);
     }
-    assert_eq!(e.eval(&[0.3]).to_bits(), e.tree.eval(&[0.3]).to_bits());
+    assert_eq!(e.eval(&[0.3]).to_bits(), e.tree.eval(&[0.3], 0.0).to_bits());
 }
 
 #[test]
@@ -213,6 +213,83 @@ fn expr_is_send_sync_clone_debug() {
     check::<ExprError>();
 }
 
+/// The moving bowl `-((x1 - sin(0.5 t))^2 + (x2 - cos t)^2) + 0.1 t`, in
+/// plain Rust.
+fn moving_bowl(x: &[f64], t: f64) -> f64 {
+    let (a, b) = (x[0] - (0.5 * t).sin(), x[1] - t.cos());
+    -(a * a + b * b) + 0.1 * t
+}
+
+#[test]
+fn time_is_a_variable_of_every_evaluator() {
+    let src = "-((x1 - sin(0.5*t))^2 + (x2 - cos(t))^2) + 0.1*t";
+    let e = Expr::parse(src, 2).unwrap();
+    assert!(e.uses_time());
+    assert_eq!(e.max_var_used(), 2);
+    let closure = e.closure_tree_at();
+    let points: Vec<[f64; 2]> = (0..37)
+        .map(|p| [0.1 * p as f64 - 1.5, 0.7 - 0.05 * p as f64])
+        .collect();
+    let cols: [Vec<f64>; 2] = [0, 1].map(|i| points.iter().map(|x| x[i]).collect());
+    let cols: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
+    for t in [0.0, 0.7, 3.0, -2.25, 1e4] {
+        let mut out = vec![f64::NAN; points.len()];
+        e.eval_batch_at(&cols, t, &mut out);
+        for (x, &b) in points.iter().zip(&out) {
+            let want = moving_bowl(x, t);
+            let got = e.eval_at(x, t);
+            assert!(
+                (got - want).abs() < 1e-12,
+                "t = {t}, x = {x:?}: {got} vs {want}"
+            );
+            assert_eq!(b.to_bits(), got.to_bits(), "batch at t = {t}, x = {x:?}");
+            assert!((e.tree.eval(x, t) - want).abs() < 1e-12);
+            assert!((closure(x, t) - want).abs() < 1e-12);
+        }
+    }
+    // the maximum moves with t: at t = 3 it is at (sin 1.5, cos 3), y = 0.3
+    let top = [1.5f64.sin(), 3f64.cos()];
+    assert!((e.eval_at(&top, 3.0) - 0.3).abs() < 1e-15);
+    assert!(e.eval_at(&top, 0.0) < -1.0);
+    // `eval` is the value at t = 0
+    assert_eq!(e.eval(&top).to_bits(), e.eval_at(&top, 0.0).to_bits());
+    // `t` alone, and in braces
+    let t = Expr::parse("{t} + 2*t", 1).unwrap();
+    assert_eq!((t.eval_at(&[9.0], 1.5), t.max_var_used()), (4.5, 0));
+    let mut out = [0.0; 3];
+    t.eval_batch_at(&[], -1.0, &mut out);
+    assert_eq!(out, [-3.0; 3]);
+    // the derivatives in x keep t; one independent of x has none
+    let d1 = e.partial(0).unwrap();
+    assert!(d1.uses_time());
+    let want = -2.0 * (0.2 - 1.2f64.sin());
+    assert!((d1.eval_at(&[0.2, 0.0], 2.4) - want).abs() < 1e-12);
+    let d = Expr::parse("x1 * sin(t) + t^2", 1)
+        .unwrap()
+        .partial(0)
+        .unwrap();
+    assert!((d.eval_at(&[5.0], 0.5) - 0.5f64.sin()).abs() < 1e-15);
+    assert!(!Expr::parse("t + x1", 1)
+        .unwrap()
+        .partial(0)
+        .unwrap()
+        .uses_time());
+    // an expression without t reads none
+    assert!(!Expr::parse(EXPRS[0], 2).unwrap().uses_time());
+    // a program beyond the stack register files reads t too
+    let terms: Vec<String> = (0..280).map(|k| format!("sin(x1 + {k}*t)")).collect();
+    let rev: Vec<String> = terms.iter().rev().cloned().collect();
+    let big_src = format!("({}) * ({})", terms.join(" + "), rev.join(" + "));
+    let relaxed = crate::ExprLimits {
+        max_tokens: 8192,
+        ..crate::ExprLimits::DEFAULT
+    };
+    let big = Expr::parse_with(&big_src, 1, &relaxed).unwrap();
+    assert!(big.prog.n_regs() > MAX_REGS);
+    let s: f64 = (0..280).map(|k| (0.3 + k as f64 * 0.01).sin()).sum();
+    assert!((big.eval_at(&[0.3], 0.01) - s * s).abs() < 1e-9 * s * s);
+}
+
 fn err(src: &str, n: usize) -> String {
     Expr::parse(src, n).unwrap_err().to_string()
 }
@@ -220,7 +297,11 @@ fn err(src: &str, n: usize) -> String {
 #[test]
 fn unknown_variable_errors_name_the_identifier() {
     let m = err("x1 + x3", 2);
-    assert!(m.contains("`x3`") && m.contains("x1, x2"), "{m}");
+    assert!(m.contains("`x3`") && m.contains("x1, x2 and t"), "{m}");
+    let m = err("x1 * T", 1);
+    assert!(m.contains("`T`") && m.contains("are x1 and t"), "{m}");
+    let m = err("time + x1", 6);
+    assert!(m.contains("`time`") && m.contains("x1..x6 and t"), "{m}");
     let m = err("y - x1", 1);
     assert!(m.contains("`y`") && m.contains("x1"), "{m}");
     let m = err("x0 * 2", 3);
@@ -310,7 +391,7 @@ fn unary_in_front_of_parenthesised_sum() {
         let e = Expr::parse(src, 3).unwrap();
         let got = e.eval(&x);
         assert!((got - want).abs() < 1e-12, "{src}: {got}, want {want}");
-        let tree = e.tree.eval(&x);
+        let tree = e.tree.eval(&x, 0.0);
         assert!(
             (tree - want).abs() < 1e-12,
             "{src}: tree {tree}, want {want}"
