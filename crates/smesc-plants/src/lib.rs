@@ -18,6 +18,10 @@ pub use schedule::Schedule;
 /// A static objective `y = h(z)`: the simulator compiles user expressions into one.
 pub type Objective = Box<dyn Fn(&[f64]) -> f64 + Send + Sync>;
 
+/// An objective `y = h(z, t)` that may change with the time `t` (s): a user expression that
+/// uses `t`.
+pub type TimedObjective = Box<dyn Fn(&[f64], f64) -> f64 + Send + Sync>;
+
 /// A plant driven by the controller's input `theta` (the `v` of ch. 4), advanced by the loop.
 ///
 /// One loop step at time `t`: `y = output(theta, t)`, the controller updates `theta`, then

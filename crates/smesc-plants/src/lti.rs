@@ -2,7 +2,7 @@
 //! `eta x' = A x + B v`, `z = C x`, `y = h(z)`, with `v = theta` the controller's integrator.
 
 use crate::linalg::{self, Complex};
-use crate::{Objective, Plant, PlantError};
+use crate::{Objective, Plant, PlantError, TimedObjective};
 
 /// How the plant's state is integrated over one loop step `dt`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -99,7 +99,7 @@ pub struct Lti {
     eigenvalues: Vec<Complex>,
     dc_gain: Vec<f64>,
     dc_gain_singular_values: Vec<f64>,
-    h: Objective,
+    h: TimedObjective,
     // RK4 scratch.
     k: [Vec<f64>; 4],
     tmp: Vec<f64>,
@@ -262,6 +262,12 @@ impl Lti {
     /// [`Lti::MAX_OUTPUTS`] before anything is allocated or decomposed; each error names the
     /// offending parameter (`a`, `b`, `c`, `x0`, `v0`, `eta`, `substeps`, `optimum`).
     pub fn new(spec: LtiSpec, h: Objective) -> Result<Self, PlantError> {
+        Self::with_timed_objective(spec, Box::new(move |z: &[f64], _t: f64| h(z)))
+    }
+
+    /// [`Lti::new`] with an objective `y = h(z, t)` of the output and the time, evaluated at
+    /// the time of each measurement.
+    pub fn with_timed_objective(spec: LtiSpec, h: TimedObjective) -> Result<Self, PlantError> {
         let (a, n) = state_matrix(&spec.a)?;
         cap(
             "b",
@@ -480,15 +486,15 @@ impl Plant for Lti {
         theta[..self.m].copy_from_slice(&self.v0);
     }
 
-    fn output(&mut self, _theta: &[f64], _t: f64) -> f64 {
+    fn output(&mut self, _theta: &[f64], t: f64) -> f64 {
         let mut z = [0.0; 8];
         if self.p <= 8 {
             self.z_into(&mut z[..self.p]);
-            (self.h)(&z[..self.p])
+            (self.h)(&z[..self.p], t)
         } else {
             let mut z = vec![0.0; self.p];
             self.z_into(&mut z);
-            (self.h)(&z)
+            (self.h)(&z, t)
         }
     }
 
@@ -594,6 +600,37 @@ mod tests {
             p.advance(&[0.0, 0.0], k as f64 * 0.01, 0.01);
         }
         assert!((p.output(&[0.0; 2], 0.0) - 5.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_timed_objective_is_evaluated_at_the_time_of_the_measurement() {
+        // x' = -x + v from x(0) = 1 held at rest by v = 1: z = 1 throughout, so only t moves y.
+        let spec = LtiSpec {
+            a: vec![vec![-1.0]],
+            b: vec![vec![1.0]],
+            c: vec![vec![1.0]],
+            x0: vec![1.0],
+            initial: InitialInput::Given(vec![1.0]),
+            eta: 1.0,
+            integrator: Integrator::Euler,
+            optimum: None,
+        };
+        let h = |z: &[f64], t: f64| -(z[0] - t.sin()).powi(2);
+        let mut p = Lti::with_timed_objective(spec.clone(), Box::new(h)).unwrap();
+        for k in 0..50 {
+            let t = k as f64 * 0.1;
+            assert_eq!(
+                p.output(&[1.0], t).to_bits(),
+                h(&[1.0], t).to_bits(),
+                "t = {t}"
+            );
+            p.advance(&[1.0], t, 0.1);
+        }
+        assert_eq!(p.state(), &[1.0]);
+        assert_eq!(p.output(&[1.0], std::f64::consts::FRAC_PI_2), 0.0);
+        // the untimed constructor ignores t
+        let mut q = Lti::new(spec, Box::new(|z: &[f64]| z[0])).unwrap();
+        assert_eq!((q.output(&[1.0], 0.0), q.output(&[1.0], 7.0)), (1.0, 1.0));
     }
 
     #[test]

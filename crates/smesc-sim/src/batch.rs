@@ -20,6 +20,10 @@
 //! [`Fault::NonFiniteMeasurement`]). On a static map the held input gives the same output at
 //! every later step, so neither the map nor the controller is evaluated again: the run's
 //! observers alone see its remaining steps, with the held step's report, as they would alone.
+//! A map of the time `t` may give a finite output again later, so its runs stay in the batch.
+//!
+//! The runs of a batch share their step and `dt`, so they share the time: an expression of `t`
+//! is evaluated for all of them at once at that time.
 //!
 //! Plants with dynamics (a `[plant]` with a model) are run one at a time through
 //! [`crate::run_method`]: their state does not batch without changing the plant models.
@@ -193,36 +197,41 @@ struct Lane<'a, C> {
 
 /// How the batch evaluates the map at the active runs' inputs.
 trait BatchMap {
-    /// `out[p] = h(lanes[active[p]].x)`.
-    fn eval<C>(&mut self, lanes: &[Lane<'_, C>], active: &[usize], out: &mut [f64]);
+    /// `out[p] = h(lanes[active[p]].x, t)`.
+    fn eval<C>(&mut self, lanes: &[Lane<'_, C>], active: &[usize], t: f64, out: &mut [f64]);
 }
 
 /// A map evaluated run by run (a built-in: it inlines into the loop).
 struct EachRun<H>(H);
 
-impl<H: Fn(&[f64]) -> f64> BatchMap for EachRun<H> {
+impl<H: Fn(&[f64], f64) -> f64> BatchMap for EachRun<H> {
     #[inline(always)]
-    fn eval<C>(&mut self, lanes: &[Lane<'_, C>], active: &[usize], out: &mut [f64]) {
+    fn eval<C>(&mut self, lanes: &[Lane<'_, C>], active: &[usize], t: f64, out: &mut [f64]) {
         for (o, &j) in out.iter_mut().zip(active) {
-            *o = (self.0)(&lanes[j].x);
+            *o = (self.0)(&lanes[j].x, t);
         }
     }
 }
 
-/// An expression evaluated for every active run at once, from columns of their inputs.
-struct Columns<'e> {
+/// An expression evaluated for every active run at once, from columns of their inputs; `T`:
+/// at the step's time (an expression of `t`), or not reading it.
+struct Columns<'e, const T: bool> {
     expr: &'e crate::map::Expression,
     cols: Vec<Vec<f64>>,
 }
 
-impl BatchMap for Columns<'_> {
+impl<const T: bool> BatchMap for Columns<'_, T> {
     #[inline(always)]
-    fn eval<C>(&mut self, lanes: &[Lane<'_, C>], active: &[usize], out: &mut [f64]) {
+    fn eval<C>(&mut self, lanes: &[Lane<'_, C>], active: &[usize], t: f64, out: &mut [f64]) {
         for (i, col) in self.cols.iter_mut().enumerate() {
             col.clear();
             col.extend(active.iter().map(|&j| lanes[j].x[i]));
         }
-        self.expr.eval_columns(&self.cols, out);
+        if T {
+            self.expr.eval_columns_at(&self.cols, t, out);
+        } else {
+            self.expr.eval_columns(&self.cols, out);
+        }
     }
 }
 
@@ -244,15 +253,22 @@ impl Batch<'_> {
         let n = s.inputs();
         let map = &s.plant.map;
         match map {
-            MapSpec::Rosenbrock => self.drive(controllers, EachRun(rosenbrock)),
-            MapSpec::Expression(e) => self.drive(
+            MapSpec::Rosenbrock => self.drive(controllers, EachRun(|x: &[f64], _| rosenbrock(x))),
+            MapSpec::Expression(e) if e.uses_time() => self.drive(
                 controllers,
-                Columns {
+                Columns::<true> {
                     expr: e,
                     cols: vec![Vec::with_capacity(self.variants.len()); n],
                 },
             ),
-            map => self.drive(controllers, EachRun(|x: &[f64]| map.eval(x))),
+            MapSpec::Expression(e) => self.drive(
+                controllers,
+                Columns::<false> {
+                    expr: e,
+                    cols: vec![Vec::with_capacity(self.variants.len()); n],
+                },
+            ),
+            map => self.drive(controllers, EachRun(|x: &[f64], _| map.eval(x))),
         }
     }
 
@@ -263,8 +279,9 @@ impl Batch<'_> {
         let dt = base.dt_s;
         let steps = base.steps();
         let tail = tail_start(steps, base.metrics.tail_fraction);
-        let h = |x: &[f64]| base.plant.map.eval(x);
+        let h = |x: &[f64], t| base.plant.map.eval_at(x, t);
         let plant = StaticMap::new(h, n, base.plant.optimum.as_deref());
+        let timed = base.plant.map.uses_time();
         let mut opt = vec![0.0; n];
         let y_star = plant.optimum_into(0.0, &mut opt);
         let optimum = y_star.map(|ys| (&opt[..], ys));
@@ -317,7 +334,7 @@ impl Batch<'_> {
             }
             let t = smesc_core::step_time(k, dt);
             let ys = &mut ys[..active.len()];
-            map.eval(&lanes, &active, ys);
+            map.eval(&lanes, &active, t, ys);
             for (&y_true, &j) in ys.iter().zip(&active) {
                 let lane = &mut lanes[j];
                 let y = measure(&mut lane.noise, y_true);
@@ -333,7 +350,8 @@ impl Batch<'_> {
                 });
                 // A diverged run is recognized before the controller moves `x`: the held step
                 // must leave it bit for bit where it was.
-                let before = (!y_true.is_finite() && !self.options.record).then(|| lane.x.clone());
+                let before =
+                    (!y_true.is_finite() && !self.options.record && !timed).then(|| lane.x.clone());
                 let step = match &lane.limits {
                     None => lane.controller.step(y, &mut lane.x, &mut lane.u),
                     Some(l) => lane.controller.step_limited(y, &mut lane.x, &mut lane.u, l),
@@ -435,7 +453,7 @@ impl Batch<'_> {
         let s = &self.variants[j];
         let n = s.inputs();
         let t_end = ended.steps as f64 * s.dt_s;
-        let h = |x: &[f64]| s.plant.map.eval(x);
+        let h = |x: &[f64], t| s.plant.map.eval_at(x, t);
         let mut plant = StaticMap::new(h, n, s.plant.optimum.as_deref());
         let y = plant.final_output(&ended.x, t_end);
         let mut o = vec![0.0; n];

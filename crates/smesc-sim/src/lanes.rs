@@ -161,7 +161,7 @@ impl<const K: usize> Group<K> {
         let mut point = vec![0.0; n];
         for k in 0..steps {
             let t = smesc_core::step_time(k, dt);
-            eval(&s.plant.map, &g.x, &mut y, &mut point);
+            eval(&s.plant.map, &g.x, t, &mut y, &mut point);
             // A non-finite output is refused by the lanes' step below, and the group given back:
             // what is measured here before it is then dropped.
             if k == 0 {
@@ -250,15 +250,23 @@ impl<const K: usize> Group<K> {
     }
 }
 
-/// `y[j] = h(x_j)` for every lane, from the columns of the inputs.
+/// `y[j] = h(x_j, t)` for every lane, from the columns of the inputs: the lanes step together,
+/// so they share the time `t`.
 #[inline(always)]
-fn eval<const K: usize>(map: &MapSpec, x: &[[f64; K]], y: &mut [f64; K], point: &mut [f64]) {
+fn eval<const K: usize>(
+    map: &MapSpec,
+    x: &[[f64; K]],
+    t: f64,
+    y: &mut [f64; K],
+    point: &mut [f64],
+) {
     match map {
         MapSpec::Rosenbrock => {
             for j in 0..K {
                 y[j] = rosenbrock(&[x[0][j], x[1][j]]);
             }
         }
+        MapSpec::Expression(e) if e.uses_time() => e.eval_columns_at(x, t, y),
         MapSpec::Expression(e) => e.eval_columns(x, y),
         map => {
             for j in 0..K {

@@ -29,7 +29,7 @@ pub struct ObjectiveKeys {
 /// A static map, as the scenario names it.
 #[derive(Clone, Debug)]
 pub enum MapSpec {
-    /// An expression over `x1..xn`, compiled once.
+    /// An expression over `x1..xn` and the time `t`, compiled once.
     Expression(Box<Expression>),
     /// The thesis' Rosenbrock-type map (eq. 2.39): `y = -(x1^2 + (x2 - x1^2)^2)`, maximum 0 at
     /// the origin.
@@ -90,7 +90,7 @@ impl MapSpec {
                 return Err(KeyError::new(
                     key("objective"),
                     format!(
-                        "missing: write the map as an expression over {var}1..{var}n{}, e.g. {example}, or name a built-in with `map`",
+                        "missing: write the map as an expression over {var}1..{var}n{} and the time t, e.g. {example}, or name a built-in with `map`",
                         if var == 'x' { "" } else { " (z = C x)" }
                     ),
                 ));
@@ -153,9 +153,9 @@ impl MapSpec {
         let expr = smesc_expr::Expr::parse(text, n).map_err(|e| {
             let (text, _) = renumber(&e.to_string(), 'x', var);
             if var != 'x' {
-                format!("{text} (C has {n} rows, so the objective takes {var}1..{var}{n})")
+                format!("{text} (C has {n} rows, so the objective takes {var}1..{var}{n} and t)")
             } else if text.contains("unknown identifier") {
-                format!("{text} (x0 has {n} elements, so the map takes x1..x{n})")
+                format!("{text} (x0 has {n} elements, so the map takes x1..x{n} and t)")
             } else {
                 text
             }
@@ -211,12 +211,20 @@ impl MapSpec {
         })
     }
 
-    /// Evaluates `h(x)`.
+    /// Evaluates `h(x)` at `t = 0`: [`MapSpec::eval_at`]`(x, 0.0)`, the value at every time
+    /// for a map that does not use the time ([`MapSpec::uses_time`]).
     #[inline]
     #[must_use]
     pub fn eval(&self, x: &[f64]) -> f64 {
+        self.eval_at(x, 0.0)
+    }
+
+    /// Evaluates `h(x, t)` at the time `t` (s); only an expression can depend on it.
+    #[inline]
+    #[must_use]
+    pub fn eval_at(&self, x: &[f64], t: f64) -> f64 {
         match self {
-            Self::Expression(e) => e.eval(x),
+            Self::Expression(e) => e.eval_at(x, t),
             Self::Rosenbrock => rosenbrock(x),
             Self::Quadratic {
                 hessian,
@@ -225,6 +233,12 @@ impl MapSpec {
             } => quadratic(hessian, center, *peak, x),
             Self::PlantOutput(_) => f64::NAN,
         }
+    }
+
+    /// Whether the map changes with the time: an expression that uses `t`.
+    #[must_use]
+    pub fn uses_time(&self) -> bool {
+        matches!(self, Self::Expression(e) if e.uses_time())
     }
 
     /// A short description for summaries: the expression, or the built-in's formula.
@@ -290,10 +304,22 @@ fn renumber(src: &str, from: char, to: char) -> (String, Option<String>) {
 }
 
 impl Expression {
-    /// Evaluates the compiled expression.
+    /// Evaluates the compiled expression (at `t = 0`, see [`Expression::eval_at`]).
     #[inline(always)]
     pub fn eval(&self, x: &[f64]) -> f64 {
         self.expr.eval(x)
+    }
+
+    /// Evaluates the compiled expression at the time `t` (s).
+    #[inline(always)]
+    pub fn eval_at(&self, x: &[f64], t: f64) -> f64 {
+        self.expr.eval_at(x, t)
+    }
+
+    /// Whether the expression uses the time `t`.
+    #[must_use]
+    pub fn uses_time(&self) -> bool {
+        self.expr.uses_time()
     }
 
     /// Evaluates it at `out.len()` points given as columns (`cols[i][p]` is `x{i+1}` at point
@@ -307,16 +333,23 @@ impl Expression {
     /// without an allocation for up to eight inputs: a batch calls it at every step.
     #[inline]
     pub fn eval_columns<C: AsRef<[f64]>>(&self, cols: &[C], out: &mut [f64]) {
+        self.eval_columns_at(cols, 0.0, out);
+    }
+
+    /// [`Expression::eval_columns`] with every point at the time `t` (s): the runs of a batch
+    /// step together, so they share it.
+    #[inline]
+    pub fn eval_columns_at<C: AsRef<[f64]>>(&self, cols: &[C], t: f64, out: &mut [f64]) {
         const FEW: usize = 8;
         if cols.len() <= FEW {
             let mut refs: [&[f64]; FEW] = [&[]; FEW];
             for (r, c) in refs.iter_mut().zip(cols) {
                 *r = c.as_ref();
             }
-            self.expr.eval_batch(&refs[..cols.len()], out);
+            self.expr.eval_batch_at(&refs[..cols.len()], t, out);
         } else {
             let refs: Vec<&[f64]> = cols.iter().map(AsRef::as_ref).collect();
-            self.expr.eval_batch(&refs, out);
+            self.expr.eval_batch_at(&refs, t, out);
         }
     }
 }

@@ -247,15 +247,20 @@ impl Run<'_> {
             // One monomorphized loop per map kind, so a built-in map inlines into the step.
             return Ok(match &plant.map {
                 MapSpec::Rosenbrock => {
-                    let mut p = StaticMap::new(rosenbrock, n, optimum);
+                    let mut p = StaticMap::new(|x: &[f64], _| rosenbrock(x), n, optimum);
+                    self.drive::<_, _, _, ()>(&mut controller, &mut p, None, extra, stream)
+                }
+                // A map of the time gets it; one without never touches it.
+                MapSpec::Expression(e) if e.uses_time() => {
+                    let mut p = StaticMap::new(|x: &[f64], t| e.eval_at(x, t), n, optimum);
                     self.drive::<_, _, _, ()>(&mut controller, &mut p, None, extra, stream)
                 }
                 MapSpec::Expression(e) => {
-                    let mut p = StaticMap::new(|x: &[f64]| e.eval(x), n, optimum);
+                    let mut p = StaticMap::new(|x: &[f64], _| e.eval(x), n, optimum);
                     self.drive::<_, _, _, ()>(&mut controller, &mut p, None, extra, stream)
                 }
                 map => {
-                    let mut p = StaticMap::new(|x: &[f64]| map.eval(x), n, optimum);
+                    let mut p = StaticMap::new(|x: &[f64], _| map.eval(x), n, optimum);
                     self.drive::<_, _, _, ()>(&mut controller, &mut p, None, extra, stream)
                 }
             });

@@ -202,3 +202,91 @@ fn the_lanes_of_a_noise_free_monitoring_sweep_match_the_single_runs_bit_for_bit(
     st.extend(starts(3, 6));
     check(&s, Method::Monitoring, &st, RunOptions { record: false });
 }
+
+/// The ch. 2.8 map with its maximum moved to `(0.3 sin(2 t), 0.2 t / 3)`.
+const MOVING: &str =
+    "objective = \"-((x1 - 0.3*sin(2*t))^2 + (x2 - 0.2*t/3 - (x1 - 0.3*sin(2*t))^2)^2)\"";
+
+fn moving(x: &[f64], t: f64) -> f64 {
+    let a = x[0] - 0.3 * (2.0 * t).sin();
+    // exmex reads `0.2*t/3` as `0.2*(t/3)`: `/` binds tighter than `*`
+    let b = x[1] - 0.2 * (t / 3.0) - a * a;
+    -(a * a + b * b)
+}
+
+#[test]
+fn an_expression_of_the_time_in_a_sweep_matches_the_single_runs_at_every_step() {
+    let rosenbrock = "map = \"rosenbrock\"";
+    // The lanes (monitoring, no noise, no trace) and the general batch (every thesis method,
+    // noise, the trace kept) evaluate the map at the step's time, as a single run does.
+    let s = load("compare-ch2.8", Some((rosenbrock, MOVING)), &["t_end=2.0"]);
+    // (the file's fixed optimum is not where the moving one goes: no reach times here)
+    check(
+        &s,
+        Method::Monitoring,
+        &starts(11, 29),
+        RunOptions { record: false },
+    );
+    let noisy = load(
+        "compare-ch2.8",
+        Some((rosenbrock, MOVING)),
+        &["t_end=1.0", "noise.std=0.01", "noise.seed=3"],
+    );
+    for m in Method::THESIS {
+        check(&noisy, m, &starts(5, 31), RunOptions { record: true });
+    }
+    // And the time is what it is evaluated at: the trace's noise-free output at each recorded
+    // step is the map at that row's input and time (at t = 0.5 the map at t = 0 differs by
+    // about 0.1 near the path).
+    let out = run_batch(
+        &noisy,
+        Method::Monitoring,
+        &starts(3, 37),
+        RunOptions { record: true },
+    )
+    .unwrap();
+    for o in &out {
+        let tr = &o.trace;
+        let y_true = tr.y_true.as_ref().unwrap();
+        let mut moved = 0.0f64;
+        for k in 0..tr.t.len() {
+            let x = [tr.x[0][k], tr.x[1][k]];
+            assert_eq!(
+                y_true[k].to_bits(),
+                moving(&x, tr.t[k]).to_bits(),
+                "t = {}",
+                tr.t[k]
+            );
+            moved = moved.max((moving(&x, tr.t[k]) - moving(&x, 0.0)).abs());
+        }
+        assert!(moved > 0.05, "the map moved by {moved}");
+    }
+}
+
+#[test]
+fn a_map_of_the_time_that_is_nan_for_a_while_keeps_its_runs_in_the_batch() {
+    // NaN for 0.2 < t < 0.3 (the square root of a negative number), the bowl before and after:
+    // a run measuring NaN holds its input, but the map comes back, so the run is not over as it
+    // would be on a static map.
+    let s = load(
+        "compare-ch2.8",
+        Some((
+            "map = \"rosenbrock\"",
+            "objective = \"-(x1^2 + x2^2) + 0*sqrt((t - 0.3)*(t - 0.2))\"",
+        )),
+        &["t_end=1.0"],
+    );
+    let nan_steps = (0..s.steps())
+        .map(|k| k as f64 * s.dt_s)
+        .filter(|t| (t - 0.3) * (t - 0.2) < 0.0)
+        .count() as u64;
+    assert!((1999..=2001).contains(&nan_steps), "{nan_steps}");
+    for m in Method::THESIS {
+        check(&s, m, &starts(4, 41), RunOptions { record: false });
+        let out = run_batch(&s, m, &starts(4, 41), RunOptions { record: false }).unwrap();
+        for o in &out {
+            assert_eq!(o.summary.non_finite_measurements, nan_steps, "{}", m.name());
+            assert!(o.summary.y_final.is_finite());
+        }
+    }
+}

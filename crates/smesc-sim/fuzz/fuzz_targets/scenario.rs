@@ -54,7 +54,7 @@ fuzz_target!(|data: &[u8]| {
         }
         None => {
             let map = &plant.map;
-            let mut p = StaticMap::new(|x: &[f64]| map.eval(x), n, plant.optimum.as_deref());
+            let mut p = StaticMap::new(|x: &[f64], t| map.eval_at(x, t), n, plant.optimum.as_deref());
             let _ = p.output(&plant.x0, 0.0);
         }
     }

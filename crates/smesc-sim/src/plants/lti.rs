@@ -172,21 +172,16 @@ impl KindKeys for LtiKeys {
             optimum: optimum.as_ref().map(|z| (z.clone(), map.eval(z))),
         };
         // Build once with the initial input as written: checks shapes, A6, A7 and the rest input.
-        let h = map.clone();
-        let lti = Lti::new(spec.clone(), Box::new(move |z: &[f64]| h.eval(z)))
-            .map_err(|e| plant_error(&e))?;
+        let lti =
+            Lti::with_timed_objective(spec.clone(), timed(&map)).map_err(|e| plant_error(&e))?;
         let x0 = lti.v0().to_vec();
         let h = map.clone();
         let model = Model::new("z", Vec::new(), true, move |inputs| {
-            let h = h.clone();
             let spec = LtiSpec {
                 initial: InitialInput::Given(inputs.to_vec()),
                 ..spec.clone()
             };
-            Ok(Box::new(Lti::new(
-                spec,
-                Box::new(move |z: &[f64]| h.eval(z)),
-            )?))
+            Ok(Box::new(Lti::with_timed_objective(spec, timed(&h))?))
         });
         Ok(Parts {
             quantities: None,
@@ -195,5 +190,15 @@ impl KindKeys for LtiKeys {
             optimum,
             model: Some(model),
         })
+    }
+}
+
+/// The objective `h(z, t)` of the plant: a map of the time gets it, one without never reads it.
+fn timed(map: &MapSpec) -> smesc_plants::TimedObjective {
+    let h = map.clone();
+    if h.uses_time() {
+        Box::new(move |z: &[f64], t: f64| h.eval_at(z, t))
+    } else {
+        Box::new(move |z: &[f64], _t: f64| h.eval(z))
     }
 }

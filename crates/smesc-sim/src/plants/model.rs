@@ -75,24 +75,26 @@ pub(crate) fn plant_error(e: &PlantError) -> KeyError {
     KeyError::new(format!("plant.{key}"), e.to_string())
 }
 
-/// A static map `y = h(x)` as a plant: nothing to advance, its position is its input, and its
-/// optimum is the one the scenario gives.
+/// A static map `y = h(x, t)` as a plant: nothing to advance, its position is its input, and its
+/// optimum is the one the scenario gives. `h` takes the input and the time of the measurement
+/// (a map that does not change with time ignores the latter).
 pub struct StaticMap<H> {
     h: H,
     n: usize,
     optimum: Option<(Vec<f64>, f64)>,
 }
 
-impl<H: Fn(&[f64]) -> f64> StaticMap<H> {
-    /// The map `h` over `n` inputs, with its maximizer (or minimizer) `x*` if known.
+impl<H: Fn(&[f64], f64) -> f64> StaticMap<H> {
+    /// The map `h` over `n` inputs, with its maximizer (or minimizer) `x*` if known (its `y*`
+    /// is the value at `t = 0`).
     pub fn new(h: H, n: usize, optimum: Option<&[f64]>) -> Self {
         // `+ 0.0` turns a -0.0 at the optimum into 0.0, as written in summaries.
-        let optimum = optimum.map(|x| (x.to_vec(), h(x) + 0.0));
+        let optimum = optimum.map(|x| (x.to_vec(), h(x, 0.0) + 0.0));
         Self { h, n, optimum }
     }
 }
 
-impl<H: Fn(&[f64]) -> f64 + Send> Plant for StaticMap<H> {
+impl<H: Fn(&[f64], f64) -> f64 + Send> Plant for StaticMap<H> {
     fn inputs(&self) -> usize {
         self.n
     }
@@ -105,8 +107,8 @@ impl<H: Fn(&[f64]) -> f64 + Send> Plant for StaticMap<H> {
     }
     fn initial_input(&self, _theta: &mut [f64]) {}
     #[inline(always)]
-    fn output(&mut self, theta: &[f64], _t: f64) -> f64 {
-        (self.h)(theta)
+    fn output(&mut self, theta: &[f64], t: f64) -> f64 {
+        (self.h)(theta, t)
     }
     #[inline(always)]
     fn advance(&mut self, _theta: &[f64], _t: f64, _dt: f64) {}
