@@ -4,10 +4,12 @@
 //! A problem file holds a `[problem]` table (name, source, the known optimum, the box the
 //! starting points are drawn from, how many, the seed, the short horizon, and optionally a
 //! drift of the optimum) and a `[scenario]` table, a scenario file's keys with the methods'
-//! documented tunings. A drifting optimum (`drift_amplitude`, `drift_omega`) is what the
-//! scenario format cannot say, since its expressions have no time variable: the map is
-//! evaluated at the shifted input, `y = h(x - a sin(w t))` element by element, so the optimum is
-//! `x*(t) = optimum + a sin(w t)` with the same `y*`.
+//! documented tunings. A drifting optimum (`drift_amplitude`, `drift_omega`) shifts the input:
+//! the map is evaluated at `y = h(x - a sin(w t))` element by element, so the optimum is
+//! `x*(t) = optimum + a sin(w t)` with the same `y*`. A scenario says the same with the time `t`
+//! in its objective, each `x_i` written `(x_i - a_i*sin(w_i*t))`, and runs step for step as the
+//! suite's drifting map (tested below); the suite keeps its own plant for the metrics against
+//! the moving optimum.
 
 use std::path::{Path, PathBuf};
 
@@ -339,16 +341,6 @@ fn run_one(problem: &Problem, method: Method, x0: &[f64], t_end: f64) -> Result<
     let tol = s.metrics.tolerance;
     match (&problem.keys.drift_amplitude, &problem.keys.drift_omega) {
         (Some(a), Some(w)) => {
-            let controller = s.build_controller(method)?;
-            let limits = s.input_limits(method)?;
-            let mut plant = Drifting {
-                map: &s.plant.map,
-                optimum: &problem.keys.optimum,
-                y_optimum: problem.keys.y_optimum,
-                amplitude: a,
-                omega: w,
-                shifted: vec![0.0; x0.len()],
-            };
             let steps = s.steps();
             let mut follow = Follow {
                 optimum: &problem.keys.optimum,
@@ -361,19 +353,7 @@ fn run_one(problem: &Problem, method: Method, x0: &[f64], t_end: f64) -> Result<
                 loss: 0.0,
                 count: 0,
             };
-            let setup = Setup {
-                x0,
-                steps,
-                dt_s: s.dt_s,
-                noise: s.noise,
-                change_times: &[],
-                first_step: 0,
-                limits: limits.as_ref().map(smesc_sim::InputLimits::limits),
-            };
-            let end = smesc_sim::with_controller!(controller, c => {
-                let mut c = c;
-                drive(&mut c, &mut plant, &setup, &mut follow)
-            });
+            let end = drifting_run(problem, &s, method, (a, w), &mut follow)?;
             let error = follow.dist2(&end.x, end.t_end).sqrt();
             let whole = end.stop == StopReason::End;
             Ok(Outcome {
@@ -408,13 +388,48 @@ fn run_one(problem: &Problem, method: Method, x0: &[f64], t_end: f64) -> Result<
     }
 }
 
-fn drive<C: Controller>(
+/// One run of `method` on the drifting map of `problem`, from the scenario `s`'s `x0`, watched
+/// by `observer`.
+fn drifting_run<O: Observer>(
+    problem: &Problem,
+    s: &Scenario,
+    method: Method,
+    (amplitude, omega): (&[f64], &[f64]),
+    observer: &mut O,
+) -> Result<smesc_sim::engine::Outcome, LabError> {
+    let controller = s.build_controller(method)?;
+    let limits = s.input_limits(method)?;
+    let x0 = &s.plant.x0;
+    let mut plant = Drifting {
+        map: &s.plant.map,
+        optimum: &problem.keys.optimum,
+        y_optimum: problem.keys.y_optimum,
+        amplitude,
+        omega,
+        shifted: vec![0.0; x0.len()],
+    };
+    let setup = Setup {
+        x0,
+        steps: s.steps(),
+        dt_s: s.dt_s,
+        noise: s.noise,
+        change_times: &[],
+        first_step: 0,
+        limits: limits.as_ref().map(smesc_sim::InputLimits::limits),
+    };
+    Ok(smesc_sim::with_controller!(controller, c => {
+        let mut c = c;
+        drive(&mut c, &mut plant, &setup, observer)
+    }))
+}
+
+fn drive<C: Controller, O: Observer>(
     c: &mut C,
     plant: &mut Drifting<'_>,
     setup: &Setup<'_>,
-    follow: &mut Follow<'_>,
+    observer: &mut O,
 ) -> smesc_sim::engine::Outcome {
-    simulate(c, plant, setup, follow)
+    simulate(c, plant, setup, observer)
 }
 
 fn percentile(sorted: &[f64], q: f64) -> Option<f64> {
@@ -629,6 +644,124 @@ pub fn write_page(path: &Path, doc: &str, table: &str, horizon: Horizon) -> Resu
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `src` with each input `x<i>` replaced by `(x<i> - a_i*sin(w_i*t))`: the drift of the
+    /// suite's keys written in the objective.
+    fn drift_in_objective(src: &str, a: &[f64], w: &[f64]) -> String {
+        let b = src.as_bytes();
+        let mut out = String::new();
+        let mut i = 0;
+        while i < b.len() {
+            let start = i;
+            if b[i].is_ascii_alphanumeric() || b[i] == b'_' || b[i] == b'.' {
+                // a name, or a number (with its exponent)
+                while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_' || b[i] == b'.')
+                {
+                    i += 1;
+                }
+            } else {
+                i += 1;
+            }
+            let word = &src[start..i];
+            match word.strip_prefix('x').and_then(|k| k.parse::<usize>().ok()) {
+                Some(k) => out.push_str(&format!(
+                    "(x{k} - ({:?})*sin(({:?})*t))",
+                    a[k - 1],
+                    w[k - 1]
+                )),
+                None => out.push_str(word),
+            }
+        }
+        out
+    }
+
+    /// Every step's measurement, noise-free output and input.
+    #[derive(Default)]
+    struct Every {
+        y: Vec<f64>,
+        y_true: Vec<f64>,
+        x: Vec<Vec<f64>>,
+    }
+
+    impl Observer for Every {
+        fn measured(&mut self, m: &Measurement<'_>) {
+            self.y.push(m.y);
+            self.y_true.push(m.y_true);
+            self.x.push(m.x.to_vec());
+        }
+    }
+
+    /// `a` and `b` equal to the bit, or the first step where they differ.
+    fn same(a: &[f64], b: &[f64], what: &str) {
+        assert_eq!(a.len(), b.len(), "{what}: lengths");
+        if let Some(k) = (0..a.len()).find(|&k| a[k].to_bits() != b[k].to_bits()) {
+            panic!("{what}: step {k}: {} against {}", a[k], b[k]);
+        }
+    }
+
+    #[test]
+    fn the_drift_keys_run_as_the_drift_written_with_t_in_the_objective() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../benchmarks");
+        let cases = [
+            // one input, a = -1, w = 1: J = 25 - (5 - u - sin t)^2
+            ("brunton-kutz-moving", Method::BoundedEs, 5.0),
+            ("brunton-kutz-moving", Method::Monitoring, 5.0),
+            // ten inputs, noise, input bounds
+            ("xopt-drifting-quadratic", Method::BoundedEs, 72.0),
+            ("xopt-drifting-quadratic", Method::Monitoring, 72.0),
+        ];
+        for (name, method, t_end) in cases {
+            let problem = read_problem(&dir.join(format!("{name}.toml"))).unwrap();
+            let (a, w) = (
+                problem.keys.drift_amplitude.clone().unwrap(),
+                problem.keys.drift_omega.clone().unwrap(),
+            );
+            let rest = problem.scenario.plant.map.describe();
+            let moving = drift_in_objective(&rest, &a, &w);
+            let sets = |objective: &str| {
+                vec![
+                    ("t_end".to_string(), parse_value(&t_end.to_string())),
+                    ("record_every".to_string(), toml::Value::Integer(1)),
+                    (
+                        "plant.objective".to_string(),
+                        toml::Value::String(objective.to_string()),
+                    ),
+                ]
+            };
+            // the suite's run: its drifting plant over the map at rest
+            let s = problem.scenario.with_overrides(&sets(&rest)).unwrap();
+            let mut suite = Every::default();
+            let end = drifting_run(&problem, &s, method, (&a, &w), &mut suite).unwrap();
+            // the ordinary run of the scenario whose objective says the drift with t
+            let file = problem.scenario.with_overrides(&sets(&moving)).unwrap();
+            assert!(file.plant.map.uses_time(), "{moving}");
+            let out = run_method(&file, method, RunOptions { record: true }).unwrap();
+            let tr = &out.trace;
+            let what = format!("{name}, {}", method.name());
+            assert_eq!(out.summary.steps, s.steps(), "{what}: the whole run");
+            assert_eq!(tr.t.len(), suite.y.len(), "{what}");
+            same(&tr.y, &suite.y, &format!("{what}: y"));
+            if let Some(y_true) = &tr.y_true {
+                same(y_true, &suite.y_true, &format!("{what}: y_true"));
+            }
+            for (i, col) in tr.x.iter().enumerate() {
+                let suite_col: Vec<f64> = suite.x.iter().map(|x| x[i]).collect();
+                same(col, &suite_col, &format!("{what}: x{}", i + 1));
+            }
+            same(&out.summary.x_final, &end.x, &format!("{what}: x_final"));
+            assert_eq!(
+                out.summary.y_final.to_bits(),
+                end.y.to_bits(),
+                "{what}: y_final"
+            );
+            // and the optimum moved: the drift is not zero over the run
+            let last = tr.t[tr.t.len() - 1];
+            assert!(
+                (0..a.len()).any(|i| (a[i] * (w[i] * last).sin()).abs() > 0.05),
+                "{what}"
+            );
+        }
+    }
 
     #[test]
     fn suite_methods_default_to_all_nine_and_keep_the_first_of_repeats() {
