@@ -149,3 +149,18 @@ def test_bad_scenarios_name_the_key():
         smesc.run(SCENARIOS / "no-such-scenario.toml")
     with pytest.raises(TypeError, match="None"):
         smesc.run(CH28, {"controller.mu": None})
+
+
+def test_an_objective_of_the_time_is_evaluated_at_each_step():
+    moving = "objective = \"-((x1 - sin(3*t))^2 + (x2 - 0.5*t)^2)\""
+    text = CH28.read_text().replace("objective = \"-(x1^2 + (x2 - x1^2)^2)\"", moving)
+    assert moving in text
+    r = smesc.run(text, {"t_end": 1.0, "record_every": 10})
+    t, x1, x2, y = (r.columns[k][:-1] for k in ("t", "x1", "x2", "y"))
+    want = -((x1 - np.sin(3 * t)) ** 2 + (x2 - 0.5 * t) ** 2)
+    assert np.allclose(y, want, rtol=0, atol=1e-12)
+    # the map at t = 0 would differ by far more along the way
+    assert np.max(np.abs(want + (x1**2 + x2**2))) > 0.3
+    with pytest.raises(smesc.ConfigError) as e:
+        smesc.run(text.replace("sin(3*t)", "sin(3*T)"))
+    assert e.value.key == "plant.objective" and "x1, x2 and t" in str(e.value)

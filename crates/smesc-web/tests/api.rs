@@ -51,6 +51,25 @@ async fn a_bad_scenario_gives_the_command_line_message_and_its_key() {
 }
 
 #[tokio::test]
+async fn an_objective_of_the_time_is_checked_as_the_command_line_reads_it() {
+    let addr = start(20_000_000, 2).await;
+    let rosenbrock = "map = \"rosenbrock\"";
+    assert!(ch2_8().contains(rosenbrock));
+    let moving = ch2_8().replace(rosenbrock, "objective = \"-((x1 - sin(t))^2 + x2^2)\"");
+    let r = post(addr, "/api/check", run_body(&moving, &[], false)).await;
+    assert_eq!(r.status, 200, "{}", r.body);
+    assert_eq!(r.json()["n"], 2);
+    let bad = ch2_8().replace(rosenbrock, "objective = \"-((x1 - sin(T))^2 + x2^2)\"");
+    let r = post(addr, "/api/check", run_body(&bad, &[], false)).await;
+    assert_eq!(r.status, 422, "{}", r.body);
+    let v = r.json();
+    assert_eq!(v["key"], "plant.objective");
+    let msg = v["error"].as_str().unwrap();
+    assert!(msg.contains("unknown identifier `T`"), "{msg}");
+    assert!(msg.contains("allowed variables are x1, x2 and t"), "{msg}");
+}
+
+#[tokio::test]
 async fn runs_over_the_step_cap_are_refused() {
     let addr = start(300_000, 2).await;
     // 2e5 steps fit; twice that (two methods) do not.

@@ -139,7 +139,7 @@ function fieldsFromToml() {
   const set = (id, v) => { if (document.activeElement !== $(id)) $(id).value = v ?? ""; };
   set("f-objective", getKey(text, "plant", "objective"));
   const map = getKey(text, "plant", "map");
-  $("f-objective").placeholder = map ? `built-in map: ${map}` : "an expression over x1..xn";
+  $("f-objective").placeholder = map ? `built-in map: ${map}` : "an expression over x1..xn and the time t";
   set("f-x0", getKey(text, "plant", "x0"));
   set("f-optimum", getKey(text, "plant", "optimum"));
   set("f-t_end", getKey(text, "", "t_end"));
@@ -183,7 +183,7 @@ function wireFields() {
       t = setKey(t, "plant", "objective", null);
     } else {
       for (const key of MAP_KEYS) t = setKey(t, "plant", key, null);
-      ev.target.placeholder = "an expression over x1..xn";
+      ev.target.placeholder = "an expression over x1..xn and the time t";
       t = setKey(t, "plant", "objective", tomlString(v));
     }
     // The optimum and the description were of the objective the scenario came with.
