@@ -339,25 +339,34 @@ impl Expr {
     /// [`Expr::max_var_used`]).
     #[inline]
     pub fn eval(&self, x: &[f64]) -> f64 {
-        self.eval_at(x, 0.0)
+        // the stack register files start zeroed: the time's register, not
+        // written, holds t = 0
+        self.eval_with::<false>(x, 0.0)
     }
 
     /// Evaluates the expression at `x` and time `t` (seconds); `x[0]` is
     /// `x1`. Allocation and panics as [`Expr::eval`].
     #[inline]
     pub fn eval_at(&self, x: &[f64], t: f64) -> f64 {
+        self.eval_with::<true>(x, t)
+    }
+
+    /// The time is written into its register only with `T`.
+    #[inline(always)]
+    fn eval_with<const T: bool>(&self, x: &[f64], t: f64) -> f64 {
         let n = self.prog.n_regs();
         if n <= 8 {
-            self.prog.run::<8>(x, t)
+            self.prog.run::<8, T>(x, t)
         } else if n <= 32 {
-            self.prog.run::<32>(x, t)
+            self.prog.run::<32, T>(x, t)
         } else if n <= MAX_REGS {
-            self.prog.run::<MAX_REGS>(x, t)
+            self.prog.run::<MAX_REGS, T>(x, t)
         } else {
             self.eval_heap(x, t)
         }
     }
 
+    /// On the reused heap file the time is always written (`eval` passes 0).
     #[cold]
     fn eval_heap(&self, x: &[f64], t: f64) -> f64 {
         HEAP_FILE.with(|file| {
@@ -368,7 +377,7 @@ impl Expr {
                     .try_into()
                     .expect("length is HEAP_REGS")
             });
-            self.prog.exec(x, t, regs)
+            self.prog.exec::<HEAP_REGS, true>(x, t, regs)
         })
     }
 
@@ -395,7 +404,13 @@ impl Expr {
     /// If `cols` has fewer than [`Expr::max_var_used`] columns or a used
     /// column is shorter than `out`.
     pub fn eval_batch(&self, cols: &[&[f64]], out: &mut [f64]) {
-        self.eval_batch_at(cols, 0.0, out);
+        // the batch register files are reused uncleared: a program that
+        // reads the time gets it written
+        if self.prog.uses_time() {
+            self.batch::<true>(cols, 0.0, out);
+        } else {
+            self.batch::<false>(cols, 0.0, out);
+        }
     }
 
     /// [`Expr::eval_batch`] with every point at time `t` (seconds): the
@@ -404,6 +419,12 @@ impl Expr {
     /// # Panics
     /// As [`Expr::eval_batch`].
     pub fn eval_batch_at(&self, cols: &[&[f64]], t: f64, out: &mut [f64]) {
+        self.batch::<true>(cols, t, out);
+    }
+
+    /// [`Expr::eval_batch_at`], writing the time only with `T`.
+    #[inline(always)]
+    fn batch<const T: bool>(&self, cols: &[&[f64]], t: f64, out: &mut [f64]) {
         let used = self.max_var;
         assert!(
             cols.len() >= used,
@@ -433,7 +454,7 @@ impl Expr {
             let tail = if used <= ROW { SCALAR_TAIL } else { 0 };
             let done =
                 self.prog
-                    .run_batch(cols, t, out, &mut wide[..len], &mut narrow[..len], tail);
+                    .run_batch::<T>(cols, t, out, &mut wide[..len], &mut narrow[..len], tail);
             // a group of lanes costs about as much as four to six scalar
             // evaluations: the last few points go one by one (the same
             // operations, so the same values)
@@ -442,7 +463,7 @@ impl Expr {
                 for (r, c) in row.iter_mut().zip(&cols[..used]) {
                     *r = c[p];
                 }
-                *o = self.eval_at(&row, t);
+                *o = self.eval_with::<T>(&row, t);
             }
         })
     }

@@ -428,25 +428,32 @@ impl Program {
     }
 
     /// Runs the program at `x` and time `t` with a zeroed stack register
-    /// file of `N` (a power of two) slots.
+    /// file of `N` (a power of two) slots. Without `T` the time is not
+    /// written: its register keeps the zero it starts with, which is `t = 0`.
     #[inline]
-    pub(crate) fn run<const N: usize>(&self, x: &[f64], t: f64) -> f64 {
+    pub(crate) fn run<const N: usize, const T: bool>(&self, x: &[f64], t: f64) -> f64 {
         let mut r = [0.0f64; N];
-        self.exec(x, t, &mut r)
+        self.exec::<{ N }, T>(x, t, &mut r)
     }
 
-    /// Runs the program at `x` and time `t` on the register file `r`. Every register is written
+    /// Runs the program at `x` and time `t` (written only with `T`) on the
+    /// register file `r`. Every register other than the time's is written
     /// before it is read, so `r` may hold anything. Register indices are
     /// masked with `N - 1`, which lets the compiler drop bounds checks;
     /// compilation guarantees they are below `n_regs <= N` already.
     #[inline]
-    pub(crate) fn exec<const N: usize>(&self, x: &[f64], t: f64, r: &mut [f64; N]) -> f64 {
+    pub(crate) fn exec<const N: usize, const T: bool>(
+        &self,
+        x: &[f64],
+        t: f64,
+        r: &mut [f64; N],
+    ) -> f64 {
         debug_assert!(N.is_power_of_two() && self.n_regs <= N);
         let m = N - 1;
         for &(d, k) in &self.loads {
             r[d as usize & m] = x[k as usize];
         }
-        if let Some(d) = self.time {
+        if let (true, Some(d)) = (T, self.time) {
             r[d as usize & m] = t;
         }
         for ins in &self.code {
@@ -525,14 +532,15 @@ fn lanes<const L: usize>(f: impl Fn(usize) -> f64) -> [f64; L] {
 impl Program {
     /// Runs the program for the points `base..base + n` (`n <= LANES`) of
     /// the columns `cols` (`cols[k][p]` is variable `k` at point `p`), all at
-    /// time `t`, on the
+    /// time `t` (written only with `T`: without it the program must not read
+    /// the time), on the
     /// register file `r`, whose length is a power of two of at least
     /// `n_regs`. Lanes past `n` compute on zeros and are to be ignored.
     ///
     /// Each lane performs exactly the operations of [`Program::exec`], in the
     /// same order, so its value is bit for bit the scalar one.
     #[inline(always)]
-    pub(crate) fn exec_lanes<const L: usize>(
+    pub(crate) fn exec_lanes<const L: usize, const T: bool>(
         &self,
         cols: &[&[f64]],
         t: f64,
@@ -552,7 +560,7 @@ impl Program {
                 reg[..n].copy_from_slice(col);
             }
         }
-        if let Some(d) = self.time {
+        if let (true, Some(d)) = (T, self.time) {
             r[d as usize & m] = [t; L];
         }
         for ins in &self.code {
@@ -688,7 +696,7 @@ impl Program {
     /// group of fewer than `scalar_tail` points, which is left alone.
     /// Returns the number of points evaluated.
     #[inline(always)]
-    pub(crate) fn run_batch(
+    pub(crate) fn run_batch<const T: bool>(
         &self,
         cols: &[&[f64]],
         t: f64,
@@ -700,7 +708,7 @@ impl Program {
         let mut chunks = out.chunks_exact_mut(LANES);
         let mut base = 0;
         for chunk in &mut chunks {
-            chunk.copy_from_slice(&self.exec_lanes(cols, t, base, LANES, wide));
+            chunk.copy_from_slice(&self.exec_lanes::<LANES, T>(cols, t, base, LANES, wide));
             base += LANES;
         }
         for rest in chunks.into_remainder().chunks_mut(NARROW_LANES) {
@@ -708,7 +716,9 @@ impl Program {
             if n < scalar_tail {
                 break;
             }
-            rest.copy_from_slice(&self.exec_lanes(cols, t, base, n, narrow)[..n]);
+            rest.copy_from_slice(
+                &self.exec_lanes::<NARROW_LANES, T>(cols, t, base, n, narrow)[..n],
+            );
             base += n;
         }
         base

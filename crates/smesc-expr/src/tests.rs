@@ -288,6 +288,16 @@ fn time_is_a_variable_of_every_evaluator() {
     assert!(big.prog.n_regs() > MAX_REGS);
     let s: f64 = (0..280).map(|k| (0.3 + k as f64 * 0.01).sin()).sum();
     assert!((big.eval_at(&[0.3], 0.01) - s * s).abs() < 1e-9 * s * s);
+    // the heap register file is reused: `eval` after that is still at t = 0
+    let s0: f64 = (0..280).map(|_| 0.3f64.sin()).sum();
+    assert!((big.eval(&[0.3]) - s0 * s0).abs() < 1e-9 * s0 * s0);
+    // and so are the batch's: `eval_batch` after `eval_batch_at` too
+    let mut at = [0.0; 20];
+    e.eval_batch_at(&cols, 3.0, &mut at);
+    e.eval_batch(&cols, &mut at);
+    for (x, &b) in points.iter().zip(&at) {
+        assert_eq!(b.to_bits(), e.eval_at(x, 0.0).to_bits());
+    }
 }
 
 fn err(src: &str, n: usize) -> String {

@@ -216,7 +216,10 @@ impl MapSpec {
     #[inline]
     #[must_use]
     pub fn eval(&self, x: &[f64]) -> f64 {
-        self.eval_at(x, 0.0)
+        match self {
+            Self::Expression(e) => e.eval(x),
+            map => map.eval_at(x, 0.0),
+        }
     }
 
     /// Evaluates `h(x, t)` at the time `t` (s); only an expression can depend on it.
