@@ -16,29 +16,14 @@ logs every put it sees to stderr as `put <pv> <value> <time>`. Everything on 127
     python3 crates/smesc-connect/tests/servers/epics_ca_server.py --port 5064
 """
 
-import argparse
 import asyncio
-import math
 import os
-import random
 import socket
-import sys
-import time
 
-p = argparse.ArgumentParser()
-p.add_argument("--port", type=int, default=0)
-p.add_argument("--prefix", default="")
-p.add_argument("--x0", type=float, nargs=2, default=[-1.5, -1.5])
-p.add_argument("--lower", type=float, default=None)
-p.add_argument("--upper", type=float, default=None)
-p.add_argument("--lag", type=float, default=0.0)
-p.add_argument("--noise", type=float, default=0.0)
-p.add_argument("--seed", type=int, default=1)
-p.add_argument("--refuse-after", type=int, default=-1)
-p.add_argument("--refuse-count", type=int, default=0)
-p.add_argument("--stuck", action="store_true")
+from epics_common import Plant, log, parser
+
+p = parser("A Channel Access soft IOC serving the ch. 2.8 map on 127.0.0.1.")
 p.add_argument("--y-string", action="store_true")
-p.add_argument("--hang-after", type=int, default=-1)
 args = p.parse_args()
 
 
@@ -72,61 +57,19 @@ os.environ.update(
 from caproto import ChannelType  # noqa: E402
 from caproto.server import PVGroup, pvproperty, run  # noqa: E402
 
-rng = random.Random(args.seed)
 limits = {}
 if args.lower is not None and args.upper is not None:
     limits = dict(lower_ctrl_limit=args.lower, upper_ctrl_limit=args.upper)
-
-
-def log(*words):
-    print(*words, file=sys.stderr, flush=True)
-
-
-class Axis:
-    """A setpoint and its lagged readback."""
-
-    def __init__(self, x0):
-        self.sp = x0
-        self.start = x0
-        self.t = time.monotonic()
-
-    def set(self, v):
-        self.start = self.rb()
-        self.sp = v
-        self.t = time.monotonic()
-
-    def rb(self):
-        if args.stuck:
-            return self.sp + 0.5
-        if args.lag <= 0.0:
-            return self.sp
-        a = math.exp(-(time.monotonic() - self.t) / args.lag)
-        return self.sp + (self.start - self.sp) * a
-
-
-axes = [Axis(args.x0[0]), Axis(args.x0[1])]
-puts = 0
-
-
-def y_now():
-    x1, x2 = axes[0].rb(), axes[1].rb()
-    d = x2 - x1 * x1
-    y = -(x1 * x1 + d * d)
-    if args.noise > 0.0:
-        y += rng.gauss(0.0, args.noise)
-    return y
+plant = Plant(args)
 
 
 async def put(i, name, value):
-    global puts
-    puts += 1
-    log(f"put {name} {float(value)!r} {time.time():.6f}")
-    if 0 <= args.hang_after < puts:
+    _, fate = plant.put(name, float(value))
+    if fate == "hang":
         await asyncio.sleep(1e6)
-    if args.refuse_after >= 0 and args.refuse_after < puts <= args.refuse_after + args.refuse_count:
-        log(f"refused {name} {float(value)!r}")
+    if fate == "refuse":
         raise ValueError(f"{name} is locked")
-    axes[i].set(value)
+    plant.axes[i].set(value)
     return value
 
 
@@ -150,17 +93,17 @@ class Ioc(PVGroup):
 
     @X1_RB.getter
     async def X1_RB(self, instance):
-        return axes[0].rb()
+        return plant.axes[0].rb()
 
     @X2_RB.getter
     async def X2_RB(self, instance):
-        return axes[1].rb()
+        return plant.axes[1].rb()
 
     if not args.y_string:
 
         @Y.getter
         async def Y(self, instance):
-            return y_now()
+            return plant.y()
 
 
 async def ready(async_lib):

@@ -16,42 +16,21 @@ EPICS_PVA_NAME_SERVERS=127.0.0.1:<port>) once it serves; logs every put to stder
     python3 crates/smesc-connect/tests/servers/epics_pva_server.py --port 5075
 """
 
-import argparse
-import math
-import random
-import sys
 import threading
 import time
 
+from epics_common import Plant, log, parser
 from p4p.nt import NTScalar
 from p4p.server import Server
 from p4p.server.thread import SharedPV
 
-p = argparse.ArgumentParser()
-p.add_argument("--port", type=int, default=0)
-p.add_argument("--prefix", default="")
-p.add_argument("--x0", type=float, nargs=2, default=[-1.5, -1.5])
-p.add_argument("--lower", type=float, default=None)
-p.add_argument("--upper", type=float, default=None)
-p.add_argument("--lag", type=float, default=0.0)
-p.add_argument("--noise", type=float, default=0.0)
-p.add_argument("--seed", type=int, default=1)
-p.add_argument("--refuse-after", type=int, default=-1)
-p.add_argument("--refuse-count", type=int, default=0)
-p.add_argument("--stuck", action="store_true")
+p = parser("A PV Access server serving the ch. 2.8 map on 127.0.0.1.")
 p.add_argument("--y-string-after", type=int, default=-1)
-p.add_argument("--hang-after", type=int, default=-1)
 args = p.parse_args()
 
-rng = random.Random(args.seed)
 lock = threading.Lock()
-puts = 0
 DOUBLE = NTScalar("d", control=True, display=True)
 STRING = NTScalar("s")
-
-
-def log(*words):
-    print(*words, file=sys.stderr, flush=True)
 
 
 def scalar(v, limits=None):
@@ -62,41 +41,12 @@ def scalar(v, limits=None):
     return DOUBLE.wrap(d)
 
 
-class Axis:
-    def __init__(self, x0):
-        self.sp = self.start = x0
-        self.t = time.monotonic()
-
-    def set(self, v):
-        self.start = self.rb()
-        self.sp = v
-        self.t = time.monotonic()
-
-    def rb(self):
-        if args.stuck:
-            return self.sp + 0.5
-        if args.lag <= 0.0:
-            return self.sp
-        a = math.exp(-(time.monotonic() - self.t) / args.lag)
-        return self.sp + (self.start - self.sp) * a
-
-
-axes = [Axis(args.x0[0]), Axis(args.x0[1])]
+plant = Plant(args)
+axes = plant.axes
 limits = (args.lower, args.upper) if args.lower is not None and args.upper is not None else None
 rbs = [SharedPV(initial=scalar(a.rb())) for a in axes]
 y_is_string = False
-
-
-def y_now():
-    x1, x2 = axes[0].rb(), axes[1].rb()
-    d = x2 - x1 * x1
-    y = -(x1 * x1 + d * d)
-    if args.noise > 0.0:
-        y += rng.gauss(0.0, args.noise)
-    return y
-
-
-ypv = SharedPV(initial=scalar(y_now()))
+ypv = SharedPV(initial=scalar(plant.y()))
 
 
 def refresh():
@@ -104,7 +54,7 @@ def refresh():
     for pv, a in zip(rbs, axes):
         pv.post(scalar(a.rb()))
     if not y_is_string:
-        ypv.post(scalar(y_now()))
+        ypv.post(scalar(plant.y()))
 
 
 class Setpoint:
@@ -112,16 +62,13 @@ class Setpoint:
         self.i, self.name = i, name
 
     def put(self, pv, op):
-        global puts, y_is_string
+        global y_is_string
         value = float(op.value().value)
         with lock:
-            puts += 1
-            n = puts
-        log(f"put {self.name} {value!r} {time.time():.6f}")
-        if 0 <= args.hang_after < n:
+            n, fate = plant.put(self.name, value)
+        if fate == "hang":
             return  # never done: the client's put times out
-        if args.refuse_after >= 0 and args.refuse_after < n <= args.refuse_after + args.refuse_count:
-            log(f"refused {self.name} {value!r}")
+        if fate == "refuse":
             op.done(error=f"{self.name} is locked")
             return
         with lock:
