@@ -12,7 +12,7 @@ use smesc_connect::{
     Channel, ChannelId, ConnectorSpec, Device, DeviceConnection, DeviceFault, DeviceFaultKind,
 };
 use smesc_link::FaultKind;
-use smesc_loop::{Connection, Loop, LoopOptions};
+use smesc_loop::{Connection, Loop, LoopOptions, PlantInfo};
 use smesc_sim::{RunOptions, Scenario, StopReason};
 
 /// What the device saw and how it misbehaves.
@@ -164,6 +164,26 @@ fn scenario(extra: &str) -> Scenario {
     Scenario::from_toml(&format!("{text}\n{extra}\n{PLANT}"), "fake.toml").unwrap()
 }
 
+/// The connector spec of a `[loop.plant]` table in `text`, for two inputs.
+fn spec_of(text: &str) -> ConnectorSpec {
+    let t: toml::Table = toml::from_str(text).unwrap();
+    ConnectorSpec::from_table(t["loop"]["plant"].as_table().unwrap(), 2).unwrap()
+}
+
+/// The loop of `s` with its output in `dir`, and the connection to `device` it runs through.
+fn loop_over(s: &Scenario, device: Fake, dir: &Path) -> (Loop, DeviceConnection<Fake>, PlantInfo) {
+    let lp = Loop::new(
+        s.clone(),
+        LoopOptions {
+            out: Some(dir.to_path_buf()),
+            ..LoopOptions::default()
+        },
+    )
+    .unwrap();
+    let (conn, info) = DeviceConnection::new(device, spec(s), None).unwrap();
+    (lp, conn, info)
+}
+
 fn spec(s: &Scenario) -> ConnectorSpec {
     let table = Loop::new(s.clone(), LoopOptions::default())
         .unwrap()
@@ -187,15 +207,7 @@ fn lockstep_through_a_device_is_smesc_run_bit_for_bit() {
     let (device, state) = Fake::new([-1.5, -1.5]);
     state.lock().unwrap().lag_reads = 2;
     let dir = tempfile::tempdir().unwrap();
-    let lp = Loop::new(
-        s.clone(),
-        LoopOptions {
-            out: Some(dir.path().to_path_buf()),
-            ..LoopOptions::default()
-        },
-    )
-    .unwrap();
-    let (conn, info) = DeviceConnection::new(device, spec(&s), None).unwrap();
+    let (lp, conn, info) = loop_over(&s, device, dir.path());
     assert_eq!(info.values, vec![-1.5, -1.5]);
     let report = lp.run(conn, info).unwrap();
     let sim = smesc_sim::run(&s, RunOptions::default()).unwrap();
@@ -223,15 +235,7 @@ fn a_readback_that_never_agrees_faults_and_stops_safely() {
         st.values.insert("rb2".into(), 0.0);
     }
     let dir = tempfile::tempdir().unwrap();
-    let lp = Loop::new(
-        s.clone(),
-        LoopOptions {
-            out: Some(dir.path().to_path_buf()),
-            ..LoopOptions::default()
-        },
-    )
-    .unwrap();
-    let (conn, info) = DeviceConnection::new(device, spec(&s), None).unwrap();
+    let (lp, conn, info) = loop_over(&s, device, dir.path());
     let started = Instant::now();
     let report = lp.run(conn, info).unwrap();
     let r = &report.summary;
@@ -268,8 +272,7 @@ readings = [{ name = "v", address = "v" }, { name = "i", address = "i" }]
 expr = "v * i"
 average = 4
 "#;
-    let t: toml::Table = toml::from_str(text).unwrap();
-    let spec = ConnectorSpec::from_table(t["loop"]["plant"].as_table().unwrap(), 2).unwrap();
+    let spec = spec_of(text);
     let (device, state) = Fake::new([100.0, 0.5]);
     state.lock().unwrap().v_sequence = vec![1.0, 2.0, 3.0, 4.0];
     let (mut conn, info) = DeviceConnection::new(device, spec, None).unwrap();
@@ -293,8 +296,7 @@ average = 4
 #[test]
 fn a_lost_connection_is_reopened_with_backoff() {
     let text = PLANT.replace("poll = 0.0", "poll = 0.0\nreconnect_backoff = 0.05");
-    let t: toml::Table = toml::from_str(&text).unwrap();
-    let spec = ConnectorSpec::from_table(t["loop"]["plant"].as_table().unwrap(), 2).unwrap();
+    let spec = spec_of(&text);
     let (device, state) = Fake::new([0.0, 0.0]);
     let (mut conn, _) = DeviceConnection::new(device, spec, None).unwrap();
     let deadline = || Instant::now() + Duration::from_secs(1);
@@ -330,8 +332,7 @@ fn a_backoff_longer_than_a_request_fails_the_sample_at_once() {
         "poll = 0.0",
         "poll = 0.0\nreconnect_backoff = 5.0\ntimeout = 0.5",
     );
-    let t: toml::Table = toml::from_str(&text).unwrap();
-    let spec = ConnectorSpec::from_table(t["loop"]["plant"].as_table().unwrap(), 2).unwrap();
+    let spec = spec_of(&text);
     let (device, state) = Fake::new([0.0, 0.0]);
     let (mut conn, _) = DeviceConnection::new(device, spec, None).unwrap();
     let deadline = || Instant::now() + Duration::from_secs(1);

@@ -5,11 +5,12 @@
 
 mod common;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use common::*;
-use smesc_sim::{RunOptions, Scenario, StopReason};
+use smesc_loop::LoopReport;
+use smesc_sim::StopReason;
 
 /// The ch. 2.8 scenario (`scenarios/thesis-fig-2.8.toml`'s plant and controller) as a loop
 /// over the EPICS device at `port`, `extra` lines added to `[loop]`, `plant` lines to
@@ -23,27 +24,11 @@ fn scenario(
     input: &str,
 ) -> String {
     let python = python_path();
+    let tables = ch28_tables("");
     format!(
         r#"name = "epics-ch28"
 {head}
-
-[plant]
-kind = "static"
-objective = "-(x1^2 + (x2 - x1^2)^2)"
-x0 = [-1.5, -1.5]
-optimum = [0.0, 0.0]
-
-[controller]
-method = "monitoring"
-goal = "max"
-period = 1.0
-ramp = 3.0
-ramp_limit = 5.0
-lambda = 1.0
-mu = 0.1
-rho = 5.0
-initial_sign = -1.0
-
+{tables}
 [loop]
 connect_timeout = 30.0
 {extra}
@@ -75,18 +60,14 @@ fn python_path() -> String {
     python().map_or_else(String::new, |p| p.display().to_string())
 }
 
-fn server(protocol: &str, args: &[&str], dir: &Path) -> Server {
+/// The server of `protocol` started with `args`; `None` where there is no test Python.
+fn server(protocol: &str, args: &[&str], dir: &Path) -> Option<Server> {
     let script = if protocol == "pva" {
         "epics_pva_server.py"
     } else {
         "epics_ca_server.py"
     };
-    Server::start(
-        &python().unwrap(),
-        script,
-        args,
-        &dir.join(format!("{protocol}-server.log")),
-    )
+    Server::launch(script, args, &dir.join(format!("{protocol}-server.log")))
 }
 
 /// Every put the server logged: (PV, value, time).
@@ -104,26 +85,46 @@ fn puts(log: &str) -> Vec<(String, f64, f64)> {
         .collect()
 }
 
-/// `smesc run`'s trace of the scenario `text`, as CSV.
-fn sim_trace(text: &str) -> String {
-    let s = Scenario::from_toml(text, "test.toml").unwrap();
-    let out = smesc_sim::run(&s, RunOptions::default()).unwrap();
-    let mut csv = Vec::new();
-    out.trace.write_csv(&mut csv).unwrap();
-    String::from_utf8(csv).unwrap()
+/// The head of a fault test's scenario: 20 s at dt = 1 ms, every sample recorded.
+const FAULT_HEAD: &str = "t_end = 20.0\ndt = 1e-3\nrecord_every = 1";
+
+/// The short fault budget of the fault tests: three faults in a row.
+const FAST_FAULTS: &str = "faults_in_a_row = 3\nrecord_every = 1";
+
+/// A fault test's run: the server of `protocol` started with `args`, [`FAULT_HEAD`] and
+/// [`FAST_FAULTS`] with `plant` and `input` lines; the report and the wall clock of the run.
+struct FaultRun {
+    _dir: tempfile::TempDir,
+    srv: Server,
+    out: PathBuf,
+    report: LoopReport,
+    elapsed: Duration,
 }
 
-fn faults_csv(dir: &Path) -> String {
-    std::fs::read_to_string(dir.join("faults.csv")).unwrap_or_default()
+fn fault_run(protocol: &str, args: &[&str], plant: &str, input: &str) -> Option<FaultRun> {
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server(protocol, args, dir.path())?;
+    let text = scenario(protocol, srv.port, FAULT_HEAD, FAST_FAULTS, plant, input);
+    let out = dir.path().join("out");
+    let start = Instant::now();
+    let report = run_loop(&text, &out).unwrap();
+    Some(FaultRun {
+        _dir: dir,
+        srv,
+        out,
+        report,
+        elapsed: start.elapsed(),
+    })
 }
 
 /// Lockstep over the connector writes the trace `smesc run` writes for the same scenario, bit
 /// for bit: every value is a double that crosses CA (DBR_DOUBLE) or PVA (an NTScalar double)
 /// and the gateway's JSON unchanged, and the server computes the map with smesc's operations.
 fn lockstep_is_smesc_run(protocol: &str) {
-    let Some(_) = python() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let srv = server(protocol, &[], dir.path());
+    let Some(srv) = server(protocol, &[], dir.path()) else {
+        return;
+    };
     let text = scenario(
         protocol,
         srv.port,
@@ -181,9 +182,10 @@ fn pva_loop_reaches_the_optimum_through_lagging_readbacks() {
 }
 
 fn reaches_the_optimum(protocol: &str) {
-    let Some(_) = python() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let srv = server(protocol, &["--lag", "0.0005"], dir.path());
+    let Some(srv) = server(protocol, &["--lag", "0.0005"], dir.path()) else {
+        return;
+    };
     let text = scenario(
         protocol,
         srv.port,
@@ -210,9 +212,10 @@ fn reaches_the_optimum(protocol: &str) {
 /// max_rate * dt = 2.0 * 5e-3 between two puts.
 #[test]
 fn ca_bounds_and_rate_limits_hold_on_every_put() {
-    let Some(_) = python() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let srv = server("ca", &["--lower", "-1.502", "--upper", "0.1"], dir.path());
+    let Some(srv) = server("ca", &["--lower", "-1.502", "--upper", "0.1"], dir.path()) else {
+        return;
+    };
     let text = scenario(
         "ca",
         srv.port,
@@ -257,30 +260,21 @@ fn ca_bounds_and_rate_limits_hold_on_every_put() {
 /// A run of `text` in a thread, with the loop's result.
 fn run_in_thread(
     text: String,
-    out: std::path::PathBuf,
-) -> std::thread::JoinHandle<Result<smesc_loop::LoopReport, smesc_loop::LoopError>> {
+    out: PathBuf,
+) -> std::thread::JoinHandle<Result<LoopReport, smesc_loop::LoopError>> {
     std::thread::spawn(move || run_loop(&text, &out))
 }
-
-/// The short fault budget of the fault tests: 0.2 s per request, three faults in a row.
-const FAST_FAULTS: &str = "faults_in_a_row = 3\nrecord_every = 1";
 
 /// The IOC killed mid-run: the channels do not reconnect, every sample times out and holds
 /// the input, three in a row stop the run (`faults`); the stop cannot reach the IOC and the
 /// summary says so.
 #[test]
 fn ca_ioc_killed_mid_run_ends_in_faults_and_an_undelivered_stop() {
-    let Some(_) = python() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let mut srv = server("ca", &[], dir.path());
-    let text = scenario(
-        "ca",
-        srv.port,
-        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
-        FAST_FAULTS,
-        "timeout = 0.2",
-        "",
-    );
+    let Some(mut srv) = server("ca", &[], dir.path()) else {
+        return;
+    };
+    let text = scenario("ca", srv.port, FAULT_HEAD, FAST_FAULTS, "timeout = 0.2", "");
     let out = dir.path().join("out");
     let run = run_in_thread(text, out.clone());
     let end = Instant::now() + Duration::from_secs(15);
@@ -289,9 +283,8 @@ fn ca_ioc_killed_mid_run_ends_in_faults_and_an_undelivered_stop() {
     }
     srv.kill();
     let report = run.join().unwrap().unwrap();
-    let r = &report.summary.run;
+    assert_stopped(&report, StopReason::Faults);
     let d = &report.summary.details;
-    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
     // Mostly timeouts (the channels are gone); a put in flight when the IOC dies may instead
     // come back refused by the client (`device`).
     assert!(d.faults.values().sum::<u64>() >= 3, "{:?}", d.faults);
@@ -315,36 +308,13 @@ fn ca_ioc_killed_mid_run_ends_in_faults_and_an_undelivered_stop() {
 /// puts again, are in its log at the stop's input.
 #[test]
 fn ca_refused_put_is_a_device_fault_and_the_safe_stop_is_written() {
-    let Some(_) = python() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let srv = server(
-        "ca",
-        &["--refuse-after", "20", "--refuse-count", "3"],
-        dir.path(),
-    );
-    let text = scenario(
-        "ca",
-        srv.port,
-        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
-        FAST_FAULTS,
-        "timeout = 0.5",
-        "",
-    );
-    let out = dir.path().join("out");
-    let report = run_loop(&text, &out).unwrap();
-    let r = &report.summary.run;
+    let Some(run) = refused_puts("ca", "CA put of", "to X1 refused") else {
+        return;
+    };
+    let FaultRun { srv, report, .. } = &run;
     let d = &report.summary.details;
-    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
-    assert_eq!(d.faults.get("device").copied(), Some(3), "{:?}", d.faults);
     assert_eq!(d.answered, 10);
-    let f = faults_csv(&out);
-    assert!(
-        f.contains("CA put of") && f.contains("to X1 refused"),
-        "{f}"
-    );
-    assert!(d.stop_delivered, "{d:?}");
     let p = puts(&srv.log_text());
-    assert_eq!(p.len(), 25);
     assert_eq!((p[23].1, p[24].1), (d.stop_inputs[0], d.stop_inputs[1]));
     // The held input: the three refused samples ask for the last input that was applied.
     assert_eq!(p[20].1, p[21].1);
@@ -355,25 +325,16 @@ fn ca_refused_put_is_a_device_fault_and_the_safe_stop_is_written() {
 /// which the summary says).
 #[test]
 fn ca_readback_that_never_agrees_is_a_readback_fault() {
-    let Some(_) = python() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let srv = server("ca", &["--stuck"], dir.path());
-    let text = scenario(
-        "ca",
-        srv.port,
-        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
-        FAST_FAULTS,
-        "",
-        "settle_time = 0.05",
-    );
-    let out = dir.path().join("out");
-    let report = run_loop(&text, &out).unwrap();
-    let r = &report.summary.run;
+    let Some(run) = fault_run("ca", &["--stuck"], "", "settle_time = 0.05") else {
+        return;
+    };
+    let FaultRun {
+        srv, out, report, ..
+    } = &run;
+    assert_faults_stop(report, "readback", 3);
     let d = &report.summary.details;
-    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
-    assert_eq!(d.faults.get("readback").copied(), Some(3), "{:?}", d.faults);
     assert_eq!(d.answered, 0);
-    let f = faults_csv(&out);
+    let f = faults_csv(out);
     assert!(f.contains("readback of x1 (X1_RB) is -1"), "{f}");
     let p = puts(&srv.log_text());
     // Three samples and the stop, two puts each, all at the initial input.
@@ -386,9 +347,10 @@ fn ca_readback_that_never_agrees_is_a_readback_fault() {
 /// key, the PV and its type; nothing is written.
 #[test]
 fn ca_string_pv_is_refused_before_any_put() {
-    let Some(_) = python() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let srv = server("ca", &["--y-string"], dir.path());
+    let Some(srv) = server("ca", &["--y-string"], dir.path()) else {
+        return;
+    };
     let text = scenario(
         "ca",
         srv.port,
@@ -409,9 +371,10 @@ fn ca_string_pv_is_refused_before_any_put() {
 /// A PV that does not exist: refused before the first sample, naming the key and the PV.
 #[test]
 fn ca_missing_pv_is_refused_naming_it() {
-    let Some(_) = python() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let srv = server("ca", &[], dir.path());
+    let Some(srv) = server("ca", &[], dir.path()) else {
+        return;
+    };
     let text = scenario(
         "ca",
         srv.port,
@@ -435,25 +398,18 @@ fn ca_missing_pv_is_refused_naming_it() {
 /// says it was not delivered.
 #[test]
 fn ca_ioc_that_stops_answering_times_out() {
-    let Some(_) = python() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let srv = server("ca", &["--hang-after", "20"], dir.path());
-    let text = scenario(
-        "ca",
-        srv.port,
-        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
-        FAST_FAULTS,
-        "timeout = 0.2",
-        "",
-    );
-    let out = dir.path().join("out");
-    let start = Instant::now();
-    let report = run_loop(&text, &out).unwrap();
-    assert!(start.elapsed() < Duration::from_secs(10));
-    let r = &report.summary.run;
+    let Some(run) = fault_run("ca", &["--hang-after", "20"], "timeout = 0.2", "") else {
+        return;
+    };
+    let FaultRun {
+        srv,
+        report,
+        elapsed,
+        ..
+    } = &run;
+    assert!(*elapsed < Duration::from_secs(10));
+    assert_faults_stop(report, "timeout", 3);
     let d = &report.summary.details;
-    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
-    assert_eq!(d.faults.get("timeout").copied(), Some(3), "{:?}", d.faults);
     assert!(!d.stop_delivered);
     let p = puts(&srv.log_text());
     // Ten samples, three that hung on X1, the stop's X1.
@@ -465,24 +421,15 @@ fn ca_ioc_that_stops_answering_times_out() {
 /// samples, the run stops, and the safe stop's puts are in the server's log.
 #[test]
 fn pva_measurement_retyped_mid_run_is_a_type_fault() {
-    let Some(_) = python() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let srv = server("pva", &["--y-string-after", "20"], dir.path());
-    let text = scenario(
-        "pva",
-        srv.port,
-        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
-        FAST_FAULTS,
-        "timeout = 0.5",
-        "",
-    );
-    let out = dir.path().join("out");
-    let report = run_loop(&text, &out).unwrap();
-    let r = &report.summary.run;
+    let Some(run) = fault_run("pva", &["--y-string-after", "20"], "timeout = 0.5", "") else {
+        return;
+    };
+    let FaultRun {
+        srv, out, report, ..
+    } = &run;
+    assert_faults_stop(report, "device", 3);
     let d = &report.summary.details;
-    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
-    assert_eq!(d.faults.get("device").copied(), Some(3), "{:?}", d.faults);
-    let f = faults_csv(&out);
+    let f = faults_csv(out);
     assert!(f.contains("Y holds str"), "{f}");
     assert!(d.stop_delivered, "{d:?}");
     let p = puts(&srv.log_text());
@@ -497,33 +444,22 @@ fn pva_measurement_retyped_mid_run_is_a_type_fault() {
 /// `device` fault naming the PV.
 #[test]
 fn pva_refused_put_is_a_device_fault() {
-    let Some(_) = python() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let srv = server(
-        "pva",
-        &["--refuse-after", "20", "--refuse-count", "3"],
-        dir.path(),
-    );
-    let text = scenario(
-        "pva",
-        srv.port,
-        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
-        FAST_FAULTS,
-        "timeout = 0.5",
-        "",
-    );
-    let out = dir.path().join("out");
-    let report = run_loop(&text, &out).unwrap();
-    let d = &report.summary.details;
-    assert_eq!(report.summary.run.stop_reason, StopReason::Faults);
-    assert_eq!(d.faults.get("device").copied(), Some(3), "{:?}", d.faults);
-    let f = faults_csv(&out);
-    assert!(
-        f.contains("PVA put of") && f.contains("X1 is locked"),
-        "{f}"
-    );
-    assert!(d.stop_delivered);
-    assert_eq!(puts(&srv.log_text()).len(), 25);
+    refused_puts("pva", "PVA put of", "X1 is locked");
+}
+
+/// Puts 21 to 23 refused by the server of `protocol`: three `device` faults, whose lines in
+/// faults.csv hold `what` and `pv`, stop the run; the safe stop is delivered, and the server
+/// logged 25 puts (ten samples, three refused, the stop's two).
+fn refused_puts(protocol: &str, what: &str, pv: &str) -> Option<FaultRun> {
+    let args = ["--refuse-after", "20", "--refuse-count", "3"];
+    let run = fault_run(protocol, &args, "timeout = 0.5", "")?;
+    assert_faults_stop(&run.report, "device", 3);
+    let d = &run.report.summary.details;
+    let f = faults_csv(&run.out);
+    assert!(f.contains(what) && f.contains(pv), "{f}");
+    assert!(d.stop_delivered, "{d:?}");
+    assert_eq!(puts(&run.srv.log_text()).len(), 25);
+    Some(run)
 }
 
 /// The gateway's interpreter without the protocol's package (the test venv's Python without
@@ -615,13 +551,14 @@ fn gateway_pid(port: u16) -> Option<u32> {
 #[cfg(target_os = "linux")]
 #[test]
 fn ca_gateway_killed_mid_run_is_restarted() {
-    let Some(_) = python() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let srv = server("ca", &[], dir.path());
+    let Some(srv) = server("ca", &[], dir.path()) else {
+        return;
+    };
     let text = scenario(
         "ca",
         srv.port,
-        "t_end = 20.0\ndt = 1e-3\nrecord_every = 1",
+        FAULT_HEAD,
         "samples = 300\nrecord_every = 1",
         "",
         "",
@@ -639,9 +576,8 @@ fn ca_gateway_killed_mid_run_is_restarted() {
         .unwrap();
     assert!(killed.success());
     let report = run.join().unwrap().unwrap();
-    let r = &report.summary.run;
+    assert_stopped(&report, StopReason::Samples);
     let d = &report.summary.details;
-    assert_eq!(r.stop_reason, StopReason::Samples, "{}", d.stop_detail);
     assert!(
         d.faults.get("disconnected").copied().unwrap_or(0) >= 1,
         "{:?}",
@@ -659,51 +595,6 @@ fn ca_gateway_killed_mid_run_is_restarted() {
     assert!(puts(&srv.log_text()).len() > 2 * (300 - 10));
 }
 
-/// A connection that keeps its readback latency where the test can read it after the run.
-struct Probe<C: smesc_connect::Device> {
-    inner: smesc_connect::DeviceConnection<C>,
-    latency: std::sync::Arc<std::sync::Mutex<Duration>>,
-}
-
-impl<C: smesc_connect::Device> smesc_loop::Connection for Probe<C> {
-    fn sample(
-        &mut self,
-        inputs: &[f64],
-        deadline: Instant,
-    ) -> Result<smesc_loop::Reading, smesc_loop::PlantFault> {
-        let r = self.inner.sample(inputs, deadline);
-        *self.latency.lock().unwrap() = self.inner.readback_latency_max();
-        r
-    }
-    fn stop(&mut self, inputs: &[f64], reason: &str) -> Result<(), smesc_loop::PlantFault> {
-        self.inner.stop(inputs, reason)
-    }
-}
-
-/// One run of `text` through a probed EPICS connection: samples per second of wall time and
-/// the largest readback latency.
-fn rate(text: &str, out: &Path) -> (u64, f64, Duration, smesc_loop::LoopReport) {
-    let s = Scenario::from_toml(text, "test.toml").unwrap();
-    let options = smesc_loop::LoopOptions {
-        out: Some(out.to_path_buf()),
-        overwrite: true,
-        ..smesc_loop::LoopOptions::default()
-    };
-    let lp = smesc_loop::Loop::new(s, options).unwrap();
-    let (conn, info) = smesc_connect::open(&lp).unwrap();
-    let latency = std::sync::Arc::new(std::sync::Mutex::new(Duration::ZERO));
-    let probe = Probe {
-        inner: conn,
-        latency: std::sync::Arc::clone(&latency),
-    };
-    let start = Instant::now();
-    let report = lp.run(probe, info).unwrap();
-    let wall = start.elapsed().as_secs_f64();
-    let n = report.summary.details.samples;
-    let l = *latency.lock().unwrap();
-    (n, n as f64 / wall, l, report)
-}
-
 /// Samples per second over CA and PVA in lockstep and at real-time pacing (dt = 5 ms), beside
 /// the stdio plant (`examples/plants/ch28_plant.py`) in lockstep, in one run, with the largest
 /// readback latency. The numbers are printed; what is asserted is that every run completed,
@@ -711,10 +602,11 @@ fn rate(text: &str, out: &Path) -> (u64, f64, Duration, smesc_loop::LoopReport) 
 /// latency stayed within the settle time.
 #[test]
 fn samples_per_second_and_readback_latency() {
-    let Some(_) = python() else { return };
     let dir = tempfile::tempdir().unwrap();
     for protocol in ["ca", "pva"] {
-        let srv = server(protocol, &["--lag", "0.0005"], dir.path());
+        let Some(srv) = server(protocol, &["--lag", "0.0005"], dir.path()) else {
+            return;
+        };
         let lockstep = scenario(
             protocol,
             srv.port,
@@ -723,16 +615,26 @@ fn samples_per_second_and_readback_latency() {
             "poll = 0.0005",
             "tolerance = 1e-3\nsettle_time = 0.5",
         );
-        let (n, per_s, latency, report) = rate(&lockstep, &dir.path().join("lockstep"));
-        assert_eq!(report.summary.details.faults_total, 0);
+        let probed = run_probed(&lockstep, &dir.path().join("lockstep"));
+        let (n, per_s, latency) = (
+            probed.report.summary.details.samples,
+            probed.rate(false),
+            probed.latency,
+        );
+        assert_eq!(probed.report.summary.details.faults_total, 0);
         assert!(latency < Duration::from_millis(500));
         eprintln!(
             "{protocol} lockstep: {n} samples, {per_s:.0} samples/s, readback latency max {:.2} ms",
             latency.as_secs_f64() * 1e3
         );
         let realtime = lockstep.replace("[loop]\n", "[loop]\npacing = \"realtime\"\n");
-        let (n, per_s, latency, report) = rate(&realtime, &dir.path().join("realtime"));
-        let d = &report.summary.details;
+        let probed = run_probed(&realtime, &dir.path().join("realtime"));
+        let (n, per_s, latency) = (
+            probed.report.summary.details.samples,
+            probed.rate(false),
+            probed.latency,
+        );
+        let d = &probed.report.summary.details;
         assert!(n > 0 && d.answered + d.faults_total == n, "{d:?}");
         eprintln!(
             "{protocol} real time at 200 Hz: {n} samples ({} late, {} skipped, {} faults), \
@@ -752,27 +654,8 @@ fn samples_per_second_and_readback_latency() {
         "",
         "",
     );
-    let text = &text[..text.find("\n[loop.plant]").unwrap()];
-    let s = Scenario::from_toml(text, "test.toml").unwrap();
-    let options = smesc_loop::LoopOptions {
-        out: Some(dir.path().join("stdio")),
-        overwrite: true,
-        ..smesc_loop::LoopOptions::default()
-    };
-    let cmd = format!(
-        "{} {}",
-        python_path(),
-        root().join("examples/plants/ch28_plant.py").display()
-    );
-    let start = Instant::now();
-    let report = smesc_loop::Loop::new(s, options)
-        .unwrap()
-        .run_link(Some(smesc_link::Endpoint::command_line(&cmd).unwrap()))
-        .unwrap();
+    let (report, per_s) = run_stdio(&text, &python_path(), &dir.path().join("stdio"));
     let n = report.summary.details.samples;
-    eprintln!(
-        "stdio plant lockstep: {n} samples, {:.0} samples/s",
-        n as f64 / start.elapsed().as_secs_f64()
-    );
+    eprintln!("stdio plant lockstep: {n} samples, {per_s:.0} samples/s");
     assert_eq!(report.summary.details.faults_total, 0);
 }

@@ -9,37 +9,20 @@ use std::path::Path;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use common::{python, run_loop, Server};
-use smesc_loop::{Connection, Loop, LoopOptions, LoopReport, PlantFault, Reading};
+use common::*;
+use smesc_loop::LoopReport;
 use smesc_sim::{Scenario, StopReason};
 
 /// The ch. 2.8 scenario (scenarios/thesis-fig-2.8.toml) with `[loop]` keys `loop_keys`, over
 /// the server on `port`: f64 setpoints hr:0 and hr:4 checked by ir:0 and ir:4, y at ir:16.
 fn scenario(t_end: f64, port: u16, controller: &str, loop_keys: &str, plant: &str) -> String {
+    let tables = ch28_tables(controller);
     format!(
         r#"
 name = "thesis-fig-2.8-modbus"
 t_end = {t_end}
 dt = 1e-4
-
-[plant]
-kind = "static"
-objective = "-(x1^2 + (x2 - x1^2)^2)"
-x0 = [-1.5, -1.5]
-optimum = [0.0, 0.0]
-
-[controller]
-method = "monitoring"
-goal = "max"
-period = 1.0
-ramp = 3.0
-ramp_limit = 5.0
-lambda = 1.0
-mu = 0.1
-rho = 5.0
-initial_sign = -1.0
-{controller}
-
+{tables}
 [loop]
 faults_in_a_row = 3
 on_stop = "initial"
@@ -108,20 +91,27 @@ fn last_written(w: &[Write]) -> [f64; 2] {
 }
 
 fn start(dir: &Path, args: &[&str]) -> Option<Server> {
-    let py = python()?;
-    Some(Server::start(
-        &py,
+    Server::launch(
         "modbus_server.py",
         &[&["--port", "0"], args].concat(),
         &dir.join("server.log"),
-    ))
+    )
 }
 
-fn sim_trace(s: &Scenario) -> String {
-    let out = smesc_sim::run(s, smesc_sim::RunOptions::default()).unwrap();
-    let mut csv = Vec::new();
-    out.trace.write_csv(&mut csv).unwrap();
-    String::from_utf8(csv).unwrap()
+/// A fault test's run: the server started with `args`, 1 s of the scenario with `plant`,
+/// which [`check_fault_stop`] finds stopped by three faults of `kind` saying `message`.
+fn fault_run(
+    args: &[&str],
+    plant: &str,
+    kind: &str,
+    message: &str,
+) -> Option<(tempfile::TempDir, Server, LoopReport)> {
+    let dir = tempfile::tempdir().unwrap();
+    let server = start(dir.path(), args)?;
+    let out = dir.path().join("run");
+    let report = run_loop(&scenario(1.0, server.port, "", "", plant), &out).unwrap();
+    check_fault_stop(&report, &out, kind, message, [-1.5, -1.5]);
+    Some((dir, server, report))
 }
 
 /// Lockstep over Modbus with f64 registers (four each, big word order) writes the trace
@@ -139,7 +129,7 @@ fn lockstep_over_modbus_f64_registers_is_smesc_run_bit_for_bit() {
     let report = run_loop(&text, &out).unwrap();
     let s = Scenario::from_toml(&text, "test.toml").unwrap();
     let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
-    let sim_text = sim_trace(&s);
+    let sim_text = sim_trace(&text);
     for (k, (a, b)) in trace.lines().zip(sim_text.lines()).enumerate() {
         assert_eq!(a, b, "row {k}");
     }
@@ -147,8 +137,8 @@ fn lockstep_over_modbus_f64_registers_is_smesc_run_bit_for_bit() {
     let sim = smesc_sim::run(&s, smesc_sim::RunOptions { record: false })
         .unwrap()
         .summary;
+    assert_stopped(&report, StopReason::End);
     let (r, d) = (&report.summary.run, &report.summary.details);
-    assert_eq!(r.stop_reason, StopReason::End, "{}", d.stop_detail);
     assert_eq!(r.x_final, sim.x_final);
     assert_eq!(r.y_final.to_bits(), sim.y_final.to_bits());
     assert_eq!(d.endpoint, format!("modbus://127.0.0.1:{}/1", server.port));
@@ -202,12 +192,7 @@ fn bounds_and_rate_limits_hold_on_every_write_the_server_saw() {
     let text = scenario(0.05, server.port, controller, "", &plant);
     let report = run_loop(&text, &dir.path().join("run")).unwrap();
     let d = &report.summary.details;
-    assert_eq!(
-        report.summary.run.stop_reason,
-        StopReason::End,
-        "{}",
-        d.stop_detail
-    );
+    assert_stopped(&report, StopReason::End);
     assert_eq!(d.faults_total, 0, "{:?}", d.faults);
     let w = writes(&server);
     let (lo, hi, rate) = ([-1.502, -1.52], [-1.2, 1.0], [2.0, 5.0]);
@@ -247,9 +232,8 @@ fn bounds_and_rate_limits_hold_on_every_write_the_server_saw() {
 /// What a fault test expects: the fault kind, counted faults_in_a_row times, the trace's held
 /// rows, the stop.
 fn check_fault_stop(report: &LoopReport, out: &Path, kind: &str, message: &str, stop: [f64; 2]) {
-    let (r, d) = (&report.summary.run, &report.summary.details);
-    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
-    assert_eq!(d.faults.get(kind), Some(&3), "{:?}", d.faults);
+    assert_faults_stop(report, kind, 3);
+    let d = &report.summary.details;
     let log = std::fs::read_to_string(out.join("faults.csv")).unwrap();
     let lines: Vec<&str> = log.lines().skip(1).collect();
     assert_eq!(lines.len(), 3, "{log}\n{}", d.stop_detail);
@@ -258,7 +242,7 @@ fn check_fault_stop(report: &LoopReport, out: &Path, kind: &str, message: &str, 
         assert!(l.contains(message), "{l}");
     }
     // The failed samples' rows have no measurement; their inputs are held.
-    let (_, rows) = common::trace(out);
+    let (_, rows) = trace(out);
     // (The end state's row, last, is unmeasured too: no final measurement after faults.)
     let failed: Vec<&Vec<f64>> = rows[..rows.len() - 1]
         .iter()
@@ -274,7 +258,6 @@ fn check_fault_stop(report: &LoopReport, out: &Path, kind: &str, message: &str, 
 /// the addresses; then the safe stop, which the server answers and logs.
 #[test]
 fn an_exception_answer_holds_the_input_and_three_stop_the_loop_safely() {
-    let dir = tempfile::tempdir().unwrap();
     let args = [
         "--fault",
         "exception",
@@ -285,18 +268,14 @@ fn an_exception_answer_holds_the_input_and_three_stop_the_loop_safely() {
         "--count",
         "3",
     ];
-    let Some(server) = start(dir.path(), &args) else {
-        return;
-    };
-    let out = dir.path().join("run");
-    let report = run_loop(&scenario(1.0, server.port, "", "", F64_INPUTS), &out).unwrap();
-    check_fault_stop(
-        &report,
-        &out,
+    let Some((_dir, server, report)) = fault_run(
+        &args,
+        F64_INPUTS,
         "device",
         "Modbus exception 4 (server device failure) reading ir:0, ir:4",
-        [-1.5, -1.5],
-    );
+    ) else {
+        return;
+    };
     let d = &report.summary.details;
     assert!(d.stop_delivered, "{:?}", d.stop_error);
     let w = writes(&server);
@@ -309,20 +288,13 @@ fn an_exception_answer_holds_the_input_and_three_stop_the_loop_safely() {
 /// not agree either, and the summary says so (delivered, not acknowledged).
 #[test]
 fn a_readback_that_never_agrees_stops_the_loop_safely() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(server) = start(dir.path(), &["--fault", "stuck", "--after", "200"]) else {
+    let plant = F64_INPUTS.replace("settle_time = 0.5", "settle_time = 0.02");
+    let args = ["--fault", "stuck", "--after", "200"];
+    let Some((_dir, server, report)) =
+        fault_run(&args, &plant, "readback", "readback of x1 (ir:0)")
+    else {
         return;
     };
-    let out = dir.path().join("run");
-    let plant = F64_INPUTS.replace("settle_time = 0.5", "settle_time = 0.02");
-    let report = run_loop(&scenario(1.0, server.port, "", "", &plant), &out).unwrap();
-    check_fault_stop(
-        &report,
-        &out,
-        "readback",
-        "readback of x1 (ir:0)",
-        [-1.5, -1.5],
-    );
     // Written (delivered), but not confirmed by its readback (not acknowledged).
     let d = &report.summary.details;
     assert!(d.stop_delivered && !d.stop_acknowledged);
@@ -343,19 +315,15 @@ fn a_readback_that_never_agrees_stops_the_loop_safely() {
 #[test]
 fn a_server_that_stops_answering_is_stopped_safely_after_three_timeouts() {
     let started = Instant::now();
-    let dir = tempfile::tempdir().unwrap();
-    let Some(server) = start(dir.path(), &["--fault", "hang", "--after", "200"]) else {
-        return;
-    };
-    let out = dir.path().join("run");
-    let report = run_loop(&scenario(1.0, server.port, "", "", F64_INPUTS), &out).unwrap();
-    check_fault_stop(
-        &report,
-        &out,
+    let args = ["--fault", "hang", "--after", "200"];
+    let Some((_dir, server, report)) = fault_run(
+        &args,
+        F64_INPUTS,
         "timeout",
         "no Modbus answer from modbus://127.0.0.1",
-        [-1.5, -1.5],
-    );
+    ) else {
+        return;
+    };
     let d = &report.summary.details;
     assert!(!d.stop_delivered);
     let w = writes(&server);
@@ -393,9 +361,8 @@ fn a_killed_server_ends_in_a_stop_that_says_it_was_not_delivered() {
     let out = dir.path().join("run");
     let report = run_loop(&text, &out).unwrap();
     killer.join().unwrap();
-    let (r, d) = (&report.summary.run, &report.summary.details);
-    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
-    assert_eq!(d.faults.get("disconnected"), Some(&3), "{:?}", d.faults);
+    assert_faults_stop(&report, "disconnected", 3);
+    let d = &report.summary.details;
     assert!(!d.stop_delivered);
     assert!(d.answered >= 140, "{}", d.answered);
     assert_eq!(d.samples, d.answered + 3);
@@ -432,9 +399,8 @@ type = "f64"
     let text = scenario(1.0, server.port, "", "", plant)
         .replace("faults_in_a_row = 3", "faults_in_a_row = 1");
     let report = run_loop(&text, &out).unwrap();
-    let (r, d) = (&report.summary.run, &report.summary.details);
-    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
-    assert_eq!(d.faults.get("device"), Some(&1), "{:?}", d.faults);
+    assert_faults_stop(&report, "device", 1);
+    let d = &report.summary.details;
     let log = std::fs::read_to_string(out.join("faults.csv")).unwrap();
     let line = log.lines().nth(1).unwrap();
     assert!(line.contains(",device,"), "{line}");
@@ -507,22 +473,6 @@ fn an_unreachable_server_is_an_error_naming_it() {
     assert!(e.contains(&format!("modbus://127.0.0.1:{port}/1")), "{e}");
 }
 
-/// The device's connection, its readback latency kept when the loop ends.
-struct Measured {
-    inner: smesc_connect::DeviceConnection<Box<dyn smesc_connect::Device>>,
-    latency: Arc<Mutex<Duration>>,
-}
-
-impl Connection for Measured {
-    fn sample(&mut self, inputs: &[f64], deadline: Instant) -> Result<Reading, PlantFault> {
-        self.inner.sample(inputs, deadline)
-    }
-    fn stop(&mut self, inputs: &[f64], reason: &str) -> Result<(), PlantFault> {
-        *self.latency.lock().unwrap() = self.inner.readback_latency_max();
-        self.inner.stop(inputs, reason)
-    }
-}
-
 /// Samples per second in lockstep and at real-time pacing over Modbus (f64 registers, with
 /// readbacks), and the largest readback latency, printed (`--nocapture`) for the docs; the
 /// stdio plant's lockstep rate beside them. Asserts only that each run ends and agrees with
@@ -533,67 +483,24 @@ fn throughput_and_readback_latency_are_measured() {
     let Some(server) = start(dir.path(), &[]) else {
         return;
     };
-    let run = |text: &str, name: &str| -> (LoopReport, f64, Duration) {
-        let s = Scenario::from_toml(text, "test.toml").unwrap();
-        let options = LoopOptions {
-            out: Some(dir.path().join(name)),
-            overwrite: true,
-            ..LoopOptions::default()
-        };
-        let lp = Loop::new(s, options).unwrap();
-        let (inner, info) = smesc_connect::open(&lp).unwrap();
-        let latency = Arc::new(Mutex::new(Duration::ZERO));
-        let started = Instant::now();
-        let report = lp
-            .run(
-                Measured {
-                    inner,
-                    latency: Arc::clone(&latency),
-                },
-                info,
-            )
-            .unwrap();
-        let rate = report.summary.details.samples as f64 / started.elapsed().as_secs_f64();
-        let l = *latency.lock().unwrap();
-        (report, rate, l)
-    };
     let lock = scenario(0.05, server.port, "", "", F64_INPUTS);
-    let (r1, lockstep, l1) = run(&lock, "lockstep");
+    let r1 = run_probed(&lock, &dir.path().join("lockstep"));
+    let (lockstep, l1) = (r1.rate(false), r1.latency);
     let real = scenario(0.5, server.port, "", "pacing = \"realtime\"", F64_INPUTS)
         .replace("dt = 1e-4", "dt = 2e-3");
-    let (r2, realtime, l2) = run(&real, "realtime");
+    let r2 = run_probed(&real, &dir.path().join("realtime"));
+    let (realtime, l2) = (r2.rate(false), r2.latency);
     // The stdio plant, in lockstep, for comparison.
-    let s = Scenario::from_toml(lock.split("[loop.plant]").next().unwrap(), "t.toml").unwrap();
-    let started = Instant::now();
-    let stdio = Loop::new(
-        s,
-        LoopOptions {
-            out: Some(dir.path().join("stdio")),
-            overwrite: true,
-            ..LoopOptions::default()
-        },
-    )
-    .unwrap()
-    .run_link(Some(
-        smesc_link::Endpoint::command_line(&format!(
-            "python3 {}",
-            common::root()
-                .join("examples/plants/ch28_plant.py")
-                .display()
-        ))
-        .unwrap(),
-    ))
-    .unwrap();
-    let stdio_rate = stdio.summary.details.samples as f64 / started.elapsed().as_secs_f64();
+    let (_, stdio_rate) = run_stdio(&lock, "python3", &dir.path().join("stdio"));
     eprintln!(
         "modbus lockstep: {lockstep:.0} samples/s; realtime at 2 ms: {realtime:.0} samples/s \
          ({} late); stdio plant lockstep: {stdio_rate:.0} samples/s; readback latency max: \
          {:.3} ms (lockstep), {:.3} ms (realtime)",
-        r2.summary.details.late,
+        r2.report.summary.details.late,
         l1.as_secs_f64() * 1e3,
         l2.as_secs_f64() * 1e3
     );
-    assert_eq!(r1.summary.details.faults_total, 0);
+    assert_eq!(r1.report.summary.details.faults_total, 0);
     assert!(lockstep > 0.0 && realtime > 0.0 && stdio_rate > 0.0);
 }
 
@@ -612,7 +519,7 @@ fn the_servers_noise_is_seeded() {
         let text = scenario(0.002, server.port, "", "", F64_INPUTS)
             .replace("dt = 1e-4", "dt = 1e-4\nrecord_every = 1");
         run_loop(&text, &sub.join("run")).unwrap();
-        traces.push(common::trace(&sub.join("run")).1);
+        traces.push(trace(&sub.join("run")).1);
     }
     let y = |t: &Vec<Vec<f64>>| t.iter().map(|r| r[1].to_bits()).collect::<Vec<u64>>();
     assert_eq!(y(&traces[0]), y(&traces[1]));
@@ -646,21 +553,8 @@ fn lockstep_over_i16_registers_follows_smesc_run_within_a_count() {
     let out = dir.path().join("run");
     let report = run_loop(&text, &out).unwrap();
     assert_eq!(report.summary.details.faults_total, 0);
-    let s = Scenario::from_toml(&text, "test.toml").unwrap();
-    let sim = smesc_sim::run(&s, smesc_sim::RunOptions::default()).unwrap();
-    let mut csv = Vec::new();
-    sim.trace.write_csv(&mut csv).unwrap();
-    let sim_rows: Vec<Vec<f64>> = String::from_utf8(csv)
-        .unwrap()
-        .lines()
-        .skip(1)
-        .map(|l| {
-            l.split(',')
-                .map(|v| v.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect();
-    let (_, rows) = common::trace(&out);
+    let (_, sim_rows) = parse_trace(&sim_trace(&text));
+    let (_, rows) = trace(&out);
     assert_eq!(rows.len(), sim_rows.len());
     for (k, (a, b)) in rows.iter().zip(&sim_rows).enumerate().take(rows.len() - 1) {
         for i in 4..6 {

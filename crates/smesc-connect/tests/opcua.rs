@@ -6,7 +6,7 @@
 
 mod common;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use common::*;
@@ -16,29 +16,13 @@ use smesc_sim::StopReason;
 /// `[loop]` table of `lp` and the OPC UA plant at `port`, with `plant` more keys of
 /// `[loop.plant]` and `top` more top-level keys.
 fn scenario(port: u16, top: &str, lp: &str, plant: &str) -> String {
+    let tables = ch28_tables("");
     format!(
         r#"name = "opcua-ch28"
 t_end = 20.0
 dt = 1e-4
 {top}
-
-[plant]
-kind = "static"
-objective = "-(x1^2 + (x2 - x1^2)^2)"
-x0 = [-1.5, -1.5]
-optimum = [0.0, 0.0]
-
-[controller]
-method = "monitoring"
-goal = "max"
-period = 1.0
-ramp = 3.0
-ramp_limit = 5.0
-lambda = 1.0
-mu = 0.1
-rho = 5.0
-initial_sign = -1.0
-
+{tables}
 [loop]
 {lp}
 
@@ -65,13 +49,7 @@ address = "ns=2;s=Y"
 }
 
 fn server(args: &[&str], dir: &Path) -> Option<Server> {
-    let py = python()?;
-    Some(Server::start(
-        &py,
-        "opcua_server.py",
-        args,
-        &dir.join("server.log"),
-    ))
+    Server::launch("opcua_server.py", args, &dir.join("server.log"))
 }
 
 /// The setpoint writes the server logged: (node, value).
@@ -82,10 +60,6 @@ fn writes(log: &str) -> Vec<(String, f64)> {
             Some((w.next()?.to_string(), w.next()?.parse().ok()?))
         })
         .collect()
-}
-
-fn faults_csv(dir: &Path) -> String {
-    std::fs::read_to_string(dir.join("faults.csv")).unwrap_or_default()
 }
 
 /// The loop reaches the optimum over OPC UA: the ch. 2.8 controller sampled at dt = 10 ms
@@ -102,9 +76,8 @@ fn the_loop_reaches_the_optimum_over_opcua() {
     let started = Instant::now();
     let report = run_loop(&text, &out).unwrap();
     let elapsed = started.elapsed();
-    let r = &report.summary.run;
-    let d = &report.summary.details;
-    assert_eq!(r.stop_reason, StopReason::End, "{}", d.stop_detail);
+    assert_stopped(&report, StopReason::End);
+    let (r, d) = (&report.summary.run, &report.summary.details);
     assert_eq!(d.faults_total, 0, "{:?}", d.faults);
     let err = r.error_final.unwrap();
     assert!(err < 0.1, "||x - x*|| = {err}");
@@ -133,11 +106,8 @@ fn lockstep_over_opcua_is_smesc_run_bit_for_bit() {
     let text =
         scenario(srv.port, "record_every = 1", "", "").replace("t_end = 20.0", "t_end = 0.04");
     let report = run_loop(&text, &out).unwrap();
-    let s = smesc_sim::Scenario::from_toml(&text, "test.toml").unwrap();
-    let sim = smesc_sim::run(&s, smesc_sim::RunOptions::default()).unwrap();
-    let mut csv = Vec::new();
-    sim.trace.write_csv(&mut csv).unwrap();
-    let sim_text = String::from_utf8(csv).unwrap();
+    let sim = sim(&text);
+    let sim_text = csv(&sim);
     let loop_text = std::fs::read_to_string(out.join("trace.csv")).unwrap();
     assert_eq!(loop_text, sim_text);
     let (header, rows) = trace(&out);
@@ -228,8 +198,8 @@ fn a_lagging_readback_is_waited_for() {
     let text = scenario(srv.port, "", "samples = 12", "")
         .replace("dt = 1e-4", "dt = 5e-3")
         .replace("settle_time = 0.5", "settle_time = 0.5\ntolerance = 1e-4");
-    let (report, _, latency) = run_probed(&text, &out);
-    let d = &report.summary.details;
+    let probed = run_probed(&text, &out);
+    let (d, latency) = (&probed.report.summary.details, probed.latency);
     assert_eq!(d.faults_total, 0, "{:?}", d.faults);
     let ms = latency.as_secs_f64() * 1e3;
     assert!(
@@ -243,9 +213,7 @@ fn a_lagging_readback_is_waited_for() {
 /// trace, its kind in faults.csv), the stop's write in the server's log (`on_stop =
 /// "initial"`: where the device was at the start, (-1.5, -1.5)).
 fn assert_safe_stop(dir: &Path, srv: &Server, report: &smesc_loop::LoopReport, kind: &str) {
-    let (r, d) = (&report.summary.run, &report.summary.details);
-    assert_eq!(r.stop_reason, StopReason::Faults, "{}", d.stop_detail);
-    assert_eq!(d.faults.get(kind), Some(&3), "{:?}", d.faults);
+    assert_faults_stop(report, kind, 3);
     let log = faults_csv(dir);
     assert_eq!(
         log.lines()
@@ -270,24 +238,47 @@ fn assert_safe_stop(dir: &Path, srv: &Server, report: &smesc_loop::LoopReport, k
 
 const FAULTY: &str = "faults_in_a_row = 3\non_stop = \"initial\"\nsamples = 60";
 
+/// A fault test's run: the server started with `args`, the scenario with [`FAULTY`] edited by
+/// `edit`; the report and the wall clock of the run.
+fn faulty_run(
+    args: &[&str],
+    edit: impl Fn(String) -> String,
+) -> Option<(
+    tempfile::TempDir,
+    Server,
+    PathBuf,
+    smesc_loop::LoopReport,
+    Duration,
+)> {
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server(args, dir.path())?;
+    let out = dir.path().join("out");
+    let text = edit(scenario(srv.port, "", FAULTY, ""));
+    let started = Instant::now();
+    let report = run_loop(&text, &out).unwrap();
+    Some((dir, srv, out, report, started.elapsed()))
+}
+
+/// The server's arguments of `count` writes answered `status`, from the 41st on.
+fn bad_writes<'a>(count: &'a str, status: &'a str) -> [&'a str; 6] {
+    [
+        "--bad-write-after",
+        "40",
+        "--bad-count",
+        count,
+        "--bad-status",
+        status,
+    ]
+}
+
 /// A bad status answered to writes for a while (BadUserAccessDenied, 3 writes from the 41st
 /// on): three refused samples in a row, named by the code, then the safe stop, delivered.
 #[test]
 fn a_bad_status_holds_the_input_then_stops_safely() {
-    let dir = tempfile::tempdir().unwrap();
-    let args = [
-        "--bad-write-after",
-        "40",
-        "--bad-count",
-        "3",
-        "--bad-status",
-        "BadUserAccessDenied",
-    ];
-    let Some(srv) = server(&args, dir.path()) else {
+    let args = bad_writes("3", "BadUserAccessDenied");
+    let Some((_dir, srv, out, report, _)) = faulty_run(&args, |t| t) else {
         return;
     };
-    let out = dir.path().join("out");
-    let report = run_loop(&scenario(srv.port, "", FAULTY, ""), &out).unwrap();
     assert_safe_stop(&out, &srv, &report, "device");
     let log = faults_csv(&out);
     assert!(
@@ -300,23 +291,12 @@ fn a_bad_status_holds_the_input_then_stops_safely() {
 /// A bad status for one write only: the sample is held, the run goes on to its end.
 #[test]
 fn one_bad_status_is_one_held_sample() {
-    let dir = tempfile::tempdir().unwrap();
-    let args = [
-        "--bad-write-after",
-        "40",
-        "--bad-count",
-        "1",
-        "--bad-status",
-        "BadTypeMismatch",
-    ];
-    let Some(srv) = server(&args, dir.path()) else {
+    let args = bad_writes("1", "BadTypeMismatch");
+    let Some((_dir, _srv, out, report, _)) = faulty_run(&args, |t| t) else {
         return;
     };
-    let out = dir.path().join("out");
-    let report = run_loop(&scenario(srv.port, "", FAULTY, ""), &out).unwrap();
-    let (r, d) = (&report.summary.run, &report.summary.details);
-    assert_eq!(r.stop_reason, StopReason::Samples, "{}", d.stop_detail);
-    assert_eq!(d.faults_total, 1);
+    assert_stopped(&report, StopReason::Samples);
+    assert_eq!(report.summary.details.faults_total, 1);
     assert!(faults_csv(&out).contains("OPC UA BadTypeMismatch writing ns=2;s=X1"));
     let (_, rows) = trace(&out);
     // Writes 41 is sample 20's X1 (two writes a sample): that sample is NaN.
@@ -327,13 +307,10 @@ fn one_bad_status_is_one_held_sample() {
 /// whose write the server saw (its readback fails too, as the stop's status says).
 #[test]
 fn a_readback_that_never_agrees_stops_safely() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(srv) = server(&["--stuck-after", "40"], dir.path()) else {
+    let settle = |t: String| t.replace("settle_time = 0.5", "settle_time = 0.1");
+    let Some((_dir, srv, out, report, _)) = faulty_run(&["--stuck-after", "40"], settle) else {
         return;
     };
-    let out = dir.path().join("out");
-    let text = scenario(srv.port, "", FAULTY, "").replace("settle_time = 0.5", "settle_time = 0.1");
-    let report = run_loop(&text, &out).unwrap();
     assert_safe_stop(&out, &srv, &report, "readback");
     let log = faults_csv(&out);
     assert!(log.contains("readback of x1 (ns=2;s=X1_RB)"), "{log}");
@@ -343,12 +320,9 @@ fn a_readback_that_never_agrees_stops_safely() {
 /// stop (the setpoints are still written).
 #[test]
 fn a_node_of_the_wrong_type_stops_safely() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(srv) = server(&["--string-after", "30"], dir.path()) else {
+    let Some((_dir, srv, out, report, _)) = faulty_run(&["--string-after", "30"], |t| t) else {
         return;
     };
-    let out = dir.path().join("out");
-    let report = run_loop(&scenario(srv.port, "", FAULTY, ""), &out).unwrap();
     assert_safe_stop(&out, &srv, &report, "device");
     let log = faults_csv(&out);
     assert!(log.contains("OPC UA node ns=2;s=Y holds a String"), "{log}");
@@ -391,23 +365,14 @@ fn addresses_are_checked_before_the_first_sample() {
 /// stop's readback was not confirmed.
 #[test]
 fn a_server_that_stops_answering_is_stopped_safely() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(srv) = server(&["--hang-after", "100"], dir.path()) else {
+    let timeout = |t: String| t.replace("timeout = 0.5", "timeout = 0.3");
+    let Some((_dir, srv, _out, report, elapsed)) = faulty_run(&["--hang-after", "100"], timeout)
+    else {
         return;
     };
-    let out = dir.path().join("out");
-    let text = scenario(srv.port, "", FAULTY, "").replace("timeout = 0.5", "timeout = 0.3");
-    let started = Instant::now();
-    let report = run_loop(&text, &out).unwrap();
-    assert!(started.elapsed() < Duration::from_secs(15));
+    assert!(elapsed < Duration::from_secs(15));
+    assert_faults_stop(&report, "timeout", 3);
     let d = &report.summary.details;
-    assert_eq!(
-        report.summary.run.stop_reason,
-        StopReason::Faults,
-        "{}",
-        d.stop_detail
-    );
-    assert_eq!(d.faults.get("timeout"), Some(&3), "{:?}", d.faults);
     // The stop's first write reached the server, which logged it and answered no more.
     let w = writes(&srv.log_text());
     assert_eq!(w.last().unwrap(), &("X1".to_string(), -1.5));
@@ -444,64 +409,14 @@ fn a_killed_server_ends_in_a_safe_stop_not_delivered() {
     let report = run_loop(&text, &out).unwrap();
     let _srv = killer.join().unwrap();
     assert!(started.elapsed() < Duration::from_secs(20));
+    assert_stopped(&report, StopReason::Faults);
     let d = &report.summary.details;
-    assert_eq!(
-        report.summary.run.stop_reason,
-        StopReason::Faults,
-        "{}",
-        d.stop_detail
-    );
     assert!(d.samples > 10, "samples before the kill");
     assert_eq!(d.faults_total, 3, "{:?}", d.faults);
     assert!(d.faults.contains_key("disconnected"), "{:?}", d.faults);
     assert!(!d.stop_delivered, "the stop cannot reach a killed server");
     let log = faults_csv(&out);
     assert!(log.contains("disconnected"), "{log}");
-}
-
-/// The connection, with the largest readback latency it saw kept where the test can read it
-/// once the loop has consumed the connection.
-struct Probe {
-    inner: smesc_connect::DeviceConnection<Box<dyn smesc_connect::Device>>,
-    latency: std::sync::Arc<std::sync::Mutex<Duration>>,
-}
-
-impl smesc_loop::Connection for Probe {
-    fn sample(
-        &mut self,
-        inputs: &[f64],
-        deadline: Instant,
-    ) -> Result<smesc_loop::Reading, smesc_loop::PlantFault> {
-        let r = self.inner.sample(inputs, deadline);
-        *self.latency.lock().unwrap() = self.inner.readback_latency_max();
-        r
-    }
-    fn stop(&mut self, inputs: &[f64], reason: &str) -> Result<(), smesc_loop::PlantFault> {
-        self.inner.stop(inputs, reason)
-    }
-}
-
-/// Runs `text` (as [`run_loop`]) through a [`Probe`]: the report, the samples per second of
-/// wall clock, the largest readback latency.
-fn run_probed(text: &str, out: &Path) -> (smesc_loop::LoopReport, f64, Duration) {
-    let scenario = smesc_sim::Scenario::from_toml(text, "test.toml").unwrap();
-    let options = smesc_loop::LoopOptions {
-        out: Some(out.to_path_buf()),
-        overwrite: true,
-        ..smesc_loop::LoopOptions::default()
-    };
-    let lp = smesc_loop::Loop::new(scenario, options).unwrap();
-    let started = Instant::now();
-    let (inner, info) = smesc_connect::open(&lp).unwrap();
-    let latency = std::sync::Arc::new(std::sync::Mutex::new(Duration::ZERO));
-    let probe = Probe {
-        inner,
-        latency: latency.clone(),
-    };
-    let report = lp.run(probe, info).unwrap();
-    let rate = report.summary.details.samples as f64 / started.elapsed().as_secs_f64();
-    let max = *latency.lock().unwrap();
-    (report, rate, max)
 }
 
 /// Samples per second over OPC UA and over the stdio plant (examples/plants/ch28_plant.py) in
@@ -515,33 +430,17 @@ fn samples_per_second_over_opcua_and_stdio() {
         return;
     };
     let lockstep = scenario(srv.port, "", "samples = 300", "");
-    let (r, opcua_lockstep, lat) = run_probed(&lockstep, &dir.path().join("a"));
-    assert_eq!(r.summary.details.faults_total, 0);
+    let a = run_probed(&lockstep, &dir.path().join("a"));
+    let (opcua_lockstep, lat) = (a.rate(true), a.latency);
+    assert_eq!(a.report.summary.details.faults_total, 0);
     let realtime = scenario(srv.port, "", "pacing = \"realtime\"\nt_end = 1.0", "")
         .replace("dt = 1e-4", "dt = 1e-2");
-    let (r, opcua_realtime, lat_rt) = run_probed(&realtime, &dir.path().join("b"));
-    let d = &r.summary.details;
+    let b = run_probed(&realtime, &dir.path().join("b"));
+    let (opcua_realtime, lat_rt) = (b.rate(true), b.latency);
+    let d = &b.report.summary.details;
     assert_eq!(d.samples, 101, "{}", d.stop_detail);
     // The stdio plant: the same scenarios with the plant as a child process.
-    let plant = format!(
-        "python3 {}",
-        root().join("examples/plants/ch28_plant.py").display()
-    );
-    let stdio = |text: &str, sub: &str| {
-        let (head, _) = text.split_once("[loop.plant]").unwrap();
-        let s = smesc_sim::Scenario::from_toml(head, "test.toml").unwrap();
-        let options = smesc_loop::LoopOptions {
-            out: Some(dir.path().join(sub)),
-            overwrite: true,
-            ..smesc_loop::LoopOptions::default()
-        };
-        let started = Instant::now();
-        let r = smesc_loop::Loop::new(s, options)
-            .unwrap()
-            .run_link(Some(smesc_link::Endpoint::command_line(&plant).unwrap()))
-            .unwrap();
-        r.summary.details.samples as f64 / started.elapsed().as_secs_f64()
-    };
+    let stdio = |text: &str, sub: &str| run_stdio(text, "python3", &dir.path().join(sub)).1;
     let stdio_lockstep = stdio(&lockstep, "c");
     let stdio_realtime = stdio(&realtime, "d");
     eprintln!(
