@@ -2,73 +2,21 @@
 //! against the test soft IOC over Channel Access on 127.0.0.1: the built binary, exit 0, the
 //! summary written and parsed.
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::sync::mpsc;
-use std::time::Duration;
+mod common;
+#[path = "../../smesc-connect/tests/common/server.rs"]
+mod server;
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// The connector tests' Python (`SMESC_CONNECT_PYTHON`, or `target/connect-venv` made by
-/// scripts/test.sh); `None` outside CI when there is none.
-fn python() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("SMESC_CONNECT_PYTHON") {
-        return Some(PathBuf::from(p));
-    }
-    let venv = repo().join("target/connect-venv/bin/python");
-    if venv.exists() {
-        return Some(venv);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "no target/connect-venv: run scripts/test.sh"
-    );
-    eprintln!("skipped: no target/connect-venv (scripts/test.sh makes it)");
-    None
-}
-
-/// The IOC, killed when dropped.
-struct Ioc(std::process::Child);
-
-impl Drop for Ioc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+use common::{repo, tmp};
+use server::{python, Server};
+use std::process::Command;
 
 #[test]
 fn smesc_loop_runs_the_epics_example_against_a_ca_ioc() {
     let Some(python) = python() else { return };
-    let dir = std::env::temp_dir().join(format!("smesc-connect-epics-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = tmp("example");
     std::fs::create_dir_all(&dir).unwrap();
-    let mut child = Command::new(&python)
-        .arg(repo().join("crates/smesc-connect/tests/servers/epics_ca_server.py"))
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(std::fs::File::create(dir.join("ioc.log")).unwrap())
-        .spawn()
-        .unwrap();
-    let stdout = child.stdout.take().unwrap();
-    let ioc = Ioc(child);
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            let _ = tx.send(line);
-        }
-    });
-    let port: u16 = loop {
-        let line = rx
-            .recv_timeout(Duration::from_secs(30))
-            .expect("the IOC did not say READY in 30 s");
-        if let Some(p) = line.strip_prefix("READY ") {
-            break p.trim().parse().unwrap();
-        }
-    };
+    let ioc = Server::start(&python, "epics_ca_server.py", &[], &dir.join("ioc.log"));
+    let port = ioc.port;
     let out = dir.join("out");
     // The example, at the IOC's port and with the tests' Python.
     let example = std::fs::read_to_string(repo().join("examples/connectors/epics.toml")).unwrap();

@@ -3,71 +3,26 @@
 
 #![cfg(feature = "opcua")]
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::sync::mpsc;
-use std::time::Duration;
+mod common;
+#[path = "../../smesc-connect/tests/common/server.rs"]
+mod server;
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// The test servers' Python (`SMESC_CONNECT_PYTHON` or `target/connect-venv`, made by
-/// scripts/test.sh); `None` outside CI when there is none.
-fn python() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("SMESC_CONNECT_PYTHON") {
-        return Some(PathBuf::from(p));
-    }
-    let venv = repo().join("target/connect-venv/bin/python");
-    if venv.exists() {
-        return Some(venv);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "no target/connect-venv: scripts/test.sh makes it"
-    );
-    eprintln!("skipped: no target/connect-venv (scripts/test.sh makes it)");
-    None
-}
+use common::{repo, tmp};
+use server::Server;
+use std::process::Command;
 
 /// The example scenario file, run for 0.5 s of its time against the server on a free port:
 /// exit 0, the summary on stdout parses and says the run ended with no fault, near where the
 /// controller was going, and the stop was delivered.
 #[test]
 fn smesc_loop_runs_the_opcua_example_against_a_server() {
-    let Some(py) = python() else {
+    let dir = tmp("example");
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("server.log");
+    let Some(server) = Server::launch("opcua_server.py", &["--port", "0"], &log) else {
         return;
     };
-    let dir = std::env::temp_dir().join(format!("smesc-connect-opcua-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let script = repo().join("crates/smesc-connect/tests/servers/opcua_server.py");
-    let mut server = Command::new(py)
-        .arg(&script)
-        .args(["--port", "0"])
-        .stdout(Stdio::piped())
-        .stderr(std::fs::File::create(dir.join("server.log")).unwrap())
-        .spawn()
-        .unwrap();
-    let stdout = server.stdout.take().unwrap();
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            let _ = tx.send(line);
-        }
-    });
-    let port: u16 = loop {
-        let line = rx
-            .recv_timeout(Duration::from_secs(30))
-            .unwrap_or_else(|_| {
-                let _ = server.kill();
-                panic!("the OPC UA server did not say READY in 30 s")
-            });
-        if let Some(p) = line.strip_prefix("READY ") {
-            break p.trim().parse().unwrap();
-        }
-    };
+    let port = server.port;
     let out = dir.join("out");
     let result = Command::new(env!("CARGO_BIN_EXE_smesc"))
         .current_dir(repo())
@@ -81,8 +36,7 @@ fn smesc_loop_runs_the_opcua_example_against_a_server() {
         .arg(&out)
         .output()
         .unwrap();
-    let _ = server.kill();
-    let _ = server.wait();
+    drop(server);
     let stderr = String::from_utf8_lossy(&result.stderr);
     assert_eq!(result.status.code(), Some(0), "{stderr}");
     let summary: serde_json::Value = serde_json::from_slice(&result.stdout)
