@@ -85,6 +85,22 @@ fn puts(log: &str) -> Vec<(String, f64, f64)> {
         .collect()
 }
 
+/// The server of `protocol` started with `args` in a new folder, and the [`scenario`] over it
+/// of `head`, `extra`, `plant` and `input` lines.
+fn setup(
+    protocol: &str,
+    args: &[&str],
+    head: &str,
+    extra: &str,
+    plant: &str,
+    input: &str,
+) -> Option<(tempfile::TempDir, Server, String)> {
+    let dir = tempfile::tempdir().unwrap();
+    let srv = server(protocol, args, dir.path())?;
+    let text = scenario(protocol, srv.port, head, extra, plant, input);
+    Some((dir, srv, text))
+}
+
 /// The head of a fault test's scenario: 20 s at dt = 1 ms, every sample recorded.
 const FAULT_HEAD: &str = "t_end = 20.0\ndt = 1e-3\nrecord_every = 1";
 
@@ -102,9 +118,7 @@ struct FaultRun {
 }
 
 fn fault_run(protocol: &str, args: &[&str], plant: &str, input: &str) -> Option<FaultRun> {
-    let dir = tempfile::tempdir().unwrap();
-    let srv = server(protocol, args, dir.path())?;
-    let text = scenario(protocol, srv.port, FAULT_HEAD, FAST_FAULTS, plant, input);
+    let (dir, srv, text) = setup(protocol, args, FAULT_HEAD, FAST_FAULTS, plant, input)?;
     let out = dir.path().join("out");
     let start = Instant::now();
     let report = run_loop(&text, &out).unwrap();
@@ -121,18 +135,16 @@ fn fault_run(protocol: &str, args: &[&str], plant: &str, input: &str) -> Option<
 /// for bit: every value is a double that crosses CA (DBR_DOUBLE) or PVA (an NTScalar double)
 /// and the gateway's JSON unchanged, and the server computes the map with smesc's operations.
 fn lockstep_is_smesc_run(protocol: &str) {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(srv) = server(protocol, &[], dir.path()) else {
-        return;
-    };
-    let text = scenario(
+    let Some((dir, srv, text)) = setup(
         protocol,
-        srv.port,
+        &[],
         "t_end = 0.3\ndt = 1e-3\nrecord_every = 1",
         "",
         "",
         "",
-    );
+    ) else {
+        return;
+    };
     let out = dir.path().join("out");
     let start = Instant::now();
     let report = run_loop(&text, &out).unwrap();
@@ -182,18 +194,16 @@ fn pva_loop_reaches_the_optimum_through_lagging_readbacks() {
 }
 
 fn reaches_the_optimum(protocol: &str) {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(srv) = server(protocol, &["--lag", "0.0005"], dir.path()) else {
-        return;
-    };
-    let text = scenario(
+    let Some((dir, _srv, text)) = setup(
         protocol,
-        srv.port,
+        &["--lag", "0.0005"],
         "t_end = 7.0\ndt = 5e-3\nrecord_every = 10",
         "record_every = 10",
         "poll = 0.0005",
         "tolerance = 1e-3\nsettle_time = 0.5",
-    );
+    ) else {
+        return;
+    };
     let out = dir.path().join("out");
     let report = run_loop(&text, &out).unwrap();
     let r = &report.summary.run;
@@ -212,19 +222,17 @@ fn reaches_the_optimum(protocol: &str) {
 /// max_rate * dt = 2.0 * 5e-3 between two puts.
 #[test]
 fn ca_bounds_and_rate_limits_hold_on_every_put() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(srv) = server("ca", &["--lower", "-1.502", "--upper", "0.1"], dir.path()) else {
-        return;
-    };
-    let text = scenario(
+    let Some((dir, srv, text)) = setup(
         "ca",
-        srv.port,
+        &["--lower", "-1.502", "--upper", "0.1"],
         "t_end = 1.5\ndt = 5e-3\nrecord_every = 10",
         "record_every = 10",
         "",
         "",
-    )
-    .replace(
+    ) else {
+        return;
+    };
+    let text = text.replace(
         "initial_sign = -1.0",
         "initial_sign = -1.0\nlower = -1.6\nupper = 0.2\nmax_rate = 2.0",
     );
@@ -270,11 +278,10 @@ fn run_in_thread(
 /// summary says so.
 #[test]
 fn ca_ioc_killed_mid_run_ends_in_faults_and_an_undelivered_stop() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(mut srv) = server("ca", &[], dir.path()) else {
+    let Some((dir, mut srv, text)) = setup("ca", &[], FAULT_HEAD, FAST_FAULTS, "timeout = 0.2", "")
+    else {
         return;
     };
-    let text = scenario("ca", srv.port, FAULT_HEAD, FAST_FAULTS, "timeout = 0.2", "");
     let out = dir.path().join("out");
     let run = run_in_thread(text, out.clone());
     let end = Instant::now() + Duration::from_secs(15);
@@ -347,18 +354,16 @@ fn ca_readback_that_never_agrees_is_a_readback_fault() {
 /// key, the PV and its type; nothing is written.
 #[test]
 fn ca_string_pv_is_refused_before_any_put() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(srv) = server("ca", &["--y-string"], dir.path()) else {
-        return;
-    };
-    let text = scenario(
+    let Some((dir, srv, text)) = setup(
         "ca",
-        srv.port,
+        &["--y-string"],
         "t_end = 1.0\ndt = 1e-3",
         FAST_FAULTS,
         "",
         "",
-    );
+    ) else {
+        return;
+    };
     let e = run_loop(&text, &dir.path().join("out")).unwrap_err();
     let msg = e.to_string();
     assert!(
@@ -371,19 +376,12 @@ fn ca_string_pv_is_refused_before_any_put() {
 /// A PV that does not exist: refused before the first sample, naming the key and the PV.
 #[test]
 fn ca_missing_pv_is_refused_naming_it() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(srv) = server("ca", &[], dir.path()) else {
+    let Some((dir, _srv, text)) =
+        setup("ca", &[], "t_end = 1.0\ndt = 1e-3", "", "timeout = 0.3", "")
+    else {
         return;
     };
-    let text = scenario(
-        "ca",
-        srv.port,
-        "t_end = 1.0\ndt = 1e-3",
-        "",
-        "timeout = 0.3",
-        "",
-    )
-    .replace("readback = \"X2_RB\"", "readback = \"X2_READBACK\"");
+    let text = text.replace("readback = \"X2_RB\"", "readback = \"X2_READBACK\"");
     let e = run_loop(&text, &dir.path().join("out")).unwrap_err();
     let msg = e.to_string();
     assert!(
@@ -551,18 +549,16 @@ fn gateway_pid(port: u16) -> Option<u32> {
 #[cfg(target_os = "linux")]
 #[test]
 fn ca_gateway_killed_mid_run_is_restarted() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(srv) = server("ca", &[], dir.path()) else {
-        return;
-    };
-    let text = scenario(
+    let Some((dir, srv, text)) = setup(
         "ca",
-        srv.port,
+        &[],
         FAULT_HEAD,
         "samples = 300\nrecord_every = 1",
         "",
         "",
-    );
+    ) else {
+        return;
+    };
     let out = dir.path().join("out");
     let run = run_in_thread(text, out.clone());
     let end = Instant::now() + Duration::from_secs(60);
