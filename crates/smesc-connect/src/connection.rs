@@ -196,6 +196,14 @@ impl<D: Device> DeviceConnection<D> {
                         refusal: false,
                     }
                 })?;
+                if e.uses_time() {
+                    return Err(LoopError::Device {
+                        endpoint: endpoint.clone(),
+                        message: "loop.plant.output.expr: the time `t` is not a variable here                                   (the measurement is a function of the readings only)"
+                            .into(),
+                        refusal: false,
+                    });
+                }
                 Some(e)
             }
         };

@@ -289,6 +289,33 @@ average = 4
     );
 }
 
+/// The measurement is a function of the readings alone: an expression of the time `t` is
+/// refused, naming the key, before anything is written.
+#[test]
+fn an_output_expression_of_the_time_is_refused() {
+    let text = r#"
+[loop.plant]
+kind = "modbus"
+[[loop.plant.inputs]]
+setpoint = "sp1"
+[[loop.plant.inputs]]
+setpoint = "sp2"
+[loop.plant.output]
+readings = [{ name = "v", address = "v" }]
+expr = "v * sin(t)"
+"#;
+    let (device, state) = Fake::new([1.0, 0.5]);
+    let Err(e) = DeviceConnection::new(device, spec_of(text), None) else {
+        panic!("an expression of t was taken");
+    };
+    let m = e.to_string();
+    assert!(
+        m.contains("loop.plant.output.expr: the time `t` is not a variable here"),
+        "{m}"
+    );
+    assert!(state.lock().unwrap().writes.is_empty());
+}
+
 /// A lost connection: the sample that finds it fails as `disconnected` (the input held, not
 /// fatal); the next ones reopen it, each first waiting out the backoff when it is shorter than a
 /// request's `timeout` (so that lockstep samples do not all fail before an attempt is due), the
