@@ -85,28 +85,70 @@ pub fn compare<E: From<LabError>>(
     Ok(rows)
 }
 
-/// Writes the table as CSV.
+/// Writes the table as CSV (a method name that needs it quoted as RFC 4180 says).
 pub fn write_csv(rows: &[Row], w: &mut impl std::io::Write) -> std::io::Result<()> {
-    writeln!(
-        w,
-        "method,reach_time,first_reach_time,error_final,y_error_final,y_final,residual_y,residual_x,control_effort,steps_per_second"
-    )?;
+    let mut csv = csv::Writer::from_writer(w);
+    csv.write_record([
+        "method",
+        "reach_time",
+        "first_reach_time",
+        "error_final",
+        "y_error_final",
+        "y_final",
+        "residual_y",
+        "residual_x",
+        "control_effort",
+        "steps_per_second",
+    ])?;
     let f = |v: Option<f64>| v.map_or_else(String::new, |x| x.to_string());
     for r in rows {
-        writeln!(
-            w,
-            "{},{},{},{},{},{},{},{},{},{}",
-            r.method,
+        csv.write_record([
+            r.method.clone(),
             f(r.reach_time),
             f(r.first_reach_time),
             f(r.error_final),
             f(r.y_error_final),
-            r.y_final,
-            r.residual_y,
-            r.residual_x,
-            r.control_effort,
-            r.steps_per_second
-        )?;
+            r.y_final.to_string(),
+            r.residual_y.to_string(),
+            r.residual_x.to_string(),
+            r.control_effort.to_string(),
+            r.steps_per_second.to_string(),
+        ])?;
     }
-    Ok(())
+    csv.flush()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_method_name_with_a_comma_and_a_quote_is_quoted() {
+        let row = |method: &str| Row {
+            method: method.into(),
+            reach_time: Some(1.5),
+            first_reach_time: None,
+            error_final: Some(1e-17),
+            y_error_final: Some(0.0),
+            y_final: f64::NAN,
+            residual_y: 0.1 + 0.2,
+            residual_x: f64::INFINITY,
+            control_effort: 2.0,
+            steps_per_second: 1e7,
+            warnings: Vec::new(),
+        };
+        let mut out = Vec::new();
+        write_csv(&[row("monitoring"), row("a, \"b\"")], &mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        // The numbers as Rust prints them, as the table always had them.
+        assert_eq!(
+            lines[1],
+            "monitoring,1.5,,0.00000000000000001,0,NaN,0.30000000000000004,inf,2,10000000"
+        );
+        let cells = crate::shard::tests::rfc4180(&text);
+        assert_eq!(cells[0].len(), 10);
+        assert_eq!(cells[2][0], "a, \"b\"");
+        assert_eq!(cells[2][1..], cells[1][1..]);
+    }
 }

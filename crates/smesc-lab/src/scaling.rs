@@ -264,27 +264,34 @@ pub fn study(base: &Scenario, opts: &ScalingOptions) -> Result<ScalingReport, La
     })
 }
 
-/// Writes the rows of every series as CSV (`n` inputs).
+/// Writes the rows of every series as CSV (`n` inputs; the parameter's column named as asked
+/// for, quoted as RFC 4180 says when the name needs it).
 pub fn write_csv(r: &ScalingReport, n: usize, w: &mut impl std::io::Write) -> std::io::Result<()> {
-    let mut header = format!("saturated,{},y_ptp,x_ptp_max", r.param);
-    for i in 1..=n {
-        header.push_str(&format!(",x{i}_ptp"));
-    }
-    writeln!(w, "{header},error_final,reach_time")?;
+    let mut csv = csv::Writer::from_writer(w);
+    let mut header = vec![
+        "saturated".to_string(),
+        r.param.clone(),
+        "y_ptp".into(),
+        "x_ptp_max".into(),
+    ];
+    header.extend((1..=n).map(|i| format!("x{i}_ptp")));
+    header.extend(["error_final".into(), "reach_time".into()]);
+    csv.write_record(&header)?;
     let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
     for s in &r.series {
         for row in &s.rows {
-            let mut line = format!(
-                "{},{},{},{}",
-                s.saturated, row.value, row.y_ptp, row.x_ptp_max
-            );
-            for v in &row.x_ptp {
-                line.push_str(&format!(",{v}"));
-            }
-            writeln!(w, "{line},{},{}", opt(row.error_final), opt(row.reach_time))?;
+            let mut record = vec![
+                s.saturated.to_string(),
+                row.value.to_string(),
+                row.y_ptp.to_string(),
+                row.x_ptp_max.to_string(),
+            ];
+            record.extend(row.x_ptp.iter().map(f64::to_string));
+            record.extend([opt(row.error_final), opt(row.reach_time)]);
+            csv.write_record(&record)?;
         }
     }
-    Ok(())
+    csv.flush()
 }
 
 /// A line on log-log axes given by its two ends, `([x0, x1], [y0, y1])`.
@@ -469,6 +476,53 @@ impl std::fmt::Display for ReportText<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_parameter_named_with_a_comma_is_one_quoted_column() {
+        let fit = || Fit {
+            fit: None,
+            error: Some("too few points".into()),
+        };
+        let series = |saturated| SeriesReport {
+            saturated,
+            label: String::new(),
+            rows: vec![Row {
+                value: 0.5,
+                y_ptp: 1e-17,
+                x_ptp: vec![0.25, 0.1 + 0.2],
+                x_ptp_max: 0.1 + 0.2,
+                error_final: None,
+                reach_time: Some(3.0),
+                residual_from_t: 16.0,
+            }],
+            fit_y: fit(),
+            fit_x: fit(),
+            fit_x_each: vec![fit(), fit()],
+        };
+        let mut report = ScalingReport {
+            scenario: "s".into(),
+            param: "controller.mu".into(),
+            key: "controller.mu".into(),
+            claimed_exponent: None,
+            claim: None,
+            series: vec![series(false), series(true)],
+        };
+        let mut out = Vec::new();
+        write_csv(&report, 2, &mut out).unwrap();
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            "saturated,controller.mu,y_ptp,x_ptp_max,x1_ptp,x2_ptp,error_final,reach_time\n\
+             false,0.5,0.00000000000000001,0.30000000000000004,0.25,0.30000000000000004,,3\n\
+             true,0.5,0.00000000000000001,0.30000000000000004,0.25,0.30000000000000004,,3\n"
+        );
+        report.param = "plant.\"odd, key\"".into();
+        let mut out = Vec::new();
+        write_csv(&report, 2, &mut out).unwrap();
+        let cells = crate::shard::tests::rfc4180(&String::from_utf8(out).unwrap());
+        assert_eq!(cells[0].len(), 8);
+        assert_eq!(cells[0][1], "plant.\"odd, key\"");
+        assert_eq!(cells[2][0], "true");
+    }
 
     #[test]
     fn parameter_names_map_to_scenario_keys() {

@@ -242,32 +242,37 @@ fn merge(mut shards: Vec<ShardRows>) -> Result<(ShardManifest, Vec<RunRow>), Str
 }
 
 /// Reads what [`crate::sweep::write_rows_csv`] wrote for `n` inputs: `method, "grid", sample, x0_1..x0_n,
-/// success, error_final, reach_time, first_reach_time, y_final`, empty for a missing value.
+/// success, error_final, reach_time, first_reach_time, y_final`, empty for a missing value, as
+/// RFC 4180 CSV (a label may hold commas and quotes).
 fn parse_rows_csv(text: &str, n: usize) -> Result<Vec<RunRow>, String> {
-    let mut lines = text.lines();
-    let header = lines.next().ok_or("empty file")?;
-    if !header.starts_with("method,grid,sample,") {
-        return Err(format!("not a sweep's runs.csv (header `{header}`)"));
+    let mut records = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes())
+        .into_records();
+    let header = match records.next() {
+        None => return Err("empty file".into()),
+        Some(h) => h.map_err(|e| format!("line 1: {e}"))?,
+    };
+    if header.len() < 3 || header.iter().take(3).ne(["method", "grid", "sample"]) {
+        let line = text.lines().next().unwrap_or_default();
+        return Err(format!("not a sweep's runs.csv (header `{line}`)"));
     }
-    let tail = n + 6;
-    lines
-        .enumerate()
-        .map(|(k, line)| {
-            let bad = |m: String| format!("line {}: {m}", k + 2);
-            // The grid label may hold commas: take the fixed fields from the right.
-            let mut right: Vec<&str> = line.rsplitn(tail + 1, ',').collect();
-            if right.len() != tail + 1 {
-                return Err(bad(format!("expected {} fields", tail + 2)));
+    let fields = n + 8;
+    records
+        .map(|record| {
+            let record = record.map_err(|e| {
+                let line = e.position().map_or(0, csv::Position::line);
+                format!("line {line}: {e}")
+            })?;
+            let line = record.position().map_or(0, csv::Position::line);
+            let bad = |m: String| format!("line {line}: {m}");
+            if record.len() != fields {
+                return Err(bad(format!(
+                    "expected {fields} fields, found {}",
+                    record.len()
+                )));
             }
-            let head = right.pop().expect("length checked");
-            right.reverse();
-            let (method, grid) = head
-                .split_once(',')
-                .ok_or_else(|| bad("no grid field".into()))?;
-            let grid = grid
-                .strip_prefix('"')
-                .and_then(|g| g.strip_suffix('"'))
-                .ok_or_else(|| bad("the grid field is not quoted".into()))?;
             let num = |v: &str| {
                 v.parse::<f64>()
                     .map_err(|_| bad(format!("`{v}` is not a number")))
@@ -279,34 +284,33 @@ fn parse_rows_csv(text: &str, n: usize) -> Result<Vec<RunRow>, String> {
                     num(v).map(Some)
                 }
             };
-            let x0 = right[1..=n]
-                .iter()
-                .map(|v| num(v))
+            let x0 = (3..3 + n)
+                .map(|i| num(&record[i]))
                 .collect::<Result<_, _>>()?;
-            let f = &right[n + 1..];
+            let f = |i: usize| &record[3 + n + i];
             Ok(RunRow {
-                method: method.to_string(),
-                grid: grid.to_string(),
-                sample: right[0]
+                method: record[0].to_string(),
+                grid: record[1].to_string(),
+                sample: record[2]
                     .parse()
-                    .map_err(|_| bad(format!("`{}` is not a sample index", right[0])))?,
+                    .map_err(|_| bad(format!("`{}` is not a sample index", &record[2])))?,
                 x0,
-                success: match f[0] {
+                success: match f(0) {
                     "true" => true,
                     "false" => false,
                     v => return Err(bad(format!("`{v}` is not true or false"))),
                 },
-                error_final: opt(f[1])?,
-                reach_time: opt(f[2])?,
-                first_reach_time: opt(f[3])?,
-                y_final: num(f[4])?,
+                error_final: opt(f(1))?,
+                reach_time: opt(f(2))?,
+                first_reach_time: opt(f(3))?,
+                y_final: num(f(4))?,
             })
         })
         .collect()
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::sweep::write_rows_csv;
 
@@ -348,5 +352,75 @@ mod tests {
         assert_eq!(back[1].x0[1].to_bits(), (-0.0f64).to_bits());
         assert!(back[0].y_final.is_nan());
         assert_eq!(back[0].grid, rows[0].grid);
+    }
+
+    /// Fields read by an RFC 4180 reader, as a spreadsheet or pandas would.
+    pub(crate) fn rfc4180(text: &str) -> Vec<Vec<String>> {
+        csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(text.as_bytes())
+            .records()
+            .map(|r| r.unwrap().iter().map(String::from).collect())
+            .collect()
+    }
+
+    #[test]
+    fn labels_with_commas_and_quotes_round_trip_and_read_as_csv() {
+        let row = |method: &str, grid: &str, sample| RunRow {
+            method: method.into(),
+            grid: grid.into(),
+            sample,
+            x0: vec![0.5],
+            success: true,
+            error_final: Some(0.25),
+            reach_time: None,
+            first_reach_time: Some(1.0),
+            y_final: -2.0,
+        };
+        let rows = vec![
+            row(
+                "my, \"own\" method",
+                "plant.label=\"a, b\", controller.mu=0.1",
+                0,
+            ),
+            row("monitoring", "x=\"", 1),
+            row("monitoring", "", 2),
+        ];
+        let mut out = Vec::new();
+        write_rows_csv(&rows, 1, &mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let back = parse_rows_csv(&text, 1).unwrap();
+        assert_eq!(back.len(), 3);
+        for (b, r) in back.iter().zip(&rows) {
+            assert_eq!(
+                (&b.method, &b.grid, b.sample),
+                (&r.method, &r.grid, r.sample)
+            );
+        }
+        let cells = rfc4180(&text);
+        assert_eq!(cells[1][0], rows[0].method);
+        assert_eq!(cells[1][1], rows[0].grid);
+        assert_eq!(cells[2][1], "x=\"");
+        assert_eq!(cells[3][1], "");
+        assert_eq!(cells[1][2..], ["0", "0.5", "true", "0.25", "", "1", "-2"]);
+        // An ordinary row is as it always was: the grid in quotes, nothing else.
+        assert!(
+            text.ends_with("\nmonitoring,\"\",2,0.5,true,0.25,,1,-2\n"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn a_runs_csv_with_a_bad_field_names_its_line() {
+        let text =
+            "method,grid,sample,x0_1,success,error_final,reach_time,first_reach_time,y_final\n\
+                    monitoring,\"\",0,0.5,maybe,,,,1\n";
+        let e = parse_rows_csv(text, 1).unwrap_err();
+        assert!(e.starts_with("line 2: ") && e.contains("`maybe`"), "{e}");
+        let short =
+            "method,grid,sample,x0_1,success,error_final,reach_time,first_reach_time,y_final\n\
+                     monitoring,\"\",0,0.5\n";
+        let e = parse_rows_csv(short, 1).unwrap_err();
+        assert!(e.starts_with("line 2: expected 9 fields"), "{e}");
     }
 }

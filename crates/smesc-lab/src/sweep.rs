@@ -8,6 +8,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use smesc_sim::csvline::CsvLine;
 use smesc_sim::overrides::{describe, parse_value};
 use smesc_sim::{run_batch, Method, RunOptions, Scenario, Start};
 
@@ -704,34 +705,40 @@ pub fn statistics(rows: &[RunRow]) -> Vec<Stats> {
 }
 
 /// Writes the runs as CSV: `method, grid, sample, x0_1..x0_n, success, error_final,
-/// reach_time, first_reach_time, y_final`.
+/// reach_time, first_reach_time, y_final`, a missing value empty. The grid label is always in
+/// double quotes; a method or label that holds a comma, a quote or a line break is quoted as
+/// RFC 4180 says (quotes inside doubled), so any CSV reader reads the fields back.
 pub fn write_rows_csv(
     rows: &[RunRow],
     n: usize,
     w: &mut impl std::io::Write,
 ) -> std::io::Result<()> {
-    let x0: Vec<String> = (1..=n).map(|i| format!("x0_{i}")).collect();
-    writeln!(
-        w,
-        "method,grid,sample,{},success,error_final,reach_time,first_reach_time,y_final",
-        x0.join(",")
-    )?;
-    let f = |v: Option<f64>| v.map_or_else(String::new, |x| x.to_string());
+    let mut line = CsvLine::new();
+    line.texts(["method", "grid", "sample"])
+        .texts((1..=n).map(|i| format!("x0_{i}")))
+        .texts([
+            "success",
+            "error_final",
+            "reach_time",
+            "first_reach_time",
+            "y_final",
+        ]);
+    w.write_all(line.end())?;
+    let opt = |v: Option<f64>| v.map_or_else(String::new, |x| x.to_string());
     for r in rows {
-        let x0: Vec<String> = r.x0.iter().map(f64::to_string).collect();
-        writeln!(
-            w,
-            "{},\"{}\",{},{},{},{},{},{},{}",
-            r.method,
-            r.grid,
-            r.sample,
-            x0.join(","),
-            r.success,
-            f(r.error_final),
-            f(r.reach_time),
-            f(r.first_reach_time),
-            r.y_final
-        )?;
+        line.clear();
+        line.text(&r.method)
+            .quoted(&r.grid)
+            .number(&r.sample.to_string());
+        for x in &r.x0 {
+            line.number(&x.to_string());
+        }
+        line.number(if r.success { "true" } else { "false" })
+            .number(&opt(r.error_final))
+            .number(&opt(r.reach_time))
+            .number(&opt(r.first_reach_time))
+            .number(&r.y_final.to_string());
+        w.write_all(line.end())?;
     }
     Ok(())
 }

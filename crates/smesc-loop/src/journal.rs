@@ -12,6 +12,7 @@ use std::fs::{self, File, OpenOptions};
 use std::io::{self, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
+use smesc_sim::csvline::CsvLine;
 use smesc_sim::{EndState, Signal, TraceCsv, TraceRow};
 
 use crate::checkpoint::FileMark;
@@ -108,15 +109,6 @@ impl Appender {
     }
 }
 
-/// Escapes a CSV field: quoted when it holds a comma, a quote or a line break.
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
 /// `trace.csv` and `faults.csv` of one run.
 pub(crate) struct Journal {
     trace: Appender,
@@ -196,8 +188,14 @@ impl Journal {
         fatal: bool,
         message: &str,
     ) -> io::Result<()> {
-        let line = format!("{t},{step},{kind},{fatal},{}\n", csv_field(message));
-        self.faults.append(&line)
+        // The kind and the message are text, quoted where RFC 4180 needs it.
+        let mut line = CsvLine::new();
+        line.number(&t.to_string())
+            .number(&step.to_string())
+            .text(kind)
+            .number(if fatal { "true" } else { "false" })
+            .text(message);
+        self.faults.append(line.end_str())
     }
 
     /// Where the two files stand (without any end row).
@@ -216,9 +214,35 @@ mod tests {
     use super::*;
 
     #[test]
-    fn fields_with_commas_or_quotes_are_quoted() {
-        assert_eq!(csv_field("no answer"), "no answer");
-        assert_eq!(csv_field("the line: \"a,b\""), "\"the line: \"\"a,b\"\"\"");
+    fn fault_messages_read_back_whole_through_a_csv_reader() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut j = Journal::create(dir.path(), 1, Signal::Phi).unwrap();
+        let messages = [
+            "no answer",
+            "the line: \"a,b\"",
+            "two\nlines, \"quoted\"",
+            "",
+        ];
+        for (k, m) in messages.iter().enumerate() {
+            j.fault(0.5 * k as f64, k as u64, "bad-line", k == 3, m)
+                .unwrap();
+        }
+        let (_, faults) = j.marks();
+        drop(j);
+        let text = fs::read_to_string(dir.path().join(FAULTS_FILE)).unwrap();
+        // The marks count the bytes and rows written.
+        assert_eq!(faults.bytes, text.len() as u64);
+        assert_eq!(faults.rows, 4);
+        assert!(text.starts_with("t,step,kind,fatal,message\n0,0,bad-line,false,no answer\n"));
+        assert!(text.ends_with("\n1.5,3,bad-line,true,\n"), "{text}");
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        let rows: Vec<csv::StringRecord> = r.records().map(Result::unwrap).collect();
+        assert_eq!(rows.len(), 4);
+        for (row, m) in rows.iter().zip(messages) {
+            assert_eq!(&row[4], m);
+            assert_eq!(&row[2], "bad-line");
+        }
+        assert_eq!(&rows[1][0], "0.5");
     }
 
     #[test]

@@ -15,6 +15,7 @@ pub mod overrides;
 pub mod scenario;
 
 pub mod budget;
+pub mod csvline;
 pub mod numfmt;
 #[cfg(feature = "parquet")]
 pub mod parquet;

@@ -259,25 +259,17 @@ impl TraceCsv {
         noisy: bool,
         position: Option<(&str, usize)>,
     ) -> String {
-        let mut header = String::from("t,y");
-        if noisy {
-            header.push_str(",y_true");
-        }
-        header.push_str(",r,e");
-        for i in 1..=n {
-            header.push_str(&format!(",x{i}"));
-        }
-        for i in 1..=n {
-            header.push_str(&format!(",u{i}"));
-        }
-        header.push_str(&format!(",{},direction", signal.name()));
+        let layout = TraceLayout {
+            n,
+            signal,
+            noisy,
+            position: None,
+        };
+        let mut columns = layout.columns();
         if let Some((name, dim)) = position {
-            for i in 1..=dim {
-                header.push_str(&format!(",{name}{i}"));
-            }
+            columns.extend((1..=dim).map(|i| format!("{name}{i}")));
         }
-        header.push('\n');
-        header
+        crate::csvline::header(columns)
     }
 
     /// Rows of `n` inputs, with a `y_true` column when `noisy` and `position` position columns.
