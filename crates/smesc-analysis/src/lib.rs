@@ -4,6 +4,7 @@
 mod error;
 pub mod fit;
 pub mod prm;
+pub mod stats;
 
 pub use error::{AxisSpecError, CompareError, FitError, PrmError};
 pub use fit::{fit_line, fit_parabola, fit_power_law, LineFit, ParabolaFit, PowerLawFit};
@@ -14,3 +15,4 @@ pub use prm::sector::{
     MAX_GRID_POINTS,
 };
 pub use prm::{Cycle, Orbit, Prediction, Prm, Reading, SimUnits};
+pub use stats::quantile;

@@ -15,6 +15,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use smesc_analysis::quantile;
 use smesc_core::Controller;
 use smesc_plants::Plant;
 use smesc_sim::engine::{simulate, Flow, Measurement, Observer, Setup, Stepped, StopReason};
@@ -417,14 +418,6 @@ fn drive<C: Controller>(
     simulate(c, plant, setup, follow)
 }
 
-fn percentile(sorted: &[f64], q: f64) -> Option<f64> {
-    if sorted.is_empty() {
-        return None;
-    }
-    let i = ((sorted.len() - 1) as f64 * q).round() as usize;
-    Some(sorted[i])
-}
-
 /// Runs every method on every problem (in parallel over the runs) and returns the leaderboard,
 /// problem by problem, best first: most successes, then fewest median steps.
 #[must_use]
@@ -476,9 +469,9 @@ pub fn run_suite(problems: &[Problem], methods: &[Method], horizon: Horizon) -> 
                     runs: ok.len(),
                     successes: ok.iter().filter(|o| o.success(tol)).count(),
                     diverged: ok.iter().filter(|o| o.stop == StopReason::Diverged).count(),
-                    steps_median: percentile(&steps, 0.5),
-                    steps_p90: percentile(&steps, 0.9),
-                    error_median: percentile(&errs, 0.5).unwrap_or(f64::NAN),
+                    steps_median: quantile(&steps, 0.5),
+                    steps_p90: quantile(&steps, 0.9),
+                    error_median: quantile(&errs, 0.5).unwrap_or(f64::NAN),
                     tracking_loss: {
                         let losses: Vec<f64> = ok.iter().filter_map(|o| o.tracking_loss).collect();
                         (!losses.is_empty())

@@ -643,16 +643,9 @@ impl std::fmt::Display for StatsTable<'_> {
     }
 }
 
-/// The `q`-quantile of sorted values, interpolating linearly between closest ranks.
-#[must_use]
-pub fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
-    if sorted.is_empty() {
-        return None;
-    }
-    let pos = q * (sorted.len() - 1) as f64;
-    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
-    Some(sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64))
-}
+/// The `q`-quantile of sorted values, interpolating linearly between closest ranks: the one
+/// definition of the studies ([`smesc_analysis::stats::quantile`]).
+pub use smesc_analysis::stats::quantile;
 
 /// Statistics per method and grid point, in the order they first appear.
 #[must_use]
