@@ -195,34 +195,51 @@ pub fn fit_parabola(x: &[f64], y: &[f64]) -> Option<ParabolaFit> {
     })
 }
 
-/// Gaussian elimination with partial pivoting; `None` if a pivot is (nearly) zero.
-fn solve3(mut m: [[f64; 3]; 3], mut v: [f64; 3]) -> Option<[f64; 3]> {
-    for c in 0..3 {
-        let p = (c..3).max_by(|&i, &j| m[i][c].abs().total_cmp(&m[j][c].abs()))?;
-        if m[p][c].abs() < 1e-300 {
-            return None;
-        }
-        m.swap(c, p);
-        v.swap(c, p);
-        for r in c + 1..3 {
-            let f = m[r][c] / m[c][c];
-            for k in c..3 {
-                m[r][k] -= f * m[c][k];
-            }
-            v[r] -= f * v[c];
-        }
+/// Solves `m x = v` by LU decomposition with partial pivoting (nalgebra's); `None` for a
+/// singular system, one whose pivot is zero or below `1e-300` in magnitude.
+fn solve3(m: [[f64; 3]; 3], v: [f64; 3]) -> Option<[f64; 3]> {
+    let lu = nalgebra::Matrix3::from_fn(|r, c| m[r][c]).lu();
+    if lu
+        .u()
+        .diagonal()
+        .iter()
+        .any(|p| p.abs() < 1e-300 || p.is_nan())
+    {
+        return None;
     }
-    let mut x = [0.0; 3];
-    for r in (0..3).rev() {
-        let s: f64 = (r + 1..3).map(|k| m[r][k] * x[k]).sum();
-        x[r] = (v[r] - s) / m[r][r];
-    }
-    Some(x)
+    let x = lu.solve(&nalgebra::Vector3::from(v))?;
+    Some([x[0], x[1], x[2]])
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_3x3_solver_solves_a_regular_system_and_refuses_a_singular_one() {
+        // x = (1, -2, 0.5); the first pivot is 0, so rows must be swapped.
+        let m = [[0.0, 2.0, 1.0], [1.0, 1.0, 1.0], [4.0, -1.0, 2.0]];
+        let x = solve3(m, [-3.5, -0.5, 7.0]).unwrap();
+        for (got, want) in x.iter().zip([1.0, -2.0, 0.5]) {
+            assert!((got - want).abs() < 1e-14, "{x:?}");
+        }
+        // The third row twice the first; rows that differ by a factor only.
+        let singular = [[1.0, 2.0, 3.0], [0.0, 1.0, 4.0], [2.0, 4.0, 6.0]];
+        assert_eq!(solve3(singular, [1.0, 2.0, 3.0]), None);
+        let rank_one = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.5, 1.0, 1.5]];
+        assert_eq!(solve3(rank_one, [1.0, 2.0, 3.0]), None);
+        assert_eq!(solve3([[0.0; 3]; 3], [0.0; 3]), None);
+        // Five samples at one x: the normal system is singular, so there is no fit.
+        assert!(fit_parabola(&[1.0; 5], &[0.0, 1.0, 2.0, 3.0, 4.0]).is_none());
+        let x = [-2.0, -1.0, 0.0, 1.0, 2.0, 3.0];
+        let y: Vec<f64> = x
+            .iter()
+            .map(|v: &f64| 1.0 - 0.5 * (v - 0.7).powi(2))
+            .collect();
+        let fit = fit_parabola(&x, &y).unwrap();
+        assert!((fit.x_opt - 0.7).abs() < 1e-12 && (fit.y_opt - 1.0).abs() < 1e-12);
+        assert!((fit.q + 0.5).abs() < 1e-12);
+    }
 
     #[test]
     fn exact_power_laws() {
