@@ -17,6 +17,7 @@ use crate::output::{
 use crate::status::{RunStatus, Status, StatusArgs};
 use crate::words::Words;
 use crate::{Diverged, InputError};
+#[cfg(feature = "parquet")]
 use smesc_sim::parquet::ParquetSink;
 
 /// Simulate one scenario and write its trace and summary.
@@ -109,10 +110,34 @@ impl TraceFormat {
     fn sink(self, file: File) -> Box<dyn TraceSink> {
         match self {
             Self::Csv => Box::new(CsvSink::new(BufWriter::with_capacity(1 << 16, file))),
+            #[cfg(feature = "parquet")]
             Self::Parquet => Box::new(ParquetSink::new(file)),
+            #[cfg(not(feature = "parquet"))]
+            Self::Parquet => Box::new(smesc_sim::report::FailedSink::new(std::io::Error::other(
+                PARQUET_MISSING,
+            ))),
+        }
+    }
+
+    /// Whether this smesc writes the format: a build without the `parquet` feature refuses
+    /// `--trace-format parquet` before the run (exit code 2).
+    ///
+    /// # Errors
+    /// The format asked for and the feature it needs.
+    pub(crate) fn check_available(self) -> Result<(), InputError> {
+        match self {
+            Self::Parquet if !cfg!(feature = "parquet") => Err(InputError(anyhow::anyhow!(
+                "--trace-format parquet: {PARQUET_MISSING}"
+            ))),
+            _ => Ok(()),
         }
     }
 }
+
+/// Why a build without Parquet writes no Parquet trace.
+#[cfg_attr(feature = "parquet", allow(dead_code))]
+const PARQUET_MISSING: &str = "this smesc was built without Parquet output (the smesc-cli \
+     feature `parquet`, on by default; build with `--features parquet`); use --trace-format csv";
 
 /// `--set KEY=VALUE`, shared by the commands that read a scenario.
 #[derive(Debug, Clone, Default, clap::Args)]
@@ -152,6 +177,7 @@ fn read(path: &Path, sets: &Sets) -> anyhow::Result<Scenario> {
 }
 
 pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
+    args.trace_format.check_available()?;
     let scenario = load(&args.scenario, &args.sets)?;
     let out_dir = args
         .out
@@ -294,10 +320,16 @@ pub(crate) fn write_run_as(
     let path = dir.join(format.file_name());
     let trace = match format {
         TraceFormat::Csv => write_with(&path, |w| Ok(output.trace.write_csv(w)?)),
+        #[cfg(feature = "parquet")]
         TraceFormat::Parquet => File::create(&path)
             .and_then(|f| output.trace.write_to(&mut ParquetSink::new(f)))
             .with_context(|| format!("cannot write {}", path.display()))
             .map(|()| path.clone()),
+        #[cfg(not(feature = "parquet"))]
+        TraceFormat::Parquet => Err(TraceFormat::Parquet
+            .check_available()
+            .err()
+            .map_or_else(|| anyhow::anyhow!(PARQUET_MISSING), anyhow::Error::from)),
     }
     .context("the summary was written; the trace was not")?;
     Ok(vec![trace, summary])

@@ -562,7 +562,12 @@ fn an_out_that_is_a_file_is_a_bad_out_for_every_command() {
 /// is written, and the exit code says the trace was not.
 #[test]
 fn the_summary_is_written_when_the_trace_cannot_be_created() {
-    for format in ["csv", "parquet"] {
+    let formats: &[&str] = if cfg!(feature = "parquet") {
+        &["csv", "parquet"]
+    } else {
+        &["csv"]
+    };
+    for format in formats {
         let out = tmp(&format!("tracedir-{format}"));
         std::fs::create_dir_all(out.join(format!("trace.{format}"))).unwrap();
         let o = smesc(&[

@@ -4,10 +4,13 @@
 mod common;
 use common::*;
 
+#[cfg(feature = "parquet")]
 use std::fs::File;
 use std::path::Path;
 
+#[cfg(feature = "parquet")]
 use arrow_array::{Array, Float64Array, Int64Array};
+#[cfg(feature = "parquet")]
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 
 fn read(path: &Path) -> String {
@@ -15,6 +18,7 @@ fn read(path: &Path) -> String {
 }
 
 /// Every column of a Parquet trace, as (name, values); `direction` as floats too.
+#[cfg(feature = "parquet")]
 fn parquet_columns(path: &Path) -> Vec<(String, Vec<f64>)> {
     let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(path).unwrap())
         .unwrap()
@@ -49,6 +53,31 @@ fn parquet_columns(path: &Path) -> Vec<(String, Vec<f64>)> {
     cols
 }
 
+/// A build without the `parquet` feature refuses Parquet output before the run, naming the
+/// feature (exit code 2), and leaves no file.
+#[cfg(not(feature = "parquet"))]
+#[test]
+fn parquet_output_without_the_feature_exits_2_naming_it() {
+    let dir = tmp("no-parquet");
+    let o = smesc(&[
+        "run",
+        "scenarios/thesis-fig-2.8.toml",
+        "--out",
+        dir.to_str().unwrap(),
+        "--trace-format",
+        "parquet",
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--trace-format parquet") && err.contains("feature `parquet`"),
+        "{err}"
+    );
+    assert!(!dir.join("summary.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[cfg(feature = "parquet")]
 #[test]
 fn a_parquet_trace_holds_the_csv_columns_to_the_bit() {
     let dir = tmp("parquet");
