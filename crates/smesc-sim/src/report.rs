@@ -691,3 +691,20 @@ pub struct RunOutput {
     /// Where the run diverged, when it stopped for that (`stop_reason = "diverged"`).
     pub divergence: Option<crate::observe::Diverged>,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_trace_header_names_every_column_in_order() {
+        assert_eq!(
+            TraceCsv::header(2, Signal::Sigma, true, Some(("z", 3))),
+            "t,y,y_true,r,e,x1,x2,u1,u2,sigma,direction,z1,z2,z3\n"
+        );
+        assert_eq!(
+            TraceCsv::header(1, Signal::Phi, false, None),
+            "t,y,r,e,x1,u1,phi,direction\n"
+        );
+    }
+}
