@@ -259,25 +259,17 @@ impl TraceCsv {
         noisy: bool,
         position: Option<(&str, usize)>,
     ) -> String {
-        let mut header = String::from("t,y");
-        if noisy {
-            header.push_str(",y_true");
-        }
-        header.push_str(",r,e");
-        for i in 1..=n {
-            header.push_str(&format!(",x{i}"));
-        }
-        for i in 1..=n {
-            header.push_str(&format!(",u{i}"));
-        }
-        header.push_str(&format!(",{},direction", signal.name()));
+        let layout = TraceLayout {
+            n,
+            signal,
+            noisy,
+            position: None,
+        };
+        let mut columns = layout.columns();
         if let Some((name, dim)) = position {
-            for i in 1..=dim {
-                header.push_str(&format!(",{name}{i}"));
-            }
+            columns.extend((1..=dim).map(|i| format!("{name}{i}")));
         }
-        header.push('\n');
-        header
+        crate::csvline::header(columns)
     }
 
     /// Rows of `n` inputs, with a `y_true` column when `noisy` and `position` position columns.
@@ -698,4 +690,21 @@ pub struct RunOutput {
     pub summary: Summary,
     /// Where the run diverged, when it stopped for that (`stop_reason = "diverged"`).
     pub divergence: Option<crate::observe::Diverged>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_trace_header_names_every_column_in_order() {
+        assert_eq!(
+            TraceCsv::header(2, Signal::Sigma, true, Some(("z", 3))),
+            "t,y,y_true,r,e,x1,x2,u1,u2,sigma,direction,z1,z2,z3\n"
+        );
+        assert_eq!(
+            TraceCsv::header(1, Signal::Phi, false, None),
+            "t,y,r,e,x1,u1,phi,direction\n"
+        );
+    }
 }
