@@ -46,10 +46,14 @@ fi
 venv=target/venv-py
 venv "$venv" crates/smesc-py/requirements-test.txt
 export PATH="$PWD/$venv/bin:$PATH"
-# The package as a user installs it: a wheel built once by the pinned maturin (release), installed
-# here and, by tests/test_cli.py, in a fresh environment of its own (SMESC_WHEEL).
+# The package as a user installs it: a wheel built once by the pinned maturin, installed here
+# and, by tests/test_cli.py, in a fresh environment of its own (SMESC_WHEEL). Built with the dev
+# profile (optimized as the Rust tests are, debug assertions on), which reuses part of the test
+# build; a user's pip builds it as a release. (Not the test profile: `cargo rustc --profile test`
+# makes the library a test harness, which Python cannot load.)
 rm -f target/wheels/smesc-*.whl
-pip wheel -q --no-deps --no-build-isolation -w target/wheels ./crates/smesc-py
+MATURIN_PEP517_ARGS="--profile dev" \
+  pip wheel -q --no-deps --no-build-isolation -w target/wheels ./crates/smesc-py
 wheel=$(echo target/wheels/smesc-*.whl)
 pip install -q --force-reinstall --no-deps "$wheel"
 export SMESC_WHEEL=$PWD/$wheel
