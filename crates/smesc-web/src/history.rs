@@ -150,19 +150,22 @@ async fn list(State(state): State<Arc<AppState>>) -> Result<Json<History>, ApiEr
             max_entries: MAX_LIST_ENTRIES,
         }));
     };
-    let listing = state
+    // The console's plant of each run is a file of its folder: read with the listing, off the
+    // server's threads.
+    let (entries, left_off) = state
         .work
         .run("listing the archive", move |_| {
-            archive
+            let listing = archive
                 .list_at_most(MAX_LIST_ENTRIES)
-                .map_err(|e| ApiError::internal(e.to_string()))
+                .map_err(|e| ApiError::internal(e.to_string()))?;
+            let entries: Vec<Listed> = listing.entries.into_iter().map(Listed::from).collect();
+            Ok((entries, listing.left_off))
         })
         .await?;
-    let entries = listing.entries.into_iter().map(Listed::from).collect();
     Ok(Json(History {
         root,
         entries,
-        left_off: listing.left_off,
+        left_off,
         max_entries: MAX_LIST_ENTRIES,
     }))
 }
@@ -176,11 +179,20 @@ fn no_run(id: &str) -> ApiError {
 }
 
 async fn find(state: &AppState, id: String) -> Result<RunEntry, ApiError> {
+    find_then(state, id, |e| e).await
+}
+
+/// Finds run `id` and makes `f` of it, both off the server's threads.
+async fn find_then<T: Send + 'static>(
+    state: &AppState,
+    id: String,
+    f: impl FnOnce(RunEntry) -> T + Send + 'static,
+) -> Result<T, ApiError> {
     let archive = archive(state)?.ok_or_else(|| no_run(&id))?;
     state
         .work
         .run("reading the archive", move |_| {
-            archive.get(&id).map_err(|_| no_run(&id))
+            archive.get(&id).map(f).map_err(|_| no_run(&id))
         })
         .await
 }
@@ -189,7 +201,7 @@ async fn entry(
     State(state): State<Arc<AppState>>,
     UrlPath(id): UrlPath<String>,
 ) -> Result<Json<Listed>, ApiError> {
-    Ok(Json(Listed::from(find(&state, id).await?)))
+    Ok(Json(find_then(&state, id, Listed::from).await?))
 }
 
 async fn file(
