@@ -36,14 +36,16 @@ use std::time::Instant;
 
 use smesc_core::{Controller, Fault, Limits, Step};
 
-use crate::engine::{measure, Flow, Measurement, Noise, Observer, Outcome, Stepped, StopReason};
+use crate::engine::{measure, Flow, Measurement, Noise, Observer, Stepped, StopReason};
 use crate::error::{KeyError, ScenarioError};
+use crate::lanes::Part;
+use crate::lockstep::{Batch, Ended};
 use crate::map::{rosenbrock, MapSpec};
-use crate::methods::{AnyController, Baseline, ControllerSpec, InputLimits, Method};
-use crate::observe::{tail_start, Diverged, Divergence, Faults, Metrics, Recorder, TraceOut};
+use crate::methods::{AnyController, Baseline, InputLimits, Method};
+use crate::observe::{tail_start, Divergence, Faults, Metrics, Recorder, TraceOut};
 use crate::plants::StaticMap;
-use crate::report::{EndState, RunOutput, Trace};
-use crate::run::{faults, run_method, Run, RunOptions};
+use crate::report::RunOutput;
+use crate::run::{faults, run_method, RunOptions};
 use crate::scenario::Scenario;
 use crate::with_controller;
 use smesc_plants::Plant;
@@ -139,7 +141,17 @@ pub fn run_batch(
         method,
         options,
     };
-    if let Some(outputs) = crate::lanes::run(&batch, &controllers) {
+    if let Some(parts) = crate::lanes::run(&batch, &controllers) {
+        let mut outputs = Vec::with_capacity(starts.len());
+        for part in parts {
+            match part {
+                Part::Done(done) => outputs.extend(done),
+                // A group the lanes gave back, from its start.
+                Part::General { runs, controllers } => {
+                    outputs.extend(batch.part(runs).general(controllers));
+                }
+            }
+        }
         return Ok(outputs);
     }
     let mut rest = controllers.into_iter();
@@ -171,14 +183,6 @@ concrete!(
     MonitoringObserver(smesc_core::MonitoringObserverEsc),
     BoundedEs(smesc_core::BoundedEsc)
 );
-
-pub(crate) struct Batch<'a> {
-    pub(crate) variants: &'a [Scenario],
-    pub(crate) specs: &'a [ControllerSpec],
-    pub(crate) limits: &'a [Option<InputLimits>],
-    pub(crate) method: Method,
-    pub(crate) options: RunOptions,
-}
 
 /// One run of a batch: its controller, input, rate, noise and observers.
 struct Lane<'a, C> {
@@ -438,69 +442,6 @@ impl Batch<'_> {
             })
             .collect()
     }
-
-    /// Run `j`'s output, as the single-run engine reports it: its end state, summary and
-    /// trace.
-    pub(crate) fn output(
-        &self,
-        j: usize,
-        ended: Ended,
-        metrics: &Metrics,
-        faults: &Faults<'_>,
-        recorder: Option<Recorder>,
-        divergence: Option<Diverged>,
-    ) -> RunOutput {
-        let s = &self.variants[j];
-        let n = s.inputs();
-        let t_end = ended.steps as f64 * s.dt_s;
-        let h = |x: &[f64], t| s.plant.map.eval_at(x, t);
-        let mut plant = StaticMap::new(h, n, s.plant.optimum.as_deref());
-        let y = plant.final_output(&ended.x, t_end);
-        let mut o = vec![0.0; n];
-        let end = Outcome {
-            steps: ended.steps,
-            t_end,
-            position: ended.x.clone(),
-            optimum: plant.optimum_into(t_end, &mut o).map(|ys| (o, ys)),
-            x: ended.x,
-            y,
-            stop: ended.stop,
-            wall_time_s: ended.wall_time_s,
-        };
-        let trace = match recorder {
-            Some(r) => r.finish(EndState {
-                t: end.t_end,
-                y: end.y,
-                x: end.x.clone(),
-                position: Vec::new(),
-            }),
-            None => Trace::new(n, self.method.signal(), s.noise.is_some()),
-        };
-        let run = Run {
-            scenario: s,
-            method: self.method,
-            spec: &self.specs[j],
-            limits: self.limits[j].as_ref(),
-            options: self.options,
-            cancel: None,
-            open_loop: true,
-        };
-        let summary = run.summary(&end, metrics, faults, None, None, &trace);
-        RunOutput {
-            trace,
-            summary,
-            divergence,
-        }
-    }
-}
-
-/// How one run of a batch ended: its input, the steps it took and why it stopped, and its share
-/// of the batch's wall time.
-pub(crate) struct Ended {
-    pub(crate) x: Vec<f64>,
-    pub(crate) steps: u64,
-    pub(crate) stop: StopReason,
-    pub(crate) wall_time_s: f64,
 }
 
 /// Whether `step` held the run where it was: a non-finite measurement, the input bit for bit

@@ -10,13 +10,14 @@
 //! the lanes compute each run's step in the single controller's order of operations, and the
 //! observers' arithmetic here is theirs. The first step at which any run of a group leaves the
 //! common case (a non-finite output, an input or output beyond the divergence bound) gives the
-//! group back, from its start, to the general batch ([`crate::batch`]), which handles it.
+//! group back, from its start, to the general batch ([`crate::batch`]), which handles it: the
+//! lanes return it as a [`Part::General`].
 
 use std::time::Instant;
 
 use smesc_core::{MonitoringConfig, MonitoringEsc, MonitoringLanes};
 
-use crate::batch::{Batch, Ended};
+use crate::lockstep::{Batch, Ended};
 use crate::map::{rosenbrock, MapSpec};
 use crate::methods::{AnyController, Method};
 use crate::observe::{tail_start, Divergence, Metrics};
@@ -31,9 +32,21 @@ pub(crate) const LANES: usize = 8;
 /// Lanes of a group with an expression map: the batched evaluator's width.
 pub(crate) const EXPRESSION_LANES: usize = 16;
 
-/// The runs' outputs through the lanes, if the batch is in their case; `None` otherwise (and
-/// nothing was run).
-pub(crate) fn run(batch: &Batch<'_>, controllers: &[AnyController]) -> Option<Vec<RunOutput>> {
+/// A consecutive part of a batch's runs, in order.
+pub(crate) enum Part {
+    /// Their outputs, from the lanes.
+    Done(Vec<RunOutput>),
+    /// Runs the lanes gave back, to be run by the general batch from their start with these
+    /// (fresh) controllers.
+    General {
+        runs: std::ops::Range<usize>,
+        controllers: Vec<MonitoringEsc>,
+    },
+}
+
+/// The runs through the lanes, if the batch is in their case, as consecutive parts; `None`
+/// otherwise (and nothing was run).
+pub(crate) fn run(batch: &Batch<'_>, controllers: &[AnyController]) -> Option<Vec<Part>> {
     let base = batch.variants.first()?;
     let covered = batch.method == Method::Monitoring
         && !batch.options.record
@@ -69,7 +82,7 @@ fn groups<const K: usize>(
     batch: &Batch<'_>,
     controllers: &[&MonitoringEsc],
     config: MonitoringConfig,
-) -> Option<Vec<RunOutput>> {
+) -> Option<Vec<Part>> {
     let fresh = MonitoringLanes::<K>::new(config).ok()?;
     let started = Instant::now();
     let starts: Vec<&[f64]> = batch.variants.iter().map(|s| &s.plant.x0[..]).collect();
@@ -83,29 +96,21 @@ fn groups<const K: usize>(
     }
     let wall_time_s = started.elapsed().as_secs_f64() / starts.len() as f64;
 
-    let mut outputs = Vec::with_capacity(starts.len());
-    for (first, len, group) in groups {
-        match group {
-            Some(group) => {
-                for j in 0..len {
-                    outputs.push(group.output(batch, first + j, j, wall_time_s));
-                }
-            }
-            None => {
-                // The general batch, for this group's runs from their start.
-                let part = Batch {
-                    variants: &batch.variants[first..first + len],
-                    specs: &batch.specs[first..first + len],
-                    limits: &batch.limits[first..first + len],
-                    method: batch.method,
-                    options: batch.options,
-                };
-                let controllers = controllers[first..first + len].iter().map(|&m| m.clone());
-                outputs.extend(part.general(controllers.collect()));
-            }
-        }
-    }
-    Some(outputs)
+    let parts = groups.into_iter().map(|(first, len, group)| match group {
+        Some(group) => Part::Done(
+            (0..len)
+                .map(|j| group.output(batch, first + j, j, wall_time_s))
+                .collect(),
+        ),
+        None => Part::General {
+            runs: first..first + len,
+            controllers: controllers[first..first + len]
+                .iter()
+                .map(|&m| m.clone())
+                .collect(),
+        },
+    });
+    Some(parts.collect())
 }
 
 /// What [`crate::observe::Metrics`] and [`crate::observe::Divergence`] keep, one value per

@@ -30,6 +30,7 @@ pub mod archive;
 
 pub mod batch;
 mod lanes;
+mod lockstep;
 
 pub use archive::{Archive, ArchiveError, RunDir, RunEntry};
 pub use batch::{batch_len, run_batch, Start, MAX_BATCH};

@@ -11,6 +11,7 @@ use smesc_core::Fault;
 use crate::engine::{Flow, Measurement, Observer, Stepped, StopReason};
 use crate::map::MapSpec;
 use crate::methods::Signal;
+pub use crate::report::Diverged;
 use crate::report::{
     Discretization, EndState, Residual, Trace, TraceLayout, TraceRow, TraceSink, Tracking,
 };
@@ -731,40 +732,6 @@ impl Observer for TraceOut<'_> {
             }
         }
         Flow::Continue(())
-    }
-}
-
-/// Where a run left its divergence bound.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Diverged {
-    /// The step at which it was found (0-based).
-    pub step: u64,
-    /// Its time (s).
-    pub t: f64,
-    /// What left the bound: `x1`..`xn` (an input after the step) or `y` (the noise-free
-    /// output measured before it).
-    pub what: String,
-    /// Its value there (NaN or infinite for the non-finite test).
-    pub value: f64,
-    /// The bound on its magnitude (infinite when only non-finite values count).
-    pub bound: f64,
-}
-
-impl std::fmt::Display for Diverged {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        if self.value.is_finite() {
-            write!(
-                f,
-                "{} = {:e} left the bound |{}| <= {:e} at t = {} s (step {})",
-                self.what, self.value, self.what, self.bound, self.t, self.step
-            )
-        } else {
-            write!(
-                f,
-                "{} became {} at t = {} s (step {})",
-                self.what, self.value, self.t, self.step
-            )
-        }
     }
 }
 
