@@ -6,14 +6,15 @@
 #   scripts/test.sh            everything
 #   scripts/test.sh --rust     the Rust tests only (`cargo test --workspace`)
 #   scripts/test.sh --python   the Python tests only
+#   scripts/test.sh --envs     only make (or refresh) the three virtual environments
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 what=${1:-all}
 case "$what" in
-  all | --rust | --python) ;;
+  all | --rust | --python | --envs) ;;
   *)
-    echo "usage: scripts/test.sh [--rust | --python]" >&2
+    echo "usage: scripts/test.sh [--rust | --python | --envs]" >&2
     exit 2
     ;;
 esac
@@ -34,16 +35,22 @@ venv() {
   cp "$req" "$dir/requirements.txt"
 }
 
+venv=target/venv-py
 if [[ $what != --python ]]; then
   # Bounded ES is checked step for step against Xopt's own generator.
   venv target/xopt-venv crates/smesc-core/tests/xopt/requirements.txt xopt==2.6.5
   # The connectors are tested against real servers: pymodbus, asyncua, a caproto IOC, p4p.
   venv target/connect-venv crates/smesc-connect/tests/requirements.txt
+fi
+if [[ $what == --envs ]]; then
+  venv "$venv" crates/smesc-py/requirements-test.txt
+  exit 0
+fi
+if [[ $what != --python ]]; then
   cargo test --workspace
 fi
 [[ $what == --rust ]] && exit 0
 
-venv=target/venv-py
 venv "$venv" crates/smesc-py/requirements-test.txt
 export PATH="$PWD/$venv/bin:$PATH"
 # The package as a user installs it: a wheel built once by the pinned maturin, installed here
