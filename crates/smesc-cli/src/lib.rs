@@ -23,6 +23,7 @@ mod serve_cmd;
 mod status;
 mod sweep_cmd;
 mod tune_cmd;
+mod vocab;
 mod words;
 
 use std::ffi::OsString;
@@ -63,7 +64,7 @@ pub(crate) struct InputError(pub anyhow::Error);
 
 impl std::fmt::Display for InputError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&smesc_sim::error::chain_text(self.0.as_ref()))
+        f.write_str(&vocab::chain_text(self.0.as_ref()))
     }
 }
 
@@ -143,10 +144,7 @@ fn execute(cli: Cli) -> i32 {
         Err(err) => {
             eprintln!(
                 "error: {}",
-                smesc_sim::error::clip(
-                    &smesc_sim::error::chain_text(err.as_ref()),
-                    MAX_ERROR_BYTES
-                )
+                smesc_sim::error::clip(&vocab::chain_text(err.as_ref()), MAX_ERROR_BYTES)
             );
             if err.chain().any(|e| e.is::<Diverged>()) {
                 i32::from(EXIT_DIVERGED)

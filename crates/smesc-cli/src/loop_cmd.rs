@@ -94,7 +94,7 @@ fn input(e: LoopError) -> anyhow::Error {
         1 => e.into(),
         // Its own status (130 interrupted, 4 refused by the plant): said here, as main would.
         code => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", crate::vocab::loop_text(&e));
             let _ = std::io::Write::flush(&mut std::io::stdout());
             std::process::exit(i32::from(code));
         }
@@ -153,10 +153,8 @@ fn run_device(
 
 #[cfg(not(any(feature = "modbus", feature = "opcua", feature = "epics")))]
 fn run_device(_: Loop, _: bool, _: bool) -> Result<smesc_loop::LoopReport, LoopError> {
-    Err(LoopError::Flag {
-        flag: "[loop.plant]",
-        message: "this smesc is built without the native connectors (features modbus, opcua, \
-                  epics)"
-            .into(),
-    })
+    Err(LoopError::option(
+        smesc_loop::LoopField::Device,
+        "this smesc is built without the native connectors (features modbus, opcua, epics)",
+    ))
 }

@@ -166,7 +166,7 @@ pub(crate) fn run(args: &ServeArgs) -> anyhow::Result<()> {
         })
     };
     let serve = options().and_then(smesc_web::serve_command);
-    serve.map_err(|e| match e.flag_message() {
+    serve.map_err(|e| match flag_message(&e) {
         // A token from the environment is named by its variable.
         Some(message) if from_env && e.option() == Some("token") => crate::InputError(
             anyhow::anyhow!("{TOKEN_ENV}{}", message.trim_start_matches("--token")),
@@ -175,4 +175,64 @@ pub(crate) fn run(args: &ServeArgs) -> anyhow::Result<()> {
         Some(message) => crate::InputError(anyhow::anyhow!(message)).into(),
         None => e.into(),
     })
+}
+
+/// The flag of `smesc serve` that sets the [`smesc_web::ServeOptions`] field `option`:
+/// `max_steps` is `--max-steps`, `scenarios_dir` is `--scenarios`.
+pub(crate) fn flag(option: &str) -> String {
+    match option {
+        "scenarios_dir" => "--scenarios".to_string(),
+        "archive_dir" => "--archive".to_string(),
+        "allowed_hosts" => "--allow-host".to_string(),
+        _ => format!("--{}", option.replace('_', "-")),
+    }
+}
+
+/// The message of an input error of the web server as `smesc serve` says it, naming the flag
+/// rather than the field (`--max-steps: must be at least 1, got 0`); `None` for the machine's
+/// errors.
+pub(crate) fn flag_message(e: &WebError) -> Option<String> {
+    match e {
+        WebError::BadOption { option, message } => Some(format!("{}: {message}", flag(option))),
+        WebError::SameTokens => {
+            Some("--view-token: must differ from the access token (--token)".to_string())
+        }
+        WebError::NoScenarioDir(dir) => Some(format!(
+            "--scenarios {}: not a folder of scenario files",
+            dir.display()
+        )),
+        WebError::BadArchive { dir, reason } => Some(format!(
+            "--archive {}: {reason}; give a folder the runs can be written in",
+            dir.display()
+        )),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fields_are_named_by_their_flags() {
+        assert_eq!(flag("max_steps"), "--max-steps");
+        assert_eq!(flag("max_concurrent_runs"), "--max-concurrent-runs");
+        assert_eq!(flag("scenarios_dir"), "--scenarios");
+        assert_eq!(flag("port"), "--port");
+        assert_eq!(flag("allowed_hosts"), "--allow-host");
+        assert_eq!(flag("view_token"), "--view-token");
+        let e = smesc_web::seconds("work_timeout", -1.0).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "work_timeout: must be a number of seconds, at least 0.001, got -1"
+        );
+        assert_eq!(
+            flag_message(&e).as_deref(),
+            Some("--work-timeout: must be a number of seconds, at least 0.001, got -1")
+        );
+        assert_eq!(
+            flag_message(&WebError::SameTokens).as_deref(),
+            Some("--view-token: must differ from the access token (--token)")
+        );
+    }
 }

@@ -6,15 +6,14 @@ use std::path::PathBuf;
 use clap::Args;
 use indicatif::ProgressStyle;
 use smesc_lab::shard::{ShardManifest, SweepDefinition};
-use smesc_lab::sweep::{
-    parse_box, parse_grid, statistics, write_rows_csv, Plan, Shard, StatsTable,
-};
+use smesc_lab::sweep::{statistics, write_rows_csv, Plan, StatsTable};
 use smesc_sim::Method;
 
 use crate::compare_cmd::methods_or_thesis;
 use crate::output::{default_out, ensure_dir, write_json, write_with};
 use crate::run_cmd::{load, Sets};
 use crate::status::{CountStatus, Status, StatusArgs};
+use crate::vocab::{parse_box, parse_grid, parse_shard};
 
 /// Run many initial conditions (and optionally a grid of controller keys) and report, per
 /// method, how often and how fast each converges.
@@ -103,7 +102,7 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
     };
     let bounds = parse_box(&args.bounds, scenario.inputs())?;
     let grid = parse_grid(&args.grid)?;
-    let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     let plan = Plan::new(&scenario, &methods, &bounds, args.samples, args.seed, &grid)?;
 
     let out = args
@@ -149,10 +148,10 @@ pub(crate) fn run(args: &SweepArgs) -> anyhow::Result<()> {
             &plan,
             &scenario,
             &SweepDefinition {
-                bounds: &bounds,
+                bounds: bounds.ranges(),
                 samples: args.samples,
                 seed: args.seed,
-                grid: &args.grid,
+                grid: &grid,
             },
             sh,
             rows.len(),

@@ -73,7 +73,9 @@ pub(crate) fn run(args: &TuneArgs) -> anyhow::Result<()> {
     let scenario = load(&args.scenario, &args.sets)?;
     let request = Request {
         method: args.method,
-        bounds: args.bounds.clone(),
+        bounds: (args.bounds.as_deref())
+            .map(|b| crate::vocab::parse_box(b, scenario.inputs()))
+            .transpose()?,
         grad_bound: args.grad_bound,
         probe: args.probe,
         noise: args.noise,

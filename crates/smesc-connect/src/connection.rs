@@ -8,7 +8,9 @@ use std::time::{Duration, Instant};
 
 use smesc_expr::Expr;
 use smesc_link::FaultKind;
-use smesc_loop::{Connection, Loop, LoopError, PlantFault, PlantInfo, Reading, StopOutcome};
+use smesc_loop::{
+    Connection, Loop, LoopError, LoopField, PlantFault, PlantInfo, Reading, StopOutcome,
+};
 
 use crate::device::{ChannelId, Device, DeviceFault, DeviceFaultKind};
 use crate::spec::{ConnectorSpec, Kind};
@@ -619,19 +621,18 @@ pub fn open(lp: &Loop) -> Result<(DeviceConnection<Box<dyn Device>>, PlantInfo),
 /// (`--plant-cmd`, `--connect`), which is refused: the table says where the plant is.
 ///
 /// # Errors
-/// As [`open`] and [`Loop::run`]; [`LoopError::Flag`] when `endpoint_given`.
+/// As [`open`] and [`Loop::run`]; [`LoopError::Option`] naming [`LoopField::Endpoint`] when
+/// `endpoint_given`.
 pub fn run_announced(
     lp: Loop,
     endpoint_given: bool,
     announce: bool,
 ) -> Result<smesc_loop::LoopReport, LoopError> {
     if endpoint_given {
-        return Err(LoopError::Flag {
-            flag: "--plant-cmd/--connect",
-            message: "the scenario's [loop.plant] table names the plant (a device); give one \
-                      or the other"
-                .into(),
-        });
+        return Err(LoopError::option(
+            LoopField::Endpoint,
+            "the scenario's [loop.plant] table names the plant (a device); give one or the other",
+        ));
     }
     lp.run_announced_with(open, announce)
 }

@@ -25,7 +25,7 @@ use smesc_sim::observe::tail_start;
 use smesc_sim::overrides::parse_value;
 use smesc_sim::{run_method, MapSpec, Method, RunOptions, Scenario};
 
-use crate::LabError;
+use crate::{Field, LabError};
 
 /// The `[problem]` table.
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -79,11 +79,14 @@ pub enum Horizon {
 /// Reads one problem file.
 ///
 /// # Errors
-/// [`LabError::Option`] naming the file and key for a bad `[problem]` table; the scenario's
+/// [`LabError::File`] naming the file and key for a bad `[problem]` table; the scenario's
 /// own errors for `[scenario]`.
 pub fn read_problem(path: &Path) -> Result<Problem, LabError> {
     let file = path.display().to_string();
-    let bad = |m: String| LabError::option(file.clone(), m);
+    let bad = |message: String| LabError::File {
+        file: file.clone(),
+        message,
+    };
     let text = std::fs::read_to_string(path).map_err(LabError::io(file.clone()))?;
     let mut table: toml::Table = text.parse().map_err(|e| bad(format!("{e}")))?;
     let problem = table
@@ -156,12 +159,13 @@ pub fn read_dir(dir: &Path) -> Result<Vec<Problem>, LabError> {
 /// The problem files of a suite folder ([`read_dir`]), refusing a folder that holds none.
 ///
 /// # Errors
-/// As [`read_dir`]; [`LabError::Option`] naming `--dir DIR` when there is no `*.toml` in it.
+/// As [`read_dir`]; [`LabError::Option`] naming the folder ([`Field::Dir`]) when there is no `*.toml` in it.
 pub fn read_suite(dir: &Path) -> Result<Vec<Problem>, LabError> {
     let problems = read_dir(dir)?;
     if problems.is_empty() {
-        return Err(LabError::option(
-            format!("--dir {}", dir.display()),
+        return Err(LabError::option_value(
+            Field::Dir,
+            dir.display().to_string(),
             "no problem files (*.toml)",
         ));
     }
@@ -615,9 +619,9 @@ pub fn write_table(doc: &str, table: &str, horizon: Horizon) -> Result<String, S
 /// one without the markers before anything runs.
 ///
 /// # Errors
-/// [`LabError::Option`] naming `--write-docs PATH` when the page cannot be read or lacks them.
+/// [`LabError::Option`] naming the page ([`Field::Page`]) when the page cannot be read or lacks them.
 pub fn read_page(path: &Path) -> Result<String, LabError> {
-    let bad = |m: String| LabError::option(format!("--write-docs {}", path.display()), m);
+    let bad = |m: String| LabError::option_value(Field::Page, path.display().to_string(), m);
     let doc = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read it: {e}")))?;
     write_table(&doc, "", Horizon::Full).map_err(bad)?;
     Ok(doc)
@@ -630,7 +634,7 @@ pub fn read_page(path: &Path) -> Result<String, LabError> {
 /// [`LabError::File`] when the page cannot be written.
 pub fn write_page(path: &Path, doc: &str, table: &str, horizon: Horizon) -> Result<(), LabError> {
     let text = write_table(doc, table, horizon)
-        .map_err(|m| LabError::option(format!("--write-docs {}", path.display()), m))?;
+        .map_err(|m| LabError::option_value(Field::Page, path.display().to_string(), m))?;
     std::fs::write(path, text).map_err(LabError::io(path.display().to_string()))
 }
 
@@ -772,7 +776,7 @@ mod tests {
         assert!(e.is_input());
         assert_eq!(
             e.to_string(),
-            format!("--dir {}: no problem files (*.toml)", dir.display())
+            format!("dir {}: no problem files (*.toml)", dir.display())
         );
         std::fs::remove_dir_all(&dir).ok();
         let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../benchmarks");

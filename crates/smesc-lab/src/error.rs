@@ -4,6 +4,8 @@ use smesc_analysis::PrmError;
 use smesc_plot::PlotError;
 use smesc_sim::ScenarioError;
 
+use crate::field::{Field, Message};
+
 /// Why a study could not run.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -11,14 +13,17 @@ pub enum LabError {
     /// A scenario (or an override of it) is invalid.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    /// A study's own option is invalid: `option` names it (a flag of the command line).
-    #[error("{option}: {message}")]
+    /// A study's own option is invalid: `field` names it (the request's field, e.g. `bounds`,
+    /// never a flag of the command line: a command maps it to its flag,
+    /// [`LabError::render`]).
+    #[error("{}", self.render(&|f| f.key().to_string()))]
     Option {
-        /// The option, as the command line spells it (`--box`, `--samples`), with the value
-        /// given where that helps (`--param nonsense`).
-        option: String,
+        /// The field.
+        field: Field,
+        /// The value given, where naming it helps (`param nonsense`).
+        value: Option<String>,
         /// What is wrong, with the allowed range.
-        message: String,
+        message: Message,
     },
     /// A file the study reads is not what it should be (a shard folder's manifest or rows).
     #[error("{file}: {message}")]
@@ -66,10 +71,45 @@ pub enum LabError {
 
 impl LabError {
     /// An invalid option.
-    pub fn option(option: impl Into<String>, message: impl Into<String>) -> Self {
+    pub fn option(field: Field, message: impl Into<Message>) -> Self {
         Self::Option {
-            option: option.into(),
+            field,
+            value: None,
             message: message.into(),
+        }
+    }
+
+    /// An invalid option whose value is named after it (`param nonsense: ...`).
+    pub fn option_value(
+        field: Field,
+        value: impl Into<String>,
+        message: impl Into<Message>,
+    ) -> Self {
+        Self::Option {
+            field,
+            value: Some(value.into()),
+            message: message.into(),
+        }
+    }
+
+    /// The error's text with every field spelled by `name`: its key for [`Display`]
+    /// (`bounds: ...`), a flag for a command line (`--box: ...`). Errors that name no field
+    /// read as [`Display`] has them.
+    ///
+    /// [`Display`]: std::fmt::Display
+    #[must_use]
+    pub fn render(&self, name: &dyn Fn(Field) -> String) -> String {
+        match self {
+            Self::Option {
+                field,
+                value,
+                message,
+            } => {
+                let value = value.as_ref().map(|v| format!(" {v}")).unwrap_or_default();
+                format!("{}{value}: {}", name(*field), message.render(name))
+            }
+            Self::Figure { id, source } => format!("figure {id}: {}", source.render(name)),
+            other => other.to_string(),
         }
     }
 
@@ -110,7 +150,7 @@ mod tests {
 
     #[test]
     fn input_errors_are_told_from_the_machine_s() {
-        assert!(LabError::option("--param", "bad").is_input());
+        assert!(LabError::option(Field::Param, "bad").is_input());
         let bad_key = ScenarioError::Invalid {
             file: "s.toml".into(),
             key: "controller.mu".into(),
@@ -126,6 +166,22 @@ mod tests {
             "figure 2.8: s.toml: key `controller.mu`: must be > 0"
         );
         assert!(!LabError::Unmeasurable("no samples".into()).is_input());
+        let nested = LabError::Figure {
+            id: "2.8".into(),
+            source: Box::new(LabError::option_value(
+                Field::Param,
+                "nu",
+                Message::from("expected mu; see ").field(Field::Values),
+            )),
+        };
+        assert_eq!(
+            nested.to_string(),
+            "figure 2.8: param nu: expected mu; see values"
+        );
+        assert_eq!(
+            nested.render(&|f| format!("--{f}")),
+            "figure 2.8: --param nu: expected mu; see --values"
+        );
         let io = std::io::Error::other("disk full");
         assert!(!LabError::io("summary.json")(io).is_input());
         let unread = ScenarioError::Io {

@@ -5,6 +5,7 @@ pub mod benchmarks;
 pub mod ch4;
 pub mod compare;
 pub mod error;
+pub mod field;
 pub mod figures;
 pub mod numfmt;
 pub mod plots;
@@ -16,3 +17,4 @@ pub mod text;
 pub mod tune;
 
 pub use error::LabError;
+pub use field::{Field, Message};

@@ -14,7 +14,7 @@ use smesc_sim::{Method, RunOptions, Scenario};
 
 use crate::numfmt::fmt_num;
 use crate::plots::GRAY;
-use crate::LabError;
+use crate::{Field, LabError};
 
 /// The sector condition (eq. 2.37) over `grid`, with the curves to draw; an oversized or
 /// malformed grid is refused before any work.
@@ -108,8 +108,9 @@ pub struct SimOptions {
 /// prediction from the parameters estimated from the run.
 pub fn compare_sim(scenario: &Scenario, opts: SimOptions) -> Result<Comparison, LabError> {
     if scenario.method != Method::Monitoring {
-        return Err(LabError::option(
-            format!("--compare-sim {}", scenario.file),
+        return Err(LabError::option_value(
+            Field::Scenario,
+            scenario.file.clone(),
             format!(
                 "needs a monitoring-function scenario, this one is {}",
                 scenario.method
@@ -118,13 +119,14 @@ pub fn compare_sim(scenario: &Scenario, opts: SimOptions) -> Result<Comparison, 
     }
     let (n, d) = (scenario.inputs(), opts.direction);
     if d == 0 || d > n {
-        return Err(LabError::option(
-            format!("--direction {d}"),
+        return Err(LabError::option_value(
+            Field::Direction,
+            d.to_string(),
             format!("the scenario has {n} inputs (1..={n})"),
         ));
     }
     if opts.intervals == 0 {
-        return Err(LabError::option("--intervals", "must be at least 1"));
+        return Err(LabError::option(Field::Intervals, "must be at least 1"));
     }
     let full = scenario.with_overrides(&[("record_every".into(), toml::Value::Integer(1))])?;
     let out = smesc_sim::run(&full, RunOptions { record: true })?;

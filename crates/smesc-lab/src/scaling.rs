@@ -10,7 +10,7 @@ use smesc_sim::{RunOptions, Scenario, ScenarioError};
 
 use crate::numfmt::fmt_num;
 use crate::plots::GRAY;
-use crate::LabError;
+use crate::{Field, LabError};
 
 /// Whether the reference saturates in the runs of a scaling study.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -129,8 +129,9 @@ pub fn param_key(name: &str) -> Result<String, LabError> {
         "dt" | "t_end" => name.into(),
         k if k.contains('.') => k.into(),
         other => {
-            return Err(LabError::option(
-                format!("--param {other}"),
+            return Err(LabError::option_value(
+                Field::Param,
+                other,
                 "expected mu, epsilon, lambda, rho, ramp, period, dt or a dotted scenario key",
             ))
         }
@@ -159,8 +160,9 @@ pub fn variants(
         Saturation::Off => vec![false],
         Saturation::Both if has_limit => vec![true, false],
         Saturation::Both => {
-            return Err(LabError::option(
-                "--saturation both",
+            return Err(LabError::option_value(
+                Field::Saturation,
+                "both",
                 format!("{file} has no controller.ramp_limit, so its reference never saturates"),
             ))
         }
@@ -191,13 +193,13 @@ pub fn study(base: &Scenario, opts: &ScalingOptions) -> Result<ScalingReport, La
     let key = param_key(&opts.param)?;
     if opts.values.len() < 2 {
         return Err(LabError::option(
-            "--values",
+            Field::Values,
             "needs at least two values to fit",
         ));
     }
     if let Some(v) = opts.values.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
         return Err(LabError::option(
-            "--values",
+            Field::Values,
             format!("{v} is not > 0 (a log-log fit needs positive values)"),
         ));
     }
@@ -534,7 +536,7 @@ mod tests {
         let e = param_key("nonsense").unwrap_err();
         assert!(e.is_input());
         assert!(
-            e.to_string().starts_with("--param nonsense: expected mu"),
+            e.to_string().starts_with("param nonsense: expected mu"),
             "{e}"
         );
         assert_eq!(claimed_exponent("controller.mu").map(|c| c.0), Some(2.0));

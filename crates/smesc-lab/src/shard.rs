@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use smesc_sim::{Method, Scenario};
 
-use crate::sweep::{GridNote, Plan, RunRow, Shard};
-use crate::LabError;
+use crate::sweep::{Grid, GridNote, Plan, RunRow, Shard};
+use crate::{Field, LabError};
 
 /// What a shard folder's `shard.json` says: which sweep, which shard of how many.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -52,12 +52,12 @@ pub struct SweepDefinition<'a> {
     pub samples: usize,
     /// The seed they are drawn with.
     pub seed: u64,
-    /// The grid flags (`--grid KEY=VALUES`), as given.
-    pub grid: &'a [String],
+    /// The grid over scenario keys.
+    pub grid: &'a Grid,
 }
 
 /// FNV-1a (64 bits) of the sweep's definition, as 16 hex digits: the same on every machine
-/// for the same scenario text, methods, box, samples, seed and grid flags.
+/// for the same scenario text, methods, box, samples, seed and grid.
 #[must_use]
 pub fn sweep_id(scenario: &Scenario, methods: &[Method], definition: &SweepDefinition) -> String {
     let SweepDefinition {
@@ -83,8 +83,11 @@ pub fn sweep_id(scenario: &Scenario, methods: &[Method], definition: &SweepDefin
     }
     eat(&(samples as u64).to_le_bytes());
     eat(&seed.to_le_bytes());
-    for g in grid {
-        eat(g.as_bytes());
+    for (key, values) in grid {
+        eat(key.as_bytes());
+        for v in values {
+            eat(v.to_string().as_bytes());
+        }
     }
     format!("{h:016x}")
 }
@@ -123,7 +126,7 @@ impl ShardManifest {
 pub fn merge_dirs(dirs: &[PathBuf]) -> Result<(ShardManifest, Vec<RunRow>), LabError> {
     if dirs.is_empty() {
         return Err(LabError::option(
-            "SHARD_DIR",
+            Field::ShardDirs,
             "give at least one shard folder",
         ));
     }
@@ -133,7 +136,7 @@ pub fn merge_dirs(dirs: &[PathBuf]) -> Result<(ShardManifest, Vec<RunRow>), LabE
         .collect::<Result<Vec<_>, _>>()?;
     // The message names the shard folders at fault; the list of all of them would only
     // bury it.
-    merge(shards).map_err(|message| LabError::option("SHARD_DIR", message))
+    merge(shards).map_err(|message| LabError::option(Field::ShardDirs, message))
 }
 
 /// One shard folder, read.

@@ -9,11 +9,11 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use smesc_sim::csvline::CsvLine;
-use smesc_sim::overrides::{describe, parse_value};
+use smesc_sim::overrides::describe;
 use smesc_sim::{run_batch, Method, RunOptions, Scenario, Start};
 
 use crate::numfmt::fmt_num;
-use crate::LabError;
+use crate::{Field, LabError, Message};
 
 /// One run of the sweep.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -66,67 +66,84 @@ pub struct Stats {
     pub grid_points: usize,
 }
 
-/// The box of initial conditions, one `(min, max)` per input.
-pub type Bounds = Vec<(f64, f64)>;
+/// A box over the inputs: one `(lower, upper)` range per input, each finite with
+/// `lower <= upper` (a sweep's initial conditions, the box `smesc tune` probes).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bounds(Vec<(f64, f64)>);
 
-/// Parses `MIN:MAX` (for every input) or `MIN:MAX,MIN:MAX,...` (one per input).
-pub fn parse_box(text: &str, n: usize) -> Result<Bounds, LabError> {
-    let bad = |m: String| LabError::option("--box", format!("`{text}`: {m}"));
-    let parts: Vec<(f64, f64)> = text
-        .split(',')
-        .map(|p| {
-            let (lo, hi) = p
-                .split_once(':')
-                .ok_or_else(|| bad(format!("`{p}` is not MIN:MAX")))?;
-            let num = |v: &str| {
-                v.trim()
-                    .parse::<f64>()
-                    .map_err(|_| bad(format!("`{v}` is not a number")))
-            };
-            let (lo, hi) = (num(lo)?, num(hi)?);
+impl Bounds {
+    /// The box of `ranges`, one per input.
+    ///
+    /// # Errors
+    /// [`LabError::Option`] naming [`Field::Bounds`] when there is no range, or one is not
+    /// finite with `lower <= upper`.
+    pub fn new(ranges: Vec<(f64, f64)>) -> Result<Self, LabError> {
+        if ranges.is_empty() {
+            return Err(LabError::option(
+                Field::Bounds,
+                "gives no range; give one (lower, upper) per input",
+            ));
+        }
+        for (i, &(lo, hi)) in ranges.iter().enumerate() {
             if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-                return Err(bad(format!("needs finite MIN <= MAX, got {lo}:{hi}")));
+                return Err(LabError::option(
+                    Field::Bounds,
+                    format!("input {} needs finite lower <= upper, got {lo}:{hi}", i + 1),
+                ));
             }
-            Ok((lo, hi))
-        })
-        .collect::<Result<_, _>>()?;
-    match parts.len() {
-        1 => Ok(vec![parts[0]; n]),
-        k if k == n => Ok(parts),
-        k => Err(bad(format!(
-            "gives {k} ranges; give one for all inputs or one per input ({n})"
-        ))),
+        }
+        Ok(Self(ranges))
+    }
+
+    /// The box with the range `(lower, upper)` on every one of `n` inputs.
+    ///
+    /// # Errors
+    /// As [`Bounds::new`].
+    pub fn uniform(lower: f64, upper: f64, n: usize) -> Result<Self, LabError> {
+        Self::new(vec![(lower, upper); n])
+    }
+
+    /// The ranges, one per input.
+    #[must_use]
+    pub fn ranges(&self) -> &[(f64, f64)] {
+        &self.0
+    }
+
+    /// The number of inputs.
+    #[must_use]
+    pub fn inputs(&self) -> usize {
+        self.0.len()
+    }
+
+    /// Refuses a box that is not one of `n` inputs.
+    ///
+    /// # Errors
+    /// [`LabError::Option`] naming [`Field::Bounds`].
+    pub fn check_inputs(&self, n: usize) -> Result<(), LabError> {
+        if self.0.len() == n {
+            Ok(())
+        } else {
+            Err(LabError::option(
+                Field::Bounds,
+                format!("gives {} ranges; the scenario has {n} inputs", self.0.len()),
+            ))
+        }
     }
 }
 
-/// A grid over scenario keys: `(dotted key, values)`.
+/// A grid over scenario keys: `(dotted key, values)` per axis ([`grid_key`] for a key given
+/// without its table).
 pub type Grid = Vec<(String, Vec<toml::Value>)>;
 
-/// Parses `KEY=V1,V2,...` flags (a key without a dot is under `controller.`).
-pub fn parse_grid(flags: &[String]) -> Result<Grid, LabError> {
-    flags
-        .iter()
-        .map(|g| {
-            let (key, values) = g
-                .split_once('=')
-                .ok_or_else(|| LabError::option("--grid", format!("`{g}` is not KEY=V1,V2,...")))?;
-            let key = key.trim();
-            let key = if key.contains('.') {
-                key.to_string()
-            } else {
-                format!("controller.{key}")
-            };
-            let values: Vec<toml::Value> =
-                values.split(',').map(|v| parse_value(v.trim())).collect();
-            if values.iter().any(|v| v.as_str() == Some("")) {
-                return Err(LabError::option(
-                    "--grid",
-                    format!("`{g}` has an empty value"),
-                ));
-            }
-            Ok((key, values))
-        })
-        .collect()
+/// The dotted scenario key of a grid axis: a key without a dot is under `controller.`.
+#[must_use]
+pub fn grid_key(key: &str) -> String {
+    let key = key.trim();
+    if key.contains('.') {
+        key.to_string()
+    } else {
+        format!("controller.{key}")
+    }
 }
 
 /// Every combination of the grid's values (one empty combination without a grid).
@@ -159,13 +176,19 @@ pub const MAX_RUNS: usize = 1_000_000;
 /// The number of grid points, refused over [`MAX_GRID_POINTS`] before any is built.
 pub fn grid_points(grid: &Grid) -> Result<usize, LabError> {
     let mut points: usize = 1;
-    for (_, values) in grid {
+    for (key, values) in grid {
+        if values.is_empty() {
+            return Err(LabError::option(
+                Field::Grid,
+                format!("`{key}` has no values"),
+            ));
+        }
         points = points.saturating_mul(values.len());
     }
     if points > MAX_GRID_POINTS {
         let counts: Vec<String> = grid.iter().map(|(_, v)| v.len().to_string()).collect();
         return Err(LabError::option(
-            "--grid",
+            Field::Grid,
             format!(
                 "{} values make {} grid points, more than the limit of {MAX_GRID_POINTS}",
                 counts.join(" x "),
@@ -274,7 +297,7 @@ impl Plan {
     pub fn new(
         scenario: &Scenario,
         methods: &[Method],
-        bounds: &[(f64, f64)],
+        bounds: &Bounds,
         samples: usize,
         seed: u64,
         grid: &Grid,
@@ -287,9 +310,10 @@ impl Plan {
             .in_file(&scenario.file)
             .into());
         }
+        bounds.check_inputs(scenario.inputs())?;
         if !(1..=MAX_SAMPLES).contains(&samples) {
             return Err(LabError::option(
-                "--samples",
+                Field::Samples,
                 format!("must be in 1..={MAX_SAMPLES}, got {samples}"),
             ));
         }
@@ -299,13 +323,17 @@ impl Plan {
             .saturating_mul(samples);
         if runs > MAX_RUNS {
             return Err(LabError::option(
-                "--samples",
-                format!(
+                Field::Samples,
+                Message::from(format!(
                     "{n_points} grid point(s) x {} method(s) x {samples} samples = {runs} runs, \
-                     more than the limit of {MAX_RUNS}; give fewer --samples, --grid values or \
-                     --methods",
+                     more than the limit of {MAX_RUNS}; give fewer ",
                     methods.len()
-                ),
+                ))
+                .field(Field::Samples)
+                .text(", ")
+                .field(Field::Grid)
+                .text(" values or ")
+                .field(Field::Methods),
             ));
         }
         let mut points = Vec::with_capacity(n_points);
@@ -352,7 +380,7 @@ impl Plan {
         Ok(Self {
             points,
             methods: methods.to_vec(),
-            initial_conditions: initial_conditions(bounds, samples, seed),
+            initial_conditions: initial_conditions(bounds.ranges(), samples, seed),
             runs_of,
             ignored_keys,
             labels,
@@ -526,22 +554,17 @@ impl Shard {
     /// The whole sweep as one shard.
     pub const ALL: Self = Self { index: 0, count: 1 };
 
-    /// Parses `I/N` with `0 <= I < N`.
-    pub fn parse(text: &str) -> Result<Self, LabError> {
-        let bad = |m: String| LabError::option("--shard", format!("`{text}`: {m}"));
-        let (i, n) = text
-            .split_once('/')
-            .ok_or_else(|| bad("is not I/N (shard I of N, I from 0 to N-1)".into()))?;
-        let num = |v: &str| {
-            v.trim()
-                .parse::<usize>()
-                .map_err(|_| bad(format!("`{v}` is not a whole number")))
-        };
-        let (index, count) = (num(i)?, num(n)?);
+    /// Shard `index` of `count`.
+    ///
+    /// # Errors
+    /// [`LabError::Option`] naming [`Field::Shard`] unless `count >= 1` and
+    /// `index < count`.
+    pub fn new(index: usize, count: usize) -> Result<Self, LabError> {
         if count == 0 || index >= count {
-            return Err(bad(format!(
-                "needs N >= 1 and I from 0 to N-1, got I = {index}, N = {count}"
-            )));
+            return Err(LabError::option(
+                Field::Shard,
+                format!("needs a count >= 1 and an index from 0 to count - 1, got index {index}, count {count}"),
+            ));
         }
         Ok(Self { index, count })
     }
@@ -752,27 +775,77 @@ mod tests {
     }
 
     #[test]
-    fn boxes_and_grids_parse() {
-        assert_eq!(parse_box("-3:3", 2).unwrap(), vec![(-3.0, 3.0); 2]);
+    fn boxes_grids_and_shards_refuse_bad_values_naming_the_field() {
+        let b = Bounds::new(vec![(-3.0, 3.0), (0.0, 1.0)]).unwrap();
+        assert_eq!(b.ranges(), &[(-3.0, 3.0), (0.0, 1.0)]);
         assert_eq!(
-            parse_box("-3:3,0:1", 2).unwrap(),
-            vec![(-3.0, 3.0), (0.0, 1.0)]
+            Bounds::uniform(-3.0, 3.0, 2).unwrap().ranges(),
+            &[(-3.0, 3.0); 2]
         );
-        assert!(parse_box("3:-3", 2).is_err());
-        assert!(parse_box("-3:3,0:1,0:2", 2).is_err());
-        let g = parse_grid(&["mu=0.05,0.1".into(), "controller.rho=5".into()]).unwrap();
-        assert_eq!(g[0].0, "controller.mu");
+        let e = Bounds::new(vec![(3.0, -3.0)]).unwrap_err().to_string();
+        assert_eq!(e, "bounds: input 1 needs finite lower <= upper, got 3:-3");
+        let e = Bounds::new(vec![(0.0, f64::NAN)]).unwrap_err().to_string();
+        assert!(e.starts_with("bounds: input 1 "), "{e}");
+        assert!(Bounds::new(Vec::new())
+            .unwrap_err()
+            .to_string()
+            .starts_with("bounds: "));
+        let e = b.check_inputs(3).unwrap_err().to_string();
+        assert_eq!(e, "bounds: gives 2 ranges; the scenario has 3 inputs");
+
+        assert_eq!(grid_key("mu"), "controller.mu");
+        assert_eq!(grid_key(" noise.std "), "noise.std");
+        let g: Grid = vec![
+            ("controller.mu".into(), vec![0.05.into(), 0.1.into()]),
+            ("controller.rho".into(), vec![5.into()]),
+        ];
         assert_eq!(combinations(&g).len(), 2);
         assert_eq!(combinations(&Vec::new()).len(), 1);
+        let empty: Grid = vec![("controller.mu".into(), Vec::new())];
+        let e = grid_points(&empty).unwrap_err();
+        assert!(e.is_input());
+        assert_eq!(e.to_string(), "grid: `controller.mu` has no values");
+
+        assert_eq!(Shard::new(2, 5).unwrap(), Shard { index: 2, count: 5 });
+        for (i, n) in [(5, 5), (1, 0), (0, 0)] {
+            let e = Shard::new(i, n).unwrap_err().to_string();
+            assert!(e.starts_with("shard: needs a count >= 1"), "{i}/{n}: {e}");
+            assert!(!e.contains("--"), "{e}");
+        }
     }
 
     #[test]
-    fn shards_parse_and_split_the_jobs() {
-        assert_eq!(Shard::parse("2/5").unwrap(), Shard { index: 2, count: 5 });
-        for bad in ["5/5", "1/0", "1", "a/2", "-1/2"] {
-            let e = Shard::parse(bad).unwrap_err().to_string();
-            assert!(e.contains("--shard"), "{bad}: {e}");
-        }
+    fn a_plan_refuses_a_box_of_another_dimension_naming_the_field() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenarios/compare-ch2.8.toml"
+        );
+        let s = Scenario::from_file(std::path::Path::new(path)).unwrap();
+        let one = Bounds::uniform(-1.0, 1.0, 1).unwrap();
+        let e = Plan::new(&s, &[Method::Monitoring], &one, 3, 1, &Vec::new()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "bounds: gives 1 ranges; the scenario has {} inputs",
+                s.inputs()
+            )
+        );
+        let two = Bounds::uniform(-1.0, 1.0, s.inputs()).unwrap();
+        let e = Plan::new(&s, &[Method::Monitoring], &two, 0, 1, &Vec::new()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("samples: must be in 1..={MAX_SAMPLES}, got 0")
+        );
+        let e = Plan::new(&s, &Method::ALL, &two, MAX_SAMPLES, 1, &Vec::new()).unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.ends_with("give fewer samples, grid values or methods"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn shards_split_the_jobs() {
         // Every job in exactly one of 3 shards.
         let owners: Vec<usize> = (0..10)
             .map(|k| {
@@ -810,7 +883,8 @@ mod tests {
             .unwrap()
             .with_overrides(&sets)
             .unwrap();
-        let plan = Plan::new(&s, &Method::THESIS, &[(-2.0, 2.0); 2], 7, 42, &Vec::new()).unwrap();
+        let b = Bounds::uniform(-2.0, 2.0, 2).unwrap();
+        let plan = Plan::new(&s, &Method::THESIS, &b, 7, 42, &Vec::new()).unwrap();
         let one = plan.run_on(1, &|_| {}).unwrap();
         assert_eq!(one, plan.run_on(2, &|_| {}).unwrap());
         assert_eq!(one.len(), 5 * 7);
@@ -867,7 +941,7 @@ mod tests {
         assert_eq!(grid_points(&ok).unwrap(), 40 * 40 * 40);
         let big: Grid = vec![("controller.mu".into(), values(1000)); 7];
         let e = grid_points(&big).unwrap_err().to_string();
-        assert!(e.starts_with("--grid"), "{e}");
+        assert!(e.starts_with("grid: "), "{e}");
         assert!(
             e.contains("too many") && e.contains(&MAX_GRID_POINTS.to_string()),
             "{e}"

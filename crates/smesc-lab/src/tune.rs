@@ -40,8 +40,8 @@ use serde::Serialize;
 use smesc_sim::{MapSpec, Method, Scenario};
 
 use crate::numfmt::{fmt_num, fmt_vec};
-use crate::sweep::parse_box;
-use crate::LabError;
+use crate::sweep::Bounds;
+use crate::{Field, LabError, Message};
 
 /// The margin of the discretization condition: one lag moves `y` by at most `b / 1.25`.
 pub const DISCRETIZATION_MARGIN: f64 = 1.25;
@@ -208,23 +208,31 @@ pub fn probe(
     check_box(lower, upper, n)?;
     if per_axis < 2 {
         return Err(LabError::option(
-            "--probe",
+            Field::Probe,
             format!("needs at least 2 points per input, got {per_axis}"),
         ));
     }
     let points = (per_axis as f64).powi(n as i32);
     if points > MAX_PROBE_POINTS as f64 {
         let most = (MAX_PROBE_POINTS as f64).powf(1.0 / n as f64).floor() as usize;
-        let fewer = if most >= 2 {
-            format!("--probe {most} (at most {most} points per input over {n} inputs), ")
-        } else {
-            String::new()
-        };
+        let mut message = Message::from(format!(
+            "{per_axis} points per input over {n} inputs is {points:.0} points, above the cap of {MAX_PROBE_POINTS}: give "
+        ));
+        if most >= 2 {
+            message = message.field(Field::Probe).text(format!(
+                " {most} (at most {most} points per input over {n} inputs), "
+            ));
+        }
         return Err(LabError::option(
-            "--probe",
-            format!(
-                "{per_axis} points per input over {n} inputs is {points:.0} points, above the cap of {MAX_PROBE_POINTS}: give {fewer}a bound on |dh/dx_i| over the box with --grad-bound L (then no probe runs), or leave --probe out for the Latin-hypercube probe of {LATIN_HYPERCUBE_POINTS} points"
-            ),
+            Field::Probe,
+            message
+                .text("a bound on |dh/dx_i| over the box with ")
+                .field(Field::GradBound)
+                .text(" L (then no probe runs), or leave ")
+                .field(Field::Probe)
+                .text(format!(
+                    " out for the Latin-hypercube probe of {LATIN_HYPERCUBE_POINTS} points"
+                )),
         ));
     }
     probe_points(scenario, lower, upper, Design::Grid(per_axis), maximize)
@@ -265,11 +273,12 @@ pub fn probe_points(
     let map = &scenario.plant.map;
     if scenario.plant.model.is_some() || matches!(map, MapSpec::PlantOutput(_)) {
         return Err(LabError::option(
-            "--probe",
-            format!(
-                "the plant is of kind \"{}\", not a static map: give its gradient bound with --grad-bound",
+            Field::Probe,
+            Message::from(format!(
+                "the plant is of kind \"{}\", not a static map: give its gradient bound with ",
                 scenario.plant.kind_name()
-            ),
+            ))
+            .field(Field::GradBound),
         ));
     }
     let n = scenario.inputs();
@@ -344,7 +353,7 @@ pub fn probe_points(
 fn check_box(lower: &[f64], upper: &[f64], n: usize) -> Result<(), LabError> {
     if lower.len() != n || upper.len() != n {
         return Err(LabError::option(
-            "--box",
+            Field::Bounds,
             format!(
                 "gives {} lower and {} upper bounds; the scenario has {n} inputs",
                 lower.len(),
@@ -355,7 +364,7 @@ fn check_box(lower: &[f64], upper: &[f64], n: usize) -> Result<(), LabError> {
     for i in 0..n {
         if !(lower[i].is_finite() && upper[i].is_finite() && lower[i] < upper[i]) {
             return Err(LabError::option(
-                "--box",
+                Field::Bounds,
                 format!(
                     "input {} needs finite bounds with lower < upper, got {}:{}",
                     i + 1,
@@ -368,12 +377,12 @@ fn check_box(lower: &[f64], upper: &[f64], n: usize) -> Result<(), LabError> {
     Ok(())
 }
 
-fn positive(option: &str, v: f64) -> Result<f64, LabError> {
+fn positive(field: Field, v: f64) -> Result<f64, LabError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
         Err(LabError::option(
-            option,
+            field,
             format!("must be a finite number > 0, got {v}"),
         ))
     }
@@ -390,39 +399,39 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
         Method::Monitoring | Method::MonitoringObserver => "mu",
         other => {
             return Err(LabError::option(
-                "--method",
+                Field::Method,
                 format!("the rule tunes the sliding-mode methods (periodic-switching, salamah-ozguner, monitoring, monitoring-observer), not {other}"),
             ))
         }
     };
     let n = k.lower.len();
     check_box(&k.lower, &k.upper, n)?;
-    let l = positive("--grad-bound", k.grad_bound)?;
+    let l = positive(Field::GradBound, k.grad_bound)?;
     if !(k.noise_std.is_finite() && k.noise_std >= 0.0) {
         return Err(LabError::option(
-            "--noise",
+            Field::Noise,
             format!("must be a finite number >= 0, got {}", k.noise_std),
         ));
     }
     if !(k.settling_time.is_finite() && k.settling_time >= 0.0) {
         return Err(LabError::option(
-            "--settling-time",
+            Field::SettlingTime,
             format!("must be a finite time >= 0 s, got {}", k.settling_time),
         ));
     }
-    let resolution = positive("--resolution", k.resolution)?;
+    let resolution = positive(Field::Resolution, k.resolution)?;
     if let Some(w) = k.basin {
-        positive("--basin", w)?;
+        positive(Field::Basin, w)?;
         if band_key != "mu" {
             return Err(LabError::option(
-                "--basin",
+                Field::Basin,
                 "the rule for local extrema is the monitoring function's (methods monitoring, monitoring-observer)",
             ));
         }
     }
     let mut choices = Vec::new();
     let dt = match k.dt {
-        Some(dt) => positive("--dt", dt)?,
+        Some(dt) => positive(Field::Dt, dt)?,
         None => {
             let dt = if k.settling_time > 0.0 {
                 (k.settling_time / 100.0).min(DEFAULT_DT * 1e3)
@@ -571,11 +580,16 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
     tuning.checks = self_check(&tuning, tau);
     if let Some(c) = tuning.checks.iter().find(|c| !c.holds) {
         return Err(LabError::option(
-            "smesc tune",
-            format!(
-                "the tuned settings fail the {}: {}; give a tighter --grad-bound, a shorter --settling-time or a wider --resolution",
+            Field::Tuning,
+            Message::from(format!(
+                "the tuned settings fail the {}: {}; give a tighter ",
                 c.condition, c.detail
-            ),
+            ))
+            .field(Field::GradBound)
+            .text(", a shorter ")
+            .field(Field::SettlingTime)
+            .text(" or a wider ")
+            .field(Field::Resolution),
         ));
     }
     Ok(tuning)
@@ -657,9 +671,9 @@ pub fn self_check(t: &Tuning, tau: f64) -> Vec<Check> {
 pub struct Request {
     /// The method to tune; `None`: `periodic-switching`, or `monitoring` when `basin` is given.
     pub method: Option<Method>,
-    /// The input box as `--box` writes it ([`parse_box`]: `MIN:MAX` for every input, or one
-    /// `MIN:MAX` per input, comma-separated); `None`: the scenario's controller `lower`/`upper`.
-    pub bounds: Option<String>,
+    /// The input box, one range per input (each with lower < upper); `None`: the scenario's
+    /// controller `lower`/`upper`.
+    pub bounds: Option<Bounds>,
     /// A bound `L` on `|dh/dx_i|` over the box; `None`: the probe's estimate.
     pub grad_bound: Option<f64>,
     /// Probe points per input; `None`: [`DEFAULT_PROBE_POINTS`], or no probe at all when
@@ -702,7 +716,7 @@ pub struct Report {
 /// request leaves them open.
 ///
 /// # Errors
-/// [`LabError::Option`] naming the option (`--box` when there is no box, a bad `--box`, a probe
+/// [`LabError::Option`] naming the field ([`Field::Bounds`] when there is no box or it does not fit, a probe
 /// or tuning input out of range); [`LabError::Scenario`] when the scenario's controller keys do
 /// not check for the method.
 pub fn tune_scenario(scenario: &Scenario, request: &Request) -> Result<Report, LabError> {
@@ -712,11 +726,14 @@ pub fn tune_scenario(scenario: &Scenario, request: &Request) -> Result<Report, L
         Method::PeriodicSwitching
     });
     let (lower, upper) = match &request.bounds {
-        Some(text) => parse_box(text, scenario.inputs())?.into_iter().unzip(),
+        Some(b) => {
+            b.check_inputs(scenario.inputs())?;
+            b.ranges().iter().copied().unzip()
+        }
         None => match scenario.input_limits(method)? {
             Some(l) if l.lower.iter().chain(&l.upper).all(|v| v.is_finite()) => (l.lower, l.upper),
             _ => return Err(LabError::option(
-                "--box",
+                Field::Bounds,
                 "missing: give the input box (the scenario has no finite controller lower/upper)",
             )),
         },
@@ -1042,10 +1059,14 @@ mod tests {
         Scenario::from_file(&path).expect("shipped scenario")
     }
 
-    fn request(bounds: Option<&str>) -> Request {
+    fn cube(s: &Scenario, half: f64) -> Option<Bounds> {
+        Some(Bounds::uniform(-half, half, s.inputs()).unwrap())
+    }
+
+    fn request(bounds: Option<Bounds>) -> Request {
         Request {
             method: None,
-            bounds: bounds.map(str::to_string),
+            bounds,
             grad_bound: None,
             probe: None,
             noise: None,
@@ -1059,7 +1080,7 @@ mod tests {
     #[test]
     fn the_box_is_probed_on_the_default_grid_unless_a_bound_is_given() {
         let s = scenario("successors-ch2.8.toml");
-        let r = tune_scenario(&s, &request(Some("-1.5:1.5"))).unwrap();
+        let r = tune_scenario(&s, &request(cube(&s, 1.5))).unwrap();
         assert_eq!(r.tuning.method, "periodic-switching");
         let p = r.probe.as_ref().expect("probed");
         let (n, points) = (s.inputs(), DEFAULT_PROBE_POINTS.pow(s.inputs() as u32));
@@ -1071,7 +1092,7 @@ mod tests {
         let bound = Request {
             grad_bound: Some(3.0),
             free_dt: true,
-            ..request(Some("-1.5:1.5"))
+            ..request(cube(&s, 1.5))
         };
         let r = tune_scenario(&s, &bound).unwrap();
         assert!(r.probe.is_none());
@@ -1084,7 +1105,7 @@ mod tests {
         let s = scenario("successors-ch2.8.toml");
         let basin = Request {
             basin: Some(0.5),
-            ..request(Some("-2:2"))
+            ..request(cube(&s, 2.0))
         };
         assert_eq!(
             tune_scenario(&s, &basin).unwrap().tuning.method,
@@ -1094,14 +1115,41 @@ mod tests {
         assert!(e.is_input());
         assert_eq!(
             e.to_string(),
-            "--box: missing: give the input box (the scenario has no finite controller lower/upper)"
+            "bounds: missing: give the input box (the scenario has no finite controller lower/upper)"
         );
+        let e =
+            tune_scenario(&s, &request(Some(Bounds::uniform(-1.0, 1.0, 1).unwrap()))).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "bounds: gives 1 ranges; the scenario has {} inputs",
+                s.inputs()
+            )
+        );
+        let flat = Some(Bounds::uniform(1.0, 1.0, s.inputs()).unwrap());
+        let e = tune_scenario(&s, &request(flat)).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "bounds: input 1 needs finite bounds with lower < upper, got 1:1"
+        );
+        let steep = Request {
+            probe: Some(1),
+            ..request(cube(&s, 1.0))
+        };
+        let e = tune_scenario(&s, &steep).unwrap_err().to_string();
+        assert_eq!(e, "probe: needs at least 2 points per input, got 1");
+        let bad = Request {
+            grad_bound: Some(-1.0),
+            ..request(cube(&s, 1.0))
+        };
+        let e = tune_scenario(&s, &bad).unwrap_err().to_string();
+        assert_eq!(e, "grad_bound: must be a finite number > 0, got -1");
     }
 
     #[test]
     fn the_text_report_has_a_line_per_choice_and_the_file_written() {
         let s = scenario("successors-ch2.8.toml");
-        let mut r = tune_scenario(&s, &request(Some("-1.5:1.5"))).unwrap();
+        let mut r = tune_scenario(&s, &request(cube(&s, 1.5))).unwrap();
         r.wrote = Some(PathBuf::from("tuned.toml"));
         let text = r.to_string();
         let lines: Vec<&str> = text.lines().collect();

@@ -96,7 +96,7 @@ fn each_gain_follows_its_condition() {
 }
 
 #[test]
-fn bad_knowledge_names_the_option() {
+fn bad_knowledge_names_the_field() {
     let k = knowledge(-1.5, 1.5, 2, 25.5);
     let err = |k: &Knowledge, m: Method| tune(m, k).unwrap_err().to_string();
     assert!(err(
@@ -106,7 +106,7 @@ fn bad_knowledge_names_the_option() {
         },
         Method::PeriodicSwitching
     )
-    .starts_with("--grad-bound: must be a finite number > 0"));
+    .starts_with("grad_bound: must be a finite number > 0"));
     assert!(err(
         &Knowledge {
             noise_std: -1.0,
@@ -114,7 +114,7 @@ fn bad_knowledge_names_the_option() {
         },
         Method::PeriodicSwitching
     )
-    .starts_with("--noise"));
+    .starts_with("noise: "));
     assert!(err(
         &Knowledge {
             upper: vec![1.5, -2.0],
@@ -122,8 +122,8 @@ fn bad_knowledge_names_the_option() {
         },
         Method::PeriodicSwitching
     )
-    .starts_with("--box: input 2"));
-    assert!(err(&k, Method::Newton).starts_with("--method"));
+    .starts_with("bounds: input 2"));
+    assert!(err(&k, Method::Newton).starts_with("method: "));
     assert!(err(
         &Knowledge {
             basin: Some(0.4),
@@ -131,10 +131,14 @@ fn bad_knowledge_names_the_option() {
         },
         Method::PeriodicSwitching
     )
-    .starts_with("--basin"));
+    .starts_with("basin: "));
     let s = scenario("bench-pv.toml");
     let e = probe(&s, &[0.0], &[30.0], 5, true).unwrap_err().to_string();
-    assert!(e.contains("--grad-bound"), "{e}");
+    assert!(
+        e.starts_with("probe: ") && e.ends_with("bound with grad_bound"),
+        "{e}"
+    );
+    assert!(!e.contains("--"), "{e}");
 }
 
 #[test]
@@ -342,7 +346,7 @@ fn the_noise_advice_is_kept_by_the_runs_that_follow_it() {
     let s = Scenario::from_toml(&text, "quadratic-10").unwrap();
     let request = Request {
         method: None,
-        bounds: Some("-2:2".into()),
+        bounds: Some(smesc_lab::sweep::Bounds::uniform(-2.0, 2.0, 10).unwrap()),
         grad_bound: None,
         probe: None,
         noise: None,

@@ -10,17 +10,17 @@ use smesc_link::Endpoint;
 use smesc_sim::overrides::parse_assignment;
 use smesc_sim::Scenario;
 
-use crate::{Loop, LoopError, LoopOptions, LoopReport};
+use crate::{Loop, LoopError, LoopField, LoopOptions, LoopReport};
 
 /// `KEY=VALUE` overrides as `(dotted key, TOML value)` pairs, for [`Loop::resume`] and
 /// [`Loop::from_file`].
 ///
 /// # Errors
-/// [`LoopError::Flag`] naming `--set` for a text that is not `KEY=VALUE`.
+/// [`LoopError::Option`] naming [`LoopField::Sets`] for a text that is not `KEY=VALUE`.
 pub fn parse_sets(texts: &[String]) -> Result<Vec<(String, toml::Value)>, LoopError> {
     texts
         .iter()
-        .map(|s| parse_assignment(s).map_err(|m| LoopError::flag("--set", m)))
+        .map(|s| parse_assignment(s).map_err(|m| LoopError::option(LoopField::Sets, m)))
         .collect()
 }
 
@@ -28,7 +28,7 @@ pub fn parse_sets(texts: &[String]) -> Result<Vec<(String, toml::Value)>, LoopEr
 /// or `--connect HOST:PORT`; `None` when neither is given (the scenario's `[loop]` says).
 ///
 /// # Errors
-/// [`LoopError::Flag`] naming `--plant-cmd` for a command line that does not split.
+/// [`LoopError::Option`] naming [`LoopField::PlantCmd`] for a command line that does not split.
 pub fn endpoint(
     plant_cmd: Option<&str>,
     connect: Option<&str>,
@@ -36,7 +36,7 @@ pub fn endpoint(
     Ok(match (plant_cmd, connect) {
         (Some(cmd), _) => Some(
             Endpoint::command_line(cmd)
-                .map_err(|e| LoopError::flag("--plant-cmd", e.to_string()))?,
+                .map_err(|e| LoopError::option(LoopField::PlantCmd, e.to_string()))?,
         ),
         (None, Some(addr)) => Some(Endpoint::tcp(addr.trim())),
         (None, None) => None,
@@ -168,7 +168,7 @@ mod tests {
         assert!(e.is_input());
         assert!(
             e.to_string()
-                .starts_with("--set: `nonsense` is not KEY=VALUE"),
+                .starts_with("sets: `nonsense` is not KEY=VALUE"),
             "{e}"
         );
     }
@@ -182,7 +182,7 @@ mod tests {
         assert!(endpoint(None, None).unwrap().is_none());
         let e = endpoint(Some("python3 'unclosed"), None).unwrap_err();
         assert!(e.is_input());
-        assert!(e.to_string().starts_with("--plant-cmd: "), "{e}");
+        assert!(e.to_string().starts_with("plant_cmd: "), "{e}");
     }
 
     #[test]

@@ -6,6 +6,41 @@ use std::path::PathBuf;
 use smesc_link::LinkError;
 use smesc_sim::ScenarioError;
 
+/// An option a loop is given beside its scenario, as an error names it ([`LoopError::Option`]):
+/// the option's name in the loop's words, never a flag of a command line (the `smesc` command
+/// maps each to its flag).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum LoopField {
+    /// The `KEY=VALUE` overrides of the scenario ([`crate::parse_sets`]).
+    Sets,
+    /// The plant's command line ([`crate::endpoint`]).
+    PlantCmd,
+    /// Where the plant is, its command or its address, given beside a scenario whose
+    /// `[loop.plant]` table already names a device.
+    Endpoint,
+    /// The scenario's `[loop.plant]` table (a native connector).
+    Device,
+}
+
+impl LoopField {
+    /// The option's name: `sets`, `plant_cmd`, `endpoint`, `loop.plant`.
+    #[must_use]
+    pub const fn key(self) -> &'static str {
+        match self {
+            Self::Sets => "sets",
+            Self::PlantCmd => "plant_cmd",
+            Self::Endpoint => "endpoint",
+            Self::Device => "loop.plant",
+        }
+    }
+}
+
+impl std::fmt::Display for LoopField {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.key())
+    }
+}
+
 /// Why a loop could not start, or could not write its output.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -17,17 +52,17 @@ pub enum LoopError {
     /// is refused ([`crate::Loop::from_file`]).
     #[error(transparent)]
     ScenarioFile(ScenarioError),
-    /// A command-line option the loop was given is malformed: `flag` names it.
-    #[error("{flag}: {message}")]
-    Flag {
-        /// The option, as the command line spells it (`--set`, `--plant-cmd`).
-        flag: &'static str,
+    /// An option the loop was given beside its scenario is malformed: `field` names it.
+    #[error("{field}: {message}")]
+    Option {
+        /// The option.
+        field: LoopField,
         /// What is wrong with it.
         message: String,
     },
     /// Neither the caller nor the scenario's `[loop]` table says where the plant is.
     #[error(
-        "no plant to drive: give --plant-cmd \"COMMAND\" or --connect HOST:PORT, or \
+        "no plant to drive: give the plant's command or its address (the endpoint), or \
          `plant_cmd` or `connect` in the scenario's [loop] table"
     )]
     NoPlant,
@@ -48,8 +83,8 @@ pub enum LoopError {
     },
     /// The output folder already holds a run that could be resumed.
     #[error(
-        "{} holds a run (checkpoint at step {step}): continue it with --resume {}, or choose \
-         another output folder, or start over with --overwrite",
+        "{} holds a run (checkpoint at step {step}): continue it by resuming {}, or choose \
+         another output folder, or start over by overwriting it (`overwrite`)",
         dir.display(),
         dir.display()
     )]
@@ -58,6 +93,21 @@ pub enum LoopError {
         dir: PathBuf,
         /// The step its checkpoint was taken at.
         step: u64,
+    },
+    /// The run of a checkpoint is complete: resuming it would add nothing unless an override
+    /// extends it (`loop.t_end`, `loop.samples`).
+    #[error(
+        "{}: the run is complete ({step} of {planned} samples); to go on, extend it with an \
+         override of loop.t_end or loop.samples",
+        path.display()
+    )]
+    Complete {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// The step it was taken at.
+        step: u64,
+        /// The samples the run plans.
+        planned: u64,
     },
     /// A checkpoint that cannot be resumed from: missing, damaged, or of another run.
     #[error("{}: {reason}", path.display())]
@@ -92,8 +142,8 @@ impl LoopError {
         match self {
             Self::Scenario(e) => !matches!(e, ScenarioError::Io { .. }),
             Self::NoPlant | Self::Occupied { .. } => true,
-            Self::ScenarioFile(_) | Self::Flag { .. } => true,
-            Self::Checkpoint { .. } => true,
+            Self::ScenarioFile(_) | Self::Option { .. } => true,
+            Self::Checkpoint { .. } | Self::Complete { .. } => true,
             Self::Link(e) => !matches!(e, LinkError::Io { .. }),
             Self::Device { .. } => true,
             Self::Io { .. } | Self::Signals(_) | Self::Interrupted => false,
@@ -124,9 +174,10 @@ impl LoopError {
         }
     }
 
-    pub(crate) fn flag(flag: &'static str, message: impl Into<String>) -> Self {
-        Self::Flag {
-            flag,
+    /// A malformed option, naming it.
+    pub fn option(field: LoopField, message: impl Into<String>) -> Self {
+        Self::Option {
+            field,
             message: message.into(),
         }
     }

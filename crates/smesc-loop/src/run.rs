@@ -183,14 +183,11 @@ impl Loop {
             m.min(spec.steps(scenario.dt_s))
         });
         if checkpoint.next_step >= planned {
-            return Err(LoopError::checkpoint(
-                &path,
-                format!(
-                    "the run is complete ({} of {planned} samples); to go on, extend it with \
-                     --set loop.t_end=... or --set loop.samples=...",
-                    checkpoint.next_step
-                ),
-            ));
+            return Err(LoopError::Complete {
+                path,
+                step: checkpoint.next_step,
+                planned,
+            });
         }
         Ok(Self {
             scenario,

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use common::*;
 use smesc_link::FaultKind;
-use smesc_loop::{Checkpoint, Loop, LoopOptions, PlantFault};
+use smesc_loop::{Checkpoint, Loop, LoopError, LoopOptions, PlantFault};
 use smesc_sim::StopReason;
 
 /// The ch. 2.8 controller on the shipped Python plant over
@@ -486,6 +486,8 @@ fn an_occupied_folder_is_refused() {
         ..LoopOptions::default()
     };
     let e = Loop::new(s, options).unwrap_err();
-    assert!(e.to_string().contains("--resume"), "{e}");
+    assert!(matches!(e, LoopError::Occupied { .. }), "{e}");
+    assert!(e.to_string().contains("continue it by resuming"), "{e}");
+    assert!(!e.to_string().contains("--"), "{e}");
     assert!(e.is_input());
 }

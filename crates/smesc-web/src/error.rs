@@ -15,7 +15,7 @@ use smesc_sim::ScenarioError;
 #[non_exhaustive]
 pub enum WebError {
     /// A [`crate::ServeOptions`] field out of its range; `option` is the field's name
-    /// (`max_steps`, `read_timeout`, ...), which the command line turns into its flag.
+    /// (`max_steps`, `read_timeout`, ...), never a flag: a command line maps it to its own.
     #[error("{option}: {message}")]
     BadOption {
         /// The field of [`crate::ServeOptions`].
@@ -23,6 +23,9 @@ pub enum WebError {
         /// What is wrong with it, with the allowed range and the value given.
         message: String,
     },
+    /// The view token of [`crate::ServeOptions`] is the access token.
+    #[error("view_token: must differ from the access token (token)")]
+    SameTokens,
     /// The scenario folder of [`crate::ServeOptions`] is not a folder ([`crate::serve_command`]
     /// refuses it; [`crate::Server::bind`] only warns).
     #[error("scenarios_dir {}: not a folder of scenario files", .0.display())]
@@ -69,26 +72,11 @@ impl WebError {
     pub fn is_input(&self) -> bool {
         matches!(
             self,
-            Self::BadOption { .. } | Self::NoScenarioDir(_) | Self::BadArchive { .. }
+            Self::BadOption { .. }
+                | Self::SameTokens
+                | Self::NoScenarioDir(_)
+                | Self::BadArchive { .. }
         )
-    }
-
-    /// The message of an input error as `smesc serve` says it, naming the flag rather than the
-    /// field (`--max-steps: must be at least 1, got 0`); `None` for the machine's errors.
-    #[must_use]
-    pub fn flag_message(&self) -> Option<String> {
-        match self {
-            Self::BadOption { option, message } => Some(format!("{}: {message}", flag(option))),
-            Self::NoScenarioDir(dir) => Some(format!(
-                "--scenarios {}: not a folder of scenario files",
-                dir.display()
-            )),
-            Self::BadArchive { dir, reason } => Some(format!(
-                "--archive {}: {reason}; give a folder the runs can be written in",
-                dir.display()
-            )),
-            _ => None,
-        }
     }
 
     /// The [`crate::ServeOptions`] field the error is about, if any.
@@ -96,6 +84,7 @@ impl WebError {
     pub fn option(&self) -> Option<&'static str> {
         match self {
             Self::BadOption { option, .. } => Some(option),
+            Self::SameTokens => Some("view_token"),
             Self::NoScenarioDir(_) => Some("scenarios_dir"),
             Self::BadArchive { .. } => Some("archive_dir"),
             _ => None,
@@ -158,17 +147,5 @@ impl IntoResponse for ApiError {
             Json(json!({ "error": self.error, "key": self.key })),
         )
             .into_response()
-    }
-}
-
-/// The flag of `smesc serve` that sets the [`crate::ServeOptions`] field `option`: `max_steps` is
-/// `--max-steps`, `scenarios_dir` is `--scenarios`.
-#[must_use]
-pub fn flag(option: &str) -> String {
-    match option {
-        "scenarios_dir" => "--scenarios".to_string(),
-        "archive_dir" => "--archive".to_string(),
-        "allowed_hosts" => "--allow-host".to_string(),
-        _ => format!("--{}", option.replace('_', "-")),
     }
 }

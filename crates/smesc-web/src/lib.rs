@@ -30,7 +30,7 @@ use std::io::Write;
 use std::net::SocketAddr;
 use std::sync::Arc;
 
-pub use error::{flag, WebError};
+pub use error::WebError;
 pub use options::{
     seconds, ServeOptions, DEFAULT_ARCHIVE_DIR, DEFAULT_HOST, DEFAULT_MAX_BODY_BYTES,
     DEFAULT_MAX_CONCURRENT_RUNS, DEFAULT_MAX_CONNECTIONS, DEFAULT_MAX_RUN_TIME, DEFAULT_MAX_STEPS,

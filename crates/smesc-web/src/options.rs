@@ -200,10 +200,7 @@ impl ServeOptions {
         if let Some(view) = &self.view_token {
             check_token("view_token", view)?;
             if self.token.as_ref() == Some(view) {
-                return Err(WebError::bad_option(
-                    "view_token",
-                    "must differ from the access token (--token)",
-                ));
+                return Err(WebError::SameTokens);
             }
         }
         Ok(())
@@ -234,17 +231,6 @@ pub fn seconds(option: &'static str, s: f64) -> Result<Duration, WebError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::error::flag;
-
-    #[test]
-    fn fields_are_named_by_their_flags() {
-        assert_eq!(flag("max_steps"), "--max-steps");
-        assert_eq!(flag("max_concurrent_runs"), "--max-concurrent-runs");
-        assert_eq!(flag("scenarios_dir"), "--scenarios");
-        assert_eq!(flag("port"), "--port");
-        assert_eq!(flag("allowed_hosts"), "--allow-host");
-        assert_eq!(flag("view_token"), "--view-token");
-    }
 
     #[test]
     fn seconds_take_any_finite_non_negative_number() {
@@ -257,13 +243,8 @@ mod tests {
             let e = seconds("work_timeout", bad).expect_err("refused");
             assert_eq!(e.option(), Some("work_timeout"));
             assert_eq!(
-                e.flag_message().as_deref(),
-                Some(
-                    format!(
-                        "--work-timeout: must be a number of seconds, at least 0.001, got {bad}"
-                    )
-                    .as_str()
-                )
+                e.to_string(),
+                format!("work_timeout: must be a number of seconds, at least 0.001, got {bad}")
             );
         }
     }
@@ -272,23 +253,20 @@ mod tests {
     fn tokens_and_host_names_are_checked_without_repeating_the_token() {
         let d = ServeOptions::default();
         assert!(!d.requires_token());
-        let refused = |o: ServeOptions| o.check().expect_err("refused").flag_message().unwrap();
+        let refused = |o: ServeOptions| o.check().expect_err("refused").to_string();
         let short = refused(ServeOptions {
             token: Some("abc123".into()),
             ..d.clone()
         });
         assert_eq!(
             short,
-            "--token: must be at least 16 characters, each a letter, a digit or one of - . _ ~; got 6 characters"
+            "token: must be at least 16 characters, each a letter, a digit or one of - . _ ~; got 6 characters"
         );
         let odd = refused(ServeOptions {
             view_token: Some("a secret; with=spaces".into()),
             ..d.clone()
         });
-        assert!(
-            odd.starts_with("--view-token: must be at least 16"),
-            "{odd}"
-        );
+        assert!(odd.starts_with("view_token: must be at least 16"), "{odd}");
         assert!(
             odd.ends_with("got 21 characters with others among them"),
             "{odd}"
@@ -301,14 +279,14 @@ mod tests {
         });
         assert_eq!(
             same,
-            "--view-token: must differ from the access token (--token)"
+            "view_token: must differ from the access token (token)"
         );
         let host = refused(ServeOptions {
             allowed_hosts: vec!["lab.example".into(), "http://lab.example/".into()],
             ..d.clone()
         });
         assert!(
-            host.starts_with("--allow-host: must be a host name or an address"),
+            host.starts_with("allowed_hosts: must be a host name or an address"),
             "{host}"
         );
         assert!(host.ends_with("got \"http://lab.example/\""), "{host}");
@@ -337,10 +315,7 @@ mod tests {
         }
         .check()
         .expect_err("refused");
-        assert_eq!(
-            e.flag_message().as_deref(),
-            Some("--max-steps: must be at least 1, got 0")
-        );
+        assert_eq!(e.to_string(), "max_steps: must be at least 1, got 0");
         let e = ServeOptions {
             max_body_bytes: 1023,
             ..d.clone()
@@ -348,8 +323,8 @@ mod tests {
         .check()
         .expect_err("refused");
         assert_eq!(
-            e.flag_message().as_deref(),
-            Some("--max-body-bytes: must be at least 1024 bytes (a scenario fits), got 1023")
+            e.to_string(),
+            "max_body_bytes: must be at least 1024 bytes (a scenario fits), got 1023"
         );
         let e = ServeOptions {
             max_run_time: Duration::from_micros(999),
@@ -358,8 +333,8 @@ mod tests {
         .check()
         .expect_err("refused");
         assert_eq!(
-            e.flag_message().as_deref(),
-            Some("--max-run-time: must be at least 1 ms, got 999µs")
+            e.to_string(),
+            "max_run_time: must be at least 1 ms, got 999µs"
         );
     }
 }

@@ -305,11 +305,8 @@ async fn without_an_archive_nothing_is_kept_and_a_bad_one_is_refused() {
     assert!(e.is_input());
     assert_eq!(e.option(), Some("archive_dir"));
     assert_eq!(
-        e.flag_message().unwrap(),
-        format!(
-            "--archive {}: not a folder; give a folder the runs can be written in",
-            file.display()
-        )
+        e.to_string(),
+        format!("archive_dir {}: not a folder", file.display())
     );
 }
 

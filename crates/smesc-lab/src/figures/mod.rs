@@ -21,7 +21,7 @@ use smesc_plot::Formats;
 
 pub use text::Facts;
 
-use crate::LabError;
+use crate::{Field, LabError};
 use run::Ctx;
 
 /// `t_end` of every run under [`FiguresOptions::quick`] (s).
@@ -122,8 +122,9 @@ pub fn generate(
     mut drawn: impl FnMut(&Figure),
 ) -> Result<(Vec<Figure>, PathBuf), LabError> {
     if !opts.scenarios.is_dir() {
-        return Err(LabError::option(
-            format!("--scenarios {}", opts.scenarios.display()),
+        return Err(LabError::option_value(
+            Field::Scenarios,
+            opts.scenarios.display().to_string(),
             "not a folder (run from the repository root, or name the folder of the shipped scenarios)",
         ));
     }
@@ -131,8 +132,9 @@ pub fn generate(
     // An output folder that cannot be made (a file in its place, a read-only place) is a bad
     // `--out`, found before any figure is drawn.
     std::fs::create_dir_all(out).map_err(|e| {
-        LabError::option(
-            format!("--out {}", out.display()),
+        LabError::option_value(
+            Field::Out,
+            out.display().to_string(),
             format!("cannot create the output folder: {e}"),
         )
     })?;
@@ -290,7 +292,7 @@ mod tests {
         let m = e.to_string();
         assert!(e.is_input(), "{m}");
         assert!(
-            m.starts_with("--out ") && m.contains("smesc-lab-figures-out-file"),
+            m.starts_with("out ") && m.contains("smesc-lab-figures-out-file"),
             "{m}"
         );
         // The reason once, not the error and its source twice.

@@ -13,7 +13,7 @@ use smesc_sim::{ControllerSpec, RunOptions, RunOutput, Scenario, ScenarioError, 
 
 use super::{names, FiguresOptions, QUICK_T_END};
 use crate::plots::{map_fn, series, window};
-use crate::LabError;
+use crate::{Field, LabError};
 
 /// An open-loop trace: `(t, y, z columns)`.
 pub(super) type OpenLoop = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
@@ -208,8 +208,9 @@ impl Ctx {
         }
         let path = self.scenarios.join(file);
         let mut scenario = Scenario::from_file(&path).map_err(|e| match e {
-            ScenarioError::Io { .. } => LabError::option(
-                format!("--scenarios {}", self.scenarios.display()),
+            ScenarioError::Io { .. } => LabError::option_value(
+                Field::Scenarios,
+                self.scenarios.display().to_string(),
                 e.to_string(),
             ),
             e => e.into(),
