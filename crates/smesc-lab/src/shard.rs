@@ -426,4 +426,37 @@ pub(crate) mod tests {
         let e = parse_rows_csv(short, 1).unwrap_err();
         assert!(e.starts_with("line 2: expected 9 fields"), "{e}");
     }
+
+    #[test]
+    fn the_sweep_id_reads_the_grid_as_the_keys_and_values_it_sets() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenarios/compare-ch2.8.toml"
+        );
+        let s = Scenario::from_file(Path::new(path)).unwrap();
+        let bounds = [(-3.0, 3.0); 2];
+        let id = |grid: &Grid, samples| {
+            let definition = SweepDefinition {
+                bounds: &bounds,
+                samples,
+                seed: 1,
+                grid,
+            };
+            sweep_id(&s, &[Method::Monitoring], &definition)
+        };
+        let value = smesc_sim::overrides::parse_value;
+        let short: Grid = vec![(
+            crate::sweep::grid_key("mu"),
+            vec![value("0.1"), value("0.2")],
+        )];
+        let long: Grid = vec![(
+            crate::sweep::grid_key("controller.mu"),
+            vec![value("0.10"), value("0.2")],
+        )];
+        assert_eq!(id(&short, 5), id(&long, 5));
+        assert_eq!(id(&short, 5).len(), 16);
+        assert_ne!(id(&short, 5), id(&short, 6));
+        let other: Grid = vec![("controller.mu".into(), vec![value("0.1"), value("0.3")])];
+        assert_ne!(id(&short, 5), id(&other, 5));
+    }
 }
