@@ -250,6 +250,33 @@ mod tests {
         let e = LoopError::option(LoopField::Sets, "`x` is not KEY=VALUE");
         assert_eq!(chain_text(&e), "--set: `x` is not KEY=VALUE");
         assert!(chain_text(&LoopError::NoPlant).contains("--plant-cmd \"COMMAND\""));
+        let e = LoopError::option(LoopField::Endpoint, "give one or the other");
+        assert_eq!(e.to_string(), "endpoint: give one or the other");
+        assert_eq!(
+            chain_text(&e),
+            "--plant-cmd/--connect: give one or the other"
+        );
+        let occupied = LoopError::Occupied {
+            dir: "out/run".into(),
+            step: 40,
+        };
+        assert!(!occupied.to_string().contains("--"), "{occupied}");
+        assert_eq!(
+            chain_text(&occupied),
+            "out/run holds a run (checkpoint at step 40): continue it with --resume out/run, or \
+             choose another output folder, or start over with --overwrite"
+        );
+        let complete = LoopError::Complete {
+            path: "out/run/checkpoint.json".into(),
+            step: 100,
+            planned: 100,
+        };
+        assert!(!complete.to_string().contains("--"), "{complete}");
+        assert!(
+            chain_text(&complete).ends_with("--set loop.t_end=... or --set loop.samples=..."),
+            "{}",
+            chain_text(&complete)
+        );
         // Every field has a flag of its own.
         let flags: std::collections::HashSet<_> = Field::ALL.iter().map(|&f| lab_flag(f)).collect();
         assert_eq!(flags.len(), Field::ALL.len());

@@ -339,6 +339,11 @@ fn a_complete_run_is_refused_before_any_plant_is_contacted() {
     assert_eq!(report.summary.run.stop_reason, StopReason::End);
     let e = Loop::resume(dir.path(), &[], LoopOptions::default()).unwrap_err();
     assert!(e.to_string().contains("the run is complete"), "{e}");
+    assert!(
+        e.to_string()
+            .ends_with("extend it with an override of loop.t_end or loop.samples"),
+        "{e}"
+    );
     assert_eq!(e.exit_code(), 2);
 }
 
