@@ -59,7 +59,7 @@ pub struct Stats {
     pub first_reach_time_median: Option<f64>,
     /// Largest final error over all runs (NaN counts as infinite).
     pub worst_error: f64,
-    /// The `--grid` keys this method does not read: it ran once for the grid points that
+    /// The grid keys this method does not read: it ran once for the grid points that
     /// differ only in them, and `grid` names only the keys it reads ([`Plan::note_ignored`]).
     pub ignored_grid_keys: Vec<String>,
     /// How many grid points this row stands for (1 when the method reads every grid key).
@@ -165,9 +165,9 @@ pub fn combinations(grid: &Grid) -> Vec<Vec<(String, toml::Value)>> {
     out
 }
 
-/// At most this many initial conditions (`--samples`).
+/// At most this many initial conditions ([`Field::Samples`]).
 pub const MAX_SAMPLES: usize = 1_000_000;
-/// At most this many grid points (the product of the `--grid` value counts).
+/// At most this many grid points (the product of the grid's value counts).
 pub const MAX_GRID_POINTS: usize = 100_000;
 /// At most this many runs in one sweep (grid points x methods x samples): each keeps a row of
 /// results in memory.
@@ -275,7 +275,7 @@ pub fn apply_grid_notes(stats: &mut [Stats], notes: &[GridNote]) {
     }
 }
 
-/// Whether `method` reads the scenario key `key` (a dotted key as `--grid` gives it): every
+/// Whether `method` reads the scenario key `key` (a dotted key as a grid axis names it): every
 /// key outside `[controller]` is read by every method; `controller.K` when `K` is one of the
 /// method's keys ([`Method::keys`]); `controller.<m>.K` when `m` is this method.
 #[must_use]

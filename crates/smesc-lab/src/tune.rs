@@ -61,9 +61,10 @@ pub const DEFAULT_DT: f64 = 1e-4;
 pub const DEFAULT_PROBE_POINTS: usize = 5;
 /// The most points a probe grid may have.
 pub const MAX_PROBE_POINTS: usize = 100_000;
-/// Without `--probe`, a map whose default grid would exceed this many points is probed at this
-/// many points of a Latin hypercube instead (one point in each of as many slices of every input's
-/// range), so the probe grows with `n` only through its central differences.
+/// Without a probe size ([`Request::probe`]), a map whose default grid would exceed this many
+/// points is probed at this many points of a Latin hypercube instead (one point in each of as
+/// many slices of every input's range), so the probe grows with `n` only through its central
+/// differences.
 pub const LATIN_HYPERCUBE_POINTS: usize = 3125;
 /// The sliding condition must hold wherever `|dh/dx_i|` exceeds this fraction of `L` at most.
 pub const SLIDING_FRACTION: f64 = 0.5;
@@ -716,9 +717,9 @@ pub struct Report {
 /// request leaves them open.
 ///
 /// # Errors
-/// [`LabError::Option`] naming the field ([`Field::Bounds`] when there is no box or it does not fit, a probe
-/// or tuning input out of range); [`LabError::Scenario`] when the scenario's controller keys do
-/// not check for the method.
+/// [`LabError::Option`] naming the field ([`Field::Bounds`] when there is no box or it does
+/// not fit, a probe or tuning input out of range); [`LabError::Scenario`] when the scenario's
+/// controller keys do not check for the method.
 pub fn tune_scenario(scenario: &Scenario, request: &Request) -> Result<Report, LabError> {
     let method = request.method.unwrap_or(if request.basin.is_some() {
         Method::Monitoring
