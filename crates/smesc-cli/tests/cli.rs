@@ -469,3 +469,77 @@ fn negative_values_need_no_equals_sign() {
     assert!(err.contains("--values: -0.1 is not > 0"), "{err}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The studies name the fields they refuse (`bounds`, `samples`, `grad_bound`); the command
+/// line names its flags, with the same messages as when the studies spoke of flags themselves.
+#[test]
+fn the_studies_refusals_name_the_flags() {
+    let sweep = "scenarios/thesis-fig-2.8.toml";
+    let tune = "scenarios/successors-ch2.8.toml";
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["sweep", sweep, "--box", "3:-3"],
+            "error: --box: `3:-3`: needs finite MIN <= MAX, got 3:-3",
+        ),
+        (
+            &["sweep", sweep, "--grid", "mu"],
+            "error: --grid: `mu` is not KEY=V1,V2,...",
+        ),
+        (
+            &["sweep", sweep, "--shard", "5/5"],
+            "error: --shard: `5/5`: needs N >= 1 and I from 0 to N-1, got I = 5, N = 5",
+        ),
+        (
+            &["sweep", sweep, "--samples", "0"],
+            "error: --samples: must be in 1..=1000000, got 0",
+        ),
+        (
+            &["tune", tune, "--box=-1:1,0:1,0:2"],
+            "error: --box: `-1:1,0:1,0:2`: gives 3 ranges; give one for all inputs or one per input (2)",
+        ),
+        (
+            &["tune", tune, "--box=1:1"],
+            "error: --box: input 1 needs finite bounds with lower < upper, got 1:1",
+        ),
+        (
+            &["tune", tune, "--box=-1:1", "--probe", "1"],
+            "error: --probe: needs at least 2 points per input, got 1",
+        ),
+        (
+            &["tune", tune, "--box=-1:1", "--grad-bound=-1"],
+            "error: --grad-bound: must be a finite number > 0, got -1",
+        ),
+        (
+            &["tune", tune, "--box=-1:1", "--grad-bound", "3", "--noise=-1"],
+            "error: --noise: must be a finite number >= 0, got -1",
+        ),
+        (
+            &["tune", tune, "--box=-1:1", "--grad-bound", "3", "--method", "newton"],
+            "error: --method: the rule tunes the sliding-mode methods",
+        ),
+        (
+            &[
+                "tune",
+                tune,
+                "--box=-1:1",
+                "--grad-bound",
+                "3",
+                "--method",
+                "periodic-switching",
+                "--basin",
+                "0.5",
+            ],
+            "error: --basin: the rule for local extrema is the monitoring function's",
+        ),
+        (
+            &["scaling", sweep, "--param", "nonsense", "--values", "0.1,0.2"],
+            "error: --param nonsense: expected mu, epsilon",
+        ),
+    ];
+    for (args, start) in cases {
+        let o = smesc(args);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.starts_with(start), "{args:?}: {err}");
+    }
+}
