@@ -274,7 +274,7 @@ fn trace(id: &str, path: &Path) -> std::io::Result<Response> {
     let chunks =
         futures_util::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|c| (c, rx)) });
     Ok((
-        crate::routes::csv_download(&format!("{id}.csv")),
+        crate::download::csv_download(&format!("{id}.csv")),
         Body::from_stream(chunks),
     )
         .into_response())

@@ -5,6 +5,9 @@
 // what; blocking work within a budget; the shared state; the request types and their checks;
 // the page's assets and the live runs; the connections (transport only); the routes; and the
 // server put together here.
+mod authority;
+mod catalog;
+mod download;
 mod error;
 mod options;
 
@@ -30,6 +33,7 @@ use std::io::Write;
 use std::net::SocketAddr;
 use std::sync::Arc;
 
+pub use catalog::{read_plants_file, PlantEntry};
 pub use error::WebError;
 pub use options::{
     seconds, ServeOptions, DEFAULT_ARCHIVE_DIR, DEFAULT_HOST, DEFAULT_MAX_BODY_BYTES,
@@ -37,7 +41,6 @@ pub use options::{
     DEFAULT_MAX_STEP_TIME, DEFAULT_PORT, DEFAULT_READ_TIMEOUT, DEFAULT_SCENARIOS_DIR,
     DEFAULT_WORK_TIMEOUT, DEFAULT_WRITE_TIMEOUT, MIN_TOKEN_LEN,
 };
-pub use plants::{read_plants_file, PlantEntry};
 pub use shipped::shipped_scenarios;
 
 /// A bound, not yet running server: [`Server::bind`] then [`Server::run`]. Tests use it to learn

@@ -92,7 +92,7 @@ pub struct ServeOptions {
     pub view_token: Option<String>,
     /// The live plants the console may run, by name (`--plant`, `--plants FILE`); none by
     /// default, and the page then has no console.
-    pub plants: Vec<crate::plants::PlantEntry>,
+    pub plants: Vec<crate::catalog::PlantEntry>,
     /// Where the console's runs write their folders (`NAME-SECONDS-ID`) when the server keeps
     /// no archive (`archive_dir` is `None`), default `out/console`; with an archive, each run
     /// is a run folder of the archive.
@@ -184,7 +184,7 @@ impl ServeOptions {
             }
         }
         for name in &self.allowed_hosts {
-            if crate::guard::Authority::parse(name).is_none() {
+            if crate::authority::Authority::parse(name).is_none() {
                 return Err(WebError::bad_option(
                     "allowed_hosts",
                     format!(
