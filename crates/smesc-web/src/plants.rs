@@ -45,7 +45,7 @@ use tokio::sync::{broadcast, oneshot};
 use crate::catalog::PlantEntry;
 use crate::error::ApiError;
 use crate::requests::decode;
-use crate::state::AppState;
+use crate::work::Work;
 
 /// Samples kept per run for a page that opens later; past it, every other one is dropped and
 /// the stride doubles.
@@ -69,6 +69,9 @@ pub(crate) struct Console {
     next_id: AtomicU64,
     /// Set once the server shuts down: no new run starts.
     closing: AtomicBool,
+    /// The server's blocking threads (shared with the rest of the server), which check a
+    /// start's scenario and read a run to resume.
+    work: Work,
 }
 
 impl std::fmt::Debug for Console {
@@ -99,11 +102,17 @@ fn random_id() -> String {
 }
 
 impl Console {
-    pub(crate) fn new(plants: Vec<PlantEntry>, out: PathBuf, archive: Option<PathBuf>) -> Self {
+    pub(crate) fn new(
+        plants: Vec<PlantEntry>,
+        out: PathBuf,
+        archive: Option<PathBuf>,
+        work: Work,
+    ) -> Self {
         Self {
             plants,
             out,
             archive,
+            work,
             runs: Mutex::default(),
             next_id: AtomicU64::new(1),
             closing: AtomicBool::new(false),
@@ -579,8 +588,7 @@ struct Listed {
 }
 
 /// `GET /api/plants`: the plants the server may run, and each one's run if it has one.
-async fn list(State(state): State<Arc<AppState>>) -> Json<Vec<Listed>> {
-    let console = &state.console;
+async fn list(State(console): State<Arc<Console>>) -> Json<Vec<Listed>> {
     let runs = lock(&console.runs).clone();
     Json(
         console
@@ -691,11 +699,10 @@ fn archive_folder(root: &Path, scenario: &Scenario, plant: &str) -> Option<RunDi
 /// (its handshake), and runs the loop on a thread of its own; answers once the plant has
 /// answered the handshake, with the control lease.
 async fn start(
-    State(state): State<Arc<AppState>>,
+    State(console): State<Arc<Console>>,
     UrlPath(name): UrlPath<String>,
     body: Bytes,
 ) -> Result<Json<Started>, ApiError> {
-    let console = Arc::clone(&state.console);
     let entry = console.entry(&name)?.clone();
     console.check_free(&name)?;
     let id = console.next_id.fetch_add(1, Ordering::Relaxed);
@@ -714,7 +721,7 @@ async fn start(
     };
     let archive = console.archive.clone();
     let plant = name.clone();
-    let (lp, folder) = state
+    let (lp, folder) = console
         .work
         .run("checking the scenario", move |_| {
             let scenario = decode::<StartRequest>(&body)?.scenario()?;
@@ -747,11 +754,10 @@ struct ResumeRequest {
 /// on this plant (`Loop::resume`: the inputs ramp in at the rate limits from where the plant
 /// is), writing on in the run's folder; answers as a start does, with the control lease.
 async fn resume(
-    State(state): State<Arc<AppState>>,
+    State(console): State<Arc<Console>>,
     UrlPath(name): UrlPath<String>,
     body: Bytes,
 ) -> Result<Json<Started>, ApiError> {
-    let console = Arc::clone(&state.console);
     let entry = console.entry(&name)?.clone();
     console.check_free(&name)?;
     let req: ResumeRequest = decode(&body)?;
@@ -771,7 +777,7 @@ async fn resume(
         ..LoopOptions::default()
     };
     let plant = name.clone();
-    let (lp, folder) = state
+    let (lp, folder) = console
         .work
         .run("reading the run to resume", move |_| {
             let run = req.run;
@@ -924,10 +930,10 @@ async fn launch(
 
 /// `GET /api/plants/{name}/run`: the plant's run: its hello, status and outcome.
 async fn view(
-    State(state): State<Arc<AppState>>,
+    State(console): State<Arc<Console>>,
     UrlPath(name): UrlPath<String>,
 ) -> Result<Response, ApiError> {
-    let run = state.console.run_of(&name)?;
+    let run = console.run_of(&name)?;
     let view = run.view();
     Ok(Json(view).into_response())
 }
@@ -936,10 +942,10 @@ async fn view(
 /// `GET .../run`), `samples` (everything kept so far, then each new batch), `status`, and
 /// `end` once the loop has stopped.
 async fn events(
-    State(state): State<Arc<AppState>>,
+    State(console): State<Arc<Console>>,
     UrlPath(name): UrlPath<String>,
 ) -> Result<Response, ApiError> {
-    let run = state.console.run_of(&name)?;
+    let run = console.run_of(&name)?;
     let (first, rx) = {
         let feed = lock(&run.feed);
         let mut first = vec![
@@ -991,11 +997,11 @@ struct ControlRequest {
 /// `POST /api/plants/{name}/control`: pause, resume, go to the best input, or stop, for the
 /// page that holds the lease.
 async fn control(
-    State(state): State<Arc<AppState>>,
+    State(console): State<Arc<Console>>,
     UrlPath(name): UrlPath<String>,
     body: Bytes,
 ) -> Result<Response, ApiError> {
-    let run = state.console.run_of(&name)?;
+    let run = console.run_of(&name)?;
     let req: ControlRequest = decode(&body)?;
     run.check_lease(&req.lease)?;
     if run.done.load(Ordering::SeqCst) || run.control.status().stopped {
@@ -1039,10 +1045,10 @@ async fn control(
 /// `POST /api/plants/{name}/lease`: takes the control of the run (the page that held it is
 /// read-only from then on); answers the new lease.
 async fn take_lease(
-    State(state): State<Arc<AppState>>,
+    State(console): State<Arc<Console>>,
     UrlPath(name): UrlPath<String>,
 ) -> Result<Response, ApiError> {
-    let run = state.console.run_of(&name)?;
+    let run = console.run_of(&name)?;
     let lease = random_id();
     let epoch = {
         let mut l = lock(&run.lease);
@@ -1053,8 +1059,8 @@ async fn take_lease(
     Ok(Json(json!({ "lease": lease, "lease_epoch": epoch })).into_response())
 }
 
-/// The console's routes, merged into the server's router.
-pub(crate) fn routes() -> Router<Arc<AppState>> {
+/// The console's routes, on its own state, merged into the server's router.
+pub(crate) fn routes<S>(console: Arc<Console>) -> Router<S> {
     Router::new()
         .route("/api/plants", get(list))
         .route("/api/plants/{name}/start", post(start))
@@ -1063,4 +1069,5 @@ pub(crate) fn routes() -> Router<Arc<AppState>> {
         .route("/api/plants/{name}/events", get(events))
         .route("/api/plants/{name}/control", post(control))
         .route("/api/plants/{name}/lease", post(take_lease))
+        .with_state(console)
 }

@@ -43,7 +43,7 @@ pub(crate) fn router(state: Arc<AppState>) -> Router {
         // The archive of past runs (History).
         .merge(history::routes())
         // The operator's console of live plants (`--plant`): its routes are its own.
-        .merge(crate::plants::routes())
+        .merge(crate::plants::routes(Arc::clone(&state.console)))
         .layer(middleware::from_fn_with_state(body, read_body))
         // The body arrives read and within `max_bytes`; the extractors need no cap of their own.
         .layer(DefaultBodyLimit::disable())

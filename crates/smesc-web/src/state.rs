@@ -50,14 +50,16 @@ pub(crate) fn trace_values(trace: &Trace) -> usize {
 
 impl AppState {
     pub(crate) fn new(opts: ServeOptions) -> Self {
+        let work = Work::new(opts.work_timeout);
         Self {
             console: Arc::new(crate::plants::Console::new(
                 opts.plants.clone(),
                 opts.plants_out.clone(),
                 opts.archive_dir.clone(),
+                work.clone(),
             )),
             runs: Arc::new(Semaphore::new(opts.max_concurrent_runs)),
-            work: Work::new(opts.work_timeout),
+            work,
             opts,
             next_id: AtomicU64::new(1),
             traces: Mutex::default(),

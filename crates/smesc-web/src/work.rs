@@ -14,6 +14,8 @@ use tokio::time::Instant;
 
 use crate::error::ApiError;
 
+/// Cloned, it is the same pool: the clones share its permits.
+#[derive(Clone)]
 pub(crate) struct Work {
     permits: Arc<Semaphore>,
     workers: usize,
