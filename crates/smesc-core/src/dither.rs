@@ -15,8 +15,27 @@ use crate::state::{Fnv, Reader, StateError, Writer};
 use crate::{Fault, Slice, Step};
 
 /// The relative tolerance the default frequencies are generated with and that the configs
-/// default to.
+/// default to, for up to [`COINCIDENCE_FREE_INPUTS`] inputs.
 pub(crate) const DEFAULT_COINCIDENCE_TOL: f64 = 0.01;
+
+/// The most inputs whose default frequencies avoid every coincidence the Newton controller
+/// checks at the default tolerance, and the most for which it checks the relations of its
+/// Hessian estimate. The greedy search of [`default_frequencies`] reaches ratio 9.17 at 8
+/// inputs and 69.8 at 12: the sums of pairs and triples soon cover the band below the Nyquist
+/// frequency, so no larger coincidence-free set fits there.
+pub const COINCIDENCE_FREE_INPUTS: usize = 8;
+
+/// The default coincidence tolerance for `n` inputs: 1% up to [`COINCIDENCE_FREE_INPUTS`],
+/// then `0.25 / n`, below the relative spacing (at least `1 / (2 n)`) of the grid
+/// [`default_frequencies`] lays out for them.
+#[must_use]
+pub(crate) fn default_coincidence_tol(n: usize) -> f64 {
+    if n <= COINCIDENCE_FREE_INPUTS {
+        DEFAULT_COINCIDENCE_TOL
+    } else {
+        0.25 / n as f64
+    }
+}
 
 /// `true` when `a` and `b` (both > 0) agree within the relative tolerance `tol`.
 #[inline]
@@ -26,9 +45,12 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 
 /// Refuses frequency combinations that would leave a non-averaging term in the demodulated
 /// estimates (see [`ConfigError::DitherCoincidence`]). `hessian` adds the relations that matter
-/// to the Hessian estimate of the Newton controller. `w` must be positive.
+/// to the Hessian estimate of the Newton controller, checked for up to
+/// [`COINCIDENCE_FREE_INPUTS`] inputs only (beyond them no set below the Nyquist frequency
+/// avoids them, see there). `w` must be positive.
 pub(crate) fn check_coincidences(w: &[f64], tol: f64, hessian: bool) -> Result<(), ConfigError> {
     let n = w.len();
+    let hessian = hessian && n <= COINCIDENCE_FREE_INPUTS;
     let err = |left: [Option<usize>; 3], right: [Option<usize>; 2], l: f64, r: f64| {
         ConfigError::DitherCoincidence {
             left,
@@ -90,15 +112,31 @@ pub(crate) fn check_coincidences(w: &[f64], tol: f64, hessian: bool) -> Result<(
     Ok(())
 }
 
-/// Default dither frequencies `base * r_i`: `r = (1, 1.3, ...)`, each further ratio the
-/// smallest multiple of 0.01 at least 0.3 above the previous one that passes every check of
-/// [`check_coincidences`] (the Newton set, which includes the gradient one) at the default
-/// tolerance. Deterministic; `N = 2` gives `(base, 1.3 base)`.
-pub(crate) fn default_frequencies<const N: usize>(base: f64) -> [f64; N] {
-    let mut ratio = [0.0; N];
+/// Default dither frequencies for `n` inputs in the first `n` entries (the rest zero).
+///
+/// Up to [`COINCIDENCE_FREE_INPUTS`] inputs: `base * r_i`, `r = (1, 1.3, ...)`, each further
+/// ratio the smallest multiple of 0.01 at least 0.3 above the previous one that passes every
+/// check of [`check_coincidences`] (the Newton set, which includes the gradient one) at the
+/// default tolerance. Deterministic; `n = 2` gives `(base, 1.3 base)`, and the first `m`
+/// frequencies for `n` inputs are those for `m`.
+///
+/// Above: the even grid `10 base (1 + i / n)`, `i = 0..n`, in `[10 base, 20 base)`. Every sum
+/// of two or three frequencies lies at or above `20 base`, above every frequency, so the
+/// gradient's relations hold; neighbours lie `10 base / n` apart (relative spacing at least
+/// `1 / (2 n)`, above the default tolerance [`default_coincidence_tol`]).
+pub(crate) fn default_frequencies<const N: usize>(base: f64, n: usize) -> [f64; N] {
+    let n = n.min(N);
+    let mut w = [0.0; N];
+    if n > COINCIDENCE_FREE_INPUTS {
+        for (i, wi) in w.iter_mut().enumerate().take(n) {
+            *wi = 10.0 * base * (1.0 + i as f64 / n as f64);
+        }
+        return w;
+    }
+    let mut ratio = [0.0; COINCIDENCE_FREE_INPUTS];
     // Hundredths of the ratio, so the search grid is exact.
     let mut next: u32 = 100;
-    for m in 0..N {
+    for m in 0..n {
         loop {
             ratio[m] = f64::from(next) / 100.0;
             next += 1;
@@ -108,8 +146,7 @@ pub(crate) fn default_frequencies<const N: usize>(base: f64) -> [f64; N] {
         }
         next += 29;
     }
-    let mut w = [0.0; N];
-    for (wi, ri) in w.iter_mut().zip(ratio) {
+    for (wi, ri) in w.iter_mut().zip(ratio).take(n) {
         *wi = base * ri;
     }
     w
@@ -149,7 +186,8 @@ pub(crate) struct Phase<const N: usize> {
     pub(crate) cos: [f64; N],
 }
 
-/// The sinusoidal dither `S_i = a_i sin(w_i t)`, with its checked parameters.
+/// The sinusoidal dither `S_i = a_i sin(w_i t)`, with its checked parameters, on the first
+/// `n <= N` entries of its arrays (the rest stay unused).
 ///
 /// The sines come from an oscillator rather than from a `sin` per input and step: from step
 /// `k` to `k + 1` the pair `(sin, cos)` of `w_i k dt` turns by the fixed rotation
@@ -168,6 +206,8 @@ pub(crate) struct Phase<const N: usize> {
 pub(crate) struct Dither<const N: usize> {
     amplitude: [f64; N],
     dt: f64,
+    /// The inputs in use, `1..=N`.
+    n: usize,
     /// `cos(w_i dt)` and `sin(w_i dt)`: one step's rotation.
     turn_cos: [f64; N],
     turn_sin: [f64; N],
@@ -179,9 +219,10 @@ impl<const N: usize> Dither<N> {
     /// Steps from one resync of the oscillator to the next (a power of two).
     pub(crate) const RESYNC: u64 = 1024;
 
-    /// Checks `dt`, the amplitudes and frequencies (positive, finite, below the Nyquist
-    /// frequency `pi / dt`), the coincidences, and that the high-pass cut-off lies below every
-    /// dither frequency.
+    /// Checks `n` (`1..=N`), `dt`, the first `n` amplitudes and frequencies (positive,
+    /// finite, below the Nyquist frequency `pi / dt`), their coincidences, and that the
+    /// high-pass cut-off lies below every dither frequency in use.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn new(
         dt: f64,
         amplitude: [f64; N],
@@ -189,12 +230,14 @@ impl<const N: usize> Dither<N> {
         highpass: f64,
         tol: f64,
         hessian: bool,
+        n: usize,
     ) -> Result<Self, ConfigError> {
-        if N == 0 {
-            return Err(ConfigError::NoInputs);
-        }
+        check_inputs::<N>(n)?;
         positive("dt", dt)?;
-        for (name, values) in [("amplitude", &amplitude), ("frequency", &frequency)] {
+        let (Some(used_a), Some(used_w)) = (amplitude.get(..n), frequency.get(..n)) else {
+            return Err(ConfigError::NoInputs);
+        };
+        for (name, values) in [("amplitude", used_a), ("frequency", used_w)] {
             for (index, &value) in values.iter().enumerate() {
                 if !(value.is_finite() && value > 0.0) {
                     return Err(ConfigError::InvalidElement {
@@ -207,7 +250,7 @@ impl<const N: usize> Dither<N> {
             }
         }
         let nyquist = core::f64::consts::PI / dt;
-        for (index, &value) in frequency.iter().enumerate() {
+        for (index, &value) in used_w.iter().enumerate() {
             if value >= nyquist {
                 return Err(ConfigError::InvalidElement {
                     name: "frequency",
@@ -224,8 +267,8 @@ impl<const N: usize> Dither<N> {
                 allowed: "must lie in [0, 1)",
             });
         }
-        check_coincidences(&frequency, tol, hessian)?;
-        let lowest = frequency.iter().fold(f64::INFINITY, |m, &w| m.min(w));
+        check_coincidences(used_w, tol, hessian)?;
+        let lowest = used_w.iter().fold(f64::INFINITY, |m, &w| m.min(w));
         if positive("highpass", highpass)? >= lowest {
             return Err(ConfigError::OutOfRange {
                 name: "highpass",
@@ -236,11 +279,12 @@ impl<const N: usize> Dither<N> {
         let mut dither = Self {
             amplitude,
             dt,
+            n,
             turn_cos: [1.0; N],
             turn_sin: [0.0; N],
             turns: [[0.0; 2]; N],
         };
-        for i in 0..N {
+        for i in 0..n {
             // The step's angle `w dt = d_hi + d_lo` exactly, then its turns `q + q_lo` by one
             // step of long division by `2 pi`; `d_hi - p` is exact (Sterbenz), `p ~ d_hi`.
             let (d_hi, d_lo) = two_prod(frequency[i], dt);
@@ -267,6 +311,13 @@ impl<const N: usize> Dither<N> {
         &self.amplitude
     }
 
+    /// The inputs in use, `1..=N`.
+    #[inline(always)]
+    pub(crate) fn inputs(&self) -> usize {
+        // `min` tells the optimizer what `new` checked: loops over `..n` need no bounds checks.
+        self.n.min(N)
+    }
+
     /// `sin` and `cos` of `w_i k dt`, from the phase reduced modulo `2 pi`: the turns
     /// `k (w_i dt) / (2 pi)` in double length, their fractional part centred on zero, times
     /// `2 pi`. Exact up to the rounding of that last product and of `sincos` (a few `1e-16`)
@@ -279,7 +330,7 @@ impl<const N: usize> Dither<N> {
             sin: [0.0; N],
             cos: [1.0; N],
         };
-        for i in 0..N {
+        for i in 0..self.inputs() {
             let [hi, lo] = self.turns[i];
             let (p, p_err) = two_prod(kf, hi);
             // `p >= 0` lies below 2^63 (fewer than half a turn per step, `k < 2^64`); its
@@ -307,7 +358,7 @@ impl<const N: usize> Dither<N> {
             *phase = self.phase_at(k);
             return;
         }
-        for i in 0..N {
+        for i in 0..self.inputs() {
             let (s, c) = (phase.sin[i], phase.cos[i]);
             let (ts, tc) = (self.turn_sin[i], self.turn_cos[i]);
             phase.sin[i] = s * tc + c * ts;
@@ -328,20 +379,36 @@ impl<const N: usize> Dither<N> {
 
     /// Writes the plant input `theta_i = theta_hat_i + a_i sin(w_i k dt)`, with `phase` at
     /// step `k`, through the limiter (clipped to the box and rate-limited from the previous
-    /// `theta_i`).
+    /// `theta_i`), for the first `n` entries (`theta` has at least `n`).
     #[inline(always)]
     pub(crate) fn apply<L: Limiter>(
         &self,
         phase: &Phase<N>,
         theta_hat: &[f64; N],
-        theta: &mut [f64; N],
+        theta: &mut [f64],
         lim: L,
     ) {
-        for i in 0..N {
+        let n = self.inputs().min(theta.len());
+        for i in 0..n {
             let target = theta_hat[i] + self.amplitude[i] * phase.sin[i];
             theta[i] = lim.input(i, theta[i], target, self.dt);
         }
     }
+}
+
+/// Refuses a number of inputs outside `1..=N`.
+pub(crate) fn check_inputs<const N: usize>(n: usize) -> Result<(), ConfigError> {
+    if n == 0 {
+        return Err(ConfigError::NoInputs);
+    }
+    if n > N {
+        return Err(ConfigError::TooManyInputs {
+            name: "inputs",
+            inputs: n,
+            max: N,
+        });
+    }
+    Ok(())
 }
 
 /// `exp(-w dt)`, the pole of the exact discretization of `w / (s + w)`.
@@ -410,21 +477,25 @@ pub(crate) fn nonnegative_gain(gain: f64) -> Result<f64, ConfigError> {
     Ok(gain)
 }
 
-/// Folds the parameters both baselines share into a configuration fingerprint.
-pub(crate) fn fingerprint_dither<const N: usize>(
+/// Folds the parameters both baselines share into a configuration fingerprint: the number of
+/// inputs in use and their entries only, so a controller of capacity `N` running `n` inputs
+/// has the fingerprint of an exact one for `n`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn fingerprint_dither(
     h: &mut Fnv,
     dt: f64,
-    amplitude: &[f64; N],
-    frequency: &[f64; N],
+    amplitude: &[f64],
+    frequency: &[f64],
     highpass: f64,
     goal: Goal,
     coincidence_tol: f64,
+    n: usize,
 ) {
-    h.word(N as u64).f64(dt);
-    for &a in amplitude {
+    h.word(n as u64).f64(dt);
+    for &a in amplitude.iter().take(n) {
         h.f64(a);
     }
-    for &w in frequency {
+    for &w in frequency.iter().take(n) {
         h.f64(w);
     }
     h.f64(highpass).word(goal as u64).f64(coincidence_tol);
@@ -523,13 +594,19 @@ impl<const N: usize> DitherFront<N> {
         self.dither.amplitude()
     }
 
+    /// The inputs in use, `1..=N`.
+    #[inline(always)]
+    pub(crate) fn inputs(&self) -> usize {
+        self.dither.inputs()
+    }
+
     /// `+1` maximizing, `-1` minimizing.
     #[inline(always)]
     pub(crate) fn sense(&self) -> f64 {
         self.sense
     }
 
-    /// The estimate `theta_hat` of the optimizer.
+    /// The estimate `theta_hat` of the optimizer (entries past `n` stay zero).
     #[inline(always)]
     pub(crate) fn estimate(&self) -> &[f64; N] {
         &self.theta_hat
@@ -545,7 +622,7 @@ impl<const N: usize> DitherFront<N> {
     #[inline]
     pub(crate) fn gradient(&self) -> [f64; N] {
         let mut g = self.gradient;
-        for gi in &mut g {
+        for gi in g.iter_mut().take(self.inputs()) {
             *gi *= self.sense;
         }
         g
@@ -553,9 +630,9 @@ impl<const N: usize> DitherFront<N> {
 
     /// Starts a step: its time, and the rates cleared. A finite `y` is high-passed; at the
     /// first one the caller's `theta` becomes `theta_hat(0)` and the high-pass starts from it
-    /// (`y_hp(0) = 0`).
+    /// (`y_hp(0) = 0`). `theta` and `u` hold the `n` inputs in use.
     #[inline(always)]
-    pub(crate) fn begin(&mut self, y: f64, theta: &[f64; N], u: &mut [f64; N]) -> Tick<N> {
+    pub(crate) fn begin(&mut self, y: f64, theta: &[f64], u: &mut [f64]) -> Tick<N> {
         let t_s = self.k as f64 * self.dither.dt();
         let first = !self.started;
         u.fill(0.0);
@@ -568,7 +645,9 @@ impl<const N: usize> DitherFront<N> {
         }
         let yi = self.sense * y;
         if first {
-            self.theta_hat = *theta;
+            for (th, &t) in self.theta_hat.iter_mut().zip(theta) {
+                *th = t;
+            }
             self.highpass.begin(yi);
             self.started = true;
         }
@@ -593,7 +672,7 @@ impl<const N: usize> DitherFront<N> {
             t_s: tick.t_s,
             reference: self.sense * self.highpass.low(),
             e: f64::NAN,
-            signal: norm(&self.gradient),
+            signal: norm(&self.gradient[..self.inputs()]),
             direction: 0,
             u: 0.0,
             sign: self.sense,
@@ -608,7 +687,8 @@ impl<const N: usize> DitherFront<N> {
     /// demodulation signal `M_i(t) = (2 / a_i) sin(w_i t)` as the controller rounds it.
     #[inline(always)]
     pub(crate) fn demodulate_gradient(&mut self, m: &[f64; N], y_hp: f64) {
-        for (gi, &mi) in self.gradient.iter_mut().zip(m) {
+        let n = self.inputs();
+        for (gi, &mi) in self.gradient.iter_mut().zip(m).take(n) {
             let g = mi * y_hp;
             match self.gradient_pole {
                 Some(p) => lowpass(gi, p, g),
@@ -619,25 +699,27 @@ impl<const N: usize> DitherFront<N> {
 
     /// Ends a step: `theta_hat += dt u` (forward Euler), then `theta = theta_hat + S(t + dt)`
     /// for the next measurement, both through the limiter, and the report (see the
-    /// controllers' docs). `u` becomes the rate of `theta_hat` the limiter applied.
+    /// controllers' docs). `u` becomes the rate of `theta_hat` the limiter applied. `u` and
+    /// `theta` hold the `n` inputs in use.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn finish<L: Limiter>(
         &mut self,
         tick: &Tick<N>,
         measured: &Measured<N>,
-        u: &mut [f64; N],
-        theta: &mut [f64; N],
+        u: &mut [f64],
+        theta: &mut [f64],
         rho: f64,
         fault: Option<Fault>,
         lim: L,
     ) -> Step {
         let dt = self.dither.dt();
         let a = self.dither.amplitude();
-        for i in 0..N {
-            let (th, ui) = lim.estimate(i, self.theta_hat[i], u[i], dt, a[i]);
+        let n = self.inputs();
+        for (i, ui) in u.iter_mut().enumerate().take(n) {
+            let (th, r) = lim.estimate(i, self.theta_hat[i], *ui, dt, a[i]);
             self.theta_hat[i] = th;
-            u[i] = ui;
+            *ui = r;
         }
         self.tick();
         self.dither.apply(&self.phase, &self.theta_hat, theta, lim);
@@ -645,7 +727,7 @@ impl<const N: usize> DitherFront<N> {
             t_s: tick.t_s,
             reference: self.sense * measured.low,
             e: self.sense * measured.y_hp,
-            signal: norm(&self.gradient),
+            signal: norm(&self.gradient[..self.inputs()]),
             direction: 0,
             u: u.first().copied().unwrap_or(0.0),
             sign: self.sense,
@@ -676,15 +758,16 @@ impl<const N: usize> DitherFront<N> {
         self.phase = self.dither.phase_at(self.k);
     }
 
-    /// The report of a step refused because `theta` or `u` is shorter than `N`.
+    /// The report of a step refused because `theta` or `u` is shorter than `n`.
     #[cold]
     pub(crate) fn refused_slices(&self, theta_len: usize) -> Step {
-        let slice = if theta_len < N {
+        let n = self.inputs();
+        let slice = if theta_len < n {
             Slice::Theta
         } else {
             Slice::U
         };
-        self.refused(Fault::WrongLength { slice, expected: N })
+        self.refused(Fault::WrongLength { slice, expected: n })
     }
 
     /// The report of a step refused with `fault`.
@@ -693,16 +776,23 @@ impl<const N: usize> DitherFront<N> {
         Step::refused(self.k as f64 * self.dither.dt(), fault)
     }
 
-    /// Snapshot words: the step count, whether started, the high-pass state, `theta_hat` and
-    /// the gradient estimate.
+    /// Snapshot words at the capacity `N`: the step count, whether started, the high-pass
+    /// state, `theta_hat` and the gradient estimate.
     pub(crate) const STATE_WORDS: usize = 3 + 2 * N;
 
+    /// Snapshot words for the `n` inputs in use: `3 + 2 n`.
+    #[inline]
+    pub(crate) fn state_words(&self) -> usize {
+        3 + 2 * self.inputs()
+    }
+
     pub(crate) fn save(&self, w: &mut Writer<'_>) {
+        let n = self.inputs();
         w.u64(self.k);
         w.bool(self.started);
         w.f64(self.highpass.low);
-        w.f64s(&self.theta_hat);
-        w.f64s(&self.gradient);
+        w.f64s(&self.theta_hat[..n]);
+        w.f64s(&self.gradient[..n]);
     }
 
     pub(crate) fn restore(&mut self, r: &mut Reader<'_>) -> Result<(), StateError> {
@@ -710,8 +800,9 @@ impl<const N: usize> DitherFront<N> {
         self.phase = self.dither.phase_replayed(self.k);
         self.started = r.bool("started")?;
         self.highpass.low = r.f64();
-        r.f64s(&mut self.theta_hat);
-        r.f64s(&mut self.gradient);
+        let n = self.inputs();
+        r.f64s(&mut self.theta_hat[..n]);
+        r.f64s(&mut self.gradient[..n]);
         Ok(())
     }
 
@@ -732,9 +823,9 @@ mod tests {
 
     #[test]
     fn default_frequencies_start_at_base_and_pass_the_checks() {
-        assert_eq!(default_frequencies::<2>(100.0), [100.0, 130.0]);
-        assert_eq!(default_frequencies::<2>(1000.0), [1000.0, 1300.0]);
-        let w = default_frequencies::<8>(1.0);
+        assert_eq!(default_frequencies::<2>(100.0, 2), [100.0, 130.0]);
+        assert_eq!(default_frequencies::<2>(1000.0, 2), [1000.0, 1300.0]);
+        let w = default_frequencies::<8>(1.0, 8);
         for m in 1..8 {
             assert!(w[m] >= w[m - 1] + 0.3 - 1e-12, "{w:?}");
         }
@@ -816,7 +907,7 @@ mod tests {
     /// Runs the oscillator for `steps` steps and returns the largest `|sin - exact|` over every
     /// `every`-th step and every step of the last resync interval.
     fn oscillator_error(w: [f64; 2], dt: f64, steps: u64, every: u64) -> f64 {
-        let d = Dither::new(dt, [1.0; 2], w, 0.1, 0.01, false).unwrap();
+        let d = Dither::new(dt, [1.0; 2], w, 0.1, 0.01, false, 2).unwrap();
         let mut phase = d.phase_at(0);
         let mut worst: f64 = 0.0;
         for k in 1..=steps {
@@ -888,7 +979,7 @@ mod tests {
 
     #[test]
     fn a_replayed_phase_is_the_one_a_run_reaches() {
-        let d = Dither::new(1e-4, [0.05; 3], [100.0, 130.0, 171.0], 10.0, 0.01, false).unwrap();
+        let d = Dither::new(1e-4, [0.05; 3], [100.0, 130.0, 171.0], 10.0, 0.01, false, 3).unwrap();
         let mut phase = d.phase_at(0);
         for k in 1..=5000u64 {
             d.advance(&mut phase, k);

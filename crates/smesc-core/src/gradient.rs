@@ -1,9 +1,7 @@
 //! Gradient-based multivariable ESC (thesis ch. 1.2.2, Fig. 1.5), the classic dither baseline
 //! the thesis compares against in Fig. 2.12.
 
-use crate::dither::{
-    fingerprint_dither, nonnegative_gain, Dither, DitherFront, DEFAULT_COINCIDENCE_TOL,
-};
+use crate::dither::{fingerprint_dither, nonnegative_gain, Dither, DitherFront};
 use crate::error::ConfigError;
 use crate::limits::{Free, Limiter, Limits};
 use crate::schedule::Goal;
@@ -43,8 +41,9 @@ pub struct GradientConfig<const N: usize> {
 }
 
 impl<const N: usize> GradientConfig<N> {
-    /// FNV-1a of every field, each `f64` by its bits: the fingerprint a snapshot carries.
-    fn fingerprint(&self) -> u64 {
+    /// FNV-1a of every field (of the arrays, the first `n` entries), each `f64` by its bits:
+    /// the fingerprint a snapshot carries.
+    pub(crate) fn fingerprint(&self, n: usize) -> u64 {
         let mut h = Fnv::new();
         fingerprint_dither(
             &mut h,
@@ -54,6 +53,7 @@ impl<const N: usize> GradientConfig<N> {
             self.highpass,
             self.goal,
             self.coincidence_tol,
+            n,
         );
         h.opt(self.lowpass).f64(self.gain);
         h.finish()
@@ -61,16 +61,32 @@ impl<const N: usize> GradientConfig<N> {
 }
 
 impl<const N: usize> Default for GradientConfig<N> {
+    /// The defaults for `N` inputs, [`GradientConfig::for_inputs`]`(N)`.
     fn default() -> Self {
+        Self::for_inputs(N)
+    }
+}
+
+impl<const N: usize> GradientConfig<N> {
+    /// The defaults for `n` inputs in a config of capacity `N` (for
+    /// [`GradientEsc::with_inputs`]): the first `n` entries of the arrays hold the default
+    /// amplitudes and frequencies for `n` inputs, the rest are unused. Up to
+    /// [`COINCIDENCE_FREE_INPUTS`](crate::COINCIDENCE_FREE_INPUTS) inputs these are the
+    /// coincidence-free frequencies and the 1% tolerance; above, the even grid in
+    /// `[10 w_0, 20 w_0)` with the tolerance `0.25 / n` (see the crate's docs). `n` above `N`
+    /// is taken as `N`.
+    #[must_use]
+    pub fn for_inputs(n: usize) -> Self {
+        let n = n.min(N);
         Self {
             dt_s: 1e-4,
             amplitude: [0.05; N],
-            frequency: crate::dither::default_frequencies(100.0),
+            frequency: crate::dither::default_frequencies(100.0, n),
             highpass: 10.0,
             lowpass: Some(10.0),
             gain: 0.5,
             goal: Goal::Max,
-            coincidence_tol: DEFAULT_COINCIDENCE_TOL,
+            coincidence_tol: crate::dither::default_coincidence_tol(n),
         }
     }
 }
@@ -111,11 +127,21 @@ pub struct GradientEsc<const N: usize> {
 }
 
 impl<const N: usize> GradientEsc<N> {
-    /// Builds the controller, refusing any parameter outside its range: `N = 0`, non-finite
-    /// or non-positive `dt`, amplitudes, frequencies or cut-offs, a negative gain, a high-pass
-    /// cut-off at or above a dither frequency, a frequency at or above `pi / dt`, and the dither
-    /// coincidences `w_i = w_j`, `w_i + w_j = w_k`, `2 w_i = w_j` within `coincidence_tol`.
+    /// Builds the controller for `N` inputs, refusing any parameter outside its range: `N = 0`,
+    /// non-finite or non-positive `dt`, amplitudes, frequencies or cut-offs, a negative gain, a
+    /// high-pass cut-off at or above a dither frequency, a frequency at or above `pi / dt`, and
+    /// the dither coincidences `w_i = w_j`, `w_i + w_j = w_k`, `2 w_i = w_j` within
+    /// `coincidence_tol`.
     pub fn new(config: GradientConfig<N>) -> Result<Self, ConfigError> {
+        Self::with_inputs(config, N)
+    }
+
+    /// Builds the controller for `n` inputs, `1 <= n <= N`: `N` is a capacity and only the
+    /// first `n` entries of the config's arrays are read (the rest are ignored). Every step
+    /// works on the first `n` entries in the order an exact `GradientEsc::<n>` does, so the two
+    /// give the same trajectory bit for bit, and `theta`, `u` and the limits hold `n` inputs.
+    /// Refuses what [`GradientEsc::new`] refuses, and `n = 0` or `n > N`.
+    pub fn with_inputs(config: GradientConfig<N>, n: usize) -> Result<Self, ConfigError> {
         let dither = Dither::new(
             config.dt_s,
             config.amplitude,
@@ -123,6 +149,7 @@ impl<const N: usize> GradientEsc<N> {
             config.highpass,
             config.coincidence_tol,
             false,
+            n,
         )?;
         let front = DitherFront::new(
             dither,
@@ -133,7 +160,7 @@ impl<const N: usize> GradientEsc<N> {
         )?;
         nonnegative_gain(config.gain)?;
         let mut demod = [0.0; N];
-        for (d, &a) in demod.iter_mut().zip(&config.amplitude) {
+        for (d, &a) in demod.iter_mut().zip(&config.amplitude).take(n) {
             *d = 2.0 / a;
         }
         Ok(Self {
@@ -149,7 +176,8 @@ impl<const N: usize> GradientEsc<N> {
         &self.config
     }
 
-    /// The estimate `theta_hat` of the optimizer (the plant input without the dither).
+    /// The estimate `theta_hat` of the optimizer (the plant input without the dither); with
+    /// `n < N` inputs the entries past `n` stay zero.
     #[must_use]
     pub fn estimate(&self) -> &[f64; N] {
         self.front.estimate()
@@ -162,9 +190,11 @@ impl<const N: usize> GradientEsc<N> {
         self.front.gradient()
     }
 
-    /// Words of a snapshot ([`Controller::save_state`]): the frame (tag, inputs, configuration
-    /// fingerprint, checksum), the step count, whether started, the high-pass state,
-    /// `theta_hat` and the gradient estimate: `4 + 3 + 2 N`.
+    /// Words of a snapshot ([`Controller::save_state`]) at the capacity, `n = N`: the frame
+    /// (tag, inputs, configuration fingerprint, checksum), the step count, whether started,
+    /// the high-pass state, `theta_hat` and the gradient estimate: `4 + 3 + 2 N`. A snapshot
+    /// holds the `n` inputs in use, `4 + 3 + 2 n` words ([`Controller::state_len`]), so a
+    /// buffer of `STATE_LEN` words fits any `n`.
     pub const STATE_LEN: usize = FRAME_WORDS + DitherFront::<N>::STATE_WORDS;
 }
 
@@ -173,8 +203,8 @@ impl<const N: usize> GradientEsc<N> {
     #[inline(always)]
     fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
         let theta_len = theta.len();
-        let (Some(theta), Some(u)) = (theta.first_chunk_mut::<N>(), u.first_chunk_mut::<N>())
-        else {
+        let n = self.front.inputs();
+        let (Some(theta), Some(u)) = (theta.get_mut(..n), u.get_mut(..n)) else {
             return self.front.refused_slices(theta_len);
         };
         let gain = self.config.gain;
@@ -183,7 +213,7 @@ impl<const N: usize> GradientEsc<N> {
             return self.front.held(&tick, gain);
         };
         let mut m = [0.0; N];
-        for i in 0..N {
+        for i in 0..n {
             m[i] = self.demod[i] * measured.sines[i];
         }
         self.front.demodulate_gradient(&m, measured.y_hp);
@@ -205,7 +235,7 @@ impl<const N: usize> GradientEsc<N> {
 
 impl<const N: usize> Controller for GradientEsc<N> {
     fn inputs(&self) -> usize {
-        N
+        self.front.inputs()
     }
 
     fn dt_s(&self) -> f64 {
@@ -225,38 +255,41 @@ impl<const N: usize> Controller for GradientEsc<N> {
         u: &mut [f64],
         limits: &Limits<'_>,
     ) -> Step {
-        if limits.inputs() != N {
+        let n = self.front.inputs();
+        if limits.inputs() != n {
             return self.front.refused(Fault::WrongLength {
                 slice: Slice::Limits,
-                expected: N,
+                expected: n,
             });
         }
         self.advance(y, theta, u, limits)
     }
 
     fn state_len(&self) -> usize {
-        Self::STATE_LEN
+        FRAME_WORDS + self.front.state_words()
     }
 
     fn save_state(&self, out: &mut [u64]) -> Result<usize, StateError> {
+        let n = self.front.inputs();
         let mut w = Writer::begin(
             out,
-            Self::STATE_LEN,
+            self.state_len(),
             Kind::Gradient,
-            N,
-            self.config.fingerprint(),
+            n,
+            self.config.fingerprint(n),
         )?;
         self.front.save(&mut w);
         Ok(w.finish())
     }
 
     fn restore_state(&mut self, words: &[u64]) -> Result<(), StateError> {
+        let n = self.front.inputs();
         let mut r = Reader::begin(
             words,
-            Self::STATE_LEN,
+            self.state_len(),
             Kind::Gradient,
-            N,
-            self.config.fingerprint(),
+            n,
+            self.config.fingerprint(n),
         )?;
         let mut front = self.front;
         front.restore(&mut r)?;

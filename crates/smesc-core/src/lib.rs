@@ -19,6 +19,7 @@ mod switching;
 mod unit_vector;
 
 pub use bounded_es::{BoundedEsConfig, BoundedEsc};
+pub use dither::COINCIDENCE_FREE_INPUTS;
 pub use error::{ConfigError, Fault, Slice};
 pub use gradient::{GradientConfig, GradientEsc};
 pub use lanes::{LaneError, LaneStep, MonitoringLanes};

@@ -2,10 +2,7 @@
 //! baseline plus a demodulated Hessian estimate whose inverse a Riccati filter tracks, so the
 //! convergence rate no longer depends on the Hessian.
 
-use crate::dither::{
-    fingerprint_dither, lowpass, nonnegative_gain, pole, Dither, DitherFront,
-    DEFAULT_COINCIDENCE_TOL,
-};
+use crate::dither::{fingerprint_dither, lowpass, nonnegative_gain, pole, Dither, DitherFront};
 use crate::error::{finite, positive, ConfigError};
 use crate::limits::{Free, Limiter, Limits};
 use crate::schedule::Goal;
@@ -56,7 +53,7 @@ pub struct NewtonConfig<const N: usize> {
 
 impl<const N: usize> NewtonConfig<N> {
     /// FNV-1a of every field, each `f64` by its bits: the fingerprint a snapshot carries.
-    fn fingerprint(&self) -> u64 {
+    pub(crate) fn fingerprint(&self, n: usize) -> u64 {
         let mut h = Fnv::new();
         fingerprint_dither(
             &mut h,
@@ -66,6 +63,7 @@ impl<const N: usize> NewtonConfig<N> {
             self.highpass,
             self.goal,
             self.coincidence_tol,
+            n,
         );
         h.opt(self.gradient_lowpass)
             .f64(self.hessian_lowpass)
@@ -78,11 +76,27 @@ impl<const N: usize> NewtonConfig<N> {
 }
 
 impl<const N: usize> Default for NewtonConfig<N> {
+    /// The defaults for `N` inputs, [`NewtonConfig::for_inputs`]`(N)`.
     fn default() -> Self {
+        Self::for_inputs(N)
+    }
+}
+
+impl<const N: usize> NewtonConfig<N> {
+    /// The defaults for `n` inputs in a config of capacity `N` (for
+    /// [`NewtonEsc::with_inputs`]): the first `n` entries of the arrays hold the default
+    /// amplitudes and frequencies for `n` inputs, the rest are unused. Up to
+    /// [`COINCIDENCE_FREE_INPUTS`](crate::COINCIDENCE_FREE_INPUTS) inputs these are the
+    /// coincidence-free frequencies and the 1% tolerance; above, the even grid in
+    /// `[10 w_0, 20 w_0)` with the tolerance `0.25 / n` (see the crate's docs). `n` above `N`
+    /// is taken as `N`.
+    #[must_use]
+    pub fn for_inputs(n: usize) -> Self {
+        let n = n.min(N);
         Self {
             dt_s: 1e-4,
             amplitude: [0.05; N],
-            frequency: crate::dither::default_frequencies(1000.0),
+            frequency: crate::dither::default_frequencies(1000.0, n),
             highpass: 50.0,
             gradient_lowpass: None,
             hessian_lowpass: 10.0,
@@ -91,7 +105,7 @@ impl<const N: usize> Default for NewtonConfig<N> {
             gamma_limit: 5.0,
             gain: 10.0,
             goal: Goal::Max,
-            coincidence_tol: DEFAULT_COINCIDENCE_TOL,
+            coincidence_tol: crate::dither::default_coincidence_tol(n),
         }
     }
 }
@@ -153,6 +167,15 @@ impl<const N: usize> NewtonEsc<N> {
     /// `w_i + w_j = w_k + w_l` (pairs sharing no index, `i = j` allowed) and
     /// `w_i + w_j + w_k = w_l`.
     pub fn new(config: NewtonConfig<N>) -> Result<Self, ConfigError> {
+        Self::with_inputs(config, N)
+    }
+
+    /// Builds the controller for `n` inputs, `1 <= n <= N`: `N` is a capacity and only the
+    /// first `n` entries of the config's arrays (and the leading `n x n` block of the Hessian
+    /// and `Gamma`) are used. Every step works on them in the order an exact
+    /// `NewtonEsc::<n>` does, so the two give the same trajectory bit for bit. Refuses what
+    /// [`NewtonEsc::new`] refuses, and `n = 0` or `n > N`.
+    pub fn with_inputs(config: NewtonConfig<N>, n: usize) -> Result<Self, ConfigError> {
         let dither = Dither::new(
             config.dt_s,
             config.amplitude,
@@ -160,6 +183,7 @@ impl<const N: usize> NewtonEsc<N> {
             config.highpass,
             config.coincidence_tol,
             true,
+            n,
         )?;
         let front = DitherFront::new(
             dither,
@@ -181,7 +205,7 @@ impl<const N: usize> NewtonEsc<N> {
                 allowed: "must be < 0 (Gamma estimates the inverse Hessian at a maximum)",
             });
         }
-        if -config.initial_gamma * libm::sqrt(N as f64) > config.gamma_limit {
+        if -config.initial_gamma * libm::sqrt(n as f64) > config.gamma_limit {
             return Err(ConfigError::OutOfRange {
                 name: "initial_gamma",
                 value: config.initial_gamma,
@@ -190,7 +214,7 @@ impl<const N: usize> NewtonEsc<N> {
         }
         nonnegative_gain(config.gain)?;
         Ok(Self {
-            gamma: scaled_identity(config.initial_gamma),
+            gamma: scaled_identity(config.initial_gamma, n),
             config,
             front,
             hessian_pole,
@@ -230,10 +254,12 @@ impl<const N: usize> NewtonEsc<N> {
         self.scaled(&self.gamma)
     }
 
-    /// Words of a snapshot ([`Controller::save_state`]): the frame (tag, inputs, configuration
-    /// fingerprint, checksum), the step count, whether started, the high-pass state,
-    /// `theta_hat`, the gradient estimate, the Hessian estimate and `Gamma`:
-    /// `4 + 3 + 2 N + 2 N^2`.
+    /// Words of a snapshot ([`Controller::save_state`]) at the capacity, `n = N`: the frame
+    /// (tag, inputs, configuration fingerprint, checksum), the step count, whether started,
+    /// the high-pass state, `theta_hat`, the gradient estimate, the Hessian estimate and
+    /// `Gamma`: `4 + 3 + 2 N + 2 N^2`. A snapshot holds the `n` inputs in use,
+    /// `4 + 3 + 2 n + 2 n^2` words ([`Controller::state_len`]), so a buffer of `STATE_LEN`
+    /// words fits any `n`.
     pub const STATE_LEN: usize = FRAME_WORDS + DitherFront::<N>::STATE_WORDS + 2 * N * N;
 
     fn scaled(&self, m: &[[f64; N]; N]) -> [[f64; N]; N] {
@@ -249,15 +275,16 @@ impl<const N: usize> NewtonEsc<N> {
     /// One Euler step of eq. (1.8), then the guard. Returns the fault if the guard acted.
     #[inline]
     fn riccati(&mut self) -> Option<Fault> {
+        let n = self.front.inputs();
         let g = &self.gamma;
         let h = &self.hessian;
         // P = H Gamma, then Gamma H Gamma = Gamma P, kept symmetric by computing the upper
-        // triangle and mirroring it.
+        // triangle and mirroring it; over the leading `n x n` block.
         let mut p = [[0.0; N]; N];
-        for i in 0..N {
-            for j in 0..N {
+        for i in 0..n {
+            for j in 0..n {
                 let mut acc = 0.0;
-                for m in 0..N {
+                for m in 0..n {
                     acc += h[i][m] * g[m][j];
                 }
                 p[i][j] = acc;
@@ -266,10 +293,10 @@ impl<const N: usize> NewtonEsc<N> {
         let c = self.front.dt() * self.config.riccati;
         let mut next = [[0.0; N]; N];
         let mut sq = 0.0;
-        for i in 0..N {
-            for j in i..N {
+        for i in 0..n {
+            for j in i..n {
                 let mut ghg = 0.0;
-                for m in 0..N {
+                for m in 0..n {
                     ghg += g[i][m] * p[m][j];
                 }
                 let v = g[i][j] + c * (g[i][j] - ghg);
@@ -280,7 +307,7 @@ impl<const N: usize> NewtonEsc<N> {
         }
         let norm = libm::sqrt(sq);
         if norm.is_nan() || norm > self.config.gamma_limit {
-            self.gamma = scaled_identity(self.config.initial_gamma);
+            self.gamma = scaled_identity(self.config.initial_gamma, n);
             Some(Fault::RiccatiGuard { norm })
         } else {
             self.gamma = next;
@@ -289,9 +316,10 @@ impl<const N: usize> NewtonEsc<N> {
     }
 }
 
-fn scaled_identity<const N: usize>(v: f64) -> [[f64; N]; N] {
+/// `v I` on the leading `n x n` block, zero elsewhere.
+fn scaled_identity<const N: usize>(v: f64, n: usize) -> [[f64; N]; N] {
     let mut m = [[0.0; N]; N];
-    for (i, row) in m.iter_mut().enumerate() {
+    for (i, row) in m.iter_mut().enumerate().take(n) {
         row[i] = v;
     }
     m
@@ -302,8 +330,8 @@ impl<const N: usize> NewtonEsc<N> {
     #[inline(always)]
     fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
         let theta_len = theta.len();
-        let (Some(theta), Some(u)) = (theta.first_chunk_mut::<N>(), u.first_chunk_mut::<N>())
-        else {
+        let n = self.front.inputs();
+        let (Some(theta), Some(u)) = (theta.get_mut(..n), u.get_mut(..n)) else {
             return self.front.refused_slices(theta_len);
         };
         let gain = self.config.gain;
@@ -316,15 +344,15 @@ impl<const N: usize> NewtonEsc<N> {
         // `d_i = sin(w_i t) / a_i` serves both estimates; the gradient's `M_i = 2 d_i`.
         let mut d = [0.0; N];
         let mut m = [0.0; N];
-        for i in 0..N {
+        for i in 0..n {
             d[i] = s[i] / a[i];
             m[i] = 2.0 * d[i];
         }
         self.front.demodulate_gradient(&m, y_hp);
-        for i in 0..N {
+        for i in 0..n {
             let hii = 16.0 * (d[i] * d[i] - 0.5 / (a[i] * a[i])) * y_hp;
             lowpass(&mut self.hessian[i][i], self.hessian_pole, hii);
-            for j in i + 1..N {
+            for j in i + 1..n {
                 let hij = 4.0 * d[i] * d[j] * y_hp;
                 lowpass(&mut self.hessian[i][j], self.hessian_pole, hij);
                 self.hessian[j][i] = self.hessian[i][j];
@@ -334,7 +362,7 @@ impl<const N: usize> NewtonEsc<N> {
 
         let gradient = self.front.internal_gradient();
         for (ui, row) in u.iter_mut().zip(&self.gamma) {
-            let acc: f64 = row.iter().zip(gradient).map(|(g, d)| g * d).sum();
+            let acc: f64 = row[..n].iter().zip(gradient).map(|(g, d)| g * d).sum();
             *ui = -gain * acc;
         }
         // At a bound, the projected Newton step: an estimate its bound holds drops out, and the
@@ -343,16 +371,16 @@ impl<const N: usize> NewtonEsc<N> {
         // through `Gamma` to the held input's gradient balances it.
         let mut held = [false; N];
         let mut any = false;
-        for i in 0..N {
+        for i in 0..n {
             held[i] = lim.holds(i, self.front.estimate()[i], u[i], self.front.amplitude()[i]);
             any |= held[i];
         }
         if any {
             let gradient = self.front.internal_gradient();
-            for i in 0..N {
+            for i in 0..n {
                 let mut acc = 0.0;
                 if !held[i] {
-                    for j in 0..N {
+                    for j in 0..n {
                         if !held[j] {
                             acc += self.gamma[i][j] * gradient[j];
                         }
@@ -376,7 +404,7 @@ impl<const N: usize> NewtonEsc<N> {
 
 impl<const N: usize> Controller for NewtonEsc<N> {
     fn inputs(&self) -> usize {
-        N
+        self.front.inputs()
     }
 
     fn dt_s(&self) -> f64 {
@@ -396,47 +424,54 @@ impl<const N: usize> Controller for NewtonEsc<N> {
         u: &mut [f64],
         limits: &Limits<'_>,
     ) -> Step {
-        if limits.inputs() != N {
+        let n = self.front.inputs();
+        if limits.inputs() != n {
             return self.front.refused(Fault::WrongLength {
                 slice: Slice::Limits,
-                expected: N,
+                expected: n,
             });
         }
         self.advance(y, theta, u, limits)
     }
 
     fn state_len(&self) -> usize {
-        Self::STATE_LEN
+        let n = self.front.inputs();
+        FRAME_WORDS + self.front.state_words() + 2 * n * n
     }
 
     fn save_state(&self, out: &mut [u64]) -> Result<usize, StateError> {
+        let n = self.front.inputs();
         let mut w = Writer::begin(
             out,
-            Self::STATE_LEN,
+            self.state_len(),
             Kind::Newton,
-            N,
-            self.config.fingerprint(),
+            n,
+            self.config.fingerprint(n),
         )?;
         self.front.save(&mut w);
-        for row in self.hessian.iter().chain(&self.gamma) {
-            w.f64s(row);
+        for row in self.hessian[..n].iter().chain(&self.gamma[..n]) {
+            w.f64s(&row[..n]);
         }
         Ok(w.finish())
     }
 
     fn restore_state(&mut self, words: &[u64]) -> Result<(), StateError> {
+        let n = self.front.inputs();
         let mut r = Reader::begin(
             words,
-            Self::STATE_LEN,
+            self.state_len(),
             Kind::Newton,
-            N,
-            self.config.fingerprint(),
+            n,
+            self.config.fingerprint(n),
         )?;
         let mut front = self.front;
         front.restore(&mut r)?;
         self.front = front;
-        for row in self.hessian.iter_mut().chain(self.gamma.iter_mut()) {
-            r.f64s(row);
+        for row in self.hessian[..n]
+            .iter_mut()
+            .chain(self.gamma[..n].iter_mut())
+        {
+            r.f64s(&mut row[..n]);
         }
         Ok(())
     }
@@ -444,6 +479,6 @@ impl<const N: usize> Controller for NewtonEsc<N> {
     fn reset(&mut self) {
         self.front.reset();
         self.hessian = [[0.0; N]; N];
-        self.gamma = scaled_identity(self.config.initial_gamma);
+        self.gamma = scaled_identity(self.config.initial_gamma, self.front.inputs());
     }
 }

@@ -33,13 +33,13 @@ use crate::{Controller, Fault, GradientConfig, GradientEsc, NewtonConfig, Newton
 trait Estimator<const N: usize>: Controller + Clone {
     type Config: Copy;
     const KIND: Kind;
-    fn build(config: &Self::Config) -> Result<Self, ConfigError>;
+    fn build(config: &Self::Config, n: usize) -> Result<Self, ConfigError>;
     fn relay_gain(config: &Self::Config) -> f64;
     fn amplitude(config: &Self::Config) -> [f64; N];
-    fn fingerprint(config: &Self::Config) -> u64;
+    fn fingerprint(config: &Self::Config, n: usize) -> u64;
     /// The direction the law moves `theta_hat` along, in the maximized sense, over the inputs
-    /// marked free (the others get zero).
-    fn direction(&self, free: &[bool; N]) -> [f64; N];
+    /// marked free (the others, and those past the `n` in use, get zero).
+    fn direction(&self, free: &[bool; N], n: usize) -> [f64; N];
     /// Words of the estimator's own snapshot.
     const INNER_LEN: usize;
     /// The unit-vector defaults (see the controllers' `default_config`).
@@ -58,12 +58,15 @@ impl<const N: usize> Estimator<N> for GradientEsc<N> {
         }
     }
 
-    fn build(config: &Self::Config) -> Result<Self, ConfigError> {
+    fn build(config: &Self::Config, n: usize) -> Result<Self, ConfigError> {
         relay_gain(config.gain)?;
-        GradientEsc::new(GradientConfig {
-            gain: 0.0,
-            ..*config
-        })
+        GradientEsc::with_inputs(
+            GradientConfig {
+                gain: 0.0,
+                ..*config
+            },
+            n,
+        )
     }
 
     fn relay_gain(config: &Self::Config) -> f64 {
@@ -74,7 +77,7 @@ impl<const N: usize> Estimator<N> for GradientEsc<N> {
         config.amplitude
     }
 
-    fn fingerprint(c: &Self::Config) -> u64 {
+    fn fingerprint(c: &Self::Config, n: usize) -> u64 {
         let mut h = Fnv::new();
         fingerprint_dither(
             &mut h,
@@ -84,17 +87,18 @@ impl<const N: usize> Estimator<N> for GradientEsc<N> {
             c.highpass,
             c.goal,
             c.coincidence_tol,
+            n,
         );
         h.opt(c.lowpass).f64(c.gain);
         h.finish()
     }
 
-    fn direction(&self, free: &[bool; N]) -> [f64; N] {
+    fn direction(&self, free: &[bool; N], n: usize) -> [f64; N] {
         // `gradient()` is in the user's units; the ascent direction of the maximized quantity
         // is `sense * dy/dtheta`.
         let sense = self.config().goal.sense();
         let mut d = self.gradient();
-        for (di, &f) in d.iter_mut().zip(free) {
+        for (di, &f) in d.iter_mut().zip(free).take(n) {
             *di = if f { *di * sense } else { 0.0 };
         }
         d
@@ -114,12 +118,15 @@ impl<const N: usize> Estimator<N> for NewtonEsc<N> {
         }
     }
 
-    fn build(config: &Self::Config) -> Result<Self, ConfigError> {
+    fn build(config: &Self::Config, n: usize) -> Result<Self, ConfigError> {
         relay_gain(config.gain)?;
-        NewtonEsc::new(NewtonConfig {
-            gain: 0.0,
-            ..*config
-        })
+        NewtonEsc::with_inputs(
+            NewtonConfig {
+                gain: 0.0,
+                ..*config
+            },
+            n,
+        )
     }
 
     fn relay_gain(config: &Self::Config) -> f64 {
@@ -130,7 +137,7 @@ impl<const N: usize> Estimator<N> for NewtonEsc<N> {
         config.amplitude
     }
 
-    fn fingerprint(c: &Self::Config) -> u64 {
+    fn fingerprint(c: &Self::Config, n: usize) -> u64 {
         let mut h = Fnv::new();
         fingerprint_dither(
             &mut h,
@@ -140,6 +147,7 @@ impl<const N: usize> Estimator<N> for NewtonEsc<N> {
             c.highpass,
             c.goal,
             c.coincidence_tol,
+            n,
         );
         h.opt(c.gradient_lowpass)
             .f64(c.hessian_lowpass)
@@ -150,7 +158,7 @@ impl<const N: usize> Estimator<N> for NewtonEsc<N> {
         h.finish()
     }
 
-    fn direction(&self, free: &[bool; N]) -> [f64; N] {
+    fn direction(&self, free: &[bool; N], n: usize) -> [f64; N] {
         // Internal estimates are the user's times the sense, so `Gamma G` is the same product
         // in either units: `-Gamma G` is the Newton step of the maximized quantity. With inputs
         // held, the free ones move with their own block of `Gamma` on their own gradient, as
@@ -159,10 +167,10 @@ impl<const N: usize> Estimator<N> for NewtonEsc<N> {
         let g = self.gradient();
         let gamma = self.inverse_hessian();
         let mut d = [0.0; N];
-        for ((di, row), &fi) in d.iter_mut().zip(&gamma).zip(free) {
+        for ((di, row), &fi) in d.iter_mut().zip(&gamma).zip(free).take(n) {
             if fi {
                 let mut acc = 0.0;
-                for ((a, b), &fj) in row.iter().zip(&g).zip(free) {
+                for ((a, b), &fj) in row.iter().zip(&g).zip(free).take(n) {
                     if fj {
                         acc += a * b;
                     }
@@ -201,9 +209,9 @@ struct UnitVector<E, C, const N: usize> {
 }
 
 impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
-    fn new(config: C) -> Result<Self, ConfigError> {
+    fn new(config: C, n: usize) -> Result<Self, ConfigError> {
         Ok(Self {
-            estimator: E::build(&config)?,
+            estimator: E::build(&config, n)?,
             gain: E::relay_gain(&config),
             amplitude: E::amplitude(&config),
             config,
@@ -213,23 +221,41 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
     }
 
     const STATE_LEN: usize = FRAME_WORDS + 1 + N + E::INNER_LEN;
-    const OWN_LEN: usize = FRAME_WORDS + 1 + N;
+
+    /// The inputs in use, `1..=N`.
+    #[inline(always)]
+    fn inputs(&self) -> usize {
+        self.estimator.inputs().min(N)
+    }
+
+    /// Words of the law's own part of a snapshot, for the `n` inputs in use.
+    #[inline]
+    fn own_len(&self) -> usize {
+        FRAME_WORDS + 1 + self.inputs()
+    }
+
+    /// Words of a snapshot for the `n` inputs in use.
+    fn state_len(&self) -> usize {
+        self.own_len() + self.estimator.state_len()
+    }
 
     #[inline(always)]
     fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
         let theta_len = theta.len();
-        let (Some(theta), Some(u)) = (theta.first_chunk_mut::<N>(), u.first_chunk_mut::<N>())
-        else {
-            let slice = if theta_len < N {
+        let n = self.inputs();
+        let (Some(theta), Some(u)) = (theta.get_mut(..n), u.get_mut(..n)) else {
+            let slice = if theta_len < n {
                 Slice::Theta
             } else {
                 Slice::U
             };
-            return self.refused(Fault::WrongLength { slice, expected: N });
+            return self.refused(Fault::WrongLength { slice, expected: n });
         };
         u.fill(0.0);
         if y.is_finite() && !self.started {
-            self.theta_hat = *theta;
+            for (th, &t) in self.theta_hat.iter_mut().zip(theta.iter()) {
+                *th = t;
+            }
             self.started = true;
         }
         // The estimator's `theta_hat` stays at zero, so what it writes is the dither S(t + dt).
@@ -242,20 +268,20 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
         }
         let mut free = [true; N];
         let dt = self.estimator.dt_s();
-        let mut rates = unit(&self.estimator.direction(&free), self.gain);
+        let mut rates = unit(&self.estimator.direction(&free, n), self.gain, n);
         // At a bound the held inputs drop out and the free ones keep the full speed along
         // their own direction.
         let mut held = false;
-        for (i, fi) in free.iter_mut().enumerate() {
+        for (i, fi) in free.iter_mut().enumerate().take(n) {
             if lim.holds(i, self.theta_hat[i], rates[i], self.amplitude[i]) {
                 *fi = false;
                 held = true;
             }
         }
         if held {
-            rates = unit(&self.estimator.direction(&free), self.gain);
+            rates = unit(&self.estimator.direction(&free, n), self.gain, n);
         }
-        for i in 0..N {
+        for i in 0..n {
             let (th, ui) = lim.estimate(i, self.theta_hat[i], rates[i], dt, self.amplitude[i]);
             self.theta_hat[i] = th;
             u[i] = ui;
@@ -276,32 +302,32 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
     }
 
     fn save(&self, out: &mut [u64], fingerprint: u64) -> Result<usize, StateError> {
-        if out.len() < Self::STATE_LEN {
+        let (n, own_len, total) = (self.inputs(), self.own_len(), self.state_len());
+        if out.len() < total {
             return Err(StateError::BufferTooShort {
-                needed: Self::STATE_LEN,
+                needed: total,
                 got: out.len(),
             });
         }
-        let (own, inner) = out.split_at_mut(Self::OWN_LEN);
-        let mut w = Writer::begin(own, Self::OWN_LEN, E::KIND, N, fingerprint)?;
+        let (own, inner) = out.split_at_mut(own_len.min(out.len()));
+        let mut w = Writer::begin(own, own_len, E::KIND, n, fingerprint)?;
         w.bool(self.started);
-        w.f64s(&self.theta_hat);
+        w.f64s(&self.theta_hat[..n]);
         let own_len = w.finish();
         let inner_len = self.estimator.save_state(inner)?;
         Ok(own_len + inner_len)
     }
 
     fn restore(&mut self, words: &[u64], fingerprint: u64) -> Result<(), StateError> {
-        let total = Self::STATE_LEN;
-        let head = words.get(..Self::OWN_LEN).unwrap_or(words);
-        let mut r =
-            Reader::begin(head, Self::OWN_LEN, E::KIND, N, fingerprint).map_err(|e| match e {
-                StateError::WrongLength { .. } => StateError::WrongLength {
-                    expected: total,
-                    got: words.len(),
-                },
-                e => e,
-            })?;
+        let (n, own_len, total) = (self.inputs(), self.own_len(), self.state_len());
+        let head = words.get(..own_len).unwrap_or(words);
+        let mut r = Reader::begin(head, own_len, E::KIND, n, fingerprint).map_err(|e| match e {
+            StateError::WrongLength { .. } => StateError::WrongLength {
+                expected: total,
+                got: words.len(),
+            },
+            e => e,
+        })?;
         if words.len() != total {
             return Err(StateError::WrongLength {
                 expected: total,
@@ -310,9 +336,9 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
         }
         let started = r.bool("started")?;
         let mut theta_hat = [0.0; N];
-        r.f64s(&mut theta_hat);
+        r.f64s(&mut theta_hat[..n]);
         let mut estimator = self.estimator.clone();
-        estimator.restore_state(words.get(Self::OWN_LEN..).unwrap_or(&[]))?;
+        estimator.restore_state(words.get(own_len..).unwrap_or(&[]))?;
         self.estimator = estimator;
         self.started = started;
         self.theta_hat = theta_hat;
@@ -326,13 +352,13 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
     }
 }
 
-/// `gain * d / |d|`, or zero when `d` is zero or not finite.
+/// `gain * d / |d|` over the first `n` entries, or zero when `d` is zero or not finite.
 #[inline]
-fn unit<const N: usize>(d: &[f64; N], gain: f64) -> [f64; N] {
-    let norm = libm::sqrt(d.iter().map(|x| x * x).sum());
+fn unit<const N: usize>(d: &[f64; N], gain: f64, n: usize) -> [f64; N] {
+    let norm = libm::sqrt(d.iter().take(n).map(|x| x * x).sum());
     let mut out = [0.0; N];
     if norm > 0.0 && norm.is_finite() {
-        for (o, &di) in out.iter_mut().zip(d) {
+        for (o, &di) in out.iter_mut().zip(d).take(n) {
             *o = gain * di / norm;
         }
     }
@@ -353,7 +379,15 @@ macro_rules! unit_vector_controller {
             /// here the relay gain `k` (the speed of `theta_hat`, in units of `theta` per
             /// second). Refuses what the classic controller's constructor refuses.
             pub fn new(config: $config<N>) -> Result<Self, ConfigError> {
-                UnitVector::new(config).map(Self)
+                UnitVector::new(config, N).map(Self)
+            }
+
+            /// Builds the controller for `n` inputs, `1 <= n <= N`: `N` is a capacity and
+            /// only the first `n` entries of the config's arrays are read. Every step works on
+            /// them in the order an exact controller for `n` inputs does, so the two give the
+            /// same trajectory bit for bit. Refuses what `new` refuses, and `n = 0` or `n > N`.
+            pub fn with_inputs(config: $config<N>, n: usize) -> Result<Self, ConfigError> {
+                UnitVector::new(config, n).map(Self)
             }
 
             /// The defaults of the unit-vector law: the classic controller's [`Default`] with the
@@ -371,7 +405,8 @@ macro_rules! unit_vector_controller {
                 &self.0.config
             }
 
-            /// The estimate `theta_hat` of the optimizer (the plant input without the dither).
+            /// The estimate `theta_hat` of the optimizer (the plant input without the dither);
+            /// with `n < N` inputs the entries past `n` stay zero.
             #[must_use]
             pub fn estimate(&self) -> &[f64; N] {
                 &self.0.theta_hat
@@ -383,19 +418,21 @@ macro_rules! unit_vector_controller {
                 &self.0.estimator
             }
 
-            /// Words of a snapshot ([`Controller::save_state`]): this controller's frame
-            /// (tag, inputs, configuration fingerprint, whether started, `theta_hat`, checksum),
-            /// then the estimator's own snapshot.
+            /// Words of a snapshot ([`Controller::save_state`]) at the capacity, `n = N`:
+            /// this controller's frame (tag, inputs, configuration fingerprint, whether
+            /// started, `theta_hat`, checksum), then the estimator's own snapshot. A snapshot
+            /// holds the `n` inputs in use ([`Controller::state_len`]), so a buffer of
+            /// `STATE_LEN` words fits any `n`.
             pub const STATE_LEN: usize = UnitVector::<$estimator<N>, $config<N>, N>::STATE_LEN;
 
             fn fingerprint(&self) -> u64 {
-                <$estimator<N> as Estimator<N>>::fingerprint(&self.0.config)
+                <$estimator<N> as Estimator<N>>::fingerprint(&self.0.config, self.0.inputs())
             }
         }
 
         impl<const N: usize> Controller for $name<N> {
             fn inputs(&self) -> usize {
-                N
+                self.0.inputs()
             }
 
             fn dt_s(&self) -> f64 {
@@ -415,10 +452,11 @@ macro_rules! unit_vector_controller {
                 u: &mut [f64],
                 limits: &Limits<'_>,
             ) -> Step {
-                if limits.inputs() != N {
+                let n = self.0.inputs();
+                if limits.inputs() != n {
                     return self.0.refused(Fault::WrongLength {
                         slice: Slice::Limits,
-                        expected: N,
+                        expected: n,
                     });
                 }
                 self.0.advance(y, theta, u, limits)
@@ -429,7 +467,7 @@ macro_rules! unit_vector_controller {
             }
 
             fn state_len(&self) -> usize {
-                Self::STATE_LEN
+                self.0.state_len()
             }
 
             fn save_state(&self, out: &mut [u64]) -> Result<usize, StateError> {
