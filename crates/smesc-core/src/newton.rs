@@ -279,27 +279,30 @@ impl<const N: usize> NewtonEsc<N> {
         let g = &self.gamma;
         let h = &self.hessian;
         // P = H Gamma, then Gamma H Gamma = Gamma P, kept symmetric by computing the upper
-        // triangle and mirroring it; over the leading `n x n` block.
+        // triangle and mirroring it; over the leading `n x n` block. Each entry is the sum
+        // over `m` in ascending order from 0.0; the loops run `m` outside `j` so the inner one
+        // walks rows (contiguous, independent entries) rather than columns.
         let mut p = [[0.0; N]; N];
-        for i in 0..n {
-            for j in 0..n {
-                let mut acc = 0.0;
-                for m in 0..n {
-                    acc += h[i][m] * g[m][j];
+        for (p_row, h_row) in p.iter_mut().zip(h).take(n) {
+            for (&him, g_row) in h_row.iter().zip(g).take(n) {
+                for (pij, &gmj) in p_row.iter_mut().zip(g_row).take(n) {
+                    *pij += him * gmj;
                 }
-                p[i][j] = acc;
             }
         }
         let c = self.front.dt() * self.config.riccati;
         let mut next = [[0.0; N]; N];
+        let mut ghg = [0.0; N];
         let mut sq = 0.0;
         for i in 0..n {
-            for j in i..n {
-                let mut ghg = 0.0;
-                for m in 0..n {
-                    ghg += g[i][m] * p[m][j];
+            ghg.fill(0.0);
+            for (&gim, p_row) in g[i].iter().zip(&p).take(n) {
+                for (acc, &pmj) in ghg[i..n].iter_mut().zip(&p_row[i..n]) {
+                    *acc += gim * pmj;
                 }
-                let v = g[i][j] + c * (g[i][j] - ghg);
+            }
+            for j in i..n {
+                let v = g[i][j] + c * (g[i][j] - ghg[j]);
                 next[i][j] = v;
                 next[j][i] = v;
                 sq += if i == j { v * v } else { 2.0 * v * v };

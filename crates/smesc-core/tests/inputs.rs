@@ -314,3 +314,51 @@ fn defaults_above_eight_inputs_are_an_even_grid_the_controllers_accept() {
         ConfigError::DitherCoincidence { .. }
     ));
 }
+
+/// The memory per controller docs/baselines.md states for each capacity the simulator builds
+/// (16 to 128, and 8, the largest exact one): Newton's is dominated by its Hessian estimate and
+/// `Gamma`, `2 N^2` numbers.
+#[test]
+fn memory_per_controller_is_what_the_docs_state() {
+    use core::mem::size_of;
+    let sizes = |n: usize| -> [usize; 4] {
+        match n {
+            8 => [
+                size_of::<GradientEsc<8>>(),
+                size_of::<NewtonEsc<8>>(),
+                size_of::<GradientUnitVectorEsc<8>>(),
+                size_of::<NewtonUnitVectorEsc<8>>(),
+            ],
+            16 => [
+                size_of::<GradientEsc<16>>(),
+                size_of::<NewtonEsc<16>>(),
+                size_of::<GradientUnitVectorEsc<16>>(),
+                size_of::<NewtonUnitVectorEsc<16>>(),
+            ],
+            32 => [
+                size_of::<GradientEsc<32>>(),
+                size_of::<NewtonEsc<32>>(),
+                size_of::<GradientUnitVectorEsc<32>>(),
+                size_of::<NewtonUnitVectorEsc<32>>(),
+            ],
+            64 => [
+                size_of::<GradientEsc<64>>(),
+                size_of::<NewtonEsc<64>>(),
+                size_of::<GradientUnitVectorEsc<64>>(),
+                size_of::<NewtonUnitVectorEsc<64>>(),
+            ],
+            _ => [
+                size_of::<GradientEsc<128>>(),
+                size_of::<NewtonEsc<128>>(),
+                size_of::<GradientUnitVectorEsc<128>>(),
+                size_of::<NewtonUnitVectorEsc<128>>(),
+            ],
+        }
+    };
+    assert_eq!(sizes(8), [896, 1896, 1224, 2256]);
+    assert_eq!(sizes(16), [1664, 5672, 2248, 6288]);
+    assert_eq!(sizes(32), [3200, 19368, 4296, 20496]);
+    assert_eq!(sizes(64), [6272, 71336, 8392, 73488]);
+    assert_eq!(sizes(128), [12416, 273576, 16584, 277776]);
+    assert!(sizes(128)[1] > 2 * 128 * 128 * 8);
+}
