@@ -52,20 +52,28 @@ pub enum Method {
     BoundedEs,
 }
 
-/// The dither baselines are generic over the number of inputs; this many are built.
-pub const MAX_BASELINE_INPUTS: usize = 8;
+/// The most inputs a dither baseline (or a unit-vector law on one) runs with.
+pub const MAX_BASELINE_INPUTS: usize = 128;
 
-/// Evaluates `$body` with the constant `$N` equal to `$n`, as `Some`, when `$n` is in
-/// `1..=MAX_BASELINE_INPUTS` (the input counts the dither baselines are built for); `None`
-/// otherwise.
+/// The capacities the dither controllers are built with above the exact counts 1 to 8: a
+/// scenario with `n` inputs runs on the smallest capacity `N >= n`, with `n` inputs in use.
+pub const BASELINE_CAPACITIES: [usize; 4] = [16, 32, 64, 128];
+
+/// Evaluates `$body` with the constant `$N` the capacity for `$n` inputs, as `Some`: `$N = $n`
+/// for `1..=8` (an exact controller, as fast as before), else the smallest of
+/// [`BASELINE_CAPACITIES`] that holds `$n`; `None` above [`MAX_BASELINE_INPUTS`].
 macro_rules! with_inputs {
     ($n:expr, $N:ident => $body:expr) => {
-        with_inputs!(@ $n, $N, $body, 1 2 3 4 5 6 7 8)
+        with_inputs!(@ $n, $N, $body, [1 2 3 4 5 6 7 8], [9..=16 => 16, 17..=32 => 32, 33..=64 => 64, 65..=128 => 128])
     };
-    (@ $n:expr, $N:ident, $body:expr, $($k:literal)*) => {
+    (@ $n:expr, $N:ident, $body:expr, [$($k:literal)*], [$($lo:literal..=$hi:literal => $cap:literal),*]) => {
         match $n {
             $($k => {
                 const $N: usize = $k;
+                Some($body)
+            })*
+            $($lo..=$hi => {
+                const $N: usize = $cap;
                 Some($body)
             })*
             _ => None,
@@ -848,23 +856,24 @@ impl ControllerSpec {
             }
             Self::Gradient(g) => {
                 let n = g.amplitude.len();
-                let c = with_inputs!(n, N => boxed(GradientEsc::<N>::new(g.config::<N>())));
+                let c =
+                    with_inputs!(n, N => boxed(GradientEsc::<N>::with_inputs(g.config::<N>(), n)));
                 AnyController::Baseline(Baseline(c.ok_or_else(|| inputs_error(n))??))
             }
             Self::Newton(g) => {
                 let n = g.amplitude.len();
-                let c = with_inputs!(n, N => boxed(NewtonEsc::<N>::new(g.config::<N>())));
+                let c =
+                    with_inputs!(n, N => boxed(NewtonEsc::<N>::with_inputs(g.config::<N>(), n)));
                 AnyController::Baseline(Baseline(c.ok_or_else(|| inputs_error(n))??))
             }
             Self::GradientUnitVector(g) => {
                 let n = g.amplitude.len();
-                let c =
-                    with_inputs!(n, N => boxed(GradientUnitVectorEsc::<N>::new(g.config::<N>())));
+                let c = with_inputs!(n, N => boxed(GradientUnitVectorEsc::<N>::with_inputs(g.config::<N>(), n)));
                 AnyController::Baseline(Baseline(c.ok_or_else(|| inputs_error(n))??))
             }
             Self::NewtonUnitVector(g) => {
                 let n = g.amplitude.len();
-                let c = with_inputs!(n, N => boxed(NewtonUnitVectorEsc::<N>::new(g.config::<N>())));
+                let c = with_inputs!(n, N => boxed(NewtonUnitVectorEsc::<N>::with_inputs(g.config::<N>(), n)));
                 AnyController::Baseline(Baseline(c.ok_or_else(|| inputs_error(n))??))
             }
             Self::MonitoringObserver(c) => AnyController::MonitoringObserver(
@@ -878,7 +887,8 @@ impl ControllerSpec {
 }
 
 impl GradientSpec {
-    /// The core configuration for `N` inputs (`N` is the length of the arrays).
+    /// The core configuration in arrays of capacity `N` (at least the inputs, which are the
+    /// length of the spec's arrays; entries past them are zero and unused).
     #[must_use]
     pub fn config<const N: usize>(&self) -> GradientConfig<N> {
         let c = &self.config;
@@ -896,7 +906,8 @@ impl GradientSpec {
 }
 
 impl NewtonSpec {
-    /// The core configuration for `N` inputs (`N` is the length of the arrays).
+    /// The core configuration in arrays of capacity `N` (at least the inputs, which are the
+    /// length of the spec's arrays; entries past them are zero and unused).
     #[must_use]
     pub fn config<const N: usize>(&self) -> NewtonConfig<N> {
         let c = &self.config;
@@ -917,9 +928,12 @@ impl NewtonSpec {
     }
 }
 
+/// `v` in the first entries of an array of capacity `N` (the rest zero, unused).
 fn array<const N: usize>(v: &[f64]) -> [f64; N] {
     let mut a = [0.0; N];
-    a.copy_from_slice(&v[..N]);
+    for (ai, &vi) in a.iter_mut().zip(v) {
+        *ai = vi;
+    }
     a
 }
 
@@ -935,7 +949,7 @@ fn boxed<C: Controller + Send + Sync + 'static>(
 fn inputs_error(n: usize) -> KeyError {
     KeyError::new(
         "plant.x0",
-        format!("the dither baselines are built for 1 to {MAX_BASELINE_INPUTS} inputs, x0 has {n}"),
+        format!("the dither baselines run 1 to {MAX_BASELINE_INPUTS} inputs, x0 has {n}"),
     )
 }
 
@@ -1215,12 +1229,19 @@ fn gradient(
     d: GradientConfig<1>,
     variant: fn(GradientSpec) -> ControllerSpec,
 ) -> Checked<ControllerSpec> {
-    let defaults = with_inputs!(n, N => {
-        let d = GradientConfig::<N>::default();
-        (d.amplitude.to_vec(), d.frequency.to_vec())
-    })
-    .ok_or_else(|| inputs_error(n))?;
-    let (amplitude, frequency) = dither_arrays(k.amplitudes, k.frequencies, n, defaults)?;
+    if !(1..=MAX_BASELINE_INPUTS).contains(&n) {
+        return Err(inputs_error(n));
+    }
+    let defaults = GradientConfig::<MAX_BASELINE_INPUTS>::for_inputs(n);
+    let (amplitude, frequency) = dither_arrays(
+        k.amplitudes,
+        k.frequencies,
+        n,
+        (
+            defaults.amplitude[..n].to_vec(),
+            defaults.frequency[..n].to_vec(),
+        ),
+    )?;
     let spec = GradientSpec {
         config: GradientConfig {
             dt_s,
@@ -1228,6 +1249,7 @@ fn gradient(
             lowpass: lowpass(k.lowpass, d.lowpass),
             gain: k.gain.unwrap_or(d.gain),
             goal: k.goal.map_or(d.goal, Into::into),
+            coincidence_tol: defaults.coincidence_tol,
             ..d
         },
         amplitude,
@@ -1245,12 +1267,19 @@ fn newton(
     d: NewtonConfig<1>,
     variant: fn(NewtonSpec) -> ControllerSpec,
 ) -> Checked<ControllerSpec> {
-    let defaults = with_inputs!(n, N => {
-        let d = NewtonConfig::<N>::default();
-        (d.amplitude.to_vec(), d.frequency.to_vec())
-    })
-    .ok_or_else(|| inputs_error(n))?;
-    let (amplitude, frequency) = dither_arrays(k.amplitudes, k.frequencies, n, defaults)?;
+    if !(1..=MAX_BASELINE_INPUTS).contains(&n) {
+        return Err(inputs_error(n));
+    }
+    let defaults = NewtonConfig::<MAX_BASELINE_INPUTS>::for_inputs(n);
+    let (amplitude, frequency) = dither_arrays(
+        k.amplitudes,
+        k.frequencies,
+        n,
+        (
+            defaults.amplitude[..n].to_vec(),
+            defaults.frequency[..n].to_vec(),
+        ),
+    )?;
     let spec = NewtonSpec {
         config: NewtonConfig {
             dt_s,
@@ -1262,6 +1291,7 @@ fn newton(
             gamma_limit: k.gamma_limit.unwrap_or(d.gamma_limit),
             gain: k.gain.unwrap_or(d.gain),
             goal: k.goal.map_or(d.goal, Into::into),
+            coincidence_tol: defaults.coincidence_tol,
             ..d
         },
         amplitude,
