@@ -20,7 +20,8 @@
 //! feature the wrappers are plain functions, so `cargo test --workspace` builds as usual; a
 //! debug build, `cargo check` or `cargo clippy` does not link an optimized binary and proves
 //! nothing. The wrappers cover every controller (the dither baselines for `N = 1, 2, 3`, which
-//! is where their loops differ) and each of `step`, `step_limited`, `save_state` and
+//! is where their loops differ, and each dither controller of capacity `N = 8` run with fewer
+//! inputs, which proves the loops over a runtime `n`) and each of `step`, `step_limited`, `save_state` and
 //! `restore_state`, plus `Limits::new`; a controller added to the core gets its wrappers here.
 #![no_std]
 
@@ -149,6 +150,36 @@ wrappers!(
     newton3_step_limited,
     newton3_save,
     newton3_restore
+);
+
+// Capacity 8 run with fewer inputs (`with_inputs`): the loops over the runtime `n`.
+wrappers!(
+    GradientEsc<8>,
+    gradient_cap8_step,
+    gradient_cap8_step_limited,
+    gradient_cap8_save,
+    gradient_cap8_restore
+);
+wrappers!(
+    NewtonEsc<8>,
+    newton_cap8_step,
+    newton_cap8_step_limited,
+    newton_cap8_save,
+    newton_cap8_restore
+);
+wrappers!(
+    GradientUnitVectorEsc<8>,
+    gradient_uv_cap8_step,
+    gradient_uv_cap8_step_limited,
+    gradient_uv_cap8_save,
+    gradient_uv_cap8_restore
+);
+wrappers!(
+    NewtonUnitVectorEsc<8>,
+    newton_uv_cap8_step,
+    newton_uv_cap8_step_limited,
+    newton_uv_cap8_save,
+    newton_uv_cap8_restore
 );
 
 /// `Limits::new`, proven panic-free.

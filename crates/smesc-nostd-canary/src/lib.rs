@@ -48,6 +48,23 @@ pub fn firmware_step_newton(
     esc.step(y, theta, u)
 }
 
+/// A firmware build of capacity 8 that runs the inputs it finds at start-up: `n` of them
+/// (`1..=8`), stepping `theta[..n]` and `u[..n]`.
+pub fn firmware_build_gradient_for(n: usize) -> Result<GradientEsc<8>, ConfigError> {
+    GradientEsc::with_inputs(GradientConfig::for_inputs(n), n)
+}
+
+/// The step of a capacity-8 gradient controller with its `n` inputs in use.
+pub fn firmware_step_gradient_n(
+    esc: &mut GradientEsc<8>,
+    y: f64,
+    theta: &mut [f64; 8],
+    u: &mut [f64; 8],
+) -> Step {
+    let n = esc.inputs();
+    esc.step(y, &mut theta[..n], &mut u[..n])
+}
+
 /// Builds each controller from its thesis or default values with the options a firmware build
 /// would set, so the constructors and configuration types are compiled without `std` too.
 pub fn build_all(

@@ -48,6 +48,57 @@ macro_rules! exercise {
 
 fn main() {
     exercise!(
+        "gradient, capacity 8, n = 3",
+        GradientEsc::<8>::with_inputs(GradientConfig::for_inputs(3), 3).unwrap(),
+        3,
+        np::gradient_cap8_step,
+        np::gradient_cap8_step_limited,
+        np::gradient_cap8_save,
+        np::gradient_cap8_restore
+    );
+    exercise!(
+        "Newton, capacity 8, n = 3",
+        NewtonEsc::<8>::with_inputs(NewtonConfig::for_inputs(3), 3).unwrap(),
+        3,
+        np::newton_cap8_step,
+        np::newton_cap8_step_limited,
+        np::newton_cap8_save,
+        np::newton_cap8_restore
+    );
+    exercise!(
+        "gradient unit vector, capacity 8, n = 3",
+        GradientUnitVectorEsc::<8>::with_inputs(
+            GradientConfig {
+                gain: 0.5,
+                ..GradientConfig::for_inputs(3)
+            },
+            3
+        )
+        .unwrap(),
+        3,
+        np::gradient_uv_cap8_step,
+        np::gradient_uv_cap8_step_limited,
+        np::gradient_uv_cap8_save,
+        np::gradient_uv_cap8_restore
+    );
+    exercise!(
+        "Newton unit vector, capacity 8, n = 3",
+        NewtonUnitVectorEsc::<8>::with_inputs(
+            NewtonConfig {
+                gain: 0.5,
+                gradient_lowpass: Some(10.0),
+                ..NewtonConfig::for_inputs(3)
+            },
+            3
+        )
+        .unwrap(),
+        3,
+        np::newton_uv_cap8_step,
+        np::newton_uv_cap8_step_limited,
+        np::newton_uv_cap8_save,
+        np::newton_uv_cap8_restore
+    );
+    exercise!(
         "monitoring",
         MonitoringEsc::new(MonitoringConfig::thesis_ch2_8(2)).unwrap(),
         2,
