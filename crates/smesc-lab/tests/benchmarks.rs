@@ -33,11 +33,16 @@ fn the_suite_runs_every_method_on_every_problem_on_the_short_horizon() {
             .find(|e| e.problem == p && e.method == m.name())
             .unwrap()
     };
-    // The dither baselines are built for up to 8 inputs: the 10-input Xopt problem says so.
+    // The dither baselines' default frequencies for 10 inputs (1000 rad/s and up) lie far above
+    // the Nyquist frequency of Xopt's step (pi / 0.359 s = 8.75 rad/s): the problem says so.
     for m in [Method::Gradient, Method::Newton] {
         let e = cell("xopt-drifting-quadratic", m);
         assert_eq!(e.runs, 0);
-        assert!(e.error.as_deref().unwrap().contains("1 to 8 inputs"));
+        let error = e.error.as_deref().unwrap();
+        assert!(
+            error.contains("controller.frequencies") && error.contains("Nyquist"),
+            "{error}"
+        );
     }
     // Every start of the quartic lies left of the barrier at -0.75: with the documented
     // (local) tunings every method stays in the local basin, about 2 from the global minimum.

@@ -242,8 +242,11 @@ def test_methods_with_their_defaults():
     assert b["frequency_high"] == pytest.approx(2 * math.pi / (10 * 0.01), rel=1e-15)
     # Newton's default dithers (1000 rad/s) lie above pi / dt = 314 rad/s: no defaults there.
     assert slow["newton"] is None and slow["gradient"]["frequencies"] == [100.0, 130.0]
-    # The dither baselines are built for 1 to 8 inputs; the sliding-mode methods for any n.
-    many = smesc.methods(defaults=True, n=9)
+    # The dither baselines take 1 to 128 inputs (above 8 an even grid of frequencies); the
+    # sliding-mode methods any n.
+    nine = smesc.methods(defaults=True, n=9)["gradient"]["frequencies"]
+    assert len(nine) == 9 and nine[0] == 1000.0
+    many = smesc.methods(defaults=True, n=129)
     assert many["gradient"] is None and many["monitoring"]["mu"] == 0.1
     with pytest.raises(smesc.ConfigError, match="number of inputs") as e:
         smesc.methods(defaults=True, n=0)
