@@ -351,14 +351,15 @@ impl<const N: usize> Dither<N> {
     }
 
     /// Moves `phase` from step `k - 1` to step `k`: the rotation, or a resync when `k` is a
-    /// multiple of [`Dither::RESYNC`].
+    /// multiple of [`Dither::RESYNC`]. `n` is [`Dither::inputs`], passed in so that a caller that knows it is `N` lets the
+    /// loop be unrolled as for an exact controller.
     #[inline(always)]
-    pub(crate) fn advance(&self, phase: &mut Phase<N>, k: u64) {
+    pub(crate) fn advance(&self, phase: &mut Phase<N>, k: u64, n: usize) {
         if k % Self::RESYNC == 0 {
             *phase = self.phase_at(k);
             return;
         }
-        for i in 0..self.inputs() {
+        for i in 0..n.min(N) {
             let (s, c) = (phase.sin[i], phase.cos[i]);
             let (ts, tc) = (self.turn_sin[i], self.turn_cos[i]);
             phase.sin[i] = s * tc + c * ts;
@@ -372,7 +373,7 @@ impl<const N: usize> Dither<N> {
         let start = k - k % Self::RESYNC;
         let mut phase = self.phase_at(start);
         for j in start + 1..=k {
-            self.advance(&mut phase, j);
+            self.advance(&mut phase, j, self.inputs());
         }
         phase
     }
@@ -387,8 +388,9 @@ impl<const N: usize> Dither<N> {
         theta_hat: &[f64; N],
         theta: &mut [f64],
         lim: L,
+        n: usize,
     ) {
-        let n = self.inputs().min(theta.len());
+        let n = n.min(N).min(theta.len());
         for i in 0..n {
             let target = theta_hat[i] + self.amplitude[i] * phase.sin[i];
             theta[i] = lim.input(i, theta[i], target, self.dt);
@@ -666,13 +668,14 @@ impl<const N: usize> DitherFront<N> {
     /// The whole step for a non-finite measurement: `theta`, `theta_hat` and every filter are
     /// held (`u = 0`), only time moves on, so the dither resumes in phase with the clock.
     #[inline]
-    pub(crate) fn held(&mut self, tick: &Tick<N>, rho: f64) -> Step {
-        self.tick();
+    pub(crate) fn held(&mut self, tick: &Tick<N>, rho: f64, n: usize) -> Step {
+        let n = n.min(N);
+        self.tick(n);
         Step {
             t_s: tick.t_s,
             reference: self.sense * self.highpass.low(),
             e: f64::NAN,
-            signal: norm(&self.gradient[..self.inputs()]),
+            signal: norm(&self.gradient[..n]),
             direction: 0,
             u: 0.0,
             sign: self.sense,
@@ -686,8 +689,7 @@ impl<const N: usize> DitherFront<N> {
     /// The gradient estimate `G_hat_i = m_i y_hp`, then the optional low-pass. `m` is the
     /// demodulation signal `M_i(t) = (2 / a_i) sin(w_i t)` as the controller rounds it.
     #[inline(always)]
-    pub(crate) fn demodulate_gradient(&mut self, m: &[f64; N], y_hp: f64) {
-        let n = self.inputs();
+    pub(crate) fn demodulate_gradient(&mut self, m: &[f64; N], y_hp: f64, n: usize) {
         for (gi, &mi) in self.gradient.iter_mut().zip(m).take(n) {
             let g = mi * y_hp;
             match self.gradient_pole {
@@ -712,22 +714,24 @@ impl<const N: usize> DitherFront<N> {
         rho: f64,
         fault: Option<Fault>,
         lim: L,
+        n: usize,
     ) -> Step {
         let dt = self.dither.dt();
         let a = self.dither.amplitude();
-        let n = self.inputs();
+        let n = n.min(N);
         for (i, ui) in u.iter_mut().enumerate().take(n) {
             let (th, r) = lim.estimate(i, self.theta_hat[i], *ui, dt, a[i]);
             self.theta_hat[i] = th;
             *ui = r;
         }
-        self.tick();
-        self.dither.apply(&self.phase, &self.theta_hat, theta, lim);
+        self.tick(n);
+        self.dither
+            .apply(&self.phase, &self.theta_hat, theta, lim, n);
         Step {
             t_s: tick.t_s,
             reference: self.sense * measured.low,
             e: self.sense * measured.y_hp,
-            signal: norm(&self.gradient[..self.inputs()]),
+            signal: norm(&self.gradient[..n]),
             direction: 0,
             u: u.first().copied().unwrap_or(0.0),
             sign: self.sense,
@@ -740,14 +744,14 @@ impl<const N: usize> DitherFront<N> {
 
     /// Moves the clock and the oscillator on by one step.
     #[inline(always)]
-    fn tick(&mut self) {
+    fn tick(&mut self, n: usize) {
         self.k = self.k.wrapping_add(1);
         #[cfg(test)]
         if self.exact {
             self.phase = self.dither.phase_at(self.k);
             return;
         }
-        self.dither.advance(&mut self.phase, self.k);
+        self.dither.advance(&mut self.phase, self.k, n);
     }
 
     /// Tests only: from now on the dither is the exactly reduced `sin(w_i k dt)` of
@@ -911,7 +915,7 @@ mod tests {
         let mut phase = d.phase_at(0);
         let mut worst: f64 = 0.0;
         for k in 1..=steps {
-            d.advance(&mut phase, k);
+            d.advance(&mut phase, k, 2);
             if k % every == 0 || k + Dither::<2>::RESYNC > steps {
                 for i in 0..2 {
                     worst = worst.max((phase.sin[i] - exact_sin(k, w[i], dt)).abs());
@@ -982,7 +986,7 @@ mod tests {
         let d = Dither::new(1e-4, [0.05; 3], [100.0, 130.0, 171.0], 10.0, 0.01, false, 3).unwrap();
         let mut phase = d.phase_at(0);
         for k in 1..=5000u64 {
-            d.advance(&mut phase, k);
+            d.advance(&mut phase, k, 3);
             if k % 311 == 0 || k % 1024 <= 1 || k % 1024 == 1023 {
                 assert_eq!(d.phase_replayed(k), phase, "k = {k}");
             }

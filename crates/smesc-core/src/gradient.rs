@@ -199,29 +199,60 @@ impl<const N: usize> GradientEsc<N> {
 }
 
 impl<const N: usize> GradientEsc<N> {
-    /// One step, moving the inputs through the limiter `lim` ([`Free`] for `step`).
+    /// One step, moving the inputs through the limiter `lim` ([`Free`] for `step`). With every
+    /// input of the capacity in use the body sees `n` as the constant `N`, so it compiles as
+    /// the exact controller's did.
     #[inline(always)]
     fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
-        let theta_len = theta.len();
         let n = self.front.inputs();
+        if n == N {
+            self.advance_n(y, theta, u, lim, N)
+        } else {
+            self.advance_part(y, theta, u, lim, n)
+        }
+    }
+
+    /// [`Self::advance_n`] for `n < N`, out of line so the exact body stays the one inlined.
+    #[inline(never)]
+    fn advance_part<L: Limiter>(
+        &mut self,
+        y: f64,
+        theta: &mut [f64],
+        u: &mut [f64],
+        lim: L,
+        n: usize,
+    ) -> Step {
+        self.advance_n(y, theta, u, lim, n)
+    }
+
+    #[inline(always)]
+    fn advance_n<L: Limiter>(
+        &mut self,
+        y: f64,
+        theta: &mut [f64],
+        u: &mut [f64],
+        lim: L,
+        n: usize,
+    ) -> Step {
+        let theta_len = theta.len();
         let (Some(theta), Some(u)) = (theta.get_mut(..n), u.get_mut(..n)) else {
             return self.front.refused_slices(theta_len);
         };
         let gain = self.config.gain;
         let tick = self.front.begin(y, theta, u);
         let Some(measured) = tick.measured else {
-            return self.front.held(&tick, gain);
+            return self.front.held(&tick, gain, n);
         };
         let mut m = [0.0; N];
         for i in 0..n {
             m[i] = self.demod[i] * measured.sines[i];
         }
-        self.front.demodulate_gradient(&m, measured.y_hp);
+        self.front.demodulate_gradient(&m, measured.y_hp, n);
         for (ui, &g) in u.iter_mut().zip(self.front.internal_gradient()) {
             *ui = gain * g;
         }
         self.front
-            .finish(&tick, &measured, u, theta, gain, None, lim)
+            .finish(&tick, &measured, u, theta, gain, None, lim, n)
     }
 }
 

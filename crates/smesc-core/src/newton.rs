@@ -2,7 +2,10 @@
 //! baseline plus a demodulated Hessian estimate whose inverse a Riccati filter tracks, so the
 //! convergence rate no longer depends on the Hessian.
 
-use crate::dither::{fingerprint_dither, lowpass, nonnegative_gain, pole, Dither, DitherFront};
+use crate::dither::{
+    fingerprint_dither, lowpass, nonnegative_gain, pole, Dither, DitherFront,
+    COINCIDENCE_FREE_INPUTS,
+};
 use crate::error::{finite, positive, ConfigError};
 use crate::limits::{Free, Limiter, Limits};
 use crate::schedule::Goal;
@@ -272,40 +275,66 @@ impl<const N: usize> NewtonEsc<N> {
         out
     }
 
-    /// One Euler step of eq. (1.8), then the guard. Returns the fault if the guard acted.
-    #[inline]
-    fn riccati(&mut self) -> Option<Fault> {
-        let n = self.front.inputs();
+    /// One Euler step of eq. (1.8), then the guard, over the `n` inputs in use. Returns the
+    /// fault if the guard acted.
+    #[inline(always)]
+    fn riccati(&mut self, n: usize) -> Option<Fault> {
+        let n = n.min(N);
         let g = &self.gamma;
         let h = &self.hessian;
         // P = H Gamma, then Gamma H Gamma = Gamma P, kept symmetric by computing the upper
         // triangle and mirroring it; over the leading `n x n` block. Each entry is the sum
-        // over `m` in ascending order from 0.0; the loops run `m` outside `j` so the inner one
-        // walks rows (contiguous, independent entries) rather than columns.
-        let mut p = [[0.0; N]; N];
-        for (p_row, h_row) in p.iter_mut().zip(h).take(n) {
-            for (&him, g_row) in h_row.iter().zip(g).take(n) {
-                for (pij, &gmj) in p_row.iter_mut().zip(g_row).take(n) {
-                    *pij += him * gmj;
-                }
-            }
-        }
+        // over `m` in ascending order from 0.0 either way: small capacities take the dot
+        // products as written (fastest when unrolled), larger ones run `m` outside `j` so the
+        // inner loop walks rows (contiguous, independent entries) rather than columns.
         let c = self.front.dt() * self.config.riccati;
+        let mut p = [[0.0; N]; N];
         let mut next = [[0.0; N]; N];
-        let mut ghg = [0.0; N];
         let mut sq = 0.0;
-        for i in 0..n {
-            ghg.fill(0.0);
-            for (&gim, p_row) in g[i].iter().zip(&p).take(n) {
-                for (acc, &pmj) in ghg[i..n].iter_mut().zip(&p_row[i..n]) {
-                    *acc += gim * pmj;
+        if N <= COINCIDENCE_FREE_INPUTS {
+            for i in 0..n {
+                for j in 0..n {
+                    let mut acc = 0.0;
+                    for m in 0..n {
+                        acc += h[i][m] * g[m][j];
+                    }
+                    p[i][j] = acc;
                 }
             }
-            for j in i..n {
-                let v = g[i][j] + c * (g[i][j] - ghg[j]);
-                next[i][j] = v;
-                next[j][i] = v;
-                sq += if i == j { v * v } else { 2.0 * v * v };
+            for i in 0..n {
+                for j in i..n {
+                    let mut ghg = 0.0;
+                    for m in 0..n {
+                        ghg += g[i][m] * p[m][j];
+                    }
+                    let v = g[i][j] + c * (g[i][j] - ghg);
+                    next[i][j] = v;
+                    next[j][i] = v;
+                    sq += if i == j { v * v } else { 2.0 * v * v };
+                }
+            }
+        } else {
+            for (p_row, h_row) in p.iter_mut().zip(h).take(n) {
+                for (&him, g_row) in h_row.iter().zip(g).take(n) {
+                    for (pij, &gmj) in p_row.iter_mut().zip(g_row).take(n) {
+                        *pij += him * gmj;
+                    }
+                }
+            }
+            let mut ghg = [0.0; N];
+            for i in 0..n {
+                ghg.fill(0.0);
+                for (&gim, p_row) in g[i].iter().zip(&p).take(n) {
+                    for (acc, &pmj) in ghg[i..n].iter_mut().zip(&p_row[i..n]) {
+                        *acc += gim * pmj;
+                    }
+                }
+                for j in i..n {
+                    let v = g[i][j] + c * (g[i][j] - ghg[j]);
+                    next[i][j] = v;
+                    next[j][i] = v;
+                    sq += if i == j { v * v } else { 2.0 * v * v };
+                }
             }
         }
         let norm = libm::sqrt(sq);
@@ -329,18 +358,49 @@ fn scaled_identity<const N: usize>(v: f64, n: usize) -> [[f64; N]; N] {
 }
 
 impl<const N: usize> NewtonEsc<N> {
-    /// One step, moving the inputs through the limiter `lim` ([`Free`] for `step`).
+    /// One step, moving the inputs through the limiter `lim` ([`Free`] for `step`). With every
+    /// input of the capacity in use the body sees `n` as the constant `N`, so it compiles as
+    /// the exact controller's did.
     #[inline(always)]
     fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
-        let theta_len = theta.len();
         let n = self.front.inputs();
+        if n == N {
+            self.advance_n(y, theta, u, lim, N)
+        } else {
+            self.advance_part(y, theta, u, lim, n)
+        }
+    }
+
+    /// [`Self::advance_n`] for `n < N`, out of line so the exact body stays the one inlined.
+    #[inline(never)]
+    fn advance_part<L: Limiter>(
+        &mut self,
+        y: f64,
+        theta: &mut [f64],
+        u: &mut [f64],
+        lim: L,
+        n: usize,
+    ) -> Step {
+        self.advance_n(y, theta, u, lim, n)
+    }
+
+    #[inline(always)]
+    fn advance_n<L: Limiter>(
+        &mut self,
+        y: f64,
+        theta: &mut [f64],
+        u: &mut [f64],
+        lim: L,
+        n: usize,
+    ) -> Step {
+        let theta_len = theta.len();
         let (Some(theta), Some(u)) = (theta.get_mut(..n), u.get_mut(..n)) else {
             return self.front.refused_slices(theta_len);
         };
         let gain = self.config.gain;
         let tick = self.front.begin(y, theta, u);
         let Some(measured) = tick.measured else {
-            return self.front.held(&tick, gain);
+            return self.front.held(&tick, gain, n);
         };
         let (y_hp, s) = (measured.y_hp, &measured.sines);
         let a = *self.front.amplitude();
@@ -351,7 +411,7 @@ impl<const N: usize> NewtonEsc<N> {
             d[i] = s[i] / a[i];
             m[i] = 2.0 * d[i];
         }
-        self.front.demodulate_gradient(&m, y_hp);
+        self.front.demodulate_gradient(&m, y_hp, n);
         for i in 0..n {
             let hii = 16.0 * (d[i] * d[i] - 0.5 / (a[i] * a[i])) * y_hp;
             lowpass(&mut self.hessian[i][i], self.hessian_pole, hii);
@@ -361,7 +421,7 @@ impl<const N: usize> NewtonEsc<N> {
                 self.hessian[j][i] = self.hessian[i][j];
             }
         }
-        let fault = self.riccati();
+        let fault = self.riccati(n);
 
         let gradient = self.front.internal_gradient();
         for (ui, row) in u.iter_mut().zip(&self.gamma) {
@@ -393,7 +453,7 @@ impl<const N: usize> NewtonEsc<N> {
             }
         }
         self.front
-            .finish(&tick, &measured, u, theta, gain, fault, lim)
+            .finish(&tick, &measured, u, theta, gain, fault, lim, n)
     }
 }
 

@@ -93,6 +93,7 @@ impl<const N: usize> Estimator<N> for GradientEsc<N> {
         h.finish()
     }
 
+    #[inline(always)]
     fn direction(&self, free: &[bool; N], n: usize) -> [f64; N] {
         // `gradient()` is in the user's units; the ascent direction of the maximized quantity
         // is `sense * dy/dtheta`.
@@ -158,6 +159,7 @@ impl<const N: usize> Estimator<N> for NewtonEsc<N> {
         h.finish()
     }
 
+    #[inline(always)]
     fn direction(&self, free: &[bool; N], n: usize) -> [f64; N] {
         // Internal estimates are the user's times the sense, so `Gamma G` is the same product
         // in either units: `-Gamma G` is the Newton step of the maximized quantity. With inputs
@@ -239,10 +241,41 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
         self.own_len() + self.estimator.state_len()
     }
 
+    /// One step; with every input of the capacity in use the body sees `n` as the constant
+    /// `N`, so it compiles as the exact controller's did.
     #[inline(always)]
     fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
-        let theta_len = theta.len();
         let n = self.inputs();
+        if n == N {
+            self.advance_n(y, theta, u, lim, N)
+        } else {
+            self.advance_part(y, theta, u, lim, n)
+        }
+    }
+
+    /// [`Self::advance_n`] for `n < N`, out of line so the exact body stays the one inlined.
+    #[inline(never)]
+    fn advance_part<L: Limiter>(
+        &mut self,
+        y: f64,
+        theta: &mut [f64],
+        u: &mut [f64],
+        lim: L,
+        n: usize,
+    ) -> Step {
+        self.advance_n(y, theta, u, lim, n)
+    }
+
+    #[inline(always)]
+    fn advance_n<L: Limiter>(
+        &mut self,
+        y: f64,
+        theta: &mut [f64],
+        u: &mut [f64],
+        lim: L,
+        n: usize,
+    ) -> Step {
+        let theta_len = theta.len();
         let (Some(theta), Some(u)) = (theta.get_mut(..n), u.get_mut(..n)) else {
             let slice = if theta_len < n {
                 Slice::Theta
@@ -353,7 +386,7 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
 }
 
 /// `gain * d / |d|` over the first `n` entries, or zero when `d` is zero or not finite.
-#[inline]
+#[inline(always)]
 fn unit<const N: usize>(d: &[f64; N], gain: f64, n: usize) -> [f64; N] {
     let norm = libm::sqrt(d.iter().take(n).map(|x| x * x).sum());
     let mut out = [0.0; N];
