@@ -393,6 +393,8 @@ impl<const N: usize> NewtonEsc<N> {
         lim: L,
         n: usize,
     ) -> Step {
+        // What the constructor checked, restated for the optimizer (and a no-op for n = N).
+        let n = n.min(N);
         let theta_len = theta.len();
         let (Some(theta), Some(u)) = (theta.get_mut(..n), u.get_mut(..n)) else {
             return self.front.refused_slices(theta_len);

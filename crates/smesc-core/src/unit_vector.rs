@@ -275,6 +275,8 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
         lim: L,
         n: usize,
     ) -> Step {
+        // What the constructor checked, restated for the optimizer (and a no-op for n = N).
+        let n = n.min(N);
         let theta_len = theta.len();
         let (Some(theta), Some(u)) = (theta.get_mut(..n), u.get_mut(..n)) else {
             let slice = if theta_len < n {
