@@ -295,7 +295,12 @@ impl<const N: usize> Controller for GradientEsc<N> {
                 expected: n,
             });
         }
-        self.advance(y, theta, u, limits)
+        if n == N && limits.inputs() == N {
+            // The exact body, which the compiler then knows takes limits for `N` inputs.
+            self.advance_n(y, theta, u, limits, N)
+        } else {
+            self.advance_part(y, theta, u, limits, n)
+        }
     }
 
     fn state_len(&self) -> usize {

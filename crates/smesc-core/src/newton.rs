@@ -277,8 +277,17 @@ impl<const N: usize> NewtonEsc<N> {
 
     /// One Euler step of eq. (1.8), then the guard, over the `n` inputs in use. Returns the
     /// fault if the guard acted.
-    #[inline(always)]
+    #[inline]
     fn riccati(&mut self, n: usize) -> Option<Fault> {
+        if n == N {
+            self.riccati_n(N)
+        } else {
+            self.riccati_n(n)
+        }
+    }
+
+    #[inline(always)]
+    fn riccati_n(&mut self, n: usize) -> Option<Fault> {
         let n = n.min(N);
         let g = &self.gamma;
         let h = &self.hessian;
@@ -496,7 +505,12 @@ impl<const N: usize> Controller for NewtonEsc<N> {
                 expected: n,
             });
         }
-        self.advance(y, theta, u, limits)
+        if n == N && limits.inputs() == N {
+            // The exact body, which the compiler then knows takes limits for `N` inputs.
+            self.advance_n(y, theta, u, limits, N)
+        } else {
+            self.advance_part(y, theta, u, limits, n)
+        }
     }
 
     fn state_len(&self) -> usize {

@@ -494,7 +494,11 @@ macro_rules! unit_vector_controller {
                         expected: n,
                     });
                 }
-                self.0.advance(y, theta, u, limits)
+                if n == N && limits.inputs() == N {
+                    self.0.advance_n(y, theta, u, limits, N)
+                } else {
+                    self.0.advance_part(y, theta, u, limits, n)
+                }
             }
 
             fn reset(&mut self) {
