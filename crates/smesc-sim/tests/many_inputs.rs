@@ -64,7 +64,7 @@ fn converges(method: &str, ns: &[usize], t_end: fn(usize) -> f64, extra: &str) {
 // the relay speed (1 unit/s here), so 1.6 takes 1.6 s; 6 s and 2.5 s leave room for the
 // estimate's own transient. Newton's law converges at the rate k = 10 once Gamma has tracked
 // the Hessian estimate (the filters at 10 rad/s), whatever n: 2 s. At 128 inputs a Newton step
-// costs about 1.4 ms (the Riccati update is n^3), which is what keeps those runs short.
+// costs about 0.9 ms (the Riccati update is n^3), which is what keeps those runs short.
 // Measured |x - c| at the end, n = 1, 2, 8, 32, 128 (the ball: 0.073, 0.098, 0.187, 0.36, 0.72):
 // gradient 0.002, 0.039, 0.118, 0.199, 0.399; gradient unit vector 0.001, 0.052, 0.164, 0.206,
 // 0.441; Newton 0.046, 0.066, 0.111, 0.196, 0.436; Newton unit vector 0.032, 0.059, 0.120,
