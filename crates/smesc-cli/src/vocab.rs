@@ -172,22 +172,7 @@ fn describe(e: &(dyn Error + 'static)) -> String {
 /// An error and its causes on one line, each once (as [`smesc_sim::error::chain_text`]), with
 /// the fields of the libraries' errors named by their flags.
 pub(crate) fn chain_text(err: &(dyn Error + 'static)) -> String {
-    let mut text = String::new();
-    let mut last = String::new();
-    let mut cause = Some(err);
-    while let Some(e) = cause {
-        cause = e.source();
-        let message = describe(e);
-        if message.is_empty() || (!text.is_empty() && last.ends_with(&message)) {
-            continue;
-        }
-        if !text.is_empty() {
-            text.push_str(": ");
-        }
-        text.push_str(&message);
-        last = message;
-    }
-    text
+    smesc_sim::error::chain_text_with(err, describe)
 }
 
 #[cfg(test)]

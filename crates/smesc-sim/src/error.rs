@@ -42,12 +42,22 @@ pub fn clip(text: &str, max: usize) -> String {
 /// already ends with is left out instead.
 #[must_use]
 pub fn chain_text(err: &(dyn std::error::Error + 'static)) -> String {
+    chain_text_with(err, |e| e.to_string())
+}
+
+/// [`chain_text`] with each error's message given by `describe` (the command line names the
+/// libraries' fields by their flags so).
+#[must_use]
+pub fn chain_text_with(
+    err: &(dyn std::error::Error + 'static),
+    describe: impl Fn(&(dyn std::error::Error + 'static)) -> String,
+) -> String {
     let mut text = String::new();
     let mut last = String::new();
     let mut cause = Some(err);
     while let Some(e) = cause {
         cause = e.source();
-        let message = e.to_string();
+        let message = describe(e);
         if message.is_empty() || (!text.is_empty() && last.ends_with(&message)) {
             continue;
         }
