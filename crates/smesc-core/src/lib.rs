@@ -37,6 +37,73 @@ pub use unit_vector::{
     GradientUnitVectorEsc, NewtonUnitVectorEsc, DEFAULT_GRADIENT_LOWPASS, DEFAULT_SPEED,
 };
 
+/// The registry of methods: every method of the core, one line each, in the order tables list
+/// them. Everything that must cover every method is generated from this list: the simulator's
+/// `Method` enum with its names and dispatch, the `#[no_panic]` proof, the fuzz target, the
+/// `no_std` canary, and the names snapshots give in their errors.
+///
+/// `for_each_method!(callback!(args..))` calls `callback!` with `(args..)` and then, for each
+/// method, its documentation, its variant name, a snake-case name, the name scenario files use,
+/// the code its snapshots carry (methods of one controller type share it), the controller type
+/// for two inputs and an expression that builds that controller from its defaults:
+///
+/// ```text
+/// (args..)
+/// $(#[doc = ".."])* Variant variant "name" (kind code): Type = build;
+/// ...
+/// ```
+///
+/// A method added to the core is its own module, its `mod` and `pub use` lines above and one
+/// line here.
+#[macro_export]
+macro_rules! for_each_method {
+    ($cb:tt $(:: $rest:ident)* ! ($($args:tt)*)) => {
+        $cb $(:: $rest)* ! {
+            ($($args)*)
+            /// Monitoring-function ESC with cyclic search (ch. 2).
+            Monitoring monitoring "monitoring" (kind 1):
+                $crate::MonitoringEsc =
+                $crate::MonitoringEsc::new($crate::MonitoringConfig::thesis_ch2_8(2));
+            /// Periodic-switching-function ESC with cyclic search (ch. 3).
+            PeriodicSwitching periodic_switching "periodic-switching" (kind 2):
+                $crate::SwitchingEsc =
+                $crate::SwitchingEsc::new($crate::SwitchingConfig::thesis_ch3_4(2));
+            /// The Salamah–Özgüner periodic switching law (`sigma = e`, Remark 2).
+            SalamahOzguner salamah_ozguner "salamah-ozguner" (kind 2):
+                $crate::SwitchingEsc = $crate::SwitchingEsc::new($crate::SwitchingConfig {
+                    law: $crate::SwitchingLaw::SalamahOzguner,
+                    ..$crate::SwitchingConfig::thesis_ch3_4(2)
+                });
+            /// Gradient-based ESC with sinusoidal dithers (ch. 1.2.2, Fig. 1.5).
+            Gradient gradient "gradient" (kind 3):
+                $crate::GradientEsc<2> =
+                $crate::GradientEsc::<2>::new($crate::GradientConfig::default());
+            /// Newton-based ESC with sinusoidal dithers (Fig. 1.6, eq. 1.8).
+            Newton newton "newton" (kind 4):
+                $crate::NewtonEsc<2> = $crate::NewtonEsc::<2>::new($crate::NewtonConfig::default());
+            /// Monitoring-function ESC with a norm state observer in its gain (arXiv 2405.15879).
+            MonitoringObserver monitoring_observer "monitoring-observer" (kind 8):
+                $crate::MonitoringObserverEsc = $crate::MonitoringObserverEsc::new(
+                    $crate::MonitoringObserverConfig::thesis_ch2_8(2),
+                );
+            /// Gradient-based unit-vector ESC (arXiv 2508.08485).
+            GradientUnitVector gradient_unit_vector "gradient-unit-vector" (kind 6):
+                $crate::GradientUnitVectorEsc<2> = $crate::GradientUnitVectorEsc::<2>::new(
+                    $crate::GradientUnitVectorEsc::<2>::default_config(),
+                );
+            /// Newton-based unit-vector ESC (arXiv 2508.08485).
+            NewtonUnitVector newton_unit_vector "newton-unit-vector" (kind 7):
+                $crate::NewtonUnitVectorEsc<2> = $crate::NewtonUnitVectorEsc::<2>::new(
+                    $crate::NewtonUnitVectorEsc::<2>::default_config(),
+                );
+            /// Scheinker's bounded extremum seeking, in Xopt's form.
+            BoundedEs bounded_es "bounded-es" (kind 5):
+                $crate::BoundedEsc =
+                $crate::BoundedEsc::new($crate::BoundedEsConfig::at_dt(2, 1e-4));
+        }
+    };
+}
+
 /// What one controller step did, in the user's sense of the objective.
 ///
 /// `goal = Min` controllers work on `-y` internally; `reference` and `e` are reported back in the

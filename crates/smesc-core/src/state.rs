@@ -24,36 +24,39 @@ const MAGIC_MASK: u64 = 0xFFFF_FFFF_FF00_0000;
 /// Version of the payload layouts; a change of any layout increments it.
 pub(crate) const VERSION: u64 = 1;
 
-/// Which controller a snapshot belongs to.
+/// Which controller a snapshot belongs to: the code in the low byte of the tag. Each controller
+/// module names its own (`Kind(code)`); the registry ([`for_each_method!`](crate::for_each_method))
+/// gives each method's code beside its name, which is how a refused snapshot names the controller
+/// it came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Kind {
-    Monitoring = 1,
-    Switching = 2,
-    Gradient = 3,
-    Newton = 4,
-    BoundedEs = 5,
-    GradientUnitVector = 6,
-    NewtonUnitVector = 7,
-    MonitoringObserver = 8,
-}
+pub(crate) struct Kind(pub(crate) u64);
 
+#[allow(non_upper_case_globals)]
 impl Kind {
+    pub(crate) const Monitoring: Kind = Kind(1);
+    pub(crate) const Switching: Kind = Kind(2);
+    pub(crate) const Gradient: Kind = Kind(3);
+    pub(crate) const Newton: Kind = Kind(4);
+    pub(crate) const BoundedEs: Kind = Kind(5);
+    pub(crate) const GradientUnitVector: Kind = Kind(6);
+    pub(crate) const NewtonUnitVector: Kind = Kind(7);
+    pub(crate) const MonitoringObserver: Kind = Kind(8);
+
+    /// The name of the first method of the registry whose controller writes `code`.
     fn name(code: u64) -> &'static str {
-        match code {
-            1 => "monitoring",
-            2 => "periodic-switching",
-            3 => "gradient",
-            4 => "newton",
-            5 => "bounded-es",
-            6 => "gradient-unit-vector",
-            7 => "newton-unit-vector",
-            8 => "monitoring-observer",
-            _ => "unknown",
+        macro_rules! lookup {
+            (() $($(#[$doc:meta])* $variant:ident $snake:ident $name:literal (kind $code:literal): $ty:ty = $build:expr;)*) => {
+                $(if code == $code {
+                    return $name;
+                })*
+            };
         }
+        crate::for_each_method!(lookup!());
+        "unknown"
     }
 
     fn tag(self) -> u64 {
-        MAGIC | VERSION << 8 | self as u64
+        MAGIC | VERSION << 8 | self.0
     }
 }
 
@@ -300,9 +303,9 @@ impl<'a> Reader<'a> {
             });
         }
         let found = tag & 0xff;
-        if found != kind as u64 {
+        if found != kind.0 {
             return Err(StateError::WrongController {
-                expected: Kind::name(kind as u64),
+                expected: Kind::name(kind.0),
                 found: Kind::name(found),
             });
         }

@@ -146,3 +146,22 @@ fn the_new_controllers_step_save_and_restore_without_allocating() {
         assert_eq!(allocations(), before);
     }
 }
+
+/// Every method of the registry, from its two-input defaults.
+macro_rules! registry_allocations {
+    (() $($(#[$doc:meta])* $variant:ident $snake:ident $name:literal (kind $code:literal): $ty:ty = $build:expr;)*) => {
+        vec![$({
+            let mut c: $ty = $build.unwrap();
+            ($name, steps_allocate(&mut c, 20_000))
+        },)*]
+    };
+}
+
+#[test]
+fn no_method_of_the_registry_allocates_in_its_steps_or_snapshots() {
+    let counted = smesc_core::for_each_method!(registry_allocations!());
+    assert!(counted.len() >= 9);
+    for (name, allocated) in counted {
+        assert_eq!(allocated, 0, "{name}");
+    }
+}

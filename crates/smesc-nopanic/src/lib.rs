@@ -19,17 +19,19 @@
 //! `#[inline]`: without their bodies the compiler must assume they may unwind. Without the
 //! feature the wrappers are plain functions, so `cargo test --workspace` builds as usual; a
 //! debug build, `cargo check` or `cargo clippy` does not link an optimized binary and proves
-//! nothing. The wrappers cover every controller (the dither baselines for `N = 1, 2, 3`, which
-//! is where their loops differ, and each dither controller of capacity `N = 8` run with fewer
-//! inputs, which proves the loops over a runtime `n`) and each of `step`, `step_limited`, `save_state` and
-//! `restore_state`, plus `Limits::new`; a controller added to the core gets its wrappers here.
+//! nothing. The wrappers cover every method of the core's registry (`for_each_method!`, one
+//! module per method, at two inputs), the dither baselines also for `N = 1` and `N = 3` (where
+//! their loops differ), and each dither controller of capacity `N = 8` run with fewer inputs
+//! (the loops over a runtime `n`); each of `step`, `step_limited`, `save_state` and
+//! `restore_state`, plus `Limits::new`. A method added to the core's registry gets its wrappers
+//! here without an edit.
 #![no_std]
 
 #[cfg(feature = "check")]
 use no_panic::no_panic;
 use smesc_core::{
-    BoundedEsc, ConfigError, Controller, GradientEsc, GradientUnitVectorEsc, Limits, MonitoringEsc,
-    MonitoringObserverEsc, NewtonEsc, NewtonUnitVectorEsc, StateError, Step, SwitchingEsc,
+    ConfigError, Controller, GradientEsc, GradientUnitVectorEsc, Limits, NewtonEsc,
+    NewtonUnitVectorEsc, StateError, Step,
 };
 
 /// Wrappers for one concrete controller type.
@@ -68,60 +70,11 @@ macro_rules! wrappers {
 }
 
 wrappers!(
-    MonitoringObserverEsc,
-    observer_step,
-    observer_step_limited,
-    observer_save,
-    observer_restore
-);
-wrappers!(
-    BoundedEsc,
-    bounded_step,
-    bounded_step_limited,
-    bounded_save,
-    bounded_restore
-);
-wrappers!(
-    GradientUnitVectorEsc<2>,
-    gradient_uv2_step,
-    gradient_uv2_step_limited,
-    gradient_uv2_save,
-    gradient_uv2_restore
-);
-wrappers!(
-    NewtonUnitVectorEsc<2>,
-    newton_uv2_step,
-    newton_uv2_step_limited,
-    newton_uv2_save,
-    newton_uv2_restore
-);
-wrappers!(
-    MonitoringEsc,
-    monitoring_step,
-    monitoring_step_limited,
-    monitoring_save,
-    monitoring_restore
-);
-wrappers!(
-    SwitchingEsc,
-    switching_step,
-    switching_step_limited,
-    switching_save,
-    switching_restore
-);
-wrappers!(
     GradientEsc<1>,
     gradient1_step,
     gradient1_step_limited,
     gradient1_save,
     gradient1_restore
-);
-wrappers!(
-    GradientEsc<2>,
-    gradient2_step,
-    gradient2_step_limited,
-    gradient2_save,
-    gradient2_restore
 );
 wrappers!(
     GradientEsc<3>,
@@ -138,19 +91,38 @@ wrappers!(
     newton1_restore
 );
 wrappers!(
-    NewtonEsc<2>,
-    newton2_step,
-    newton2_step_limited,
-    newton2_save,
-    newton2_restore
-);
-wrappers!(
     NewtonEsc<3>,
     newton3_step,
     newton3_step_limited,
     newton3_save,
     newton3_restore
 );
+
+/// The wrappers of every method of the core's registry, at two inputs: a module per method
+/// (`monitoring::step`, ...), with `build`, the registry's controller from its defaults.
+macro_rules! methods {
+    (() $($(#[$doc:meta])* $variant:ident $snake:ident $name:literal (kind $code:literal): $ty:ty = $build:expr;)*) => {
+        $(
+            $(#[$doc])*
+            pub mod $snake {
+                #[cfg(feature = "check")]
+                use no_panic::no_panic;
+                use smesc_core::{ConfigError, Controller, Limits, StateError, Step};
+
+                /// The method's two-input controller, built from its defaults.
+                pub fn build() -> Result<$ty, ConfigError> {
+                    $build
+                }
+
+                wrappers!($ty, step, step_limited, save, restore);
+            }
+        )*
+
+        /// The name of every method, in the registry's order.
+        pub const METHODS: &[&str] = &[$($name),*];
+    };
+}
+smesc_core::for_each_method!(methods!());
 
 // Capacity 8 run with fewer inputs (`with_inputs`): the loops over the runtime `n`.
 wrappers!(

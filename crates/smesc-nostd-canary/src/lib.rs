@@ -1,10 +1,36 @@
 //! A `#![no_std]` crate that uses every controller of `smesc-core`, so the workspace build fails
 //! if the core ever reaches for `std` or `alloc`. It holds no code of its own beyond the
-//! fixed-size control loops a microcontroller would run: one firmware-style step per controller.
-//! A controller added to the core gets its step here too.
+//! fixed-size control loops a microcontroller would run: one firmware-style step per method of
+//! the core's registry (a module per method, generated from `for_each_method!`, so a method
+//! added there is compiled here without an edit), and the loops below with the options a
+//! firmware build would set.
 #![no_std]
 
 pub use smesc_core::*;
+
+/// A module per method of the core's registry: its two-input controller from its defaults, and
+/// one sample of a fixed-size loop on a two-input plant.
+macro_rules! firmware {
+    (() $($(#[$doc:meta])* $variant:ident $snake:ident $name:literal (kind $code:literal): $ty:ty = $build:expr;)*) => {
+        $(
+            $(#[$doc])*
+            pub mod $snake {
+                use smesc_core::{ConfigError, Controller, Step};
+
+                /// The method's two-input controller, built from its defaults.
+                pub fn build() -> Result<$ty, ConfigError> {
+                    $build
+                }
+
+                /// One sample: the state lives in the caller's arrays, nothing is allocated.
+                pub fn step(esc: &mut $ty, y: f64, theta: &mut [f64; 2], u: &mut [f64; 2]) -> Step {
+                    esc.step(y, theta, u)
+                }
+            }
+        )*
+    };
+}
+smesc_core::for_each_method!(firmware!());
 
 /// One sample of a fixed-size loop on a two-input plant with the monitoring-function controller
 /// (ch. 2), as firmware would write it: the state lives in the caller's arrays, nothing is

@@ -3,8 +3,8 @@
 
 use smesc_nostd_canary::{
     build_all, firmware_checkpoint, firmware_resume, firmware_step, firmware_step_gradient,
-    firmware_step_limited, firmware_step_newton, firmware_step_switching, Controller, Limits, Step,
-    CHECKPOINT_WORDS,
+    firmware_step_limited, firmware_step_newton, firmware_step_switching, Controller, Fault,
+    Limits, Step, CHECKPOINT_WORDS,
 };
 
 fn h(x: &[f64; 2]) -> f64 {
@@ -68,4 +68,41 @@ fn every_controller_keeps_the_firmware_limits() {
         // The optimum (0, 0) lies inside the box.
         assert!(h(&x) > -0.01, "{x:?}");
     }
+}
+
+/// Each method of the core's registry, through its generated firmware module: its defaults
+/// build, its step moves the inputs on the ch. 2.8 map with every step taken, and its checkpoint fits
+/// the firmware buffer and resumes.
+macro_rules! every_method {
+    (() $($(#[$doc:meta])* $variant:ident $snake:ident $name:literal (kind $code:literal): $ty:ty = $build:expr;)*) => {{
+        let mut names = Vec::new();
+        $({
+            let mut c = smesc_nostd_canary::$snake::build().expect($name);
+            let (mut x, mut u) = ([-1.5, -1.5], [0.0; 2]);
+            for _ in 0..2_000 {
+                let s = smesc_nostd_canary::$snake::step(&mut c, h(&x), &mut x, &mut u);
+                // A discretization warning (a skipped band at the thesis' rates) is allowed.
+                let refused = matches!(
+                    s.fault,
+                    Some(Fault::NonFiniteMeasurement | Fault::WrongLength { .. } | Fault::LimitsUnsupported)
+                );
+                assert!(!refused, "{}: {s:?}", $name);
+            }
+            assert_ne!(x, [-1.5, -1.5], "{} moved nothing", $name);
+            let mut words = [0; CHECKPOINT_WORDS];
+            let len = firmware_checkpoint(&c, &mut words).expect($name);
+            firmware_resume(&mut c, &words, len).expect($name);
+            names.push($name);
+        })*
+        names
+    }};
+}
+
+#[test]
+fn every_method_of_the_registry_has_a_firmware_step() {
+    let names = smesc_core::for_each_method!(every_method!());
+    assert!(
+        names.contains(&"monitoring") && names.contains(&"bounded-es"),
+        "{names:?}"
+    );
 }

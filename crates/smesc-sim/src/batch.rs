@@ -41,7 +41,7 @@ use crate::error::{KeyError, ScenarioError};
 use crate::lanes::Part;
 use crate::lockstep::{Batch, Ended};
 use crate::map::{rosenbrock, MapSpec};
-use crate::methods::{AnyController, Baseline, InputLimits, Method};
+use crate::methods::{AnyController, InputLimits, Method};
 use crate::observe::{tail_start, Divergence, Faults, Metrics, Recorder, TraceOut};
 use crate::plants::StaticMap;
 use crate::report::RunOutput;
@@ -159,31 +159,6 @@ pub fn run_batch(
     Ok(with_controller!(first, c => batch.with_controller(c, rest)))
 }
 
-/// A controller of one concrete type, taken out of the registry's [`AnyController`].
-trait Concrete: Controller + Sized {
-    fn take(any: AnyController) -> Option<Self>;
-}
-
-macro_rules! concrete {
-    ($($variant:ident($ty:ty)),+) => {
-        $(impl Concrete for $ty {
-            fn take(any: AnyController) -> Option<Self> {
-                match any {
-                    AnyController::$variant(c) => Some(c),
-                    _ => None,
-                }
-            }
-        })+
-    };
-}
-concrete!(
-    Monitoring(smesc_core::MonitoringEsc),
-    Switching(smesc_core::SwitchingEsc),
-    Baseline(Baseline),
-    MonitoringObserver(smesc_core::MonitoringObserverEsc),
-    BoundedEs(smesc_core::BoundedEsc)
-);
-
 /// One run of a batch: its controller, input, rate, noise and observers.
 struct Lane<'a, C> {
     controller: C,
@@ -240,14 +215,16 @@ impl<const T: bool> BatchMap for Columns<'_, T> {
 }
 
 impl Batch<'_> {
-    fn with_controller<C: Concrete>(
+    fn with_controller<C: Controller + 'static>(
         &self,
         first: C,
         rest: impl Iterator<Item = AnyController>,
     ) -> Vec<RunOutput> {
         let mut controllers = vec![first];
-        controllers
-            .extend(rest.map(|a| C::take(a).expect("one method builds one controller type")));
+        controllers.extend(rest.map(|a| {
+            a.take::<C>()
+                .expect("one method builds one controller type")
+        }));
         self.general(controllers)
     }
 

@@ -46,3 +46,5 @@ pub use report::{
 };
 pub use run::{run, run_cancellable, run_method, run_observed, run_streamed, RunOptions, Streamed};
 pub use scenario::{DivergenceSpec, MetricsSpec, NoiseSpec, Scenario};
+#[doc(hidden)]
+pub use smesc_core as __core;

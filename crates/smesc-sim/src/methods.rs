@@ -26,30 +26,112 @@ use smesc_core::{
 
 use crate::error::{Checked, KeyError};
 use crate::spec::{
-    did_you_mean, field_names, typed, GoalKey, OneOrMany, PeriodRuleKey, SignMemoryKey,
+    did_you_mean, field_names, float, floats, goal_word, lowpass_key, modulation_table,
+    monitoring_gain, reference, sign_memory_word, typed, GoalKey, OneOrMany, PeriodRuleKey,
+    SignMemoryKey,
 };
+use toml::{Table, Value};
 
-/// The controller methods a scenario can name.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Method {
-    /// Monitoring-function ESC with cyclic search (ch. 2).
-    Monitoring,
-    /// Periodic-switching-function ESC with cyclic search (ch. 3).
-    PeriodicSwitching,
-    /// The Salamah–Özgüner periodic switching law (`sigma = e`, Remark 2).
-    SalamahOzguner,
-    /// Gradient-based ESC with sinusoidal dithers (ch. 1.2.2, Fig. 1.5).
-    Gradient,
-    /// Newton-based ESC with sinusoidal dithers (Fig. 1.6, eq. 1.8).
-    Newton,
-    /// Monitoring-function ESC with a norm state observer in its gain (arXiv 2405.15879).
-    MonitoringObserver,
-    /// Gradient-based unit-vector ESC (arXiv 2508.08485).
-    GradientUnitVector,
-    /// Newton-based unit-vector ESC (arXiv 2508.08485).
-    NewtonUnitVector,
-    /// Scheinker's bounded extremum seeking, in Xopt's form.
-    BoundedEs,
+/// The registry's methods as the simulator runs them: the [`Method`] enum, its name table, the
+/// zero-sized type of each method in [`kind`], the dispatch from a method to its keys and
+/// specification ([`MethodKeys`], implemented below once per method) and [`AnyController`].
+/// Generated from `smesc_core::for_each_method!`, so a method registered in the core is a
+/// method here once its `MethodKeys` and `MethodController` are implemented.
+macro_rules! methods {
+    (() $($(#[$doc:meta])* $variant:ident $snake:ident $name:literal (kind $code:literal): $ty:ty = $build:expr;)*) => {
+        /// The controller methods a scenario can name, one per method of the core's registry.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Method {
+            $($(#[$doc])* $variant,)*
+        }
+
+        /// One zero-sized type per method, for the per-method traits [`MethodController`] (and
+        /// the simulator's own reading of the method's keys).
+        pub mod kind {
+            $(
+                #[doc = concat!("The `", $name, "` method.")]
+                #[derive(Clone, Copy, Debug)]
+                pub struct $variant;
+            )*
+        }
+
+        impl Method {
+            /// Every method, in the order tables list them (the registry's).
+            pub const ALL: [Method; [$($name),*].len()] = [$(Method::$variant),*];
+
+            /// The name used in scenario files and on the command line.
+            #[must_use]
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(Self::$variant => $name,)*
+                }
+            }
+
+            /// The controller's own signal, recorded in traces.
+            #[must_use]
+            pub fn signal(self) -> Signal {
+                match self {
+                    $(Self::$variant => <kind::$variant as MethodKeys>::SIGNAL,)*
+                }
+            }
+
+            /// The names of the keys the method reads, in `[controller]` or its own table.
+            #[must_use]
+            pub fn keys(self) -> &'static [&'static str] {
+                match self {
+                    $(Self::$variant => field_names::<<kind::$variant as MethodKeys>::Keys>(),)*
+                }
+            }
+        }
+
+        impl ControllerTable {
+            /// Checks that every method's keys are of the right types (ranges are checked by
+            /// [`ControllerTable::spec`]).
+            pub(crate) fn check_types(&self) -> Checked<()> {
+                $(self.keys_of::<<kind::$variant as MethodKeys>::Keys>(Method::$variant)?;)*
+                Ok(())
+            }
+
+            /// `method`'s specification from its keys, before the error is located.
+            fn spec_of(&self, method: Method, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
+                match method {
+                    $(Method::$variant => <kind::$variant as MethodKeys>::spec(self.keys_of(method)?, n, dt_s),)*
+                }
+            }
+
+            /// `method`'s `lower`, `upper` and `max_rate` as written.
+            fn bounds_of(&self, method: Method) -> Checked<[(&'static str, Option<OneOrMany>); 3]> {
+                Ok(match method {
+                    $(Method::$variant => self.keys_of::<<kind::$variant as MethodKeys>::Keys>(method)?.bounds(),)*
+                })
+            }
+        }
+
+        /// A built controller of any method.
+        #[derive(Debug)]
+        pub enum AnyController {
+            $($(#[$doc])* $variant(<kind::$variant as MethodController>::Controller),)*
+        }
+    };
+}
+smesc_core::for_each_method!(methods!());
+
+/// The simulator's side of one method: how it reads its keys into the core's configuration.
+trait MethodKeys {
+    /// The method's keys, as a serde struct that refuses keys it does not know.
+    type Keys: DeserializeOwned + BoundKeys;
+    /// The controller's own signal, recorded in traces.
+    const SIGNAL: Signal;
+    /// The specification of the controller for `n` inputs sampled every `dt_s`: the keys
+    /// given, the core's defaults for the others, every value checked by the controller's
+    /// constructor.
+    fn spec(keys: Self::Keys, n: usize, dt_s: f64) -> Checked<ControllerSpec>;
+}
+
+/// The controller type a method's [`AnyController`] variant holds.
+pub trait MethodController {
+    /// The controller, concrete for the loops to be monomorphized on it.
+    type Controller: Controller + Send + Sync + std::fmt::Debug + 'static;
 }
 
 /// The most inputs a dither baseline (or a unit-vector law on one) runs with.
@@ -92,35 +174,6 @@ impl Method {
         Method::Newton,
     ];
 
-    /// Every method, in the order tables list them.
-    pub const ALL: [Method; 9] = [
-        Method::Monitoring,
-        Method::PeriodicSwitching,
-        Method::SalamahOzguner,
-        Method::Gradient,
-        Method::Newton,
-        Method::MonitoringObserver,
-        Method::GradientUnitVector,
-        Method::NewtonUnitVector,
-        Method::BoundedEs,
-    ];
-
-    /// The name used in scenario files and on the command line.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Monitoring => "monitoring",
-            Self::PeriodicSwitching => "periodic-switching",
-            Self::SalamahOzguner => "salamah-ozguner",
-            Self::Gradient => "gradient",
-            Self::Newton => "newton",
-            Self::MonitoringObserver => "monitoring-observer",
-            Self::GradientUnitVector => "gradient-unit-vector",
-            Self::NewtonUnitVector => "newton-unit-vector",
-            Self::BoundedEs => "bounded-es",
-        }
-    }
-
     /// Parses a method name.
     pub fn parse(s: &str) -> Result<Self, String> {
         Self::ALL
@@ -147,19 +200,6 @@ impl Method {
         names.join(", ")
     }
 
-    /// The controller's own signal, recorded in traces.
-    #[must_use]
-    pub fn signal(self) -> Signal {
-        match self {
-            Self::Monitoring | Self::MonitoringObserver => Signal::Phi,
-            Self::PeriodicSwitching | Self::SalamahOzguner => Signal::Sigma,
-            Self::Gradient | Self::Newton | Self::GradientUnitVector | Self::NewtonUnitVector => {
-                Signal::GradNorm
-            }
-            Self::BoundedEs => Signal::Phase,
-        }
-    }
-
     /// Name of the controller's own signal in traces: `phi`, `sigma` or `grad_norm`.
     #[must_use]
     pub fn signal_name(self) -> &'static str {
@@ -171,19 +211,6 @@ impl Method {
     #[must_use]
     pub fn is_sliding_mode(self) -> bool {
         matches!(self.signal(), Signal::Phi | Signal::Sigma)
-    }
-
-    /// The names of the keys the method reads, in `[controller]` or its own table.
-    #[must_use]
-    pub fn keys(self) -> &'static [&'static str] {
-        match self {
-            Self::Monitoring => field_names::<MonitoringKeys>(),
-            Self::PeriodicSwitching | Self::SalamahOzguner => field_names::<SwitchingKeys>(),
-            Self::Gradient | Self::GradientUnitVector => field_names::<GradientKeys>(),
-            Self::Newton | Self::NewtonUnitVector => field_names::<NewtonKeys>(),
-            Self::MonitoringObserver => field_names::<ObserverKeys>(),
-            Self::BoundedEs => field_names::<BoundedKeys>(),
-        }
     }
 }
 
@@ -358,6 +385,48 @@ struct NewtonKeys {
     max_rate: Option<OneOrMany>,
 }
 
+/// Each method's keys, signal and specification, and the controller it runs.
+macro_rules! method {
+    ($variant:ident: $keys:ty, $signal:ident, $controller:ty, $spec:expr) => {
+        impl MethodKeys for kind::$variant {
+            type Keys = $keys;
+            const SIGNAL: Signal = Signal::$signal;
+            fn spec(keys: $keys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
+                let spec: fn($keys, usize, f64) -> Checked<ControllerSpec> = $spec;
+                spec(keys, n, dt_s)
+            }
+        }
+
+        impl MethodController for kind::$variant {
+            type Controller = $controller;
+        }
+    };
+}
+
+method!(Monitoring: MonitoringKeys, Phi, MonitoringEsc, monitoring);
+method!(PeriodicSwitching: SwitchingKeys, Sigma, SwitchingEsc, |k, n, dt| {
+    switching(Method::PeriodicSwitching, k, n, dt)
+});
+method!(SalamahOzguner: SwitchingKeys, Sigma, SwitchingEsc, |k, n, dt| {
+    switching(Method::SalamahOzguner, k, n, dt)
+});
+method!(Gradient: GradientKeys, GradNorm, Baseline, |k, n, dt| {
+    gradient(k, n, dt, GradientConfig::default(), ControllerSpec::Gradient)
+});
+method!(Newton: NewtonKeys, GradNorm, Baseline, |k, n, dt| {
+    newton(k, n, dt, NewtonConfig::default(), ControllerSpec::Newton)
+});
+method!(MonitoringObserver: ObserverKeys, Phi, MonitoringObserverEsc, observer);
+method!(GradientUnitVector: GradientKeys, GradNorm, Baseline, |k, n, dt| {
+    let d = GradientUnitVectorEsc::<1>::default_config();
+    gradient(k, n, dt, d, ControllerSpec::GradientUnitVector)
+});
+method!(NewtonUnitVector: NewtonKeys, GradNorm, Baseline, |k, n, dt| {
+    let d = NewtonUnitVectorEsc::<1>::default_config();
+    newton(k, n, dt, d, ControllerSpec::NewtonUnitVector)
+});
+method!(BoundedEs: BoundedKeys, Phase, BoundedEsc, bounded);
+
 /// The `[controller]` table, read: the selected method, the shared keys, and the per-method
 /// tables.
 #[derive(Clone, Debug)]
@@ -513,29 +582,6 @@ impl ControllerTable {
         e
     }
 
-    /// Checks that every method's keys are of the right types (ranges are checked by
-    /// [`ControllerTable::spec`]).
-    pub(crate) fn check_types(&self) -> Checked<()> {
-        for m in Method::ALL {
-            let r = match m {
-                Method::Monitoring => self.keys_of::<MonitoringKeys>(m).map(drop),
-                Method::PeriodicSwitching | Method::SalamahOzguner => {
-                    self.keys_of::<SwitchingKeys>(m).map(drop)
-                }
-                Method::Gradient | Method::GradientUnitVector => {
-                    self.keys_of::<GradientKeys>(m).map(drop)
-                }
-                Method::Newton | Method::NewtonUnitVector => {
-                    self.keys_of::<NewtonKeys>(m).map(drop)
-                }
-                Method::MonitoringObserver => self.keys_of::<ObserverKeys>(m).map(drop),
-                Method::BoundedEs => self.keys_of::<BoundedKeys>(m).map(drop),
-            };
-            r?;
-        }
-        Ok(())
-    }
-
     /// The configuration of `method`'s controller for `n` inputs sampled every `dt_s`: the keys
     /// given, the core's defaults for the others (the thesis values: ch. 2.8 for `monitoring`,
     /// ch. 3.4 for the switching laws), except that the reference starts at the first
@@ -543,43 +589,8 @@ impl ControllerTable {
     /// saturation level only makes sense for a known map). Every value is checked by the
     /// controller's own constructor, and errors carry the dotted key.
     pub fn spec(&self, method: Method, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
-        let spec = match method {
-            Method::Monitoring => monitoring(self.keys_of(method)?, n, dt_s),
-            Method::PeriodicSwitching | Method::SalamahOzguner => {
-                switching(method, self.keys_of(method)?, n, dt_s)
-            }
-            Method::Gradient => gradient(
-                self.keys_of(method)?,
-                n,
-                dt_s,
-                GradientConfig::default(),
-                ControllerSpec::Gradient,
-            ),
-            Method::Newton => newton(
-                self.keys_of(method)?,
-                n,
-                dt_s,
-                NewtonConfig::default(),
-                ControllerSpec::Newton,
-            ),
-            Method::GradientUnitVector => gradient(
-                self.keys_of(method)?,
-                n,
-                dt_s,
-                GradientUnitVectorEsc::<1>::default_config(),
-                ControllerSpec::GradientUnitVector,
-            ),
-            Method::NewtonUnitVector => newton(
-                self.keys_of(method)?,
-                n,
-                dt_s,
-                NewtonUnitVectorEsc::<1>::default_config(),
-                ControllerSpec::NewtonUnitVector,
-            ),
-            Method::MonitoringObserver => observer(self.keys_of(method)?, n, dt_s),
-            Method::BoundedEs => bounded(self.keys_of(method)?, n, dt_s),
-        };
-        spec.map_err(|e| self.locate(method, e))
+        self.spec_of(method, n, dt_s)
+            .map_err(|e| self.locate(method, e))
     }
 }
 
@@ -589,20 +600,7 @@ impl ControllerTable {
     /// table gives none of them. A bound left out is open (`-inf`, `+inf`), a rate limit left
     /// out is none.
     pub fn limits(&self, method: Method, n: usize) -> Checked<Option<InputLimits>> {
-        let bounds = match method {
-            Method::Monitoring => self.keys_of::<MonitoringKeys>(method)?.bounds(),
-            Method::PeriodicSwitching | Method::SalamahOzguner => {
-                self.keys_of::<SwitchingKeys>(method)?.bounds()
-            }
-            Method::Gradient | Method::GradientUnitVector => {
-                self.keys_of::<GradientKeys>(method)?.bounds()
-            }
-            Method::Newton | Method::NewtonUnitVector => {
-                self.keys_of::<NewtonKeys>(method)?.bounds()
-            }
-            Method::MonitoringObserver => self.keys_of::<ObserverKeys>(method)?.bounds(),
-            Method::BoundedEs => self.keys_of::<BoundedKeys>(method)?.bounds(),
-        };
+        let bounds = self.bounds_of(method)?;
         InputLimits::read(bounds, n).map_err(|e| self.locate(method, e))
     }
 }
@@ -852,29 +850,33 @@ impl ControllerSpec {
                 AnyController::Monitoring(MonitoringEsc::new(*c).map_err(config_error)?)
             }
             Self::Switching(c) => {
-                AnyController::Switching(SwitchingEsc::new(*c).map_err(config_error)?)
+                let c = SwitchingEsc::new(*c).map_err(config_error)?;
+                match c.config().law {
+                    SwitchingLaw::SalamahOzguner => AnyController::SalamahOzguner(c),
+                    SwitchingLaw::Integral { .. } => AnyController::PeriodicSwitching(c),
+                }
             }
             Self::Gradient(g) => {
                 let n = g.amplitude.len();
                 let c =
                     with_inputs!(n, N => boxed(GradientEsc::<N>::with_inputs(g.config::<N>(), n)));
-                AnyController::Baseline(Baseline(c.ok_or_else(|| inputs_error(n))??))
+                AnyController::Gradient(Baseline(c.ok_or_else(|| inputs_error(n))??))
             }
             Self::Newton(g) => {
                 let n = g.amplitude.len();
                 let c =
                     with_inputs!(n, N => boxed(NewtonEsc::<N>::with_inputs(g.config::<N>(), n)));
-                AnyController::Baseline(Baseline(c.ok_or_else(|| inputs_error(n))??))
+                AnyController::Newton(Baseline(c.ok_or_else(|| inputs_error(n))??))
             }
             Self::GradientUnitVector(g) => {
                 let n = g.amplitude.len();
                 let c = with_inputs!(n, N => boxed(GradientUnitVectorEsc::<N>::with_inputs(g.config::<N>(), n)));
-                AnyController::Baseline(Baseline(c.ok_or_else(|| inputs_error(n))??))
+                AnyController::GradientUnitVector(Baseline(c.ok_or_else(|| inputs_error(n))??))
             }
             Self::NewtonUnitVector(g) => {
                 let n = g.amplitude.len();
                 let c = with_inputs!(n, N => boxed(NewtonUnitVectorEsc::<N>::with_inputs(g.config::<N>(), n)));
-                AnyController::Baseline(Baseline(c.ok_or_else(|| inputs_error(n))??))
+                AnyController::NewtonUnitVector(Baseline(c.ok_or_else(|| inputs_error(n))??))
             }
             Self::MonitoringObserver(c) => AnyController::MonitoringObserver(
                 MonitoringObserverEsc::new(*c).map_err(config_error)?,
@@ -883,6 +885,98 @@ impl ControllerSpec {
                 AnyController::BoundedEs(BoundedEsc::new(*c).map_err(config_error)?)
             }
         })
+    }
+}
+
+/// The scenario keys of a configuration the reader built (without the time scaling, which the
+/// caller adds).
+impl ControllerSpec {
+    /// The scenario keys that give this specification back when read: every key the method
+    /// reads, with the value it took (the defaults included), except the time scaling (`eta`,
+    /// `period_rule`), which the specification holds only as its product, the input bounds
+    /// (held apart, in [`InputLimits`]) and keys without a value (an unsaturated reference's
+    /// `ramp_limit`).
+    #[must_use]
+    pub fn to_keys(&self) -> Table {
+        let mut t = Table::new();
+        match self {
+            Self::Monitoring(c) => {
+                t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
+                reference(&mut t, c.period_s, c.ramp, c.ramp_start, c.ramp_limit);
+                t.insert("lambda".into(), float(c.lambda));
+                t.insert("mu".into(), float(c.mu));
+                monitoring_gain(&mut t, c.modulation);
+                t.insert("initial_sign".into(), float(c.initial_sign));
+                t.insert(
+                    "restart".into(),
+                    Value::Boolean(c.restart == Restart::EveryDirection),
+                );
+                t.insert(
+                    "sign_memory".into(),
+                    Value::String(sign_memory_word(c.sign_memory).into()),
+                );
+            }
+            Self::Switching(c) => {
+                t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
+                reference(&mut t, c.period_s, c.ramp, c.ramp_start, c.ramp_limit);
+                if let SwitchingLaw::Integral { lambda } = c.law {
+                    t.insert("lambda".into(), float(lambda));
+                }
+                t.insert("epsilon".into(), float(c.epsilon));
+                match c.modulation {
+                    SwitchingModulation::Constant(rho) => {
+                        t.insert("rho".into(), float(rho));
+                    }
+                    SwitchingModulation::Bounded { lh, delta } => {
+                        t.insert(
+                            "modulation".into(),
+                            modulation_table([("lh", lh), ("delta", delta)]),
+                        );
+                    }
+                }
+            }
+            Self::Gradient(g) | Self::GradientUnitVector(g) => {
+                let c = &g.config;
+                t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
+                t.insert("gain".into(), float(c.gain));
+                t.insert("amplitudes".into(), floats(&g.amplitude));
+                t.insert("frequencies".into(), floats(&g.frequency));
+                t.insert("highpass".into(), float(c.highpass));
+                t.insert("lowpass".into(), lowpass_key(c.lowpass));
+            }
+            Self::Newton(g) | Self::NewtonUnitVector(g) => {
+                let c = &g.config;
+                t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
+                t.insert("gain".into(), float(c.gain));
+                t.insert("amplitudes".into(), floats(&g.amplitude));
+                t.insert("frequencies".into(), floats(&g.frequency));
+                t.insert("highpass".into(), float(c.highpass));
+                t.insert("lowpass".into(), lowpass_key(c.gradient_lowpass));
+                t.insert("hessian_lowpass".into(), float(c.hessian_lowpass));
+                t.insert("riccati_rate".into(), float(c.riccati));
+                t.insert("initial_gamma".into(), float(c.initial_gamma));
+                t.insert("gamma_limit".into(), float(c.gamma_limit));
+            }
+            Self::MonitoringObserver(c) => {
+                t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
+                reference(&mut t, c.period_s, c.ramp, c.ramp_start, c.ramp_limit);
+                t.insert("lambda".into(), float(c.lambda));
+                t.insert("mu".into(), float(c.mu));
+                monitoring_gain(&mut t, c.modulation);
+                t.insert("initial_sign".into(), float(c.initial_sign));
+                t.insert("observer_pole".into(), float(c.observer_pole));
+                t.insert("observer_gain".into(), float(c.observer_gain));
+            }
+            Self::BoundedEs(c) => {
+                t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
+                t.insert("gain".into(), float(c.gain));
+                t.insert("oscillation_size".into(), float(c.oscillation_size));
+                t.insert("frequency_low".into(), float(c.frequency_low_rad_s));
+                t.insert("frequency_high".into(), float(c.frequency_high_rad_s));
+                t.insert("decay".into(), float(c.decay));
+            }
+        }
+        t
     }
 }
 
@@ -953,35 +1047,37 @@ fn inputs_error(n: usize) -> KeyError {
     )
 }
 
-/// A built controller of any method.
-#[derive(Debug)]
-pub enum AnyController {
-    /// Chapter 2.
-    Monitoring(MonitoringEsc),
-    /// Chapter 3, either law.
-    Switching(SwitchingEsc),
-    /// A dither baseline or a unit-vector law on one, boxed because its type depends on `n`.
-    Baseline(Baseline),
-    /// The monitoring function with a norm observer.
-    MonitoringObserver(MonitoringObserverEsc),
-    /// Bounded extremum seeking.
-    BoundedEs(BoundedEsc),
-}
-
 /// Calls `$body` with `$c` bound to the concrete controller inside an [`AnyController`], so the
-/// loop is monomorphized per controller type.
+/// loop is monomorphized per controller type (methods of one type share the instance).
 #[macro_export]
 #[doc(hidden)]
 macro_rules! with_controller {
     ($any:expr, $c:ident => $body:expr) => {
+        $crate::__core::for_each_method!($crate::__controller_arms!($any, $c => $body))
+    };
+}
+
+/// The arms of [`with_controller!`], one per method of the registry.
+#[macro_export]
+#[doc(hidden)]
+macro_rules! __controller_arms {
+    (($any:expr, $c:ident => $body:expr) $($(#[$doc:meta])* $variant:ident $snake:ident $name:literal (kind $code:literal): $ty:ty = $build:expr;)*) => {
         match $any {
-            $crate::methods::AnyController::Monitoring($c) => $body,
-            $crate::methods::AnyController::Switching($c) => $body,
-            $crate::methods::AnyController::Baseline($c) => $body,
-            $crate::methods::AnyController::MonitoringObserver($c) => $body,
-            $crate::methods::AnyController::BoundedEs($c) => $body,
+            $($crate::methods::AnyController::$variant($c) => $body,)*
         }
     };
+}
+
+impl AnyController {
+    /// The controller inside, if it is a `C`.
+    pub fn take<C: 'static>(self) -> Option<C> {
+        with_controller!(self, c => {
+            let mut slot = Some(c);
+            (&mut slot as &mut dyn std::any::Any)
+                .downcast_mut::<Option<C>>()
+                .and_then(Option::take)
+        })
+    }
 }
 
 /// A dither-based controller (a baseline or a unit-vector law) of any input count.
@@ -1379,3 +1475,67 @@ bound_keys!(
     GradientKeys,
     NewtonKeys
 );
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(method: Method, extra: &[(&str, Value)]) -> ControllerTable {
+        let mut t = Table::new();
+        t.insert("method".into(), Value::String(method.name().into()));
+        for (k, v) in extra {
+            t.insert((*k).into(), v.clone());
+        }
+        ControllerTable::from_table(t).expect("a valid table")
+    }
+
+    #[test]
+    fn every_method_builds_its_own_variant_and_its_keys_give_its_spec_back() {
+        for method in Method::ALL {
+            for n in [1, 2, 9] {
+                let spec = table(method, &[]).spec(method, n, 1e-4).unwrap();
+                let any = spec.build().unwrap();
+                let built = with_controller!(&any, c => c.inputs());
+                assert_eq!(built, n, "{method}");
+                // The variant is the method's own, so a run records the right method.
+                let variant = format!("{any:?}");
+                assert!(
+                    variant.starts_with(&format!("{method:?}(")),
+                    "{method}: {variant}"
+                );
+                let mut keys = spec.to_keys();
+                keys.insert("method".into(), Value::String(method.name().into()));
+                let again = ControllerTable::from_table(keys)
+                    .unwrap()
+                    .spec(method, n, 1e-4)
+                    .unwrap();
+                assert_eq!(again, spec, "{method} at {n} inputs");
+            }
+        }
+    }
+
+    #[test]
+    fn a_controller_is_taken_out_only_as_its_own_type() {
+        let any = table(Method::SalamahOzguner, &[])
+            .spec(Method::SalamahOzguner, 2, 1e-4)
+            .unwrap()
+            .build()
+            .unwrap();
+        assert!(matches!(any, AnyController::SalamahOzguner(_)));
+        let any = table(Method::Gradient, &[])
+            .spec(Method::Gradient, 2, 1e-4)
+            .unwrap()
+            .build()
+            .unwrap();
+        let Some(b) = any.take::<Baseline>() else {
+            panic!("a gradient controller is a baseline");
+        };
+        assert_eq!(b.inputs(), 2);
+        let any = table(Method::Monitoring, &[("mu", Value::Float(0.2))])
+            .spec(Method::Monitoring, 3, 1e-4)
+            .unwrap()
+            .build()
+            .unwrap();
+        assert!(any.take::<SwitchingEsc>().is_none());
+    }
+}

@@ -317,6 +317,77 @@ impl<'de> de::Deserializer<'de> for &mut FieldGrab {
     }
 }
 
+// The words and tables a specification is written back in (`ControllerSpec::to_keys`).
+
+pub(crate) fn float(v: f64) -> toml::Value {
+    toml::Value::Float(v)
+}
+
+pub(crate) fn floats(v: &[f64]) -> toml::Value {
+    toml::Value::Array(v.iter().copied().map(float).collect())
+}
+
+pub(crate) fn goal_word(g: smesc_core::Goal) -> &'static str {
+    match g {
+        smesc_core::Goal::Max => "max",
+        smesc_core::Goal::Min => "min",
+    }
+}
+
+pub(crate) fn sign_memory_word(s: smesc_core::SignMemory) -> &'static str {
+    SignMemoryKey::ALL
+        .iter()
+        .find(|k| smesc_core::SignMemory::from(**k) == s)
+        .map_or("shared", |k| k.name())
+}
+
+pub(crate) fn modulation_table(pairs: [(&str, f64); 2]) -> toml::Value {
+    toml::Value::Table(
+        pairs
+            .iter()
+            .map(|(k, v)| ((*k).into(), float(*v)))
+            .collect(),
+    )
+}
+
+/// The reference's keys of a sliding-mode method: `period`, `ramp`, and `ramp_start` and
+/// `ramp_limit` when set.
+pub(crate) fn reference(
+    t: &mut toml::Table,
+    period_s: f64,
+    ramp: f64,
+    ramp_start: Option<f64>,
+    ramp_limit: Option<f64>,
+) {
+    t.insert("period".into(), float(period_s));
+    t.insert("ramp".into(), float(ramp));
+    if let Some(s) = ramp_start {
+        t.insert("ramp_start".into(), float(s));
+    }
+    if let Some(l) = ramp_limit {
+        t.insert("ramp_limit".into(), float(l));
+    }
+}
+
+pub(crate) fn monitoring_gain(t: &mut toml::Table, m: smesc_core::MonitoringModulation) {
+    match m {
+        smesc_core::MonitoringModulation::Constant(rho) => {
+            t.insert("rho".into(), float(rho));
+        }
+        smesc_core::MonitoringModulation::Bounded { lh, gamma } => {
+            t.insert(
+                "modulation".into(),
+                modulation_table([("lh", lh), ("gamma", gamma)]),
+            );
+        }
+    }
+}
+
+/// `lowpass`: its cut-off, or 0 for none (as a scenario file turns it off).
+pub(crate) fn lowpass_key(w: Option<f64>) -> toml::Value {
+    float(w.unwrap_or(0.0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,4 +1,5 @@
-//! Builds a controller of each kind from fuzzed parameters (those `new` accepts), optionally
+//! Builds a controller of each kind from fuzzed parameters (those `new` accepts), and every
+//! method of the core's registry from its defaults, optionally
 //! with fuzzed limits, feeds it a fuzzed measurement stream (NaN, +-inf, 1e308 and subnormals
 //! included) and checks after every step the invariants the controllers promise:
 //!
@@ -204,23 +205,6 @@ fn objective(x: &[f64]) -> f64 {
         .sum::<f64>()
 }
 
-/// What the dither baselines expose beyond the trait: their estimate.
-trait Estimate {
-    fn estimate_bits(&self) -> Option<[u64; MAX_N]>;
-}
-
-impl Estimate for MonitoringEsc {
-    fn estimate_bits(&self) -> Option<[u64; MAX_N]> {
-        None
-    }
-}
-
-impl Estimate for SwitchingEsc {
-    fn estimate_bits(&self) -> Option<[u64; MAX_N]> {
-        None
-    }
-}
-
 fn pad<const N: usize>(v: &[f64; N]) -> [u64; MAX_N] {
     let mut out = [0; MAX_N];
     for (o, x) in out.iter_mut().zip(v) {
@@ -229,25 +213,22 @@ fn pad<const N: usize>(v: &[f64; N]) -> [u64; MAX_N] {
     out
 }
 
-impl<const N: usize> Estimate for GradientEsc<N> {
-    fn estimate_bits(&self) -> Option<[u64; MAX_N]> {
-        Some(pad(self.estimate()))
-    }
+/// No estimate to check beyond the trait's (a method's dither estimate is private).
+fn no_estimate<C>(_: &C) -> Option<[u64; MAX_N]> {
+    None
 }
 
-impl<const N: usize> Estimate for NewtonEsc<N> {
-    fn estimate_bits(&self) -> Option<[u64; MAX_N]> {
-        Some(pad(self.estimate()))
-    }
-}
-
-fn exercise<C: Controller + Estimate + Clone>(
+/// Runs `c` on a fuzzed stream and checks the invariants. `estimate` gives a dither
+/// baseline's estimate (which a non-finite measurement must leave unchanged); `sliding` says
+/// that `u` is the rate of `theta` itself, so a rate limit bounds it.
+fn exercise<C: Controller + Clone>(
     u: &mut Unstructured<'_>,
     mut c: C,
     monitoring: bool,
+    sliding: bool,
+    estimate: impl Fn(&C) -> Option<[u64; MAX_N]>,
 ) -> Result<()> {
     let n = c.inputs();
-    let sliding = c.estimate_bits().is_none();
     let dt = c.dt_s();
     // Limits: none, or fuzzed (kept only if `Limits::new` accepts them).
     let (mut lower, mut upper, mut rate) = ([0.0; MAX_N], [0.0; MAX_N], [0.0; MAX_N]);
@@ -272,7 +253,7 @@ fn exercise<C: Controller + Estimate + Clone>(
     for k in 0..steps {
         let y = measurement(u, objective(&theta[..n]))?;
         let before = theta;
-        let est_before = c.estimate_bits();
+        let est_before = estimate(&c);
         let s = match &limits {
             Some(l) => c.step_limited(y, &mut theta[..n], &mut rates[..n], l),
             None => c.step(y, &mut theta[..n], &mut rates[..n]),
@@ -288,7 +269,7 @@ fn exercise<C: Controller + Estimate + Clone>(
             assert_eq!(s.fault, Some(Fault::NonFiniteMeasurement));
             assert_eq!(before.map(f64::to_bits), theta.map(f64::to_bits));
             assert!(rates[..n].iter().all(|&r| r == 0.0));
-            assert_eq!(est_before, c.estimate_bits());
+            assert_eq!(est_before, estimate(&c));
         }
         if let Some(l) = &limits {
             for i in 0..n {
@@ -375,49 +356,73 @@ fn exercise<C: Controller + Estimate + Clone>(
     Ok(())
 }
 
+/// Every method of the core's registry, with its two-input defaults: the fuzzed measurements,
+/// limits and snapshots of [`exercise`] (the parameters are fuzzed for the four kinds above).
+macro_rules! registry {
+    (($u:expr) $($(#[$doc:meta])* $variant:ident $snake:ident $name:literal (kind $code:literal): $ty:ty = $build:expr;)*) => {{
+        let names = [$($name),*];
+        let pick = $u.choose_index(names.len())?;
+        let mut i = 0;
+        $(
+            if i == pick {
+                let c: $ty = $build.expect("the registry's defaults are valid");
+                return exercise($u, c, false, false, no_estimate);
+            }
+            i += 1;
+        )*
+        let _ = i;
+        Ok(())
+    }};
+}
+
+fn registry(u: &mut Unstructured<'_>) -> Result<()> {
+    smesc_core::for_each_method!(registry!(u))
+}
+
 fn run(data: &[u8]) -> Result<()> {
     let mut u = Unstructured::new(data);
-    let kind = u.int_in_range(0u8..=3)?;
+    let kind = u.int_in_range(0u8..=4)?;
     let n = u.int_in_range(1usize..=MAX_N)?;
     match (kind, n) {
+        (4, _) => registry(&mut u)?,
         (0, _) => {
             if let Some(c) = monitoring(&mut u, n)? {
-                exercise(&mut u, c, true)?;
+                exercise(&mut u, c, true, true, no_estimate)?;
             }
         }
         (1, _) => {
             if let Some(c) = switching(&mut u, n)? {
-                exercise(&mut u, c, false)?;
+                exercise(&mut u, c, false, true, no_estimate)?;
             }
         }
         (2, 1) => {
             if let Some(c) = gradient::<1>(&mut u)? {
-                exercise(&mut u, c, false)?;
+                exercise(&mut u, c, false, false, |c| Some(pad(c.estimate())))?;
             }
         }
         (2, 2) => {
             if let Some(c) = gradient::<2>(&mut u)? {
-                exercise(&mut u, c, false)?;
+                exercise(&mut u, c, false, false, |c| Some(pad(c.estimate())))?;
             }
         }
         (2, _) => {
             if let Some(c) = gradient::<3>(&mut u)? {
-                exercise(&mut u, c, false)?;
+                exercise(&mut u, c, false, false, |c| Some(pad(c.estimate())))?;
             }
         }
-        (_, 1) => {
+        (3, 1) => {
             if let Some(c) = newton::<1>(&mut u)? {
-                exercise(&mut u, c, false)?;
+                exercise(&mut u, c, false, false, |c| Some(pad(c.estimate())))?;
             }
         }
-        (_, 2) => {
+        (3, 2) => {
             if let Some(c) = newton::<2>(&mut u)? {
-                exercise(&mut u, c, false)?;
+                exercise(&mut u, c, false, false, |c| Some(pad(c.estimate())))?;
             }
         }
         (_, _) => {
             if let Some(c) = newton::<3>(&mut u)? {
-                exercise(&mut u, c, false)?;
+                exercise(&mut u, c, false, false, |c| Some(pad(c.estimate())))?;
             }
         }
     }

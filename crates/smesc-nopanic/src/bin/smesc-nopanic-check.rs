@@ -46,7 +46,23 @@ macro_rules! exercise {
     }};
 }
 
+/// Every method of the core's registry, at two inputs, through its module of wrappers.
+macro_rules! every_method {
+    (() $($(#[$doc:meta])* $variant:ident $snake:ident $name:literal (kind $code:literal): $ty:ty = $build:expr;)*) => {
+        $(exercise!(
+            $name,
+            np::$snake::build().unwrap(),
+            2,
+            np::$snake::step,
+            np::$snake::step_limited,
+            np::$snake::save,
+            np::$snake::restore
+        );)*
+    };
+}
+
 fn main() {
+    smesc_core::for_each_method!(every_method!());
     exercise!(
         "gradient, capacity 8, n = 3",
         GradientEsc::<8>::with_inputs(GradientConfig::for_inputs(3), 3).unwrap(),
@@ -99,24 +115,6 @@ fn main() {
         np::newton_uv_cap8_restore
     );
     exercise!(
-        "monitoring",
-        MonitoringEsc::new(MonitoringConfig::thesis_ch2_8(2)).unwrap(),
-        2,
-        np::monitoring_step,
-        np::monitoring_step_limited,
-        np::monitoring_save,
-        np::monitoring_restore
-    );
-    exercise!(
-        "periodic switching",
-        SwitchingEsc::new(SwitchingConfig::thesis_ch3_4(2)).unwrap(),
-        2,
-        np::switching_step,
-        np::switching_step_limited,
-        np::switching_save,
-        np::switching_restore
-    );
-    exercise!(
         "gradient, N = 1",
         GradientEsc::<1>::new(GradientConfig::default()).unwrap(),
         1,
@@ -124,15 +122,6 @@ fn main() {
         np::gradient1_step_limited,
         np::gradient1_save,
         np::gradient1_restore
-    );
-    exercise!(
-        "gradient, N = 2",
-        GradientEsc::<2>::new(GradientConfig::default()).unwrap(),
-        2,
-        np::gradient2_step,
-        np::gradient2_step_limited,
-        np::gradient2_save,
-        np::gradient2_restore
     );
     exercise!(
         "gradient, N = 3",
@@ -153,15 +142,6 @@ fn main() {
         np::newton1_restore
     );
     exercise!(
-        "Newton, N = 2",
-        NewtonEsc::<2>::new(NewtonConfig::default()).unwrap(),
-        2,
-        np::newton2_step,
-        np::newton2_step_limited,
-        np::newton2_save,
-        np::newton2_restore
-    );
-    exercise!(
         "Newton, N = 3",
         NewtonEsc::<3>::new(NewtonConfig::default()).unwrap(),
         3,
@@ -169,41 +149,5 @@ fn main() {
         np::newton3_step_limited,
         np::newton3_save,
         np::newton3_restore
-    );
-    exercise!(
-        "monitoring with a norm observer",
-        MonitoringObserverEsc::new(MonitoringObserverConfig::thesis_ch2_8(2)).unwrap(),
-        2,
-        np::observer_step,
-        np::observer_step_limited,
-        np::observer_save,
-        np::observer_restore
-    );
-    exercise!(
-        "bounded ES",
-        BoundedEsc::new(BoundedEsConfig::at_dt(2, 1e-4)).unwrap(),
-        2,
-        np::bounded_step,
-        np::bounded_step_limited,
-        np::bounded_save,
-        np::bounded_restore
-    );
-    exercise!(
-        "gradient unit vector, N = 2",
-        GradientUnitVectorEsc::<2>::new(GradientUnitVectorEsc::<2>::default_config()).unwrap(),
-        2,
-        np::gradient_uv2_step,
-        np::gradient_uv2_step_limited,
-        np::gradient_uv2_save,
-        np::gradient_uv2_restore
-    );
-    exercise!(
-        "Newton unit vector, N = 2",
-        NewtonUnitVectorEsc::<2>::new(NewtonUnitVectorEsc::<2>::default_config()).unwrap(),
-        2,
-        np::newton_uv2_step,
-        np::newton_uv2_step_limited,
-        np::newton_uv2_save,
-        np::newton_uv2_restore
     );
 }
