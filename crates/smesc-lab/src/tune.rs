@@ -17,6 +17,10 @@
 //! 4. `lambda = min(5, p)` (5 is the ch. 3.4 value): the integral term of eq. 3.2, no larger than
 //!    `p`, so `lambda / rho <= L / 12` and the sliding condition still holds where
 //!    `|dh/dx_i| > L / 6` when a long lag makes `rho` small;
+//!    For the switching laws, whose limit cycle reaches `A = rho b / (p + lambda)` along each
+//!    input and so up to `sqrt(n) A` from `x*` in `n` inputs, `rho` is then lowered (with `p`
+//!    and `lambda` kept) until `sqrt(n) A` is the tolerance, but not below `2 (p + lambda) / L`,
+//!    where the sliding condition would no longer hold over the steeper half of the slopes;
 //! 5. `Ts = n max(D / (2 rho), 100 tau)`: in one sub-interval the input can cross half the box
 //!    (`D` its widest side), and each sub-interval lasts at least a hundred lags;
 //! 6. with `basin = W` (monitoring only, the successors' rule for local extrema, arXiv
@@ -92,6 +96,9 @@ pub struct Knowledge {
     pub y0: Option<f64>,
     /// The best `y` known (the probe's), if any.
     pub y_best: Option<f64>,
+    /// The distance from `x*` the switching laws' limit cycle should stay within (the
+    /// scenario's `[metrics] tolerance`); `None`: the cycle is not sized.
+    pub tolerance: Option<f64>,
 }
 
 /// One chosen value and the condition it comes from.
@@ -421,6 +428,18 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
         ));
     }
     let resolution = positive(Field::Resolution, k.resolution)?;
+    // The switching laws' limit cycle is sized to the tolerance in n dimensions.
+    let tolerance = match (k.tolerance, band_key) {
+        (Some(tol), "epsilon") if tol.is_finite() && tol > 0.0 => Some(tol),
+        (Some(tol), "epsilon") => {
+            return Err(LabError::option(
+                Field::Tuning,
+                format!("the tolerance must be a finite distance > 0, got {tol}"),
+            ))
+        }
+        _ => None,
+    };
+    let root = (n as f64).sqrt();
     if let Some(w) = k.basin {
         positive(Field::Basin, w)?;
         if band_key != "mu" {
@@ -469,14 +488,28 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
         )
     };
     let noise_band = NOISE_SPAN * k.noise_std;
-    let band = resolution.max(noise_band);
+    // At the sliding condition's floor rho = (p + lambda) / (L / 2) the cycle reaches
+    // sqrt(n) 2 b / L: the band that keeps it within the tolerance.
+    let cycle_band = tolerance.map(|tol| tol * SLIDING_FRACTION * l / root);
+    let wanted = cycle_band.map_or(resolution, |c| c.min(resolution));
+    let band = wanted.max(noise_band);
     choices.push(Choice {
         key: band_key,
         value: band,
-        condition: if noise_band > resolution {
+        condition: if noise_band > wanted {
             format!(
-                "above the noise band: {NOISE_SPAN} sigma = {NOISE_SPAN} * {} = {band:.4} > resolution {resolution}",
-                k.noise_std
+                "above the noise band: {NOISE_SPAN} sigma = {NOISE_SPAN} * {} = {band:.4} > {}",
+                k.noise_std,
+                if wanted < resolution {
+                    format!("the limit cycle's band in {n} inputs, tolerance L / (2 sqrt(n)) = {wanted:.4}")
+                } else {
+                    format!("resolution {resolution}")
+                }
+            )
+        } else if wanted < resolution {
+            format!(
+                "the limit cycle in {n} inputs: tolerance L / (2 sqrt(n)) = {} * {l:.4} / (2 sqrt({n})) = {band:.4}, below the resolution asked for ({resolution}), so that sqrt(n) rho {band_key} / (p + lambda) can stay within the tolerance; the noise band {NOISE_SPAN} sigma = {noise_band:.4} is below it",
+                tolerance.unwrap_or(f64::NAN)
             )
         } else {
             format!(
@@ -485,6 +518,7 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
         },
     });
     let rho = band / (DISCRETIZATION_MARGIN * l * tau);
+    let rho_at = choices.len();
     choices.push(Choice {
         key: "rho",
         value: rho,
@@ -497,6 +531,30 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
     // With a long lag rho is small, and the ch. 3.4 lambda would dominate the sliding
     // condition (lambda / rho > L): lambda is capped at p.
     let lambda = LAMBDA.min(p);
+    // The switching laws' cycle in n dimensions: sqrt(n) rho b / (p + lambda) within the
+    // tolerance, with rho no lower than the sliding condition allows.
+    let mut rho = rho;
+    if let Some(tol) = tolerance {
+        let reach = root * rho * band / (p + lambda);
+        if reach > tol {
+            let sized = tol * (p + lambda) / (root * band);
+            let floor = (p + lambda) / (SLIDING_FRACTION * l);
+            let lowered = sized.max(floor);
+            choices[rho_at].value = lowered;
+            choices[rho_at].condition = if sized >= floor {
+                format!(
+                    "the limit cycle in {n} inputs: sqrt(n) rho {band_key} / (p + lambda) = {tol} (the tolerance), lowered from {rho:.4} (at which it would reach {reach:.4}); rho |dh/dx_i| tau <= {:.4} < {band_key} = {band}",
+                    lowered * l * tau
+                )
+            } else {
+                format!(
+                    "the limit cycle in {n} inputs: lowered from {rho:.4} (a reach of {reach:.4}) to the sliding condition's floor (p + lambda) / ({SLIDING_FRACTION} L) = {floor:.4}, where sqrt(n) rho {band_key} / (p + lambda) = {:.4} stays above the tolerance {tol}",
+                    root * floor * band / (p + lambda)
+                )
+            };
+            rho = lowered;
+        }
+    }
     let d_max = k
         .lower
         .iter()
@@ -572,8 +630,7 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
         choices,
         checks: Vec::new(),
         kept: Vec::new(),
-        predicted_final_error: (band_key == "epsilon")
-            .then(|| (n as f64).sqrt() * rho * band / (p + lambda)),
+        predicted_final_error: (band_key == "epsilon").then(|| root * rho * band / (p + lambda)),
         advice: None,
         predicted_reach_s: climb / p + period,
         prediction,
@@ -764,6 +821,7 @@ pub fn tune_scenario(scenario: &Scenario, request: &Request) -> Result<Report, L
         basin: request.basin,
         y0: probed.as_ref().map(|p| p.y0),
         y_best: probed.as_ref().map(|p| p.y_best),
+        tolerance: Some(scenario.metrics.tolerance),
     };
     let mut tuning = tune(method, &knowledge)?;
     tuning.kept = kept_keys(scenario, &tuning, probed.as_ref(), maximize);
@@ -777,37 +835,61 @@ pub fn tune_scenario(scenario: &Scenario, request: &Request) -> Result<Report, L
 }
 
 /// When the switching law's limit cycle may end farther from `x*` than `tolerance`
-/// ([`Tuning::predicted_final_error`]): the band that keeps it within, `b_tol = tolerance L /
-/// (12 sqrt(n))` (from `A <= 12 b / L` with the rule's `p = rho L / 12`), and, when the noise
-/// band `8 sigma` is wider than that, the noise level it needs (`sigma <= b_tol / 8`).
+/// ([`Tuning::predicted_final_error`]): the band that keeps it within, and, when the noise band
+/// `8 sigma` is wider than that, the noise level it needs (`sigma <= b_tol / 8`). With the
+/// cycle sized ([`Knowledge::tolerance`]), `rho` can fall to `2 (p + lambda) / L`, where
+/// `sqrt(n) A = 2 sqrt(n) b / L`, so `b_tol = tolerance L / (2 sqrt(n))`; without, the rule's
+/// `p = rho L / 12` gives `A <= 12 b / L` and `b_tol = tolerance L / (12 sqrt(n))`.
 #[must_use]
 pub fn advice(t: &Tuning, tolerance: f64) -> Option<String> {
     let e = t.predicted_final_error?;
-    if e.is_nan() || e <= tolerance {
+    if e.is_nan() || e <= tolerance * (1.0 + 1e-9) {
         return None;
     }
     let k = &t.knowledge;
     let n = k.lower.len() as f64;
-    let b_tol = tolerance * k.grad_bound / (RAMP_FRACTION * n.sqrt());
+    let (slope, rule) = if k.tolerance.is_some() {
+        (
+            SLIDING_FRACTION * k.grad_bound,
+            "tolerance L / (2 sqrt(n))".to_string(),
+        )
+    } else {
+        (
+            k.grad_bound / RAMP_FRACTION,
+            format!("tolerance L / ({RAMP_FRACTION} sqrt(n))"),
+        )
+    };
+    // Rounded down to 6 digits, so that the band advised keeps the bound within the tolerance.
+    let b_tol = round_sig_down(tolerance * slope / n.sqrt());
     let noise_band = NOISE_SPAN * k.noise_std;
     Some(if noise_band > b_tol {
-        let sigma = b_tol / NOISE_SPAN;
+        let sigma = round_sig_down(b_tol / NOISE_SPAN);
         format!(
-            "the limit cycle may end up to {} from x*, above the tolerance {tolerance}: that needs a band of at most tolerance L / ({RAMP_FRACTION} sqrt(n)) = {}, below the noise band {NOISE_SPAN} sigma = {}; filter or average the measurement to a noise std of at most {} and tune with --noise {} --resolution {}",
+            "the limit cycle may end up to {} from x*, above the tolerance {tolerance}: that needs a band of at most {rule} = {}, below the noise band {NOISE_SPAN} sigma = {}; filter or average the measurement to a noise std of at most {} and tune with --noise {} --resolution {}",
             fmt_num(e),
             fmt_num(b_tol),
             fmt_num(noise_band),
             fmt_num(sigma),
-            round_sig(sigma),
-            round_sig(b_tol)
+            sigma,
+            b_tol
         )
     } else {
         format!(
-            "the limit cycle may end up to {} from x*, above the tolerance {tolerance}: tune with --resolution {} (tolerance L / ({RAMP_FRACTION} sqrt(n)))",
+            "the limit cycle may end up to {} from x*, above the tolerance {tolerance}: tune with --resolution {} ({rule})",
             fmt_num(e),
-            round_sig(b_tol)
+            b_tol
         )
     })
+}
+
+/// `v` > 0 rounded down to 6 significant digits.
+fn round_sig_down(v: f64) -> f64 {
+    if v <= 0.0 || !v.is_finite() {
+        return v;
+    }
+    let digits = 6 - 1 - v.log10().floor() as i32;
+    let scale = 10f64.powi(digits);
+    (v * scale).floor() / scale
 }
 
 /// The scenario's controller keys for `tuning`'s method that the rule does not set, each kept

@@ -34,6 +34,7 @@ fn knowledge(lower: f64, upper: f64, n: usize, grad_bound: f64) -> Knowledge {
         basin: None,
         y0: None,
         y_best: None,
+        tolerance: None,
     }
 }
 
@@ -329,91 +330,239 @@ fn the_rule_with_a_basin_passes_the_local_minimum_of_the_quartic() {
     }
 }
 
-/// Ten inputs, `y = -sum (x_i - 0.5)^2`, noise std 0.01: the noise band `8 sigma = 0.08` keeps
-/// the switching law's limit cycle wider than the tolerance 0.1 (it ends 0.14-0.17 away). The
-/// tuning says how far it may end (`sqrt(n) rho b / (p + lambda)`), which the run keeps to, and
-/// what to change to end within the tolerance, which a run with those settings does.
-#[test]
-fn the_noise_advice_is_kept_by_the_runs_that_follow_it() {
-    use smesc_lab::tune::{tune_scenario, Request, DEFAULT_RESOLUTION};
-    let terms: Vec<String> = (1..=10).map(|i| format!("(x{i} - 0.5)^2")).collect();
+/// `y = -sum (x_i - 0.5)^2` in `n` inputs from `x_i = -1`, with measurement noise `std`.
+fn bowl(n: usize, t_end: f64, std: f64) -> Scenario {
+    let terms: Vec<String> = (1..=n).map(|i| format!("(x{i} - 0.5)^2")).collect();
     let text = format!(
-        "name = \"quadratic-10\"\nt_end = 20.0\n[plant]\nkind = \"static\"\nobjective = \"-({})\"\nx0 = [{}]\noptimum = [{}]\n[controller]\nmethod = \"periodic-switching\"\ngoal = \"max\"\n[noise]\nstd = 0.01\nseed = 7\n",
+        "name = \"quadratic-{n}\"\nt_end = {t_end}\n[plant]\nkind = \"static\"\nobjective = \"-({})\"\nx0 = [{}]\noptimum = [{}]\n[controller]\nmethod = \"periodic-switching\"\ngoal = \"max\"\n[noise]\nstd = {std}\nseed = 7\n",
         terms.join(" + "),
-        ["-1.0"; 10].join(", "),
-        ["0.5"; 10].join(", ")
+        vec!["-1.0"; n].join(", "),
+        vec!["0.5"; n].join(", ")
     );
-    let s = Scenario::from_toml(&text, "quadratic-10").unwrap();
-    let request = Request {
+    Scenario::from_toml(&text, &format!("quadratic-{n}")).unwrap()
+}
+
+fn request(n: usize) -> smesc_lab::tune::Request {
+    smesc_lab::tune::Request {
         method: None,
-        bounds: Some(smesc_lab::sweep::Bounds::uniform(-2.0, 2.0, 10).unwrap()),
+        bounds: Some(smesc_lab::sweep::Bounds::uniform(-2.0, 2.0, n).unwrap()),
         grad_bound: None,
         probe: None,
         noise: None,
         settling_time: 0.0,
         free_dt: false,
-        resolution: DEFAULT_RESOLUTION,
+        resolution: smesc_lab::tune::DEFAULT_RESOLUTION,
         basin: None,
-    };
-    let run = |r: &smesc_lab::tune::Report, noise: f64, seed: i64| {
-        let tuned = Scenario::from_toml(&tuned_scenario(&s, &r.tuning).unwrap(), "tuned").unwrap();
-        let tuned = with(
-            &tuned,
-            &[
-                ("noise.std", &noise.to_string()),
-                ("noise.seed", &seed.to_string()),
-            ],
-        );
-        run_method(
-            &tuned,
+    }
+}
+
+/// The tuned scenario run at `noise` with `seed`.
+fn run_tuned(s: &Scenario, r: &smesc_lab::tune::Report, noise: f64, seed: i64) -> Summary {
+    let tuned = Scenario::from_toml(&tuned_scenario(s, &r.tuning).unwrap(), "tuned").unwrap();
+    let tuned = with(
+        &tuned,
+        &[
+            ("noise.std", &noise.to_string()),
+            ("noise.seed", &seed.to_string()),
+        ],
+    );
+    run_method(
+        &tuned,
+        Method::PeriodicSwitching,
+        RunOptions { record: false },
+    )
+    .unwrap()
+    .summary
+}
+
+/// The switching laws' limit cycle reaches `A = rho b / (p + lambda)` along each input, so up
+/// to `sqrt(n) A` from `x*`: the rule sizes it to the tolerance in `n` dimensions. On two
+/// inputs (ch. 2.8) the cycle is already within it and nothing changes; with a wide slope
+/// range `rho` is lowered until `sqrt(n) A` is the tolerance; with a narrow one `rho` stops at
+/// the sliding condition's floor `2 (p + lambda) / L` and the band is lowered to
+/// `tolerance L / (2 sqrt(n))`, as far as the noise band allows.
+#[test]
+fn the_limit_cycle_is_sized_by_its_reach_in_n_inputs() {
+    let sized = |k: &Knowledge| {
+        tune(
             Method::PeriodicSwitching,
-            RunOptions { record: false },
+            &Knowledge {
+                tolerance: Some(0.1),
+                ..k.clone()
+            },
         )
         .unwrap()
-        .summary
-        .error_final
-        .unwrap()
     };
-    // The band at the noise band, epsilon = 8 sigma = 0.08, the remedy the discretization
-    // warning names.
-    let request = Request {
-        resolution: 0.08,
-        ..request
+    let k = knowledge(-1.5, 1.5, 2, 25.5);
+    let (before, after) = (tune(Method::PeriodicSwitching, &k).unwrap(), sized(&k));
+    assert_eq!(
+        before.choices, after.choices,
+        "ch. 2.8's cycle, 0.067, fits"
+    );
+    assert!(close(
+        after.predicted_final_error.unwrap(),
+        2f64.sqrt() * 12.0 * 0.1 / 25.5 / (1.0 + 12.0 * 5.0 / (0.1 / (1.25 * 1e-4)))
+    ));
+
+    // Ten inputs, L = 20: rho from 40 down to 0.1 (p + lambda) / (sqrt(10) 0.1).
+    let t = sized(&knowledge(-2.0, 2.0, 10, 20.0));
+    let (p, lambda) = (40.0 * 20.0 / 12.0, 5.0);
+    assert!(close(t.value("epsilon").unwrap(), 0.1));
+    assert!(close(t.value("ramp").unwrap(), p));
+    assert!(close(
+        t.value("rho").unwrap(),
+        0.1 * (p + lambda) / (10f64.sqrt() * 0.1)
+    ));
+    assert!(close(t.predicted_final_error.unwrap(), 0.1));
+    assert!(close(
+        t.value("period").unwrap(),
+        10.0 * 4.0 / (2.0 * t.value("rho").unwrap())
+    ));
+    assert!(t.checks.iter().all(|c| c.holds));
+
+    // Ten inputs, L = 5: the floor binds, the band falls to 0.1 * 5 / (2 sqrt(10)) = 0.0791.
+    let t = sized(&knowledge(-2.0, 2.0, 10, 5.0));
+    let b = 0.1 * 5.0 / (2.0 * 10f64.sqrt());
+    let p = b / (1.25 * 5.0 * 1e-4) * 5.0 / 12.0;
+    assert!(close(t.value("epsilon").unwrap(), b));
+    assert!(close(t.value("rho").unwrap(), (p + 5.0) / 2.5));
+    assert!(close(t.predicted_final_error.unwrap(), 0.1));
+    // With noise std 0.01 the band is the noise band, 0.08, and the cycle's bound stays above.
+    let noisy = Knowledge {
+        noise_std: 0.01,
+        ..knowledge(-2.0, 2.0, 10, 5.0)
     };
-    let r = tune_scenario(&s, &request).unwrap();
-    assert!(close(r.tuning.value("epsilon").unwrap(), 0.08));
-    let bound = r.tuning.predicted_final_error.unwrap();
-    for seed in [7, 8] {
-        let e = run(&r, 0.01, seed);
-        assert!(e > 0.1 && e <= bound, "seed {seed}: {e} against {bound}");
-    }
-    let l = r.tuning.knowledge.grad_bound;
-    let b_tol = 0.1 * l / (12.0 * 10f64.sqrt());
-    let advice = r.tuning.advice.as_deref().expect("advice");
-    let sigma = b_tol / 8.0;
-    // Six significant digits, as the advice prints them.
-    let round6 = |v: f64| {
-        let scale = 10f64.powi(5 - v.abs().log10().floor() as i32);
-        format!("{}", (v * scale).round() / scale)
-    };
+    let t = sized(&noisy);
+    assert!(close(t.value("epsilon").unwrap(), 0.08));
+    assert!(close(
+        t.predicted_final_error.unwrap(),
+        10f64.sqrt() * 0.08 / 2.5
+    ));
+    let advice = smesc_lab::tune::advice(&t, 0.1).expect("advice");
     assert!(
-        advice.contains(&format!(
-            "--noise {} --resolution {}",
-            round6(sigma),
-            round6(b_tol)
-        )),
+        advice.contains("--noise 0.00988211 --resolution 0.0790569"),
         "{advice}"
     );
-    let advised = Request {
-        noise: Some(sigma),
-        resolution: b_tol,
-        ..request.clone()
+    // Monitoring has no such cycle: unchanged.
+    let k = knowledge(-2.0, 2.0, 10, 5.0);
+    assert_eq!(
+        tune(Method::Monitoring, &k).unwrap().choices,
+        tune(
+            Method::Monitoring,
+            &Knowledge {
+                tolerance: Some(0.1),
+                ..k.clone()
+            }
+        )
+        .unwrap()
+        .choices
+    );
+}
+
+/// `smesc tune`'s settings on the bowl in 10 and 32 inputs without noise: the probe is the
+/// Latin hypercube, the cycle's bound is the tolerance, and the runs end within it for good.
+#[test]
+fn ten_and_thirty_two_inputs_reach_the_tolerance_for_good_at_the_tuned_settings() {
+    use smesc_lab::tune::tune_scenario;
+    for (n, t_end) in [(10, 10.0), (32, 30.0)] {
+        let s = bowl(n, t_end, 0.0);
+        let r = tune_scenario(&s, &request(n)).unwrap();
+        let p = r.probe.as_ref().unwrap();
+        assert_eq!(p.design, "latin-hypercube");
+        assert_eq!(p.measurements, 1 + 3125 * (1 + 2 * n));
+        let bound = r.tuning.predicted_final_error.unwrap();
+        let out = run_tuned(&s, &r, 0.0, 7);
+        eprintln!(
+            "n = {n}: L = {:.4}, eps {:.4}, rho {:.4}, ramp {:.4}, Ts {:.4}, bound {bound:.4}, predicted reach {:.3} s; final error {:.4}, reach for good {:?} s",
+            r.tuning.knowledge.grad_bound,
+            r.tuning.value("epsilon").unwrap(),
+            r.tuning.value("rho").unwrap(),
+            r.tuning.value("ramp").unwrap(),
+            r.tuning.value("period").unwrap(),
+            r.tuning.predicted_reach_s,
+            out.error_final.unwrap(),
+            out.reach_time
+        );
+        assert!(bound <= 0.1 + 1e-9, "{bound}");
+        assert!(r.tuning.advice.is_none());
+        // Measured: n = 10, final error 0.0351, for good from 2.53 s (predicted 1.24 s);
+        // n = 32, 0.0452 from 13.8 s (predicted 6.25 s).
+        assert!(out.error_final.unwrap() < 0.05);
+        let reach = out.reach_time.expect("reached for good");
+        assert!(reach < 3.0 * r.tuning.predicted_reach_s, "{reach}");
+    }
+}
+
+/// Ten inputs, `smesc tune`'s settings at three noise levels. At std 0.005 and 0.002 the band
+/// that fits the cycle (0.0790) is above the noise band, the bound is the tolerance, and the
+/// runs stay within 0.1 for good from about 2.5-3.4 s of 20. At std 0.01 the noise band
+/// `8 sigma = 0.08` sets the band, the bound stays at 0.101 and the tuning advises a noise
+/// std of at most 0.00988; the runs end within 0.1 but keep leaving it until 18-20 s: the
+/// noise moves each switching instant, a random walk of the inputs that the bound (the cycle
+/// alone) does not count, and that the advice's noise level (which only brings the band under
+/// the cycle's) does not remove.
+#[test]
+fn a_noisy_ten_input_quadratic_at_the_tuned_settings() {
+    use smesc_lab::tune::tune_scenario;
+    let s = bowl(10, 20.0, 0.01);
+    let r = tune_scenario(&s, &request(10)).unwrap();
+    let bound = r.tuning.predicted_final_error.unwrap();
+    assert!((bound - 0.1012).abs() < 1e-4, "{bound}");
+    let advice = r.tuning.advice.as_deref().expect("advice");
+    assert!(
+        advice.contains("--noise 0.00987958 --resolution 0.0790367"),
+        "{advice}"
+    );
+    let measure = |r: &smesc_lab::tune::Report, sigma: f64| -> Vec<(f64, Option<f64>)> {
+        [7, 8, 9]
+            .iter()
+            .map(|&seed| {
+                let out = run_tuned(&s, r, sigma, seed);
+                eprintln!(
+                    "noise {sigma} seed {seed}: eps {:.4} rho {:.4} bound {:.4}: final error {:.4}, reach for good {:?}, first {:?}",
+                    r.tuning.value("epsilon").unwrap(),
+                    r.tuning.value("rho").unwrap(),
+                    r.tuning.predicted_final_error.unwrap(),
+                    out.error_final.unwrap(),
+                    out.reach_time,
+                    out.first_reach_time
+                );
+                (out.error_final.unwrap(), out.reach_time)
+            })
+            .collect()
+    };
+    // Measured: final errors 0.0963, 0.0759, 0.0723; for good from 19.80, 18.17, 19.74 s.
+    for (e, reach) in measure(&r, 0.01) {
+        assert!(e < 0.1, "{e}");
+        assert!(reach.map_or(true, |t| t > 15.0), "{reach:?}");
+    }
+    // The advice's noise level and band: the bound is within the tolerance and there is no
+    // more advice, but the runs are no better: measured, final errors 0.1122, 0.0723, 0.0745,
+    // the first never for good, the others from 15.6 and 19.7 s.
+    let advised = smesc_lab::tune::Request {
+        noise: Some(0.00987958),
+        resolution: 0.0790367,
+        ..request(10)
     };
     let r = tune_scenario(&s, &advised).unwrap();
     assert!(r.tuning.predicted_final_error.unwrap() <= 0.1);
     assert!(r.tuning.advice.is_none());
-    for seed in [7, 8, 9] {
-        let e = run(&r, sigma, seed);
-        assert!(e < 0.1, "seed {seed}: {e}");
+    let runs = measure(&r, 0.00987958);
+    assert!(runs.iter().any(|(e, _)| *e > 0.1), "{runs:?}");
+    assert!(runs.iter().all(|(e, _)| *e < 0.12), "{runs:?}");
+    assert!(
+        runs.iter().all(|(_, t)| t.map_or(true, |t| t > 15.0)),
+        "{runs:?}"
+    );
+    // Measured: std 0.005, final 0.0592, 0.0587, 0.0519, for good from 2.83, 3.40, 2.69 s;
+    // std 0.002, final 0.0409-0.0422, for good from 2.53-2.55 s.
+    for sigma in [0.005, 0.002] {
+        let r = tune_scenario(&bowl(10, 20.0, sigma), &request(10)).unwrap();
+        assert!(r.tuning.predicted_final_error.unwrap() <= 0.1 + 1e-9);
+        assert!(r.tuning.advice.is_none());
+        for (e, reach) in measure(&r, sigma) {
+            assert!(e < 0.07, "{e}");
+            assert!(reach.expect("reached") < 4.0, "{reach:?}");
+        }
     }
 }
