@@ -70,6 +70,14 @@ pub const MAX_PROBE_POINTS: usize = 100_000;
 /// many slices of every input's range), so the probe grows with `n` only through its central
 /// differences.
 pub const LATIN_HYPERCUBE_POINTS: usize = 3125;
+/// The most measurements a probe may take (`1 + points (1 + 2 n)`): above every grid of
+/// [`MAX_PROBE_POINTS`] points (at most 2,162,689, two points per input over 16 inputs), and
+/// the whole Latin hypercube up to 399 inputs (803,126 measurements at 128); beyond, the
+/// hypercube has as many points as fit.
+pub const MAX_PROBE_MEASUREMENTS: usize = 2_500_000;
+/// The fewest points a Latin hypercube probe may have: a map with so many inputs that fewer
+/// would fit [`MAX_PROBE_MEASUREMENTS`] must be given its bound.
+pub const MIN_LATIN_HYPERCUBE_POINTS: usize = 100;
 /// The sliding condition must hold wherever `|dh/dx_i|` exceeds this fraction of `L` at most.
 pub const SLIDING_FRACTION: f64 = 0.5;
 
@@ -257,14 +265,29 @@ pub enum Design {
 }
 
 /// The default probe of a map with `n` inputs: the [`DEFAULT_PROBE_POINTS`] grid while it
-/// has at most [`LATIN_HYPERCUBE_POINTS`] points, a Latin hypercube of that many beyond.
+/// has at most [`LATIN_HYPERCUBE_POINTS`] points, a Latin hypercube of that many beyond, of
+/// fewer when that many would take more than [`MAX_PROBE_MEASUREMENTS`] (above 399 inputs).
 #[must_use]
 pub fn default_design(n: usize) -> Design {
     if (DEFAULT_PROBE_POINTS as f64).powi(n as i32) <= LATIN_HYPERCUBE_POINTS as f64 {
         Design::Grid(DEFAULT_PROBE_POINTS)
     } else {
-        Design::LatinHypercube(LATIN_HYPERCUBE_POINTS)
+        let fit = (MAX_PROBE_MEASUREMENTS - 1) / (1 + 2 * n.max(1));
+        Design::LatinHypercube(LATIN_HYPERCUBE_POINTS.min(fit))
     }
+}
+
+/// The measurements `design` takes on `n` inputs, `1 + points (1 + 2 n)`, known before any
+/// is taken; `None` when the count overflows.
+#[must_use]
+pub fn planned_measurements(design: Design, n: usize) -> Option<usize> {
+    let points = match design {
+        Design::Grid(per_axis) => per_axis.checked_pow(u32::try_from(n).ok()?)?,
+        Design::LatinHypercube(m) => m,
+    };
+    points
+        .checked_mul(n.checked_mul(2)?.checked_add(1)?)?
+        .checked_add(1)
 }
 
 /// [`probe`] on the points of `design`.
@@ -291,6 +314,32 @@ pub fn probe_points(
     }
     let n = scenario.inputs();
     check_box(lower, upper, n)?;
+    // The work is bounded before anything is allocated.
+    let too_few = matches!(design, Design::LatinHypercube(m) if m < MIN_LATIN_HYPERCUBE_POINTS);
+    let planned = planned_measurements(
+        if too_few {
+            Design::LatinHypercube(MIN_LATIN_HYPERCUBE_POINTS)
+        } else {
+            design
+        },
+        n,
+    );
+    if too_few || planned.map_or(true, |m| m > MAX_PROBE_MEASUREMENTS) {
+        return Err(LabError::option(
+            Field::Probe,
+            Message::from(format!(
+                "a probe of {n} inputs would take {} measurements{}, above the cap of {MAX_PROBE_MEASUREMENTS}: give a bound on |dh/dx_i| over the box with ",
+                planned.map_or_else(|| "too many".to_string(), |m| m.to_string()),
+                if too_few {
+                    format!(" for the fewest points of a Latin hypercube ({MIN_LATIN_HYPERCUBE_POINTS})")
+                } else {
+                    String::new()
+                }
+            ))
+            .field(Field::GradBound)
+            .text(" L (then no probe runs)"),
+        ));
+    }
     let (points, name) = match design {
         Design::Grid(per_axis) => (per_axis.pow(n as u32), "grid"),
         Design::LatinHypercube(m) => (m, "latin-hypercube"),

@@ -566,3 +566,51 @@ fn a_noisy_ten_input_quadratic_at_the_tuned_settings() {
         }
     }
 }
+
+/// The probe's work is known and capped before anything is allocated: `1 + points (1 + 2 n)`
+/// measurements, the whole Latin hypercube of 3125 points up to 399 inputs (803,126
+/// measurements at 128), fewer points beyond, and a refusal naming the bound to give when even
+/// 100 points would exceed the cap (or a grid's count overflows).
+#[test]
+fn the_probe_s_work_is_bounded_before_it_starts() {
+    use smesc_lab::tune::{
+        default_design, planned_measurements, probe_points, Design, MAX_PROBE_MEASUREMENTS,
+    };
+    assert_eq!(default_design(5), Design::Grid(5));
+    assert_eq!(default_design(6), Design::LatinHypercube(3125));
+    assert_eq!(default_design(128), Design::LatinHypercube(3125));
+    assert_eq!(
+        planned_measurements(default_design(128), 128),
+        Some(803_126)
+    );
+    assert_eq!(default_design(399), Design::LatinHypercube(3125));
+    assert_eq!(default_design(400), Design::LatinHypercube(3121));
+    assert!(planned_measurements(default_design(400), 400).unwrap() <= MAX_PROBE_MEASUREMENTS);
+    assert_eq!(planned_measurements(Design::Grid(2), 64), None);
+    let s = bowl(64, 1.0, 0.0);
+    let (lo, hi) = (vec![-2.0; 64], vec![2.0; 64]);
+    let e = probe_points(&s, &lo, &hi, Design::Grid(2), true)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(e, "probe: a probe of 64 inputs would take too many measurements, above the cap of 2500000: give a bound on |dh/dx_i| over the box with grad_bound L (then no probe runs)");
+    let e = probe_points(&s, &lo, &hi, Design::LatinHypercube(99), true)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(e, "probe: a probe of 64 inputs would take 12901 measurements for the fewest points of a Latin hypercube (100), above the cap of 2500000: give a bound on |dh/dx_i| over the box with grad_bound L (then no probe runs)");
+    // 128 inputs: the probe of `smesc tune`, in bounded time.
+    let s = bowl(128, 1.0, 0.0);
+    let started = std::time::Instant::now();
+    let r = smesc_lab::tune::tune_scenario(&s, &request(128)).unwrap();
+    let p = r.probe.as_ref().unwrap();
+    assert_eq!((p.points, p.measurements), (3125, 803_126));
+    assert!((4.99..=5.0).contains(&p.grad_max), "{}", p.grad_max);
+    assert!(r.tuning.predicted_final_error.unwrap() <= 0.1 + 1e-9);
+    eprintln!(
+        "128 inputs: tuned in {:.2} s; eps {:.5}, rho {:.4}, ramp {:.4}, Ts {:.3} s",
+        started.elapsed().as_secs_f64(),
+        r.tuning.value("epsilon").unwrap(),
+        r.tuning.value("rho").unwrap(),
+        r.tuning.value("ramp").unwrap(),
+        r.tuning.value("period").unwrap()
+    );
+}
