@@ -27,6 +27,10 @@ use smesc_sim::{run_method, MapSpec, Method, RunOptions, Scenario};
 
 use crate::{Field, LabError};
 
+/// The most starting points a problem may ask for (`starts`): the points are drawn, each of
+/// `n` inputs, before the first run.
+pub const MAX_STARTS: usize = 10_000;
+
 /// The `[problem]` table.
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -130,6 +134,12 @@ pub fn read_problem(path: &Path) -> Result<Problem, LabError> {
                 "[problem]: starts_box needs {n} finite [min, max] pairs with min <= max"
             )));
         }
+    }
+    if keys.starts.is_some_and(|k| k > MAX_STARTS) {
+        return Err(bad(format!(
+            "[problem]: starts must be at most {MAX_STARTS}, got {}",
+            keys.starts.unwrap_or(0)
+        )));
     }
     if !(keys.short_t_end.is_finite() && keys.short_t_end > 0.0) {
         return Err(bad("[problem]: short_t_end must be a time > 0 s".into()));
