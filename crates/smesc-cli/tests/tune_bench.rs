@@ -217,11 +217,20 @@ fn tune_removes_a_ramp_limit_its_probe_contradicts_and_says_so() {
         dir.join("run").to_str().unwrap(),
     ]);
     // With the limit at 0 it stalled at y = -0.21, 1.5 from x*; without it y ends within 0.05
-    // of 2.05, the rest of the distance being the switching law's limit cycle (its bound,
-    // sqrt(2) * 12 * 0.1 / 5 = 0.34, is in the report).
+    // of 2.05. The switching law's limit cycle would reach sqrt(2) 160 * 0.1 / 71.7 = 0.32 at
+    // the discretization's rho; the rule lowers rho to 50.7, where it reaches the tolerance
+    // 0.1 (the report's bound). Measured: 0.014 from x*, within 0.1 for good from 0.17 s.
     assert!(run["y_error_final"].as_f64().unwrap() < 0.05, "{run}");
-    assert!(run["error_final"].as_f64().unwrap() < 0.34, "{run}");
-    assert!(out.contains("predicted final error: at most 0.3"), "{out}");
+    assert!(run["error_final"].as_f64().unwrap() < 0.05, "{run}");
+    assert!(run["reach_time"].as_f64().unwrap() < 0.5, "{run}");
+    assert!(
+        out.contains("predicted final error: at most 0.1000"),
+        "{out}"
+    );
+    assert!(
+        out.contains("lowered from 160.0000 (at which it would reach 0.3157)"),
+        "{out}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -297,5 +306,138 @@ fn bench_suite_writes_its_table_between_the_page_s_markers() {
         text(&o.stderr)
     );
     assert!(o.stdout.is_empty());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `y = -sum (x_i - 0.5)^2` in `n` inputs from `x_i = -1`, as a scenario file's text.
+fn bowl_text(n: usize) -> String {
+    let terms: Vec<String> = (1..=n).map(|i| format!("(x{i} - 0.5)^2")).collect();
+    format!(
+        "name = \"bowl-{n}\"\nt_end = 1.0\n[plant]\nkind = \"static\"\nobjective = \"-({})\"\nx0 = [{}]\noptimum = [{}]\n[controller]\nmethod = \"periodic-switching\"\ngoal = \"max\"\n",
+        terms.join(" + "),
+        vec!["-1.0"; n].join(", "),
+        vec!["0.5"; n].join(", ")
+    )
+}
+
+#[test]
+fn tune_takes_128_inputs_in_bounded_time_and_sizes_the_cycle_in_n_dimensions() {
+    let dir = tmp("tune-128");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("bowl.toml");
+    std::fs::write(&file, bowl_text(128)).unwrap();
+    let tuned = dir.join("tuned.toml");
+    let started = std::time::Instant::now();
+    let v = smesc_json(&[
+        "tune",
+        file.to_str().unwrap(),
+        "--box=-2:2",
+        "--json",
+        "--write",
+        tuned.to_str().unwrap(),
+    ]);
+    // Measured: 1.5 s (the test build).
+    assert!(started.elapsed().as_secs_f64() < 60.0);
+    assert_eq!(v["probe"]["design"], "latin-hypercube", "{v}");
+    assert_eq!(v["probe"]["measurements"], 1 + 3125 * 257);
+    assert_eq!(v["knowledge"]["tolerance"], 0.1);
+    // The cycle's reach in 128 inputs, sqrt(128) rho eps / (p + lambda), is the tolerance.
+    let bound = v["predicted_final_error"].as_f64().unwrap();
+    assert!((bound - 0.1).abs() < 1e-9, "{bound}");
+    let value = |key: &str| {
+        v["choices"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["key"] == key)
+            .unwrap()["value"]
+            .as_f64()
+            .unwrap()
+    };
+    let l = v["probe"]["grad_max"].as_f64().unwrap();
+    assert!((value("epsilon") - 0.1 * l / (2.0 * 128f64.sqrt())).abs() < 1e-12);
+    let run = smesc_json(&[
+        "run",
+        tuned.to_str().unwrap(),
+        "--json",
+        "--out",
+        dir.join("run").to_str().unwrap(),
+        "--set",
+        "t_end=0.01",
+    ]);
+    assert_eq!(run["n"], 128);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A problem file of `n` inputs for `bench-suite`.
+fn problem_text(n: usize, starts: usize) -> String {
+    let list = |v: &str| format!("[{}]", vec![v; n].join(", "));
+    let scenario = bowl_text(n)
+        .replace("[plant]", "[scenario.plant]")
+        .replace("[controller]", "[scenario.controller]");
+    format!(
+        "[problem]\nname = \"bowl-{n}\"\nsource = \"a test\"\noptimum = {}\ny_optimum = 0.0\nstarts_box = {}\nstarts = {starts}\nseed = 3\nshort_t_end = 0.2\n[scenario]\n{scenario}",
+        list("0.5"),
+        list("[-1.0, 1.0]")
+    )
+}
+
+#[test]
+fn bench_suite_runs_problems_of_many_inputs() {
+    let dir = tmp("bench-many");
+    for n in [32, 129] {
+        let sub = dir.join(format!("n{n}"));
+        std::fs::create_dir_all(&sub).unwrap();
+        std::fs::write(sub.join("bowl.toml"), problem_text(n, 3)).unwrap();
+    }
+    let suite = |n: usize| {
+        smesc_json(&[
+            "bench-suite",
+            "--dir",
+            dir.join(format!("n{n}")).to_str().unwrap(),
+            "--horizon",
+            "short",
+            "--methods",
+            "gradient,periodic-switching",
+            "--json",
+        ])
+    };
+    let v = suite(32);
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{v}");
+    for r in rows {
+        assert_eq!(r["problem"], "bowl-32");
+        assert_eq!(r["runs"], 2, "{r}");
+        assert!(r["error"].is_null(), "{r}");
+        assert!(r["error_median"].as_f64().unwrap().is_finite());
+    }
+    // 129 inputs: the sliding-mode laws run, a dither method says why it does not.
+    let v = suite(129);
+    let row = |m: &str| {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["method"] == m)
+            .unwrap()
+            .clone()
+    };
+    assert_eq!(row("periodic-switching")["runs"], 2);
+    let e = row("gradient")["error"].as_str().unwrap().to_string();
+    assert!(e.contains("plant.x0") && e.contains("1 to 128"), "{e}");
+    // The starting points are drawn before the first run: their number is capped.
+    std::fs::write(dir.join("n32").join("bowl.toml"), problem_text(32, 10_001)).unwrap();
+    let o = smesc(&[
+        "bench-suite",
+        "--dir",
+        dir.join("n32").to_str().unwrap(),
+        "--horizon",
+        "short",
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("bowl.toml") && err.contains("starts must be at most 10000, got 10001"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
