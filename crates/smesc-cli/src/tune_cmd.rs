@@ -17,7 +17,10 @@ use crate::run_cmd::{load, Sets};
 /// it), the noise std, the plant's settling time and the sampling period: the band sits above
 /// the noise (8 sigma), rho keeps rho |dh/dx_i| tau below the band (tau = dt, or the settling
 /// time of a plant with dynamics), the ramp keeps the sliding condition over most of the box,
-/// the period lets each input cross half the box; with --basin, the ramp is slowed so the
+/// the period lets each input cross half the box; for the switching laws rho (and, if need be,
+/// the band) is lowered so that the limit cycle's distance from x* in n inputs,
+/// sqrt(n) rho band / (ramp + lambda), stays within the scenario's [metrics] tolerance, as far
+/// as the sliding condition and the noise band allow; with --basin, the ramp is slowed so the
 /// monitoring function's oscillation stays wider than a local basin. The settings are checked
 /// against every condition before they are printed (a tuning that fails one exits 2 with the
 /// condition and its numbers); the file's other keys are listed as kept or removed (a
@@ -41,7 +44,8 @@ pub(crate) struct TuneArgs {
     grad_bound: Option<f64>,
     /// Probe the map on this many points per input (corners included), two more measurements
     /// per input at each for the central differences [default: 5 when no --grad-bound, up to
-    /// five inputs; from six on, a Latin hypercube of 3125 points].
+    /// five inputs; from six on, a Latin hypercube of 3125 points, fewer above 399 inputs: a
+    /// probe takes at most 2,500,000 measurements].
     #[arg(long, value_name = "POINTS")]
     probe: Option<usize>,
     /// Standard deviation of the measurement noise [default: the scenario's noise.std, or 0].

@@ -7,7 +7,10 @@
 //! sample for a static map, the settling time for a plant with dynamics):
 //!
 //! 1. band `b = max(resolution, 8 sigma)` (`epsilon` or `mu`): above the noise band, `+-4 sigma`,
-//!    so a noise jump cannot cross a band or trigger a switching on its own;
+//!    so a noise jump cannot cross a band or trigger a switching on its own; for the switching
+//!    laws with a tolerance ([`Knowledge::tolerance`]) the resolution is first lowered to
+//!    `tolerance L / (2 sqrt(n))` when that is smaller, the band at which the limit cycle in
+//!    `n` inputs can fit the tolerance (4.);
 //! 2. `rho = b / (1.25 L tau)`: the discretization condition `rho |dh/dx_i| dt < eps` (ch. 3.4)
 //!    and its quasi-static counterpart for a plant that settles in `T_settle` (ch. 4), with 20 %
 //!    margin: one sample (or one settling time) moves `y` by at most `0.8 b`;
@@ -16,8 +19,7 @@
 //!    directional extremum;
 //! 4. `lambda = min(5, p)` (5 is the ch. 3.4 value): the integral term of eq. 3.2, no larger than
 //!    `p`, so `lambda / rho <= L / 12` and the sliding condition still holds where
-//!    `|dh/dx_i| > L / 6` when a long lag makes `rho` small;
-//!    For the switching laws, whose limit cycle reaches `A = rho b / (p + lambda)` along each
+//!    `|dh/dx_i| > L / 6` when a long lag makes `rho` small. For the switching laws, whose limit cycle reaches `A = rho b / (p + lambda)` along each
 //!    input and so up to `sqrt(n) A` from `x*` in `n` inputs, `rho` is then lowered (with `p`
 //!    and `lambda` kept) until `sqrt(n) A` is the tolerance, but not below `2 (p + lambda) / L`,
 //!    where the sliding condition would no longer hold over the steeper half of the slopes;
