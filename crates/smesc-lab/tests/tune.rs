@@ -554,6 +554,37 @@ fn a_noisy_ten_input_quadratic_at_the_tuned_settings() {
         runs.iter().all(|(_, t)| t.map_or(true, |t| t > 15.0)),
         "{runs:?}"
     );
+    // A slower ramp, which the rule does not choose, with the same band and cycle: ramp 13.33
+    // (a band crossed in 44 samples, not 14), rho 7.24, period 2.76 stay within 0.1 for good.
+    let tuned = Scenario::from_toml(&tuned_scenario(&s, &r.tuning).unwrap(), "tuned").unwrap();
+    for seed in [7, 8, 9] {
+        let slow = with(
+            &tuned,
+            &[
+                ("noise.std", "0.01"),
+                ("noise.seed", &seed.to_string()),
+                ("controller.periodic-switching.epsilon", "0.08"),
+                ("controller.periodic-switching.ramp", "13.33"),
+                ("controller.periodic-switching.rho", "7.24"),
+                ("controller.periodic-switching.period", "2.76"),
+            ],
+        );
+        let out = run_method(
+            &slow,
+            Method::PeriodicSwitching,
+            RunOptions { record: false },
+        )
+        .unwrap()
+        .summary;
+        eprintln!(
+            "slower ramp, seed {seed}: final error {:.4}, reach for good {:?}",
+            out.error_final.unwrap(),
+            out.reach_time
+        );
+        // Measured: final 0.0699, 0.0589, 0.0445, for good from 10.23, 9.85, 10.56 s.
+        assert!(out.error_final.unwrap() < 0.075);
+        assert!(out.reach_time.expect("reached for good") < 11.0);
+    }
     // Measured: std 0.005, final 0.0592, 0.0587, 0.0519, for good from 2.83, 3.40, 2.69 s;
     // std 0.002, final 0.0409-0.0422, for good from 2.53-2.55 s.
     for sigma in [0.005, 0.002] {
