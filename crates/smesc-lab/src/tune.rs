@@ -584,6 +584,7 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
     let lambda = LAMBDA.min(p);
     // The switching laws' cycle in n dimensions: sqrt(n) rho b / (p + lambda) within the
     // tolerance, with rho no lower than the sliding condition allows.
+    let rho_disc = rho;
     let mut rho = rho;
     if let Some(tol) = tolerance {
         let reach = root * rho * band / (p + lambda);
@@ -614,10 +615,17 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
         .fold(0.0, f64::max);
     let sub = (d_max / (2.0 * rho)).max(MIN_LAGS_PER_DIRECTION * tau);
     let period = n as f64 * sub;
-    let mut ramp_condition = format!(
-        "sliding condition rho |dh/dx_i| > p + lambda wherever |dh/dx_i| > L / {RAMP_FRACTION} + lambda / rho = {:.4}",
-        l / RAMP_FRACTION + lambda / rho
-    );
+    let mut ramp_condition = if rho < rho_disc {
+        format!(
+            "rho_d L / {RAMP_FRACTION} with the discretization's rho_d = {rho_disc:.4}, kept when rho is lowered for the cycle: sliding condition rho |dh/dx_i| > p + lambda wherever |dh/dx_i| > (p + lambda) / rho = {:.4}",
+            (p + lambda) / rho
+        )
+    } else {
+        format!(
+            "sliding condition rho |dh/dx_i| > p + lambda wherever |dh/dx_i| > L / {RAMP_FRACTION} + lambda / rho = {:.4}",
+            l / RAMP_FRACTION + lambda / rho
+        )
+    };
     if let Some(w) = k.basin {
         let cap = band * rho * n as f64 / (4.0 * lambda * w * period);
         if cap < p {
@@ -638,12 +646,12 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
         condition: if lambda < LAMBDA {
             format!(
                 "p = rho L / {RAMP_FRACTION}, below the ch. 3.4 value {LAMBDA}: lambda / rho = {:.4} <= L / {RAMP_FRACTION} keeps the sliding condition",
-                lambda / rho
+                lambda / rho_disc
             )
         } else {
             format!(
                 "the ch. 3.4 value; lambda / rho = {:.4} adds little to the sliding condition",
-                lambda / rho
+                lambda / rho_disc
             )
         },
     });

@@ -426,6 +426,14 @@ fn the_limit_cycle_is_sized_by_its_reach_in_n_inputs() {
     let p = b / (1.25 * 5.0 * 1e-4) * 5.0 / 12.0;
     assert!(close(t.value("epsilon").unwrap(), b));
     assert!(close(t.value("rho").unwrap(), (p + 5.0) / 2.5));
+    // The ramp's condition is the sliding condition at the lowered rho: the steeper half.
+    let ramp = t.choices.iter().find(|c| c.key == "ramp").unwrap();
+    assert!(
+        ramp.condition
+            .ends_with("wherever |dh/dx_i| > (p + lambda) / rho = 2.5000"),
+        "{}",
+        ramp.condition
+    );
     assert!(close(t.predicted_final_error.unwrap(), 0.1));
     // With noise std 0.01 the band is the noise band, 0.08, and the cycle's bound stays above.
     let noisy = Knowledge {
