@@ -397,7 +397,7 @@ fn the_limit_cycle_is_sized_by_its_reach_in_n_inputs() {
     let (before, after) = (tune(Method::PeriodicSwitching, &k).unwrap(), sized(&k));
     assert_eq!(
         before.choices, after.choices,
-        "ch. 2.8's cycle, 0.067, fits"
+        "ch. 2.8's cycle, 0.062, fits"
     );
     assert!(close(
         after.predicted_final_error.unwrap(),
