@@ -6,6 +6,7 @@ mod bounded_es;
 mod dither;
 mod error;
 mod gradient;
+mod hybrid;
 mod lanes;
 mod limits;
 mod math;
@@ -22,6 +23,7 @@ pub use bounded_es::{BoundedEsConfig, BoundedEsc};
 pub use dither::COINCIDENCE_FREE_INPUTS;
 pub use error::{ConfigError, Fault, Slice};
 pub use gradient::{GradientConfig, GradientEsc};
+pub use hybrid::{HybridConfig, HybridEsc, HybridPhase};
 pub use lanes::{LaneError, LaneStep, MonitoringLanes};
 pub use limits::Limits;
 pub use monitoring::{

@@ -35,6 +35,7 @@ pub(crate) enum Kind {
     GradientUnitVector = 6,
     NewtonUnitVector = 7,
     MonitoringObserver = 8,
+    Hybrid = 9,
 }
 
 impl Kind {
@@ -48,6 +49,7 @@ impl Kind {
             6 => "gradient-unit-vector",
             7 => "newton-unit-vector",
             8 => "monitoring-observer",
+            9 => "hybrid",
             _ => "unknown",
         }
     }
