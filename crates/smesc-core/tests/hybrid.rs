@@ -14,8 +14,8 @@
 //! | oxictl's gradient | | 2,193 / 881 / 2,256 |
 
 use smesc_core::{
-    BoundedEsConfig, ConfigError, Controller, Fault, Goal, HybridConfig, HybridEsc, HybridPhase,
-    Limits, MonitoringConfig, MonitoringModulation, StateError,
+    BoundedEsConfig, BoundedEsc, ConfigError, Controller, Fault, Goal, HybridConfig, HybridEsc,
+    HybridPhase, Limits, MonitoringConfig, MonitoringEsc, MonitoringModulation, StateError,
 };
 
 const DT: f64 = 1e-4;
@@ -159,6 +159,77 @@ fn p3_quartic_global_minimum_from_each_start() {
         assert!(r.error < 0.06, "{x0}: {r:?}");
         assert_eq!(r.changes.len(), 1, "{x0}: {r:?}");
         assert_eq!(r.changes[0].1, HybridPhase::Local);
+    }
+}
+
+/// P3 from 15 more starts across [-1.9, 2], either side of the barrier and of the global
+/// minimum: the global minimum from each. Measured: reach 316-1,516 steps, final error at most
+/// 0.050.
+#[test]
+fn p3_global_minimum_from_starts_across_the_box() {
+    for x0 in [
+        -1.9, -1.8, -1.7, -1.6, -1.4, -1.3, -1.2, -1.1, -1.0, -0.9, -0.8, -0.5, 0.5, 1.5, 2.0,
+    ] {
+        let r = run(p3_config(), &quartic, &[x0], &[1.0]);
+        assert!(r.reach <= 1_700, "{x0}: {r:?}");
+        assert!(r.error < 0.06, "{x0}: {r:?}");
+        assert_eq!(r.changes.len(), 1, "{x0}: {r:?}");
+    }
+}
+
+/// What each law of the hybrid does alone, with the hybrid's gains, on P3 (and the local law
+/// on P1). Bounded ES alone: from -1.5 and -2 it stays at the local minimum -1; from 0, inside
+/// the global basin, it reaches in 110 steps, where the hybrid's search costs it 526. The coarse
+/// search alone: its cycle never settles, it wanders over 3.6 of the input range and is never
+/// within 0.1 for good. Bounded ES alone on P1: 927 / 1,323 / 1,512 steps, against the hybrid's
+/// 1,213 / 650 / 445.
+#[test]
+fn neither_law_alone_finishes_on_the_quartic_from_every_start() {
+    fn alone<C: Controller>(mut c: C, f: &dyn Fn(&[f64]) -> f64, x0: &[f64], xs: &[f64]) -> Run {
+        let (mut theta, mut u) = (x0.to_vec(), vec![0.0; x0.len()]);
+        let mut reach = 0;
+        for k in 1..=STEPS {
+            c.step(f(&theta), &mut theta, &mut u);
+            if dist(&theta, xs) >= 0.1 {
+                reach = k;
+            }
+        }
+        Run {
+            reach,
+            error: dist(&theta, xs),
+            changes: Vec::new(),
+        }
+    }
+    for (&x0, want) in P3_STARTS.iter().zip([None, Some(110), None]) {
+        let r = alone(
+            BoundedEsc::new(local(1, Goal::Min)).unwrap(),
+            &quartic,
+            &[x0],
+            &[1.0],
+        );
+        match want {
+            None => {
+                assert_eq!(r.reach, STEPS, "{x0}: {r:?}");
+                assert!((r.error - 2.0).abs() < 0.06, "{x0}: {r:?}");
+            }
+            Some(want) => assert!(r.reach.abs_diff(want) <= want / 10, "{x0}: {r:?}"),
+        }
+        let r = alone(
+            MonitoringEsc::new(p3_config().search).unwrap(),
+            &quartic,
+            &[x0],
+            &[1.0],
+        );
+        assert!(r.reach > STEPS - 1_000, "{x0}: {r:?}");
+    }
+    for (x0, want) in P1_STARTS.iter().zip([927, 1_323, 1_512]) {
+        let r = alone(
+            BoundedEsc::new(local(2, Goal::Max)).unwrap(),
+            &rosenbrock,
+            x0,
+            &[0.0, 0.0],
+        );
+        assert!(r.reach.abs_diff(want) <= want / 10, "{x0:?}: {r:?}");
     }
 }
 
