@@ -229,7 +229,8 @@ impl HybridEsc {
         self.phase
     }
 
-    /// Starts the search afresh at the caller's input, with a clean detector.
+    /// Starts the search afresh at the caller's input, with a clean detector and fall-back, so
+    /// a snapshot taken in the search holds the same words however the search began.
     fn enter_search(&mut self) {
         self.phase = HybridPhase::Search;
         self.search.reset();
@@ -239,6 +240,9 @@ impl HybridEsc {
         self.switches = 0;
         self.sweep_settled = true;
         self.settled_sweeps = 0;
+        self.best = f64::NEG_INFINITY;
+        self.window_best = f64::NEG_INFINITY;
+        self.window_count = 0;
     }
 
     /// Starts the local law at the caller's input, with its dither restarted.
@@ -377,9 +381,6 @@ impl Controller for HybridEsc {
         self.k = 0;
         self.enter_search();
         self.local.reset();
-        self.best = f64::NEG_INFINITY;
-        self.window_best = f64::NEG_INFINITY;
-        self.window_count = 0;
     }
 
     fn state_len(&self) -> usize {

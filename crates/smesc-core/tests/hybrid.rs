@@ -483,6 +483,17 @@ fn a_changed_plant_sends_it_back_to_the_search_and_it_reconverges() {
             phase = c.phase();
             changes.push((k, phase));
         }
+        if k == moved + 300 {
+            // Back in the search after the fall-back: its snapshot restores too.
+            assert_eq!(c.phase(), HybridPhase::Search);
+            let mut words = vec![0; c.state_len()];
+            c.save_state(&mut words).unwrap();
+            let mut b = HybridEsc::new(p3_config()).unwrap();
+            assert_eq!(b.restore_state(&words), Ok(()));
+            let mut again = vec![0; b.state_len()];
+            b.save_state(&mut again).unwrap();
+            assert_eq!(again, words);
+        }
         if k > moved && (theta[0] - xs).abs() >= 0.1 {
             reach = k - moved;
         }
