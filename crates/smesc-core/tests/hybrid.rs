@@ -124,8 +124,8 @@ fn run(config: HybridConfig, f: &dyn Fn(&[f64]) -> f64, x0: &[f64], xs: &[f64]) 
 /// P1, the thesis' ch. 2.8 map from its three initial conditions. Measured: reach 1,213 / 650 /
 /// 445 steps, hand-over after 501 / 401 / 201, final error 0.050 / 0.051 / 0.050 (the dither
 /// amplitude). Against bounded ES's best of a grid, 636 / 712 / 953: faster from the second and
-/// third starts, not from the first, where the local law, from the hand-over 0.3-0.7 away in the
-/// curved valley, needs 700 steps of its own; against tuned Newton, 3,766 / 3,976 / 4,153,
+/// third starts, not from the first, where the local law, from the hand-over at (-0.42, 0.42),
+/// 0.59 away (0.22 from the other starts), needs 700 steps of its own; against tuned Newton, 3,766 / 3,976 / 4,153,
 /// three to nine times fewer.
 #[test]
 fn p1_thesis_ch2_8_from_each_start() {
