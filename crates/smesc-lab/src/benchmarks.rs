@@ -771,9 +771,8 @@ mod tests {
     }
 
     #[test]
-    fn suite_methods_default_to_all_nine_and_keep_the_first_of_repeats() {
+    fn suite_methods_default_to_every_method_and_keep_the_first_of_repeats() {
         assert_eq!(suite_methods(&[]), Method::ALL.to_vec());
-        assert_eq!(Method::ALL.len(), 9);
         let given = [Method::Newton, Method::Monitoring, Method::Newton];
         assert_eq!(suite_methods(&given), [Method::Newton, Method::Monitoring]);
     }

@@ -16,6 +16,8 @@ import re
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Union
 
+from ._smesc import methods as _registry
+
 __all__ = ["runs", "MAX_ENTRIES", "MAX_SUMMARY_BYTES"]
 
 MAX_ENTRIES = 1000
@@ -35,21 +37,7 @@ CHECKPOINT = "checkpoint.json"
 RUNNING = ".running"
 
 # The methods of the registry, longest first, to split a folder's name.
-_METHODS = sorted(
-    [
-        "monitoring",
-        "periodic-switching",
-        "salamah-ozguner",
-        "gradient",
-        "newton",
-        "monitoring-observer",
-        "gradient-unit-vector",
-        "newton-unit-vector",
-        "bounded-es",
-    ],
-    key=len,
-    reverse=True,
-)
+_METHODS = sorted((name for name, _, _ in _registry()), key=len, reverse=True)
 _STAMP = re.compile(r"^(\d{4})(\d{2})(\d{2})T(\d{2})(\d{2})(\d{2})Z")
 
 COLUMNS = [
