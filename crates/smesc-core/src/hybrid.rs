@@ -64,6 +64,31 @@ impl HybridConfig {
             fallback_drop: search.mu,
         }
     }
+
+    /// The settings measured on the thesis' ch. 2.8 map (`docs/methods.md`, "Hybrid"), for `n`
+    /// inputs at `dt = 1e-4`: a coarse search (the ch. 2.8 values with `mu = 1`, a constant
+    /// `rho = 300`, `ramp = 600`, `period = 0.01 s`, `lambda = 5` and an unsaturated reference)
+    /// handing over to bounded ES at Xopt's layout for that `dt` with `k = 5`, `a = 0.05`, both
+    /// maximizing; the detector's and fall-back's defaults of [`HybridConfig::new`].
+    #[must_use]
+    pub fn ch2_8(n: usize) -> Self {
+        let search = MonitoringConfig {
+            modulation: crate::MonitoringModulation::Constant(300.0),
+            mu: 1.0,
+            ramp: 600.0,
+            lambda: 5.0,
+            period_s: 0.01,
+            ramp_limit: None,
+            ..MonitoringConfig::thesis_ch2_8(n)
+        };
+        let local = BoundedEsConfig {
+            gain: 5.0,
+            oscillation_size: 0.05,
+            goal: search.goal,
+            ..BoundedEsConfig::at_dt(n, search.dt_s)
+        };
+        Self::new(search, local)
+    }
 }
 
 /// Global search then local finish (`docs/methods.md`, "Hybrid"). Each step, in the

@@ -102,6 +102,9 @@ macro_rules! for_each_method {
             BoundedEs bounded_es "bounded-es" (kind 5):
                 $crate::BoundedEsc =
                 $crate::BoundedEsc::new($crate::BoundedEsConfig::at_dt(2, 1e-4));
+            /// A monitoring-function search handing over to bounded ES near an extremum.
+            Hybrid hybrid "hybrid" (kind 9):
+                $crate::HybridEsc = $crate::HybridEsc::new($crate::HybridConfig::ch2_8(2));
         }
     };
 }

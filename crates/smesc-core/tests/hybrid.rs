@@ -622,3 +622,10 @@ fn the_defaults() {
     assert_eq!(c.fallback_window_s, 0.01);
     assert_eq!(c.fallback_drop, c.search.mu);
 }
+
+/// `HybridConfig::ch2_8`, the registry's and the simulator's defaults, are the settings of the
+/// P1 rows above.
+#[test]
+fn the_ch2_8_settings_are_the_p1_rows() {
+    assert_eq!(HybridConfig::ch2_8(2), p1_config());
+}

@@ -48,6 +48,7 @@ def test_methods_are_the_registrys():
         "gradient-unit-vector",
         "newton-unit-vector",
         "bounded-es",
+        "hybrid",
     ]
     assert m["monitoring"].signal == "phi"
     assert m["periodic-switching"].signal == "sigma"

@@ -18,10 +18,10 @@ use serde::de::DeserializeOwned;
 use serde::Deserialize;
 use smesc_core::{
     BoundedEsConfig, BoundedEsc, ConfigError, Controller, Goal, GradientConfig, GradientEsc,
-    GradientUnitVectorEsc, Limits, MonitoringConfig, MonitoringEsc, MonitoringModulation,
-    MonitoringObserverConfig, MonitoringObserverEsc, NewtonConfig, NewtonEsc, NewtonUnitVectorEsc,
-    PeriodRule, Restart, StateError, Step, SwitchingConfig, SwitchingEsc, SwitchingLaw,
-    SwitchingModulation,
+    GradientUnitVectorEsc, HybridConfig, HybridEsc, Limits, MonitoringConfig, MonitoringEsc,
+    MonitoringModulation, MonitoringObserverConfig, MonitoringObserverEsc, NewtonConfig, NewtonEsc,
+    NewtonUnitVectorEsc, PeriodRule, Restart, StateError, Step, SwitchingConfig, SwitchingEsc,
+    SwitchingLaw, SwitchingModulation,
 };
 
 use crate::error::{Checked, KeyError};
@@ -107,8 +107,10 @@ macro_rules! methods {
             }
         }
 
-        /// A built controller of any method.
+        /// A built controller of any method. Built once per run and stepped in place, so the
+        /// largest variant's size costs nothing per step.
         #[derive(Debug)]
+        #[allow(clippy::large_enum_variant)]
         pub enum AnyController {
             $($(#[$doc])* $variant(<kind::$variant as MethodController>::Controller),)*
         }
@@ -351,6 +353,38 @@ struct BoundedKeys {
     max_rate: Option<OneOrMany>,
 }
 
+/// The keys of `hybrid`: its search's (`monitoring`'s but the time scaling), its local law's
+/// (`bounded-es`'s; one `goal` for both) and its detector's and fall-back's.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HybridKeys {
+    goal: Option<GoalKey>,
+    period: Option<f64>,
+    ramp: Option<f64>,
+    ramp_start: Option<f64>,
+    ramp_limit: Option<f64>,
+    lambda: Option<f64>,
+    mu: Option<f64>,
+    rho: Option<f64>,
+    initial_sign: Option<f64>,
+    modulation: Option<ModulationKeys>,
+    restart: Option<bool>,
+    sign_memory: Option<SignMemoryKey>,
+    gain: Option<f64>,
+    oscillation_size: Option<f64>,
+    frequency_low: Option<f64>,
+    frequency_high: Option<f64>,
+    decay: Option<f64>,
+    settle_range: Option<f64>,
+    settle_switches: Option<u32>,
+    settle_sweeps: Option<u32>,
+    fallback_window: Option<f64>,
+    fallback_drop: Option<f64>,
+    lower: Option<OneOrMany>,
+    upper: Option<OneOrMany>,
+    max_rate: Option<OneOrMany>,
+}
+
 /// The keys of `gradient` and `gradient-unit-vector`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -426,6 +460,7 @@ method!(NewtonUnitVector: NewtonKeys, GradNorm, Baseline, |k, n, dt| {
     newton(k, n, dt, d, ControllerSpec::NewtonUnitVector)
 });
 method!(BoundedEs: BoundedKeys, Phase, BoundedEsc, bounded);
+method!(Hybrid: HybridKeys, Phi, HybridEsc, hybrid);
 
 /// The `[controller]` table, read: the selected method, the shared keys, and the per-method
 /// tables.
@@ -756,6 +791,8 @@ pub enum ControllerSpec {
     NewtonUnitVector(NewtonSpec),
     /// Bounded extremum seeking.
     BoundedEs(BoundedEsConfig),
+    /// A monitoring search handing over to bounded ES.
+    Hybrid(HybridConfig),
 }
 
 /// [`GradientConfig`] for a number of inputs known at run time.
@@ -791,6 +828,7 @@ impl ControllerSpec {
             Self::Newton(g) | Self::NewtonUnitVector(g) => g.config.goal,
             Self::MonitoringObserver(c) => c.goal,
             Self::BoundedEs(c) => c.goal,
+            Self::Hybrid(c) => c.search.goal,
         }
     }
 
@@ -810,6 +848,7 @@ impl ControllerSpec {
             Self::Monitoring(c) => Some(c.period_s),
             Self::Switching(c) => Some(c.period_s),
             Self::MonitoringObserver(c) => Some(c.period_s),
+            Self::Hybrid(c) => Some(c.search.period_s),
             _ => None,
         }
     }
@@ -821,6 +860,7 @@ impl ControllerSpec {
             Self::Monitoring(c) => c.ramp_limit,
             Self::Switching(c) => c.ramp_limit,
             Self::MonitoringObserver(c) => c.ramp_limit,
+            Self::Hybrid(c) => c.search.ramp_limit,
             _ => None,
         }
     }
@@ -884,6 +924,7 @@ impl ControllerSpec {
             Self::BoundedEs(c) => {
                 AnyController::BoundedEs(BoundedEsc::new(*c).map_err(config_error)?)
             }
+            Self::Hybrid(c) => AnyController::Hybrid(HybridEsc::new(*c).map_err(config_error)?),
         })
     }
 }
@@ -900,22 +941,7 @@ impl ControllerSpec {
     pub fn to_keys(&self) -> Table {
         let mut t = Table::new();
         match self {
-            Self::Monitoring(c) => {
-                t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
-                reference(&mut t, c.period_s, c.ramp, c.ramp_start, c.ramp_limit);
-                t.insert("lambda".into(), float(c.lambda));
-                t.insert("mu".into(), float(c.mu));
-                monitoring_gain(&mut t, c.modulation);
-                t.insert("initial_sign".into(), float(c.initial_sign));
-                t.insert(
-                    "restart".into(),
-                    Value::Boolean(c.restart == Restart::EveryDirection),
-                );
-                t.insert(
-                    "sign_memory".into(),
-                    Value::String(sign_memory_word(c.sign_memory).into()),
-                );
-            }
+            Self::Monitoring(c) => monitoring_keys(&mut t, c),
             Self::Switching(c) => {
                 t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
                 reference(&mut t, c.period_s, c.ramp, c.ramp_start, c.ramp_limit);
@@ -967,17 +993,47 @@ impl ControllerSpec {
                 t.insert("observer_pole".into(), float(c.observer_pole));
                 t.insert("observer_gain".into(), float(c.observer_gain));
             }
-            Self::BoundedEs(c) => {
-                t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
-                t.insert("gain".into(), float(c.gain));
-                t.insert("oscillation_size".into(), float(c.oscillation_size));
-                t.insert("frequency_low".into(), float(c.frequency_low_rad_s));
-                t.insert("frequency_high".into(), float(c.frequency_high_rad_s));
-                t.insert("decay".into(), float(c.decay));
+            Self::BoundedEs(c) => bounded_keys(&mut t, c),
+            Self::Hybrid(c) => {
+                monitoring_keys(&mut t, &c.search);
+                bounded_keys(&mut t, &c.local);
+                t.insert("settle_range".into(), float(c.settle_range));
+                t.insert("settle_switches".into(), c.settle_switches.into());
+                t.insert("settle_sweeps".into(), c.settle_sweeps.into());
+                t.insert("fallback_window".into(), float(c.fallback_window_s));
+                t.insert("fallback_drop".into(), float(c.fallback_drop));
             }
         }
         t
     }
+}
+
+/// The monitoring function's keys of `c`.
+fn monitoring_keys(t: &mut Table, c: &MonitoringConfig) {
+    t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
+    reference(t, c.period_s, c.ramp, c.ramp_start, c.ramp_limit);
+    t.insert("lambda".into(), float(c.lambda));
+    t.insert("mu".into(), float(c.mu));
+    monitoring_gain(t, c.modulation);
+    t.insert("initial_sign".into(), float(c.initial_sign));
+    t.insert(
+        "restart".into(),
+        Value::Boolean(c.restart == Restart::EveryDirection),
+    );
+    t.insert(
+        "sign_memory".into(),
+        Value::String(sign_memory_word(c.sign_memory).into()),
+    );
+}
+
+/// Bounded ES's keys of `c`.
+fn bounded_keys(t: &mut Table, c: &BoundedEsConfig) {
+    t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
+    t.insert("gain".into(), float(c.gain));
+    t.insert("oscillation_size".into(), float(c.oscillation_size));
+    t.insert("frequency_low".into(), float(c.frequency_low_rad_s));
+    t.insert("frequency_high".into(), float(c.frequency_high_rad_s));
+    t.insert("decay".into(), float(c.decay));
 }
 
 impl GradientSpec {
@@ -1198,7 +1254,19 @@ fn monitoring_modulation(
 
 fn monitoring(k: MonitoringKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
     let d = MonitoringConfig::thesis_ch2_8(n);
-    let modulation = monitoring_modulation(k.rho, k.modulation, d.modulation, Method::Monitoring)?;
+    monitoring_config(k, n, dt_s, d, Method::Monitoring).map(ControllerSpec::Monitoring)
+}
+
+/// The monitoring function's configuration from its keys over the defaults `d`, checked as
+/// written and then time scaled (for `method`'s messages).
+fn monitoring_config(
+    k: MonitoringKeys,
+    n: usize,
+    dt_s: f64,
+    d: MonitoringConfig,
+    method: Method,
+) -> Checked<MonitoringConfig> {
+    let modulation = monitoring_modulation(k.rho, k.modulation, d.modulation, method)?;
     let (eta, rule) = time_scaling(k.eta, k.period_rule)?;
     let cfg = MonitoringConfig {
         inputs: n,
@@ -1227,7 +1295,7 @@ fn monitoring(k: MonitoringKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec>
         cfg.time_scaled(eta, rule)
     };
     MonitoringEsc::new(cfg).map_err(config_error)?;
-    Ok(ControllerSpec::Monitoring(cfg))
+    Ok(cfg)
 }
 
 fn switching(method: Method, k: SwitchingKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
@@ -1438,18 +1506,90 @@ fn observer(k: ObserverKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
 /// `bounded-es`: Xopt's defaults with its dither layout at the scenario's `dt`
 /// ([`BoundedEsConfig::at_dt`]), maximizing unless told.
 fn bounded(k: BoundedKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
-    let d = BoundedEsConfig::at_dt(n, dt_s);
-    let cfg = BoundedEsConfig {
+    let d = BoundedEsConfig {
+        goal: Goal::Max,
+        ..BoundedEsConfig::at_dt(n, dt_s)
+    };
+    let cfg = bounded_config(k, d);
+    BoundedEsc::new(cfg).map_err(config_error)?;
+    Ok(ControllerSpec::BoundedEs(cfg))
+}
+
+/// Bounded ES's configuration from its keys over the defaults `d` (unchecked).
+fn bounded_config(k: BoundedKeys, d: BoundedEsConfig) -> BoundedEsConfig {
+    BoundedEsConfig {
         gain: k.gain.unwrap_or(d.gain),
         oscillation_size: k.oscillation_size.unwrap_or(d.oscillation_size),
         frequency_low_rad_s: k.frequency_low.unwrap_or(d.frequency_low_rad_s),
         frequency_high_rad_s: k.frequency_high.unwrap_or(d.frequency_high_rad_s),
         decay: k.decay.unwrap_or(d.decay),
-        goal: k.goal.map_or(Goal::Max, Into::into),
+        goal: k.goal.map_or(d.goal, Into::into),
         ..d
+    }
+}
+
+/// `hybrid`: the search's keys read as `monitoring`'s over [`HybridConfig::ch2_8`]'s search
+/// (no time scaling: the local law would not follow it), the local law's as `bounded-es`'s
+/// over its local law, with the search's goal; then the detector's and fall-back's keys, whose
+/// defaults are [`HybridConfig::new`]'s (so `fallback_drop` follows `mu`).
+fn hybrid(k: HybridKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
+    let d = HybridConfig::ch2_8(n);
+    let search = monitoring_config(
+        MonitoringKeys {
+            goal: k.goal,
+            period: k.period,
+            ramp: k.ramp,
+            ramp_start: k.ramp_start,
+            ramp_limit: k.ramp_limit,
+            lambda: k.lambda,
+            mu: k.mu,
+            rho: k.rho,
+            initial_sign: k.initial_sign,
+            modulation: k.modulation,
+            eta: None,
+            period_rule: None,
+            restart: k.restart,
+            sign_memory: k.sign_memory,
+            lower: None,
+            upper: None,
+            max_rate: None,
+        },
+        n,
+        dt_s,
+        d.search,
+        Method::Hybrid,
+    )?;
+    let local = bounded_config(
+        BoundedKeys {
+            goal: None,
+            gain: k.gain,
+            oscillation_size: k.oscillation_size,
+            frequency_low: k.frequency_low,
+            frequency_high: k.frequency_high,
+            decay: k.decay,
+            lower: None,
+            upper: None,
+            max_rate: None,
+        },
+        BoundedEsConfig {
+            gain: d.local.gain,
+            oscillation_size: d.local.oscillation_size,
+            goal: search.goal,
+            ..BoundedEsConfig::at_dt(n, dt_s)
+        },
+    );
+    BoundedEsc::new(local).map_err(config_error)?;
+    let base = HybridConfig::new(search, local);
+    let cfg = HybridConfig {
+        settle_range: k.settle_range.unwrap_or(base.settle_range),
+        settle_switches: k.settle_switches.unwrap_or(base.settle_switches),
+        settle_sweeps: k.settle_sweeps.unwrap_or(base.settle_sweeps),
+        fallback_window_s: k.fallback_window.unwrap_or(base.fallback_window_s),
+        fallback_drop: k.fallback_drop.unwrap_or(base.fallback_drop),
+        ..base
     };
-    BoundedEsc::new(cfg).map_err(config_error)?;
-    Ok(ControllerSpec::BoundedEs(cfg))
+    HybridEsc::new(cfg).map_err(config_error)?;
+    Ok(ControllerSpec::Hybrid(cfg))
 }
 
 /// `BoundKeys` for keys structs with the fields `lower`, `upper` and `max_rate`.
@@ -1472,6 +1612,7 @@ bound_keys!(
     SwitchingKeys,
     ObserverKeys,
     BoundedKeys,
+    HybridKeys,
     GradientKeys,
     NewtonKeys
 );

@@ -220,3 +220,66 @@ fn with(s: &Scenario, sets: &[&str]) -> Scenario {
         .collect();
     s.with_overrides(&sets).unwrap_or_else(|e| panic!("{e}"))
 }
+
+/// The hybrid from its shipped scenarios: the core's P1 and P3 rows (crates/smesc-core/tests/
+/// hybrid.rs, docs/methods.md "Hybrid"), the same steps through the simulator. `reach_time` is
+/// the time after which the input stays within 0.1 of the optimum.
+#[test]
+fn the_hybrid_scenarios_reach_the_core_rows() {
+    for (name, from, starts, want_steps) in [
+        (
+            "hybrid-ch2.8",
+            "x0 = [-1.5, -1.5]",
+            &["[-1.5, -1.5]", "[-1.5, 1.5]", "[1.5, 1.5]"][..],
+            &[1_213.0, 650.0, 445.0][..],
+        ),
+        (
+            "hybrid-quartic",
+            "x0 = [-2.0]",
+            &["[-1.5]", "[0.0]", "[-2.0]"][..],
+            &[691.0, 526.0, 1_020.0][..],
+        ),
+    ] {
+        for (x0, want) in starts.iter().zip(want_steps) {
+            let s = load_with(name, from, &format!("x0 = {x0}"));
+            let r = summary(&s, Method::Hybrid);
+            let reach = r
+                .reach_time
+                .unwrap_or_else(|| panic!("{name} from {x0}: {r:?}"));
+            let steps = (reach / s.dt_s).round();
+            assert!(
+                (steps - want).abs() <= 0.1 * want,
+                "{name} from {x0}: {steps} steps, core row {want}"
+            );
+            assert!(r.error_final.unwrap() < 0.1, "{name} from {x0}");
+        }
+    }
+}
+
+#[test]
+fn the_hybrid_s_keys_are_checked_and_written_back() {
+    let refused = |from: &str, to: &str| {
+        let path = scenario_path("hybrid-ch2.8");
+        let text = std::fs::read_to_string(&path).unwrap().replace(from, to);
+        Scenario::from_toml(&text, "hybrid-ch2.8.toml")
+            .unwrap_err()
+            .to_string()
+    };
+    let e = refused("settle_switches = 2", "settle_switches = 0");
+    assert!(
+        e.contains("hybrid-ch2.8.toml")
+            && e.contains("controller.hybrid.settle_switches")
+            && e.contains("at least 1"),
+        "{e}"
+    );
+    let e = refused("settle_range = 0.7", "settle_range = -0.7");
+    assert!(e.contains("controller.hybrid.settle_range"), "{e}");
+    let e = refused("settle_sweeps = 1", "settle_sweeps = 1\neta = 0.5");
+    assert!(e.contains("controller.hybrid.eta"), "{e}");
+    // The shipped file writes out the method's defaults: the spec is the core's ch. 2.8 one.
+    let s = load_with("hybrid-ch2.8", "settle_sweeps = 1", "settle_sweeps = 1");
+    let Ok(ControllerSpec::Hybrid(h)) = s.controller_spec(Method::Hybrid) else {
+        panic!("a hybrid spec");
+    };
+    assert_eq!(h, smesc_core::HybridConfig::ch2_8(2));
+}
