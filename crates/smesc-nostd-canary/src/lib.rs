@@ -28,6 +28,16 @@ macro_rules! firmware {
                 }
             }
         )*
+
+        /// Words a firmware checkpoint buffer holds: the longest two-input snapshot of the
+        /// registry's methods.
+        pub const CHECKPOINT_WORDS: usize = {
+            let mut most = 0;
+            $(if <$ty>::STATE_LEN > most {
+                most = <$ty>::STATE_LEN;
+            })*
+            most
+        };
     };
 }
 smesc_core::for_each_method!(firmware!());
@@ -107,9 +117,6 @@ pub fn build_all(
     Ok((monitoring, switching, gradient, newton))
 }
 
-/// Words a firmware checkpoint buffer holds: enough for every controller of this crate's loops
-/// (the largest, `NewtonUnitVectorEsc<2>`, needs 26).
-pub const CHECKPOINT_WORDS: usize = 32;
 
 /// Writes a checkpoint of any controller into a fixed buffer, as firmware would before
 /// storing it in flash.
