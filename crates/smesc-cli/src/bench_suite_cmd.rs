@@ -23,7 +23,7 @@ pub(crate) struct BenchSuiteArgs {
     /// The folder of problem files.
     #[arg(long, value_name = "DIR", default_value = "benchmarks")]
     dir: PathBuf,
-    /// Comma-separated methods [default: all nine].
+    /// Comma-separated methods [default: every method].
     #[arg(long, value_delimiter = ',')]
     methods: Vec<Method>,
     /// short: each problem's short_t_end and two starting points; full: the whole scenario and

@@ -182,7 +182,7 @@ pub fn read_suite(dir: &Path) -> Result<Vec<Problem>, LabError> {
     Ok(problems)
 }
 
-/// The methods a suite runs: those given, each once in the order first given, or all nine
+/// The methods a suite runs: those given, each once in the order first given, or every method
 /// ([`Method::ALL`]) when none is.
 #[must_use]
 pub fn suite_methods(given: &[Method]) -> Vec<Method> {
