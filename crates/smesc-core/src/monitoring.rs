@@ -174,30 +174,68 @@ impl MonitoringConfig {
 #[derive(Clone, Debug)]
 pub struct MonitoringEsc {
     config: MonitoringConfig,
-    track: Tracker,
+    law: MonitoringLaw,
+    memory: SignSlots,
+}
+
+/// The monitoring law of ch. 2 (eqs. 2.16, 2.20-2.23) on the cyclic search: what
+/// [`MonitoringEsc`] and the observer variant ([`MonitoringObserverEsc`](crate::MonitoringObserverEsc))
+/// share. What differs between them is a [`GainHook`]: what a new direction does, a term added
+/// to the gain, and what the applied rate drives.
+#[derive(Clone, Debug)]
+pub(crate) struct MonitoringLaw {
+    pub(crate) track: Tracker,
     decay: f64,
     /// `U` of the active direction (of every direction, when shared).
-    sign: f64,
-    anchor: f64,
+    pub(crate) sign: f64,
+    /// The monitoring function's anchor `w`.
+    pub(crate) anchor: f64,
+    mu: f64,
+    lambda: f64,
+    modulation: MonitoringModulation,
+}
+
+/// What a variant of the monitoring law adds to it.
+pub(crate) trait GainHook {
+    /// At a new search direction, before the measurement is looked at: whether the monitoring
+    /// function restarts (`w = |e|`); may take up the direction's own sign estimate.
+    fn new_direction(&mut self, law: &mut MonitoringLaw, direction: usize) -> bool;
+    /// The gain with the variant's term, from the modulation's `rho`.
+    fn gain(&self, rho: f64) -> f64;
+    /// The rate applied along the active direction, after the limits.
+    fn applied(&mut self, u: f64);
+}
+
+/// The ch. 2 controller's hook: the restart and sign-memory options of ch. 4.
+#[derive(Clone, Debug)]
+struct SignSlots {
+    restart: Restart,
+    sign_memory: SignMemory,
     /// Per-direction memory: bit `i` set means `U_i = -1`, for every direction except
-    /// `sign_slot`, whose sign is `sign`.
+    /// `sign_slot`, whose sign is the law's `sign`.
     negative: u64,
     sign_slot: usize,
 }
 
-impl MonitoringEsc {
-    /// Builds the controller, refusing any parameter outside its range.
-    pub fn new(config: MonitoringConfig) -> Result<Self, ConfigError> {
-        let track = Tracker::new(
-            config.inputs,
-            config.dt_s,
-            config.period_s,
-            (config.ramp, config.ramp_start, config.ramp_limit),
-            config.goal,
-        )?;
-        positive("lambda", config.lambda)?;
-        positive("mu", config.mu)?;
-        match config.modulation {
+impl MonitoringLaw {
+    /// The law's checks, in the order the controllers refuse parameters: the search's clock and
+    /// reference, `lambda`, `mu`, the modulation, `initial_sign`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn new(
+        inputs: usize,
+        dt_s: f64,
+        period_s: f64,
+        ramp: (f64, Option<f64>, Option<f64>),
+        goal: Goal,
+        lambda: f64,
+        mu: f64,
+        modulation: MonitoringModulation,
+        initial_sign: f64,
+    ) -> Result<Self, ConfigError> {
+        let track = Tracker::new(inputs, dt_s, period_s, ramp, goal)?;
+        positive("lambda", lambda)?;
+        positive("mu", mu)?;
+        match modulation {
             MonitoringModulation::Constant(rho) => {
                 positive("rho", rho)?;
             }
@@ -206,90 +244,50 @@ impl MonitoringEsc {
                 positive("gamma", gamma)?;
             }
         }
-        if finite("initial_sign", config.initial_sign)? != 1.0 && config.initial_sign != -1.0 {
+        if finite("initial_sign", initial_sign)? != 1.0 && initial_sign != -1.0 {
             return Err(ConfigError::OutOfRange {
                 name: "initial_sign",
-                value: config.initial_sign,
+                value: initial_sign,
                 allowed: "must be 1 or -1",
             });
         }
-        if config.sign_memory == SignMemory::PerDirection
-            && config.inputs > MAX_PER_DIRECTION_INPUTS
-        {
-            return Err(ConfigError::TooManyInputs {
-                name: "sign_memory",
-                inputs: config.inputs,
-                max: MAX_PER_DIRECTION_INPUTS,
-            });
-        }
         Ok(Self {
-            decay: libm::exp(-config.lambda * config.dt_s),
-            config,
             track,
-            sign: config.initial_sign,
+            decay: libm::exp(-lambda * dt_s),
+            sign: initial_sign,
             anchor: 0.0,
-            negative: initial_negative(&config),
-            sign_slot: 0,
+            mu,
+            lambda,
+            modulation,
         })
     }
 
-    /// The parameters this controller was built with.
-    #[must_use]
-    pub fn config(&self) -> &MonitoringConfig {
-        &self.config
-    }
-
-    /// Words of a snapshot ([`Controller::save_state`]), the same for every configuration: the
-    /// frame (tag, inputs, configuration fingerprint, checksum), the clock and the ramp (step
-    /// count, boundary count, reference, started), and the sign estimate, the monitoring
-    /// anchor `w`, the per-direction sign mask and the direction it was last filed for.
-    pub const STATE_LEN: usize = FRAME_WORDS + Tracker::STATE_WORDS + 4;
-
-    /// At a new search direction: takes up its sign estimate (per-direction memory) and says
-    /// whether the monitoring function restarts (every direction, or the first step).
-    #[cold]
-    #[inline(never)]
-    fn new_direction(&mut self, direction: usize) -> bool {
-        if self.config.sign_memory == SignMemory::PerDirection {
-            self.switch_sign_slot(direction);
-        }
-        self.config.restart == Restart::EveryDirection || self.track.first_step()
-    }
-
-    /// With per-direction memory, files the active sign under its direction and takes up the
-    /// sign of `direction`.
-    #[inline(always)]
-    fn switch_sign_slot(&mut self, direction: usize) {
-        let old = 1u64 << (self.sign_slot & 63);
-        if self.sign < 0.0 {
-            self.negative |= old;
-        } else {
-            self.negative &= !old;
-        }
-        self.sign_slot = direction;
-        self.sign = if self.negative >> (direction & 63) & 1 == 1 {
-            -1.0
-        } else {
-            1.0
-        };
+    /// Back to the first step, with `U = initial_sign`.
+    pub(crate) fn reset(&mut self, initial_sign: f64) {
+        self.track.reset();
+        self.sign = initial_sign;
+        self.anchor = 0.0;
     }
 
     /// One step, moving the active input through the limiter `lim` ([`Free`] for `step`).
     #[inline(always)]
-    fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
+    pub(crate) fn advance<L: Limiter, H: GainHook>(
+        &mut self,
+        y: f64,
+        theta: &mut [f64],
+        u: &mut [f64],
+        lim: L,
+        hook: &mut H,
+    ) -> Step {
         let (n, theta_len) = (self.track.n(), theta.len());
         let (Some(theta), Some(u)) = (theta.get_mut(..n), u.get_mut(..n)) else {
             return self.track.refused_slices(theta_len);
         };
         let tick = self.track.begin(u);
         let (direction, direction_changed) = (tick.direction, tick.direction_changed);
-        // Out of line: a direction change comes once in thousands of steps, and keeping the
-        // options' tests off the common path keeps the step as cheap as without them.
-        let restart = direction_changed && self.new_direction(direction);
+        let restart = direction_changed && hook.new_direction(self, direction);
         if !y.is_finite() {
-            return self
-                .track
-                .held(tick, self.anchor + self.config.mu, self.sign, 0.0);
+            return self.track.held(tick, self.anchor + self.mu, self.sign, 0.0);
         }
         let (e, _) = self.track.error(y);
         let abs_e = abs(e);
@@ -297,16 +295,16 @@ impl MonitoringEsc {
             self.anchor = abs_e;
         }
         let mut switched = false;
-        if abs_e >= self.anchor + self.config.mu {
+        if abs_e >= self.anchor + self.mu {
             self.sign = -self.sign;
             self.anchor = abs_e;
             switched = true;
         }
-        let phi = self.anchor + self.config.mu;
-        let rho = self.rho(abs_e);
+        let phi = self.anchor + self.mu;
+        let rho = hook.gain(self.rho(abs_e));
         let law = -rho * self.sign * sgn(e);
         let applied = self.track.apply(theta, u, direction, law, lim);
-
+        hook.applied(applied);
         self.anchor *= self.decay;
         Step {
             t_s: tick.t_s,
@@ -325,28 +323,121 @@ impl MonitoringEsc {
 
     #[inline(always)]
     fn rho(&self, abs_e: f64) -> f64 {
-        match self.config.modulation {
+        match self.modulation {
             MonitoringModulation::Constant(rho) => rho,
             MonitoringModulation::Bounded { lh, gamma } => {
-                (self.track.rate() + self.config.lambda * abs_e) / lh + gamma
+                (self.track.rate() + self.lambda * abs_e) / lh + gamma
             }
         }
     }
 }
 
+impl GainHook for SignSlots {
+    /// Out of line: a direction change comes once in thousands of steps, and keeping the
+    /// options' tests off the common path keeps the step as cheap as without them.
+    #[cold]
+    #[inline(never)]
+    fn new_direction(&mut self, law: &mut MonitoringLaw, direction: usize) -> bool {
+        if self.sign_memory == SignMemory::PerDirection {
+            self.switch_sign_slot(&mut law.sign, direction);
+        }
+        self.restart == Restart::EveryDirection || law.track.first_step()
+    }
+
+    #[inline(always)]
+    fn gain(&self, rho: f64) -> f64 {
+        rho
+    }
+
+    #[inline(always)]
+    fn applied(&mut self, _: f64) {}
+}
+
+impl SignSlots {
+    fn new(config: &MonitoringConfig) -> Self {
+        Self {
+            restart: config.restart,
+            sign_memory: config.sign_memory,
+            negative: initial_negative(config),
+            sign_slot: 0,
+        }
+    }
+
+    /// With per-direction memory, files the active sign under its direction and takes up the
+    /// sign of `direction`.
+    #[inline(always)]
+    fn switch_sign_slot(&mut self, sign: &mut f64, direction: usize) {
+        let old = 1u64 << (self.sign_slot & 63);
+        if *sign < 0.0 {
+            self.negative |= old;
+        } else {
+            self.negative &= !old;
+        }
+        self.sign_slot = direction;
+        *sign = if self.negative >> (direction & 63) & 1 == 1 {
+            -1.0
+        } else {
+            1.0
+        };
+    }
+}
+
+impl MonitoringEsc {
+    /// Builds the controller, refusing any parameter outside its range.
+    pub fn new(config: MonitoringConfig) -> Result<Self, ConfigError> {
+        let law = MonitoringLaw::new(
+            config.inputs,
+            config.dt_s,
+            config.period_s,
+            (config.ramp, config.ramp_start, config.ramp_limit),
+            config.goal,
+            config.lambda,
+            config.mu,
+            config.modulation,
+            config.initial_sign,
+        )?;
+        if config.sign_memory == SignMemory::PerDirection
+            && config.inputs > MAX_PER_DIRECTION_INPUTS
+        {
+            return Err(ConfigError::TooManyInputs {
+                name: "sign_memory",
+                inputs: config.inputs,
+                max: MAX_PER_DIRECTION_INPUTS,
+            });
+        }
+        Ok(Self {
+            law,
+            memory: SignSlots::new(&config),
+            config,
+        })
+    }
+
+    /// The parameters this controller was built with.
+    #[must_use]
+    pub fn config(&self) -> &MonitoringConfig {
+        &self.config
+    }
+
+    /// Words of a snapshot ([`Controller::save_state`]), the same for every configuration: the
+    /// frame (tag, inputs, configuration fingerprint, checksum), the clock and the ramp (step
+    /// count, boundary count, reference, started), and the sign estimate, the monitoring
+    /// anchor `w`, the per-direction sign mask and the direction it was last filed for.
+    pub const STATE_LEN: usize = FRAME_WORDS + Tracker::STATE_WORDS + 4;
+}
+
 impl Controller for MonitoringEsc {
     fn inputs(&self) -> usize {
-        self.track.n()
+        self.law.track.n()
     }
 
     fn dt_s(&self) -> f64 {
-        self.track.dt()
+        self.law.track.dt()
     }
 
     // Always inlined: the step is the hot loop of every simulation and firmware loop.
     #[inline(always)]
     fn step(&mut self, y: f64, theta: &mut [f64], u: &mut [f64]) -> Step {
-        self.advance(y, theta, u, Free)
+        self.law.advance(y, theta, u, Free, &mut self.memory)
     }
 
     #[inline(always)]
@@ -357,10 +448,10 @@ impl Controller for MonitoringEsc {
         u: &mut [f64],
         limits: &Limits<'_>,
     ) -> Step {
-        if limits.inputs() != self.track.n() {
-            return self.track.refused_limits();
+        if limits.inputs() != self.law.track.n() {
+            return self.law.track.refused_limits();
         }
-        self.advance(y, theta, u, limits)
+        self.law.advance(y, theta, u, limits, &mut self.memory)
     }
 
     fn state_len(&self) -> usize {
@@ -372,14 +463,14 @@ impl Controller for MonitoringEsc {
             out,
             Self::STATE_LEN,
             Kind::Monitoring,
-            self.track.n(),
+            self.law.track.n(),
             self.config.fingerprint(),
         )?;
-        self.track.save(&mut w);
-        w.f64(self.sign);
-        w.f64(self.anchor);
-        w.u64(self.negative);
-        w.u64(self.sign_slot as u64);
+        self.law.track.save(&mut w);
+        w.f64(self.law.sign);
+        w.f64(self.law.anchor);
+        w.u64(self.memory.negative);
+        w.u64(self.memory.sign_slot as u64);
         Ok(w.finish())
     }
 
@@ -388,25 +479,22 @@ impl Controller for MonitoringEsc {
             words,
             Self::STATE_LEN,
             Kind::Monitoring,
-            self.track.n(),
+            self.law.track.n(),
             self.config.fingerprint(),
         )?;
         let mut next = self.clone();
-        next.track.restore(&mut r)?;
-        next.sign = r.sign("sign", false)?;
-        next.anchor = r.f64();
-        next.negative = r.u64();
-        next.sign_slot = r.index("sign_slot", self.track.n())?;
+        next.law.track.restore(&mut r)?;
+        next.law.sign = r.sign("sign", false)?;
+        next.law.anchor = r.f64();
+        next.memory.negative = r.u64();
+        next.memory.sign_slot = r.index("sign_slot", self.law.track.n())?;
         *self = next;
         Ok(())
     }
 
     fn reset(&mut self) {
-        self.track.reset();
-        self.sign = self.config.initial_sign;
-        self.anchor = 0.0;
-        self.negative = initial_negative(&self.config);
-        self.sign_slot = 0;
+        self.law.reset(self.config.initial_sign);
+        self.memory = SignSlots::new(&self.config);
     }
 }
 

@@ -28,9 +28,9 @@
 //! past it. `docs/methods.md` has the measured numbers on the multimodal quartic.
 
 use crate::error::{finite, positive, ConfigError};
-use crate::limits::{Free, Limiter, Limits};
-use crate::math::{abs, sgn};
-use crate::monitoring::MonitoringModulation;
+use crate::limits::{Free, Limits};
+use crate::math::abs;
+use crate::monitoring::{GainHook, MonitoringLaw, MonitoringModulation};
 use crate::schedule::{fingerprint_schedule, Goal, PeriodRule, Tracker};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
 use crate::{Controller, Step};
@@ -161,36 +161,55 @@ impl MonitoringObserverConfig {
 #[derive(Clone, Debug)]
 pub struct MonitoringObserverEsc {
     config: MonitoringObserverConfig,
-    track: Tracker,
+    law: MonitoringLaw,
+    observer: NormObserver,
+}
+
+/// The observer's hook into the monitoring law: its term in the gain, driven by the applied
+/// rate.
+#[derive(Clone, Debug)]
+struct NormObserver {
+    /// `exp(-observer_pole dt)`.
     decay: f64,
-    observer_pole: f64,
-    sign: f64,
-    anchor: f64,
+    pole: f64,
+    gain: f64,
+    /// `x_n`.
     norm: f64,
+}
+
+impl GainHook for NormObserver {
+    #[inline(always)]
+    fn new_direction(&mut self, _: &mut MonitoringLaw, _: usize) -> bool {
+        true
+    }
+
+    #[inline(always)]
+    fn gain(&self, rho: f64) -> f64 {
+        rho + self.gain * self.norm
+    }
+
+    #[inline(always)]
+    fn applied(&mut self, u: f64) {
+        let p = self.decay;
+        self.norm = p * self.norm + (1.0 - p) * abs(u) / self.pole;
+    }
 }
 
 impl MonitoringObserverEsc {
     /// Builds the controller, refusing any parameter outside its range, and an observer whose
     /// loop with the gain would diverge (`observer_gain >= observer_pole`).
     pub fn new(config: MonitoringObserverConfig) -> Result<Self, ConfigError> {
-        let track = Tracker::new(
+        let law = MonitoringLaw::new(
             config.inputs,
             config.dt_s,
             config.period_s,
             (config.ramp, config.ramp_start, config.ramp_limit),
             config.goal,
+            config.lambda,
+            config.mu,
+            config.modulation,
+            config.initial_sign,
         )?;
-        positive("lambda", config.lambda)?;
-        positive("mu", config.mu)?;
-        match config.modulation {
-            MonitoringModulation::Constant(rho) => {
-                positive("rho", rho)?;
-            }
-            MonitoringModulation::Bounded { lh, gamma } => {
-                positive("lh", lh)?;
-                positive("gamma", gamma)?;
-            }
-        }
         positive("observer_pole", config.observer_pole)?;
         if !(finite("observer_gain", config.observer_gain)? >= 0.0
             && config.observer_gain < config.observer_pole)
@@ -202,21 +221,15 @@ impl MonitoringObserverEsc {
                           gain form the loop x_n' = (observer_gain - observer_pole) x_n + rho_0",
             });
         }
-        if finite("initial_sign", config.initial_sign)? != 1.0 && config.initial_sign != -1.0 {
-            return Err(ConfigError::OutOfRange {
-                name: "initial_sign",
-                value: config.initial_sign,
-                allowed: "must be 1 or -1",
-            });
-        }
         Ok(Self {
-            decay: libm::exp(-config.lambda * config.dt_s),
-            observer_pole: libm::exp(-config.observer_pole * config.dt_s),
+            law,
+            observer: NormObserver {
+                decay: libm::exp(-config.observer_pole * config.dt_s),
+                pole: config.observer_pole,
+                gain: config.observer_gain,
+                norm: 0.0,
+            },
             config,
-            track,
-            sign: config.initial_sign,
-            anchor: 0.0,
-            norm: 0.0,
         })
     }
 
@@ -229,83 +242,26 @@ impl MonitoringObserverEsc {
     /// The norm observer's state `x_n`.
     #[must_use]
     pub fn observer(&self) -> f64 {
-        self.norm
+        self.observer.norm
     }
 
     /// Words of a snapshot ([`Controller::save_state`]): the frame, the clock and the
     /// reference, then `U`, the monitoring anchor `w` and the observer `x_n`.
     pub const STATE_LEN: usize = FRAME_WORDS + Tracker::STATE_WORDS + 3;
-
-    #[inline(always)]
-    fn rho(&self, abs_e: f64) -> f64 {
-        let base = match self.config.modulation {
-            MonitoringModulation::Constant(rho) => rho,
-            MonitoringModulation::Bounded { lh, gamma } => {
-                (self.track.rate() + self.config.lambda * abs_e) / lh + gamma
-            }
-        };
-        base + self.config.observer_gain * self.norm
-    }
-
-    #[inline(always)]
-    fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
-        let (n, theta_len) = (self.track.n(), theta.len());
-        let (Some(theta), Some(u)) = (theta.get_mut(..n), u.get_mut(..n)) else {
-            return self.track.refused_slices(theta_len);
-        };
-        let tick = self.track.begin(u);
-        let (direction, direction_changed) = (tick.direction, tick.direction_changed);
-        if !y.is_finite() {
-            return self
-                .track
-                .held(tick, self.anchor + self.config.mu, self.sign, 0.0);
-        }
-        let (e, _) = self.track.error(y);
-        let abs_e = abs(e);
-        if direction_changed {
-            self.anchor = abs_e;
-        }
-        let mut switched = false;
-        if abs_e >= self.anchor + self.config.mu {
-            self.sign = -self.sign;
-            self.anchor = abs_e;
-            switched = true;
-        }
-        let phi = self.anchor + self.config.mu;
-        let rho = self.rho(abs_e);
-        let law = -rho * self.sign * sgn(e);
-        let applied = self.track.apply(theta, u, direction, law, lim);
-        let p = self.observer_pole;
-        self.norm = p * self.norm + (1.0 - p) * abs(applied) / self.config.observer_pole;
-        self.anchor *= self.decay;
-        Step {
-            t_s: tick.t_s,
-            reference: self.track.end(),
-            e: self.track.sense() * e,
-            signal: phi,
-            direction,
-            u: applied,
-            sign: self.sign,
-            rho,
-            switched,
-            direction_changed,
-            fault: None,
-        }
-    }
 }
 
 impl Controller for MonitoringObserverEsc {
     fn inputs(&self) -> usize {
-        self.track.n()
+        self.law.track.n()
     }
 
     fn dt_s(&self) -> f64 {
-        self.track.dt()
+        self.law.track.dt()
     }
 
     #[inline(always)]
     fn step(&mut self, y: f64, theta: &mut [f64], u: &mut [f64]) -> Step {
-        self.advance(y, theta, u, Free)
+        self.law.advance(y, theta, u, Free, &mut self.observer)
     }
 
     #[inline(always)]
@@ -316,17 +272,15 @@ impl Controller for MonitoringObserverEsc {
         u: &mut [f64],
         limits: &Limits<'_>,
     ) -> Step {
-        if limits.inputs() != self.track.n() {
-            return self.track.refused_limits();
+        if limits.inputs() != self.law.track.n() {
+            return self.law.track.refused_limits();
         }
-        self.advance(y, theta, u, limits)
+        self.law.advance(y, theta, u, limits, &mut self.observer)
     }
 
     fn reset(&mut self) {
-        self.track.reset();
-        self.sign = self.config.initial_sign;
-        self.anchor = 0.0;
-        self.norm = 0.0;
+        self.law.reset(self.config.initial_sign);
+        self.observer.norm = 0.0;
     }
 
     fn state_len(&self) -> usize {
@@ -338,13 +292,13 @@ impl Controller for MonitoringObserverEsc {
             out,
             Self::STATE_LEN,
             Kind::MonitoringObserver,
-            self.track.n(),
+            self.law.track.n(),
             self.config.fingerprint(),
         )?;
-        self.track.save(&mut w);
-        w.f64(self.sign);
-        w.f64(self.anchor);
-        w.f64(self.norm);
+        self.law.track.save(&mut w);
+        w.f64(self.law.sign);
+        w.f64(self.law.anchor);
+        w.f64(self.observer.norm);
         Ok(w.finish())
     }
 
@@ -353,16 +307,16 @@ impl Controller for MonitoringObserverEsc {
             words,
             Self::STATE_LEN,
             Kind::MonitoringObserver,
-            self.track.n(),
+            self.law.track.n(),
             self.config.fingerprint(),
         )?;
         let mut next = self.clone();
-        next.track.restore(&mut r)?;
-        next.sign = r.sign("sign", false)?;
-        next.anchor = r.f64();
+        next.law.track.restore(&mut r)?;
+        next.law.sign = r.sign("sign", false)?;
+        next.law.anchor = r.f64();
         let at = r.position();
-        next.norm = r.f64();
-        if !(next.norm.is_finite() && next.norm >= 0.0) {
+        next.observer.norm = r.f64();
+        if !(next.observer.norm.is_finite() && next.observer.norm >= 0.0) {
             return Err(StateError::InvalidField {
                 name: "observer",
                 index: at,

@@ -117,7 +117,6 @@ pub fn build_all(
     Ok((monitoring, switching, gradient, newton))
 }
 
-
 /// Writes a checkpoint of any controller into a fixed buffer, as firmware would before
 /// storing it in flash.
 pub fn firmware_checkpoint(
