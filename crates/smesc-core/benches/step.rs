@@ -8,12 +8,18 @@
 //! Run: `cargo bench -p smesc-core --bench step`. Throughput is in steps (elements) per second.
 //! To compare a change against the code before it, run `-- --save-baseline before` on the old
 //! code and `-- --baseline before` on the new one, in the same session.
+//!
+//! Instruction counts, which do not depend on the machine's load: with `STEP_COUNT=<row>:<runs>`
+//! the binary skips criterion and runs the row's whole run `runs` times (a row's name without
+//! `step/`, e.g. `newton_limited:3`). Under `valgrind --tool=cachegrind`, the counts of 3 runs
+//! less those of 1 are the cost of `2 * STEPS` steps, without the start-up of the process.
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
+use criterion::{criterion_group, Criterion, Throughput};
 use smesc_core::{
     Controller, GradientConfig, GradientEsc, Limits, MonitoringConfig, MonitoringEsc, NewtonConfig,
     NewtonEsc, SwitchingConfig, SwitchingEsc,
 };
+use std::hint::black_box;
 
 const STEPS: u64 = 20_000;
 
@@ -44,16 +50,53 @@ fn run_limited<C: Controller + Clone>(fresh: &C, limits: &Limits<'_>) -> f64 {
     x[0] + x[1]
 }
 
+/// The controllers and limits of the rows, built as in the criterion runs.
+struct Rows {
+    m: MonitoringEsc,
+    s: SwitchingEsc,
+    gr: GradientEsc<2>,
+    nw: NewtonEsc<2>,
+}
+
+fn rows() -> Rows {
+    Rows {
+        m: MonitoringEsc::new(MonitoringConfig::thesis_ch2_8(2)).unwrap(),
+        s: SwitchingEsc::new(SwitchingConfig::thesis_ch3_4(2)).unwrap(),
+        gr: GradientEsc::<2>::new(GradientConfig::default()).unwrap(),
+        nw: NewtonEsc::<2>::new(NewtonConfig::default()).unwrap(),
+    }
+}
+
+/// `STEP_COUNT=<row>:<runs>`: the row's run `runs` times, outside criterion.
+fn count(spec: &str) {
+    let (row, runs) = spec.split_once(':').unwrap_or((spec, "1"));
+    let runs: u32 = runs.parse().expect("STEP_COUNT: runs must be a number");
+    let r = rows();
+    let limits = Limits::new(&[-1.6, -1.6], &[1.0, 1.0], Some(&[100.0, 100.0])).unwrap();
+    let mut sum = 0.0;
+    for _ in 0..runs {
+        sum += match row {
+            "monitoring" => run(black_box(&r.m)),
+            "switching" => run(black_box(&r.s)),
+            "gradient" => run(black_box(&r.gr)),
+            "newton" => run(black_box(&r.nw)),
+            "monitoring_limited" => run_limited(black_box(&r.m), &limits),
+            "switching_limited" => run_limited(black_box(&r.s), &limits),
+            "gradient_limited" => run_limited(black_box(&r.gr), &limits),
+            "newton_limited" => run_limited(black_box(&r.nw), &limits),
+            _ => panic!("STEP_COUNT: no row {row}"),
+        };
+    }
+    black_box(sum);
+}
+
 fn steps(c: &mut Criterion) {
     let mut g = c.benchmark_group("step");
     g.throughput(Throughput::Elements(STEPS));
-    let m = MonitoringEsc::new(MonitoringConfig::thesis_ch2_8(2)).unwrap();
+    let Rows { m, s, gr, nw } = rows();
     g.bench_function("monitoring", |b| b.iter(|| run(black_box(&m))));
-    let s = SwitchingEsc::new(SwitchingConfig::thesis_ch3_4(2)).unwrap();
     g.bench_function("switching", |b| b.iter(|| run(black_box(&s))));
-    let gr = GradientEsc::<2>::new(GradientConfig::default()).unwrap();
     g.bench_function("gradient", |b| b.iter(|| run(black_box(&gr))));
-    let nw = NewtonEsc::<2>::new(NewtonConfig::default()).unwrap();
     g.bench_function("newton", |b| b.iter(|| run(black_box(&nw))));
     let limits = Limits::new(&[-1.6, -1.6], &[1.0, 1.0], Some(&[100.0, 100.0])).unwrap();
     g.bench_function("monitoring_limited", |b| {
@@ -72,4 +115,12 @@ fn steps(c: &mut Criterion) {
 }
 
 criterion_group!(benches, steps);
-criterion_main!(benches);
+
+fn main() {
+    if let Ok(spec) = std::env::var("STEP_COUNT") {
+        count(&spec);
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
