@@ -8,7 +8,7 @@
 //! every `dt`. The high-pass `s / (s + w)` is `u - x` with `x` that low-pass state.
 
 use crate::error::{finite, positive, ConfigError};
-use crate::limits::Limiter;
+use crate::limits::{Free, Limiter, Limits};
 use crate::math::abs;
 use crate::schedule::Goal;
 use crate::state::{Fnv, Reader, StateError, Writer};
@@ -509,6 +509,126 @@ pub(crate) fn norm(v: &[f64]) -> f64 {
     libm::sqrt(v.iter().map(|x| x * x).sum())
 }
 
+/// A dither controller of capacity `N` as the shared step dispatch sees it: its step over the
+/// first `n` inputs, and its state apart from its parameters.
+pub(crate) trait DitherStep<const N: usize>: Clone {
+    /// The inputs in use, `1..=N`.
+    fn inputs_in_use(&self) -> usize;
+
+    /// The step over the first `n <= N` inputs, through the limiter `lim`.
+    fn advance_n<L: Limiter>(
+        &mut self,
+        y: f64,
+        theta: &mut [f64],
+        u: &mut [f64],
+        lim: L,
+        n: usize,
+    ) -> Step;
+
+    /// Takes what a step changes (clock, oscillator, filters, estimates) from `other`, a
+    /// copy of this controller that stepped; the parameters are left as they are.
+    fn take_state(&mut self, other: &Self);
+
+    /// The report of a step refused with `fault`, nothing moved.
+    fn refused(&mut self, fault: Fault) -> Step;
+}
+
+/// `Controller::step` of a dither controller: with every input of the capacity in use, the
+/// body with `n` the constant `N`, inlined, so it compiles as an exact controller's; else the
+/// body for `n`, out of line ([`step_part`]).
+#[inline(always)]
+pub(crate) fn step<C: DitherStep<N>, const N: usize>(
+    c: &mut C,
+    y: f64,
+    theta: &mut [f64],
+    u: &mut [f64],
+) -> Step {
+    let n = c.inputs_in_use();
+    if n == N {
+        c.advance_n(y, theta, u, Free, N)
+    } else {
+        step_part(c, y, theta, u, Free, n)
+    }
+}
+
+/// `Controller::step_limited` of a dither controller: limits for another number of inputs
+/// than `n` are refused, then the dispatch of [`step`].
+#[inline(always)]
+pub(crate) fn step_limited<C: DitherStep<N>, const N: usize>(
+    c: &mut C,
+    y: f64,
+    theta: &mut [f64],
+    u: &mut [f64],
+    limits: &Limits<'_>,
+) -> Step {
+    let n = c.inputs_in_use();
+    if limits.inputs() != n {
+        return c.refused(Fault::WrongLength {
+            slice: Slice::Limits,
+            expected: n,
+        });
+    }
+    if n == N && limits.inputs() == N {
+        // The exact body, which the compiler then knows takes limits for `N` inputs.
+        c.advance_n(y, theta, u, limits, N)
+    } else {
+        step_part(c, y, theta, u, limits, n)
+    }
+}
+
+/// The step for `n < N` inputs. The call out of line must not be able to write the
+/// controller's parameters: a caller's loop that inlines the exact body keeps them in
+/// registers only if nothing in the loop may store to them (with `&mut` to the whole
+/// controller passed out, every parameter was loaded again at every step, 10 to 15% more
+/// instructions at two inputs). So for the small capacities, where the copy is cheap and the
+/// exact body is the one that matters, the step runs on a copy and only the state is taken
+/// back; the large ones step in place.
+#[inline(always)]
+fn step_part<C: DitherStep<N>, L: Limiter, const N: usize>(
+    c: &mut C,
+    y: f64,
+    theta: &mut [f64],
+    u: &mut [f64],
+    lim: L,
+    n: usize,
+) -> Step {
+    if N <= COINCIDENCE_FREE_INPUTS {
+        let (stepped, report) = advance_copy(c, y, theta, u, lim, n);
+        c.take_state(&stepped);
+        report
+    } else {
+        advance_part(c, y, theta, u, lim, n)
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn advance_copy<C: DitherStep<N>, L: Limiter, const N: usize>(
+    c: &C,
+    y: f64,
+    theta: &mut [f64],
+    u: &mut [f64],
+    lim: L,
+    n: usize,
+) -> (C, Step) {
+    let mut stepped = c.clone();
+    let report = stepped.advance_n(y, theta, u, lim, n);
+    (stepped, report)
+}
+
+/// [`DitherStep::advance_n`] for `n < N`, out of line so the exact body stays the one inlined.
+#[inline(never)]
+fn advance_part<C: DitherStep<N>, L: Limiter, const N: usize>(
+    c: &mut C,
+    y: f64,
+    theta: &mut [f64],
+    u: &mut [f64],
+    lim: L,
+    n: usize,
+) -> Step {
+    c.advance_n(y, theta, u, lim, n)
+}
+
 /// The front end both dither baselines share, on the internal (maximized) quantity `sense * y`:
 /// the dither and the step count, the high-pass on `y` and its first-step start, the
 /// demodulated gradient estimate with its optional low-pass, the estimate `theta_hat` and the
@@ -521,16 +641,23 @@ pub(crate) fn norm(v: &[f64]) -> f64 {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct DitherFront<const N: usize> {
     dither: Dither<N>,
-    highpass: HighPass,
     gradient_pole: Option<f64>,
     sense: f64,
-    k: u64,
-    /// The dither's oscillator at step `k`.
-    phase: Phase<N>,
     /// Tests only: take the exactly reduced phase at every step instead of the oscillator.
     #[cfg(test)]
     exact: bool,
+    /// What a step changes, in one piece, so that [`DitherFront::take_state`] is one copy.
+    state: FrontState<N>,
+}
+
+/// The part of a [`DitherFront`] a step changes.
+#[derive(Clone, Copy, Debug)]
+struct FrontState<const N: usize> {
+    k: u64,
+    /// The dither's oscillator at step `k`.
+    phase: Phase<N>,
     started: bool,
+    highpass: HighPass,
     theta_hat: [f64; N],
     gradient: [f64; N],
 }
@@ -572,17 +699,19 @@ impl<const N: usize> DitherFront<N> {
             None => None,
         };
         Ok(Self {
-            highpass: HighPass::new(highpass, dither.dt()),
-            phase: dither.phase_at(0),
+            state: FrontState {
+                k: 0,
+                phase: dither.phase_at(0),
+                started: false,
+                highpass: HighPass::new(highpass, dither.dt()),
+                theta_hat: [0.0; N],
+                gradient: [0.0; N],
+            },
             #[cfg(test)]
             exact: false,
             dither,
             gradient_pole,
             sense: goal.sense(),
-            k: 0,
-            started: false,
-            theta_hat: [0.0; N],
-            gradient: [0.0; N],
         })
     }
 
@@ -611,19 +740,19 @@ impl<const N: usize> DitherFront<N> {
     /// The estimate `theta_hat` of the optimizer (entries past `n` stay zero).
     #[inline(always)]
     pub(crate) fn estimate(&self) -> &[f64; N] {
-        &self.theta_hat
+        &self.state.theta_hat
     }
 
     /// The internal (maximized) gradient estimate of the last step.
     #[inline(always)]
     pub(crate) fn internal_gradient(&self) -> &[f64; N] {
-        &self.gradient
+        &self.state.gradient
     }
 
     /// The gradient estimate in the user's units: it estimates `dy/dtheta` whichever the goal.
     #[inline]
     pub(crate) fn gradient(&self) -> [f64; N] {
-        let mut g = self.gradient;
+        let mut g = self.state.gradient;
         for gi in g.iter_mut().take(self.inputs()) {
             *gi *= self.sense;
         }
@@ -635,8 +764,8 @@ impl<const N: usize> DitherFront<N> {
     /// (`y_hp(0) = 0`). `theta` and `u` hold the `n` inputs in use.
     #[inline(always)]
     pub(crate) fn begin(&mut self, y: f64, theta: &[f64], u: &mut [f64]) -> Tick<N> {
-        let t_s = self.k as f64 * self.dither.dt();
-        let first = !self.started;
+        let t_s = self.state.k as f64 * self.dither.dt();
+        let first = !self.state.started;
         u.fill(0.0);
         if !y.is_finite() {
             return Tick {
@@ -647,20 +776,20 @@ impl<const N: usize> DitherFront<N> {
         }
         let yi = self.sense * y;
         if first {
-            for (th, &t) in self.theta_hat.iter_mut().zip(theta) {
+            for (th, &t) in self.state.theta_hat.iter_mut().zip(theta) {
                 *th = t;
             }
-            self.highpass.begin(yi);
-            self.started = true;
+            self.state.highpass.begin(yi);
+            self.state.started = true;
         }
-        let (y_hp, low) = self.highpass.apply(yi);
+        let (y_hp, low) = self.state.highpass.apply(yi);
         Tick {
             t_s,
             first,
             measured: Some(Measured {
                 y_hp,
                 low,
-                sines: self.phase.sin,
+                sines: self.state.phase.sin,
             }),
         }
     }
@@ -673,9 +802,9 @@ impl<const N: usize> DitherFront<N> {
         self.tick(n);
         Step {
             t_s: tick.t_s,
-            reference: self.sense * self.highpass.low(),
+            reference: self.sense * self.state.highpass.low(),
             e: f64::NAN,
-            signal: norm(&self.gradient[..n]),
+            signal: norm(&self.state.gradient[..n]),
             direction: 0,
             u: 0.0,
             sign: self.sense,
@@ -690,7 +819,7 @@ impl<const N: usize> DitherFront<N> {
     /// demodulation signal `M_i(t) = (2 / a_i) sin(w_i t)` as the controller rounds it.
     #[inline(always)]
     pub(crate) fn demodulate_gradient(&mut self, m: &[f64; N], y_hp: f64, n: usize) {
-        for (gi, &mi) in self.gradient.iter_mut().zip(m).take(n) {
+        for (gi, &mi) in self.state.gradient.iter_mut().zip(m).take(n) {
             let g = mi * y_hp;
             match self.gradient_pole {
                 Some(p) => lowpass(gi, p, g),
@@ -720,18 +849,18 @@ impl<const N: usize> DitherFront<N> {
         let a = self.dither.amplitude();
         let n = n.min(N);
         for (i, ui) in u.iter_mut().enumerate().take(n) {
-            let (th, r) = lim.estimate(i, self.theta_hat[i], *ui, dt, a[i]);
-            self.theta_hat[i] = th;
+            let (th, r) = lim.estimate(i, self.state.theta_hat[i], *ui, dt, a[i]);
+            self.state.theta_hat[i] = th;
             *ui = r;
         }
         self.tick(n);
         self.dither
-            .apply(&self.phase, &self.theta_hat, theta, lim, n);
+            .apply(&self.state.phase, &self.state.theta_hat, theta, lim, n);
         Step {
             t_s: tick.t_s,
             reference: self.sense * measured.low,
             e: self.sense * measured.y_hp,
-            signal: norm(&self.gradient[..n]),
+            signal: norm(&self.state.gradient[..n]),
             direction: 0,
             u: u.first().copied().unwrap_or(0.0),
             sign: self.sense,
@@ -742,16 +871,24 @@ impl<const N: usize> DitherFront<N> {
         }
     }
 
+    /// Takes what a step changes from `other`, a copy of this front end that stepped: the
+    /// clock, the oscillator, whether started, the high-pass, `theta_hat` and the gradient
+    /// estimate.
+    #[inline(always)]
+    pub(crate) fn take_state(&mut self, other: &Self) {
+        self.state = other.state;
+    }
+
     /// Moves the clock and the oscillator on by one step.
     #[inline(always)]
     fn tick(&mut self, n: usize) {
-        self.k = self.k.wrapping_add(1);
+        self.state.k = self.state.k.wrapping_add(1);
         #[cfg(test)]
         if self.exact {
-            self.phase = self.dither.phase_at(self.k);
+            self.state.phase = self.dither.phase_at(self.state.k);
             return;
         }
-        self.dither.advance(&mut self.phase, self.k, n);
+        self.dither.advance(&mut self.state.phase, self.state.k, n);
     }
 
     /// Tests only: from now on the dither is the exactly reduced `sin(w_i k dt)` of
@@ -759,7 +896,7 @@ impl<const N: usize> DitherFront<N> {
     #[cfg(test)]
     pub(crate) fn use_exact_phase(&mut self) {
         self.exact = true;
-        self.phase = self.dither.phase_at(self.k);
+        self.state.phase = self.dither.phase_at(self.state.k);
     }
 
     /// The report of a step refused because `theta` or `u` is shorter than `n`.
@@ -777,7 +914,7 @@ impl<const N: usize> DitherFront<N> {
     /// The report of a step refused with `fault`.
     #[cold]
     pub(crate) fn refused(&self, fault: Fault) -> Step {
-        Step::refused(self.k as f64 * self.dither.dt(), fault)
+        Step::refused(self.state.k as f64 * self.dither.dt(), fault)
     }
 
     /// Snapshot words at the capacity `N`: the step count, whether started, the high-pass
@@ -792,32 +929,32 @@ impl<const N: usize> DitherFront<N> {
 
     pub(crate) fn save(&self, w: &mut Writer<'_>) {
         let n = self.inputs();
-        w.u64(self.k);
-        w.bool(self.started);
-        w.f64(self.highpass.low);
-        w.f64s(&self.theta_hat[..n]);
-        w.f64s(&self.gradient[..n]);
+        w.u64(self.state.k);
+        w.bool(self.state.started);
+        w.f64(self.state.highpass.low);
+        w.f64s(&self.state.theta_hat[..n]);
+        w.f64s(&self.state.gradient[..n]);
     }
 
     pub(crate) fn restore(&mut self, r: &mut Reader<'_>) -> Result<(), StateError> {
-        self.k = r.u64();
-        self.phase = self.dither.phase_replayed(self.k);
-        self.started = r.bool("started")?;
-        self.highpass.low = r.f64();
+        self.state.k = r.u64();
+        self.state.phase = self.dither.phase_replayed(self.state.k);
+        self.state.started = r.bool("started")?;
+        self.state.highpass.low = r.f64();
         let n = self.inputs();
-        r.f64s(&mut self.theta_hat[..n]);
-        r.f64s(&mut self.gradient[..n]);
+        r.f64s(&mut self.state.theta_hat[..n]);
+        r.f64s(&mut self.state.gradient[..n]);
         Ok(())
     }
 
     /// Returns to the state before the first step.
     pub(crate) fn reset(&mut self) {
-        self.k = 0;
-        self.phase = self.dither.phase_at(0);
-        self.started = false;
-        self.theta_hat = [0.0; N];
-        self.gradient = [0.0; N];
-        self.highpass.reset();
+        self.state.k = 0;
+        self.state.phase = self.dither.phase_at(0);
+        self.state.started = false;
+        self.state.theta_hat = [0.0; N];
+        self.state.gradient = [0.0; N];
+        self.state.highpass.reset();
     }
 }
 
@@ -996,6 +1133,71 @@ mod tests {
             let p = d.phase_replayed(k);
             assert!(p.sin.iter().chain(&p.cos).all(|v| v.abs() <= 1.0 + 1e-12));
         }
+    }
+
+    /// Runs `cap` (a capacity above 3 running 3 inputs) and `exact` (an exact controller for 3)
+    /// side by side, through `step` and, on every third step, `step_limited` with a box the run
+    /// presses against; both must agree bit for bit at every step, and so must their snapshots.
+    fn same_as_exact<A: crate::Controller, B: crate::Controller>(cap: &mut A, exact: &mut B) {
+        let map = |x: &[f64]| -((x[0] - 0.3).powi(2) + (x[1] + 0.2).powi(2) + x[2] * x[2]);
+        let (lo, hi, rate) = ([-1.6; 3], [0.2; 3], [50.0; 3]);
+        let limits = crate::Limits::new(&lo, &hi, Some(&rate)).unwrap();
+        let (mut xa, mut xb) = ([-1.5, 1.0, 0.5], [-1.5, 1.0, 0.5]);
+        let (mut ua, mut ub) = ([0.0; 3], [0.0; 3]);
+        for k in 0..3000 {
+            let (a, b) = if k % 3 == 0 {
+                (
+                    cap.step_limited(map(&xa), &mut xa, &mut ua, &limits),
+                    exact.step_limited(map(&xb), &mut xb, &mut ub, &limits),
+                )
+            } else {
+                (
+                    cap.step(map(&xa), &mut xa, &mut ua),
+                    exact.step(map(&xb), &mut xb, &mut ub),
+                )
+            };
+            assert_eq!(a, b, "step {k}");
+            for i in 0..3 {
+                assert_eq!(xa[i].to_bits(), xb[i].to_bits(), "step {k}, theta[{i}]");
+                assert_eq!(ua[i].to_bits(), ub[i].to_bits(), "step {k}, u[{i}]");
+            }
+        }
+        let (mut wa, mut wb) = ([0u64; 512], [0u64; 512]);
+        let len = cap.save_state(&mut wa).unwrap();
+        assert_eq!(len, exact.save_state(&mut wb).unwrap());
+        assert_eq!(wa[..len], wb[..len]);
+    }
+
+    #[test]
+    fn a_small_capacity_running_fewer_inputs_steps_as_the_exact_controller() {
+        // Capacities up to 8 step a copy for n < N and take its state back: every part a step
+        // changes must come back, or the runs part.
+        use crate::{
+            GradientConfig, GradientEsc, GradientUnitVectorEsc, NewtonConfig, NewtonEsc,
+            NewtonUnitVectorEsc,
+        };
+        let g8 = GradientConfig::<8>::for_inputs(3);
+        let g3 = GradientConfig::<3>::for_inputs(3);
+        same_as_exact(
+            &mut GradientEsc::<8>::with_inputs(g8, 3).unwrap(),
+            &mut GradientEsc::<3>::new(g3).unwrap(),
+        );
+        same_as_exact(
+            &mut GradientUnitVectorEsc::<4>::with_inputs(GradientConfig::<4>::for_inputs(3), 3)
+                .unwrap(),
+            &mut GradientUnitVectorEsc::<3>::new(g3).unwrap(),
+        );
+        let n8 = NewtonConfig::<8>::for_inputs(3);
+        let n3 = NewtonConfig::<3>::for_inputs(3);
+        same_as_exact(
+            &mut NewtonEsc::<8>::with_inputs(n8, 3).unwrap(),
+            &mut NewtonEsc::<3>::new(n3).unwrap(),
+        );
+        same_as_exact(
+            &mut NewtonUnitVectorEsc::<5>::with_inputs(NewtonConfig::<5>::for_inputs(3), 3)
+                .unwrap(),
+            &mut NewtonUnitVectorEsc::<3>::new(n3).unwrap(),
+        );
     }
 
     #[test]

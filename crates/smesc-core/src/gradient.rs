@@ -1,12 +1,12 @@
 //! Gradient-based multivariable ESC (thesis ch. 1.2.2, Fig. 1.5), the classic dither baseline
 //! the thesis compares against in Fig. 2.12.
 
-use crate::dither::{fingerprint_dither, nonnegative_gain, Dither, DitherFront};
+use crate::dither::{self, fingerprint_dither, nonnegative_gain, Dither, DitherFront, DitherStep};
 use crate::error::ConfigError;
-use crate::limits::{Free, Limiter, Limits};
+use crate::limits::{Limiter, Limits};
 use crate::schedule::Goal;
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
-use crate::{Controller, Fault, Slice, Step};
+use crate::{Controller, Fault, Step};
 
 /// Parameters of [`GradientEsc`]; every field is checked by [`GradientEsc::new`].
 ///
@@ -198,31 +198,20 @@ impl<const N: usize> GradientEsc<N> {
     pub const STATE_LEN: usize = FRAME_WORDS + DitherFront::<N>::STATE_WORDS;
 }
 
-impl<const N: usize> GradientEsc<N> {
-    /// One step, moving the inputs through the limiter `lim` ([`Free`] for `step`). With every
-    /// input of the capacity in use the body sees `n` as the constant `N`, so it compiles as
-    /// the exact controller's did.
+impl<const N: usize> DitherStep<N> for GradientEsc<N> {
     #[inline(always)]
-    fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
-        let n = self.front.inputs();
-        if n == N {
-            self.advance_n(y, theta, u, lim, N)
-        } else {
-            self.advance_part(y, theta, u, lim, n)
-        }
+    fn inputs_in_use(&self) -> usize {
+        self.front.inputs()
     }
 
-    /// [`Self::advance_n`] for `n < N`, out of line so the exact body stays the one inlined.
-    #[inline(never)]
-    fn advance_part<L: Limiter>(
-        &mut self,
-        y: f64,
-        theta: &mut [f64],
-        u: &mut [f64],
-        lim: L,
-        n: usize,
-    ) -> Step {
-        self.advance_n(y, theta, u, lim, n)
+    #[inline(always)]
+    fn take_state(&mut self, other: &Self) {
+        self.front.take_state(&other.front);
+    }
+
+    #[inline]
+    fn refused(&mut self, fault: Fault) -> Step {
+        self.front.refused(fault)
     }
 
     #[inline(always)]
@@ -277,7 +266,7 @@ impl<const N: usize> Controller for GradientEsc<N> {
 
     #[inline]
     fn step(&mut self, y: f64, theta: &mut [f64], u: &mut [f64]) -> Step {
-        self.advance(y, theta, u, Free)
+        dither::step(self, y, theta, u)
     }
 
     #[inline]
@@ -288,19 +277,7 @@ impl<const N: usize> Controller for GradientEsc<N> {
         u: &mut [f64],
         limits: &Limits<'_>,
     ) -> Step {
-        let n = self.front.inputs();
-        if limits.inputs() != n {
-            return self.front.refused(Fault::WrongLength {
-                slice: Slice::Limits,
-                expected: n,
-            });
-        }
-        if n == N && limits.inputs() == N {
-            // The exact body, which the compiler then knows takes limits for `N` inputs.
-            self.advance_n(y, theta, u, limits, N)
-        } else {
-            self.advance_part(y, theta, u, limits, n)
-        }
+        dither::step_limited(self, y, theta, u, limits)
     }
 
     fn state_len(&self) -> usize {

@@ -3,14 +3,14 @@
 //! convergence rate no longer depends on the Hessian.
 
 use crate::dither::{
-    fingerprint_dither, lowpass, nonnegative_gain, pole, Dither, DitherFront,
+    self, fingerprint_dither, lowpass, nonnegative_gain, pole, Dither, DitherFront, DitherStep,
     COINCIDENCE_FREE_INPUTS,
 };
 use crate::error::{finite, positive, ConfigError};
-use crate::limits::{Free, Limiter, Limits};
+use crate::limits::{Limiter, Limits};
 use crate::schedule::Goal;
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
-use crate::{Controller, Fault, Slice, Step};
+use crate::{Controller, Fault, Step};
 
 /// Parameters of [`NewtonEsc`]; every field is checked by [`NewtonEsc::new`].
 ///
@@ -366,31 +366,22 @@ fn scaled_identity<const N: usize>(v: f64, n: usize) -> [[f64; N]; N] {
     m
 }
 
-impl<const N: usize> NewtonEsc<N> {
-    /// One step, moving the inputs through the limiter `lim` ([`Free`] for `step`). With every
-    /// input of the capacity in use the body sees `n` as the constant `N`, so it compiles as
-    /// the exact controller's did.
+impl<const N: usize> DitherStep<N> for NewtonEsc<N> {
     #[inline(always)]
-    fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
-        let n = self.front.inputs();
-        if n == N {
-            self.advance_n(y, theta, u, lim, N)
-        } else {
-            self.advance_part(y, theta, u, lim, n)
-        }
+    fn inputs_in_use(&self) -> usize {
+        self.front.inputs()
     }
 
-    /// [`Self::advance_n`] for `n < N`, out of line so the exact body stays the one inlined.
-    #[inline(never)]
-    fn advance_part<L: Limiter>(
-        &mut self,
-        y: f64,
-        theta: &mut [f64],
-        u: &mut [f64],
-        lim: L,
-        n: usize,
-    ) -> Step {
-        self.advance_n(y, theta, u, lim, n)
+    #[inline(always)]
+    fn take_state(&mut self, other: &Self) {
+        self.front.take_state(&other.front);
+        self.hessian = other.hessian;
+        self.gamma = other.gamma;
+    }
+
+    #[inline]
+    fn refused(&mut self, fault: Fault) -> Step {
+        self.front.refused(fault)
     }
 
     #[inline(always)]
@@ -487,7 +478,7 @@ impl<const N: usize> Controller for NewtonEsc<N> {
 
     #[inline]
     fn step(&mut self, y: f64, theta: &mut [f64], u: &mut [f64]) -> Step {
-        self.advance(y, theta, u, Free)
+        dither::step(self, y, theta, u)
     }
 
     #[inline]
@@ -498,19 +489,7 @@ impl<const N: usize> Controller for NewtonEsc<N> {
         u: &mut [f64],
         limits: &Limits<'_>,
     ) -> Step {
-        let n = self.front.inputs();
-        if limits.inputs() != n {
-            return self.front.refused(Fault::WrongLength {
-                slice: Slice::Limits,
-                expected: n,
-            });
-        }
-        if n == N && limits.inputs() == N {
-            // The exact body, which the compiler then knows takes limits for `N` inputs.
-            self.advance_n(y, theta, u, limits, N)
-        } else {
-            self.advance_part(y, theta, u, limits, n)
-        }
+        dither::step_limited(self, y, theta, u, limits)
     }
 
     fn state_len(&self) -> usize {

@@ -23,14 +23,14 @@
 //! estimator whose own `theta_hat` stays at the origin, so its output is the dither alone) and
 //! moves its own `theta_hat` with the unit-vector law.
 
-use crate::dither::fingerprint_dither;
+use crate::dither::{self, fingerprint_dither, DitherStep};
 use crate::error::ConfigError;
-use crate::limits::{Free, Limiter, Limits};
+use crate::limits::{Limiter, Limits};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
 use crate::{Controller, Fault, GradientConfig, GradientEsc, NewtonConfig, NewtonEsc, Slice, Step};
 
 /// The estimator under a unit-vector law: a dither baseline run with gain zero.
-trait Estimator<const N: usize>: Controller + Clone {
+trait Estimator<const N: usize>: Controller + DitherStep<N> {
     type Config: Copy;
     const KIND: Kind;
     fn build(config: &Self::Config, n: usize) -> Result<Self, ConfigError>;
@@ -241,29 +241,68 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
         self.own_len() + self.estimator.state_len()
     }
 
-    /// One step; with every input of the capacity in use the body sees `n` as the constant
-    /// `N`, so it compiles as the exact controller's did.
-    #[inline(always)]
-    fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
-        let n = self.inputs();
-        if n == N {
-            self.advance_n(y, theta, u, lim, N)
-        } else {
-            self.advance_part(y, theta, u, lim, n)
+    fn save(&self, out: &mut [u64], fingerprint: u64) -> Result<usize, StateError> {
+        let (n, own_len, total) = (self.inputs(), self.own_len(), self.state_len());
+        if out.len() < total {
+            return Err(StateError::BufferTooShort {
+                needed: total,
+                got: out.len(),
+            });
         }
+        let (own, inner) = out.split_at_mut(own_len.min(out.len()));
+        let mut w = Writer::begin(own, own_len, E::KIND, n, fingerprint)?;
+        w.bool(self.started);
+        w.f64s(&self.theta_hat[..n]);
+        let own_len = w.finish();
+        let inner_len = self.estimator.save_state(inner)?;
+        Ok(own_len + inner_len)
     }
 
-    /// [`Self::advance_n`] for `n < N`, out of line so the exact body stays the one inlined.
-    #[inline(never)]
-    fn advance_part<L: Limiter>(
-        &mut self,
-        y: f64,
-        theta: &mut [f64],
-        u: &mut [f64],
-        lim: L,
-        n: usize,
-    ) -> Step {
-        self.advance_n(y, theta, u, lim, n)
+    fn restore(&mut self, words: &[u64], fingerprint: u64) -> Result<(), StateError> {
+        let (n, own_len, total) = (self.inputs(), self.own_len(), self.state_len());
+        let head = words.get(..own_len).unwrap_or(words);
+        let mut r = Reader::begin(head, own_len, E::KIND, n, fingerprint).map_err(|e| match e {
+            StateError::WrongLength { .. } => StateError::WrongLength {
+                expected: total,
+                got: words.len(),
+            },
+            e => e,
+        })?;
+        if words.len() != total {
+            return Err(StateError::WrongLength {
+                expected: total,
+                got: words.len(),
+            });
+        }
+        let started = r.bool("started")?;
+        let mut theta_hat = [0.0; N];
+        r.f64s(&mut theta_hat[..n]);
+        let mut estimator = self.estimator.clone();
+        estimator.restore_state(words.get(own_len..).unwrap_or(&[]))?;
+        self.estimator = estimator;
+        self.started = started;
+        self.theta_hat = theta_hat;
+        Ok(())
+    }
+
+    fn reset(&mut self) {
+        self.estimator.reset();
+        self.theta_hat = [0.0; N];
+        self.started = false;
+    }
+}
+
+impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> DitherStep<N> for UnitVector<E, C, N> {
+    #[inline(always)]
+    fn inputs_in_use(&self) -> usize {
+        self.inputs()
+    }
+
+    #[inline(always)]
+    fn take_state(&mut self, other: &Self) {
+        self.estimator.take_state(&other.estimator);
+        self.theta_hat = other.theta_hat;
+        self.started = other.started;
     }
 
     #[inline(always)]
@@ -334,56 +373,6 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> UnitVector<E, C, N> {
         let mut s = self.estimator.step(f64::NAN, &mut [], &mut []);
         s.fault = Some(fault);
         s
-    }
-
-    fn save(&self, out: &mut [u64], fingerprint: u64) -> Result<usize, StateError> {
-        let (n, own_len, total) = (self.inputs(), self.own_len(), self.state_len());
-        if out.len() < total {
-            return Err(StateError::BufferTooShort {
-                needed: total,
-                got: out.len(),
-            });
-        }
-        let (own, inner) = out.split_at_mut(own_len.min(out.len()));
-        let mut w = Writer::begin(own, own_len, E::KIND, n, fingerprint)?;
-        w.bool(self.started);
-        w.f64s(&self.theta_hat[..n]);
-        let own_len = w.finish();
-        let inner_len = self.estimator.save_state(inner)?;
-        Ok(own_len + inner_len)
-    }
-
-    fn restore(&mut self, words: &[u64], fingerprint: u64) -> Result<(), StateError> {
-        let (n, own_len, total) = (self.inputs(), self.own_len(), self.state_len());
-        let head = words.get(..own_len).unwrap_or(words);
-        let mut r = Reader::begin(head, own_len, E::KIND, n, fingerprint).map_err(|e| match e {
-            StateError::WrongLength { .. } => StateError::WrongLength {
-                expected: total,
-                got: words.len(),
-            },
-            e => e,
-        })?;
-        if words.len() != total {
-            return Err(StateError::WrongLength {
-                expected: total,
-                got: words.len(),
-            });
-        }
-        let started = r.bool("started")?;
-        let mut theta_hat = [0.0; N];
-        r.f64s(&mut theta_hat[..n]);
-        let mut estimator = self.estimator.clone();
-        estimator.restore_state(words.get(own_len..).unwrap_or(&[]))?;
-        self.estimator = estimator;
-        self.started = started;
-        self.theta_hat = theta_hat;
-        Ok(())
-    }
-
-    fn reset(&mut self) {
-        self.estimator.reset();
-        self.theta_hat = [0.0; N];
-        self.started = false;
     }
 }
 
@@ -476,7 +465,7 @@ macro_rules! unit_vector_controller {
 
             #[inline]
             fn step(&mut self, y: f64, theta: &mut [f64], u: &mut [f64]) -> Step {
-                self.0.advance(y, theta, u, Free)
+                dither::step(&mut self.0, y, theta, u)
             }
 
             #[inline]
@@ -487,18 +476,7 @@ macro_rules! unit_vector_controller {
                 u: &mut [f64],
                 limits: &Limits<'_>,
             ) -> Step {
-                let n = self.0.inputs();
-                if limits.inputs() != n {
-                    return self.0.refused(Fault::WrongLength {
-                        slice: Slice::Limits,
-                        expected: n,
-                    });
-                }
-                if n == N && limits.inputs() == N {
-                    self.0.advance_n(y, theta, u, limits, N)
-                } else {
-                    self.0.advance_part(y, theta, u, limits, n)
-                }
+                dither::step_limited(&mut self.0, y, theta, u, limits)
             }
 
             fn reset(&mut self) {
