@@ -562,15 +562,14 @@ pub(crate) fn step_limited<C: DitherStep<N>, const N: usize>(
     limits: &Limits<'_>,
 ) -> Step {
     let n = c.inputs_in_use();
-    if limits.inputs() != n {
-        return c.refused(Fault::WrongLength {
-            slice: Slice::Limits,
-            expected: n,
-        });
-    }
     if n == N && limits.inputs() == N {
         // The exact body, which the compiler then knows takes limits for `N` inputs.
         c.advance_n(y, theta, u, limits, N)
+    } else if limits.inputs() != n {
+        c.refused(Fault::WrongLength {
+            slice: Slice::Limits,
+            expected: n,
+        })
     } else {
         step_part(c, y, theta, u, limits, n)
     }
