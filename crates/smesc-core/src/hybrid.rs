@@ -67,7 +67,8 @@ impl HybridConfig {
 
     /// The settings measured on the thesis' ch. 2.8 map (`docs/methods.md`, "Hybrid"), for `n`
     /// inputs at `dt = 1e-4`: a coarse search (the ch. 2.8 values with `mu = 1`, a constant
-    /// `rho = 300`, `ramp = 600`, `period = 0.01 s`, `lambda = 5` and an unsaturated reference)
+    /// `rho = 300`, `ramp = 600`, `lambda = 5`, an unsaturated reference, and the period
+    /// `n D / (2 rho)` for the box width `D = 3`, `0.005 n` s: 0.01 s at two inputs)
     /// handing over to bounded ES at Xopt's layout for that `dt` with `k = 5`, `a = 0.05`, both
     /// maximizing; the detector's and fall-back's defaults of [`HybridConfig::new`].
     #[must_use]
@@ -77,7 +78,7 @@ impl HybridConfig {
             mu: 1.0,
             ramp: 600.0,
             lambda: 5.0,
-            period_s: 0.01,
+            period_s: 0.005 * n as f64,
             ramp_limit: None,
             ..MonitoringConfig::thesis_ch2_8(n)
         };

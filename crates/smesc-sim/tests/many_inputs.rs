@@ -150,3 +150,42 @@ fn more_inputs_than_the_largest_capacity_are_refused_naming_x0() {
         assert_eq!((s.n, s.steps), (n, 100));
     }
 }
+
+/// Every method runs 128 inputs from a scenario file, with its defaults, for 4 s on the bowl from
+/// `|x - c|` = 1.605. The dither methods converge (above; Newton's two at 128 inputs run in
+/// their own tests in a small stack). The methods with a cyclic search give each direction
+/// `period / n` of the period, so at 128 inputs they have only started (monitoring 1.49, its
+/// observer variant 1.19, periodic switching 0.85); the Salamah–Özgüner law at its ch. 3.4
+/// gains ends farther than it started (2.16; why is not studied here). Measured, asserted
+/// within 10%.
+#[test]
+fn every_method_runs_128_inputs_from_a_scenario_file() {
+    use smesc_sim::Method;
+    let measured = [
+        (Method::Monitoring, 1.489),
+        (Method::PeriodicSwitching, 0.850),
+        (Method::SalamahOzguner, 2.163),
+        (Method::Gradient, 0.395),
+        (Method::MonitoringObserver, 1.189),
+        (Method::GradientUnitVector, 0.400),
+        (Method::BoundedEs, 0.809),
+        (Method::Hybrid, 0.404),
+    ];
+    for m in Method::ALL {
+        if matches!(m, Method::Newton | Method::NewtonUnitVector) {
+            continue;
+        }
+        let want = measured
+            .iter()
+            .find(|(k, _)| *k == m)
+            .map(|(_, w)| *w)
+            .unwrap_or_else(|| panic!("{m} has no measured row: add it"));
+        let s = summary(&bowl(m.name(), 128, 4.0, ""));
+        assert_eq!(s.n, 128, "{m}");
+        let err = s.error_final.unwrap();
+        assert!(
+            (err - want).abs() <= 0.1 * want,
+            "{m}: |x - c| = {err}, measured {want}"
+        );
+    }
+}
