@@ -9,6 +9,7 @@ mod lti;
 mod optim;
 pub mod pv;
 mod schedule;
+pub mod steering;
 pub mod wind;
 
 pub use error::PlantError;

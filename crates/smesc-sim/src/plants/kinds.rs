@@ -6,6 +6,7 @@ use serde::Deserialize;
 use smesc_plants::abs::Abs;
 use smesc_plants::chemostat::{Chemostat, Measured};
 use smesc_plants::pv::{Pv, PvString};
+use smesc_plants::steering::{Distance, Steering};
 use smesc_plants::wind::WindTurbine;
 use smesc_plants::{Plant, PlantError, Schedule};
 
@@ -57,6 +58,8 @@ kinds! {
     "abs" => Abs(AbsKeys),
     /// A chemostat, productivity over the dilution rate.
     "chemostat" => Chemostat(ChemostatKeys),
+    /// Orbit steering: correctors through a seeded response matrix, `-||R x - b||^2`.
+    "steering" => Steering(SteeringKeys),
 }
 
 impl Kind {
@@ -588,6 +591,92 @@ impl KindKeys for ChemostatKeys {
             quantities: Some(
                 Quantities::of(&[("dilution rate", "1/h")], (output, "g/l/h")).in_time("h"),
             ),
+        })
+    }
+}
+
+words! {
+    /// `plant.distance` of a steering problem: what the metrics measure.
+    DistanceKey { Inputs = "inputs", Orbit = "orbit" }
+}
+
+/// `kind = "steering"`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct SteeringKeys {
+    inputs: Option<i64>,
+    seed: Option<i64>,
+    condition: Option<f64>,
+    x0: Option<Vec<f64>>,
+    distance: Option<DistanceKey>,
+}
+
+/// The default ratio of the largest to the smallest singular value of a steering problem.
+const STEERING_CONDITION: f64 = 100.0;
+
+impl KindKeys for SteeringKeys {
+    fn check(self) -> Checked<Parts> {
+        let max = Steering::MAX_INPUTS;
+        let n = match self.inputs {
+            None => {
+                return Err(KeyError::new(
+                    "plant.inputs",
+                    format!("missing: give the number of correctors, 1 to {max}"),
+                ))
+            }
+            Some(k) if (1..=max as i64).contains(&k) => k as usize,
+            Some(k) => {
+                return Err(KeyError::new(
+                    "plant.inputs",
+                    format!("must be 1 to {max} correctors, got {k}"),
+                ))
+            }
+        };
+        let seed = match self.seed {
+            None => 1,
+            Some(s) if s >= 0 => s as u64,
+            Some(s) => {
+                return Err(KeyError::new(
+                    "plant.seed",
+                    format!("must be an integer >= 0, got {s}"),
+                ))
+            }
+        };
+        let condition = self
+            .condition
+            .unwrap_or(if n == 1 { 1.0 } else { STEERING_CONDITION });
+        if !(condition.is_finite() && (1.0..=Steering::MAX_CONDITION).contains(&condition)) {
+            return Err(KeyError::new(
+                "plant.condition",
+                format!(
+                    "the ratio of the largest to the smallest singular value must be 1 to 1e6, got {condition}"
+                ),
+            ));
+        }
+        let x0 = inputs_or(n, self.x0, || vec![0.0; n])?;
+        let mut model = Steering::new(n, seed, condition).map_err(|e| plant_error(&e))?;
+        model.distance = match self.distance {
+            None | Some(DistanceKey::Inputs) => Distance::Inputs,
+            Some(DistanceKey::Orbit) => Distance::Orbit,
+        };
+        // The optimum of the metric point: x*, or the target orbit b.
+        let optimum = match model.distance {
+            Distance::Inputs => model.optimum().to_vec(),
+            Distance::Orbit => model.target().to_vec(),
+        };
+        let model = Model::new("p", Vec::new(), false, move |inputs| {
+            let mut m = model.clone();
+            m.x0 = inputs.to_vec();
+            Ok(Box::new(m))
+        });
+        let names: Vec<String> = (1..=n).map(|i| format!("corrector {i}")).collect();
+        let inputs: Vec<(&str, &str)> = names.iter().map(|m| (m.as_str(), "")).collect();
+        Ok(Parts {
+            map: MapSpec::PlantOutput("-||R x - b||^2 of a seeded response matrix R"),
+            x0,
+            optimum: Some(optimum),
+            model: Some(model),
+            quantities: Some(Quantities::of(&inputs, ("-||R x - b||^2", ""))),
         })
     }
 }
