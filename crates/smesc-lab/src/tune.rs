@@ -82,6 +82,19 @@ pub const MAX_PROBE_MEASUREMENTS: usize = 2_500_000;
 pub const MIN_LATIN_HYPERCUBE_POINTS: usize = 100;
 /// The sliding condition must hold wherever `|dh/dx_i|` exceeds this fraction of `L` at most.
 pub const SLIDING_FRACTION: f64 = 0.5;
+/// The hybrid's search is coarse: its cycle along each input, `rho mu / p = RAMP_FRACTION mu /
+/// L`, is this fraction of the box's widest side `D`, so `mu = L D / (RAMP_FRACTION
+/// HYBRID_CYCLE_SLICES)`.
+pub const HYBRID_CYCLE_SLICES: f64 = 6.0;
+/// Each of the hybrid's search sub-intervals lasts at least this many lags, a quarter of
+/// [`MIN_LAGS_PER_DIRECTION`]: the coarse search does not average its residual over a
+/// sub-interval (the local law removes it), and half the box at `rho` is then the period.
+pub const HYBRID_MIN_LAGS_PER_DIRECTION: f64 = 25.0;
+/// The hybrid's dither amplitude is at most this fraction of the box's widest side.
+pub const HYBRID_DITHER_FRACTION: f64 = 0.02;
+/// The hybrid's detector: `settle_range` is the search's predicted cycle reach in `n` inputs
+/// times this margin.
+pub const HYBRID_SETTLE_MARGIN: f64 = 1.25;
 
 /// What is known before the first run.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -447,19 +460,20 @@ fn positive(field: Field, v: f64) -> Result<f64, LabError> {
     }
 }
 
-/// The gains of `method` (`periodic-switching`, `salamah-ozguner`, `monitoring` or
-/// `monitoring-observer`) by the rule of this module.
+/// The gains of `method` (`periodic-switching`, `salamah-ozguner`, `monitoring`,
+/// `monitoring-observer` or `hybrid`) by the rule of this module; for `hybrid` see
+/// [`hybrid_choices`].
 ///
 /// # Errors
 /// [`LabError::Option`] naming the input out of range, or a method the rule does not cover.
 pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
     let band_key = match method {
         Method::PeriodicSwitching | Method::SalamahOzguner => "epsilon",
-        Method::Monitoring | Method::MonitoringObserver => "mu",
+        Method::Monitoring | Method::MonitoringObserver | Method::Hybrid => "mu",
         other => {
             return Err(LabError::option(
                 Field::Method,
-                format!("the rule tunes the sliding-mode methods (periodic-switching, salamah-ozguner, monitoring, monitoring-observer), not {other}"),
+                format!("the rule tunes the sliding-mode methods (periodic-switching, salamah-ozguner, monitoring, monitoring-observer) and the hybrid, not {other}"),
             ))
         }
     };
@@ -496,7 +510,7 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
         if band_key != "mu" {
             return Err(LabError::option(
                 Field::Basin,
-                "the rule for local extrema is the monitoring function's (methods monitoring, monitoring-observer)",
+                "the rule for local extrema is the monitoring function's (methods monitoring, monitoring-observer, hybrid)",
             ));
         }
     }
@@ -543,11 +557,32 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
     // sqrt(n) 2 b / L: the band that keeps it within the tolerance.
     let cycle_band = tolerance.map(|tol| tol * SLIDING_FRACTION * l / root);
     let wanted = cycle_band.map_or(resolution, |c| c.min(resolution));
+    let hybrid = method == Method::Hybrid;
+    let d_max = k
+        .lower
+        .iter()
+        .zip(&k.upper)
+        .map(|(a, b)| b - a)
+        .fold(0.0, f64::max);
+    // The hybrid's search is coarse: its band is sized to the box and the slope, its cycle a
+    // fraction of the box, not to the resolution.
+    let coarse = l * d_max / (RAMP_FRACTION * HYBRID_CYCLE_SLICES);
+    let wanted = if hybrid { coarse } else { wanted };
     let band = wanted.max(noise_band);
     choices.push(Choice {
         key: band_key,
         value: band,
-        condition: if noise_band > wanted {
+        condition: if hybrid {
+            format!(
+                "the coarse search (its residual is the local law's to remove): its cycle along an input, rho mu / p = {RAMP_FRACTION} mu / L, is 1/{HYBRID_CYCLE_SLICES} of the box's widest side D, mu = L D / ({RAMP_FRACTION} * {HYBRID_CYCLE_SLICES}) = {l:.4} * {d_max} / {} = {coarse:.4}; {}",
+                RAMP_FRACTION * HYBRID_CYCLE_SLICES,
+                if noise_band > coarse {
+                    format!("raised to the noise band {NOISE_SPAN} sigma = {NOISE_SPAN} * {} = {band:.4}", k.noise_std)
+                } else {
+                    format!("the noise band {NOISE_SPAN} sigma = {noise_band:.4} is below it")
+                }
+            )
+        } else if noise_band > wanted {
             format!(
                 "above the noise band: {NOISE_SPAN} sigma = {NOISE_SPAN} * {} = {band:.4} > {}",
                 k.noise_std,
@@ -607,13 +642,12 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
             rho = lowered;
         }
     }
-    let d_max = k
-        .lower
-        .iter()
-        .zip(&k.upper)
-        .map(|(a, b)| b - a)
-        .fold(0.0, f64::max);
-    let sub = (d_max / (2.0 * rho)).max(MIN_LAGS_PER_DIRECTION * tau);
+    let min_lags = if hybrid {
+        HYBRID_MIN_LAGS_PER_DIRECTION
+    } else {
+        MIN_LAGS_PER_DIRECTION
+    };
+    let sub = (d_max / (2.0 * rho)).max(min_lags * tau);
     let period = n as f64 * sub;
     let mut ramp_condition = if rho < rho_disc {
         format!(
@@ -658,16 +692,22 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
     choices.push(Choice {
         key: "period",
         value: period,
-        condition: if sub > MIN_LAGS_PER_DIRECTION * tau {
-            format!("n D / (2 rho) = {n} * {d_max} / (2 * {rho:.4}): half the box per sub-interval")
+        condition: if sub > min_lags * tau {
+            format!("n D / (2 rho) = {n} * {d_max} / (2 * {rho:.4}): half the box per sub-interval, at least {min_lags} lags")
         } else {
             format!(
-                "n * {MIN_LAGS_PER_DIRECTION} tau: each sub-interval lasts {MIN_LAGS_PER_DIRECTION} lags (half the box, D / (2 rho) = {:.4} s, is shorter)",
+                "n * {min_lags} tau: each sub-interval lasts {min_lags} lags (half the box, D / (2 rho) = {:.4} s, is shorter)",
                 d_max / (2.0 * rho)
             )
         },
     });
-    let (climb, prediction) = match (k.y0, k.y_best) {
+    let local = hybrid.then(|| hybrid_choices(k, dt, band, rho, p, d_max));
+    let mut local_time = 0.0;
+    if let Some((more, t)) = local {
+        choices.extend(more);
+        local_time = t;
+    }
+    let (climb, mut prediction) = match (k.y0, k.y_best) {
         (Some(y0), Some(yb)) => (
             (yb - y0).abs(),
             format!("|y_best - y(x0)| / p + Ts = |{yb:.4} - {y0:.4}| / {p:.4} + {period:.4}"),
@@ -683,6 +723,11 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
             )
         }
     };
+    if hybrid {
+        prediction.push_str(&format!(
+            ", + the local law's settle_range / (a w_low) = {local_time:.4} s (bounded ES at its full speed a w_low over the hand-over's distance)"
+        ));
+    }
     let mut tuning = Tuning {
         method: method.name().to_string(),
         knowledge: k.clone(),
@@ -691,7 +736,7 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
         kept: Vec::new(),
         predicted_final_error: (band_key == "epsilon").then(|| root * rho * band / (p + lambda)),
         advice: None,
-        predicted_reach_s: climb / p + period,
+        predicted_reach_s: climb / p + period + local_time,
         prediction,
     };
     tuning.checks = self_check(&tuning, tau);
@@ -710,6 +755,73 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
         ));
     }
     Ok(tuning)
+}
+
+/// The hybrid's local law and detector, after its search (`mu` = `band`, `rho`, `p`) is tuned,
+/// with `D` the box's widest side and `tol` the tolerance (0.1 without one):
+///
+/// 1. `oscillation_size a = min(0.02 D, tol / (2 sqrt(ceil(n / 2))))`: a few % of the box,
+///    and the dither's circle (bounded ES dithers the inputs in pairs, cosine and sine at one
+///    frequency, so each pair circles at radius `a`) within half the tolerance in `n` inputs;
+/// 2. `gain k = D / (L a^2)`: bounded ES's averaged law moves the input at
+///    `k a^2 w / 2 |grad|`, and never faster than the dither's own speed `a w`; with the slope
+///    taken to grow linearly from 0 at `x*` to `L` at half the box, `|grad| = 2 L r / D` at a
+///    distance `r`, `k` makes the averaged speed reach `a w` at `r = a`: the law moves at its
+///    full speed until within its own dither amplitude of `x*`;
+/// 3. `settle_range = 1.25 sqrt(n) rho mu / p`: near a directional extremum the search's input
+///    moves at `rho` between switchings that come every `mu / p` (the ramp outrunning a flat
+///    `y` by the band), so its cycle reaches `rho mu / p` along each input and `sqrt(n)` times
+///    that in `n` inputs; the detector's width is that with 25 % margin.
+///
+/// Returns the choices and the local law's predicted time over the hand-over's distance,
+/// `settle_range / (a w_low)`.
+fn hybrid_choices(
+    k: &Knowledge,
+    dt: f64,
+    mu: f64,
+    rho: f64,
+    p: f64,
+    d_max: f64,
+) -> (Vec<Choice>, f64) {
+    let n = k.lower.len();
+    let l = k.grad_bound;
+    let (tol, tol_given) = match k.tolerance {
+        Some(t) if t.is_finite() && t > 0.0 => (t, true),
+        _ => (0.1, false),
+    };
+    let pairs = n.div_ceil(2) as f64;
+    let by_box = HYBRID_DITHER_FRACTION * d_max;
+    let by_tol = tol / (2.0 * pairs.sqrt());
+    let a = by_box.min(by_tol);
+    let gain = d_max / (l * a * a);
+    let reach = rho * mu / p;
+    let settle = HYBRID_SETTLE_MARGIN * (n as f64).sqrt() * reach;
+    let w_low = smesc_core::BoundedEsConfig::at_dt(n, dt).frequency_low_rad_s;
+    let choices = vec![
+        Choice {
+            key: "oscillation_size",
+            value: a,
+            condition: format!(
+                "min({HYBRID_DITHER_FRACTION} D, tol / (2 sqrt(ceil(n / 2)))) = min({by_box:.4}, {by_tol:.4}): a few % of the box, and the dither's circle of radius a per pair of inputs within half the tolerance {tol}{}",
+                if tol_given { "" } else { " (the default, none given)" }
+            ),
+        },
+        Choice {
+            key: "gain",
+            value: gain,
+            condition: format!(
+                "D / (L a^2) = {d_max} / ({l:.4} * {a:.4}^2): the averaged speed k a^2 w / 2 |grad| reaches the dither's own speed a w where |grad| = 2 L a / D (a linear slope, L at half the box), at distance a from x*"
+            ),
+        },
+        Choice {
+            key: "settle_range",
+            value: settle,
+            condition: format!(
+                "{HYBRID_SETTLE_MARGIN} sqrt(n) rho mu / p = {HYBRID_SETTLE_MARGIN} * sqrt({n}) * {rho:.4} * {mu:.4} / {p:.4}: the search's cycle near an extremum (rho for mu / p between switchings) in {n} inputs, with 25 % margin"
+            ),
+        },
+    ];
+    (choices, settle / (a * w_low))
 }
 
 /// Tests `tuning`'s values against every condition the rule states, with `tau` the lag (one
@@ -771,13 +883,15 @@ pub fn self_check(t: &Tuning, tau: f64) -> Vec<Check> {
         detail: format!("{how} = {interval:.4e} s >= the lag tau = {tau} s"),
     });
     let sub = period / n;
+    let lags = if t.method == Method::Hybrid.name() {
+        HYBRID_MIN_LAGS_PER_DIRECTION
+    } else {
+        MIN_LAGS_PER_DIRECTION
+    };
     out.push(Check {
         condition: "sub-interval",
-        holds: sub * slack >= MIN_LAGS_PER_DIRECTION * tau,
-        detail: format!(
-            "Ts / n = {sub:.4e} s >= {MIN_LAGS_PER_DIRECTION} tau = {:.4e} s",
-            MIN_LAGS_PER_DIRECTION * tau
-        ),
+        holds: sub * slack >= lags * tau,
+        detail: format!("Ts / n = {sub:.4e} s >= {lags} tau = {:.4e} s", lags * tau),
     });
     out
 }

@@ -653,3 +653,202 @@ fn the_probe_s_work_is_bounded_before_it_starts() {
         r.tuning.value("period").unwrap()
     );
 }
+
+/// The hybrid's rule (docs/tuning.md, "The hybrid"): a coarse search whose band comes from the
+/// box and the slope, its cycle `12 mu / L` a sixth of the box, with the monitoring rule's
+/// `rho`, ramp and `lambda` and half the box per sub-interval; bounded ES's dither a few % of
+/// the box within half the tolerance, its gain `D / (L a^2)`; the detector's width the search's
+/// cycle in `n` inputs with 25 % margin.
+#[test]
+fn the_hybrid_s_rule_sizes_a_coarse_search_its_local_law_and_its_detector() {
+    let k = Knowledge {
+        tolerance: Some(0.1),
+        ..knowledge(-1.5, 1.5, 2, 25.5)
+    };
+    let t = tune(Method::Hybrid, &k).unwrap();
+    assert_eq!(t.method, "hybrid");
+    let mu = 25.5 * 3.0 / 72.0;
+    let rho = mu / (1.25 * 25.5 * 1e-4);
+    let p = rho * 25.5 / 12.0;
+    assert!(close(t.value("mu").unwrap(), mu));
+    assert!(close(t.value("rho").unwrap(), rho));
+    assert!(close(t.value("ramp").unwrap(), p));
+    assert!(close(t.value("lambda").unwrap(), 5.0));
+    // Half the box per sub-interval, 45 samples: above the hybrid's floor of 25.
+    assert!(close(t.value("period").unwrap(), 2.0 * 3.0 / (2.0 * rho)));
+    // min(0.02 D, tol / 2) for one pair of inputs.
+    assert!(close(t.value("oscillation_size").unwrap(), 0.05));
+    assert!(close(t.value("gain").unwrap(), 3.0 / (25.5 * 0.05 * 0.05)));
+    assert!(close(
+        t.value("settle_range").unwrap(),
+        1.25 * 2f64.sqrt() * rho * mu / p
+    ));
+    assert!(t.checks.iter().all(|c| c.holds), "{:?}", t.checks);
+    for c in &t.choices {
+        assert!(!c.condition.is_empty(), "{}", c.key);
+    }
+    // The detector's width is the search's cycle, 12 mu / L per input, in n inputs.
+    assert!(close(
+        t.value("settle_range").unwrap(),
+        1.25 * 2f64.sqrt() * 12.0 * mu / 25.5
+    ));
+
+    // Five inputs: three pairs share the tolerance, the box's 2 % is wider.
+    let t = tune(
+        Method::Hybrid,
+        &Knowledge {
+            tolerance: Some(0.1),
+            ..knowledge(-2.0, 2.0, 5, 10.0)
+        },
+    )
+    .unwrap();
+    let a = 0.1 / (2.0 * 3f64.sqrt());
+    assert!(close(t.value("oscillation_size").unwrap(), a));
+    assert!(close(t.value("gain").unwrap(), 4.0 / (10.0 * a * a)));
+
+    // Half the box at rho is 45 lags whatever L and D (D / (2 rho) = 1.25 L tau 72 / (2 L)),
+    // so only noise above the coarse band, which sets the band and so a faster rho, brings the
+    // sub-interval to its floor of 25 lags: here 12.
+    let noisy = Knowledge {
+        noise_std: 0.5,
+        ..k.clone()
+    };
+    let t = tune(Method::Hybrid, &noisy).unwrap();
+    assert!(close(t.value("mu").unwrap(), 4.0));
+    assert!(close(t.value("period").unwrap(), 2.0 * 25.0 * 1e-4));
+    assert!(t.checks.iter().all(|c| c.holds), "{:?}", t.checks);
+    // The basin condition is met by the coarse search's own ramp up to W = D / (1080 lambda dt)
+    // = 1.85 D (the cap over rho L / 12 is 3 mu n / (lambda W L Ts)); a wider basin slows the
+    // ramp as for monitoring, which widens the search's cycle and so the detector's width.
+    let t = tune(
+        Method::Hybrid,
+        &Knowledge {
+            basin: Some(7.0),
+            tolerance: Some(0.1),
+            ..knowledge(-2.0, 2.0, 1, 33.0)
+        },
+    )
+    .unwrap();
+    assert!(close(
+        t.value("ramp").unwrap(),
+        33.0 * 4.0 / 72.0 / (1.25 * 1e-4) / 12.0
+    ));
+    let basin = Knowledge {
+        basin: Some(10.0),
+        tolerance: Some(0.1),
+        ..knowledge(-2.0, 2.0, 1, 33.0)
+    };
+    let t = tune(Method::Hybrid, &basin).unwrap();
+    let (mu, rho) = (33.0 * 4.0 / 72.0, 33.0 * 4.0 / 72.0 / (1.25 * 33.0 * 1e-4));
+    let ts = 4.0 / (2.0 * rho);
+    let p = mu * rho / (4.0 * 5.0 * 10.0 * ts);
+    assert!(p < rho * 33.0 / 12.0);
+    assert!(close(t.value("ramp").unwrap(), p));
+    assert!(close(t.value("settle_range").unwrap(), 1.25 * rho * mu / p));
+}
+
+/// Steps until within 0.1 of x* for good (and the final error) from each start.
+fn hybrid_runs(s: &Scenario, starts: &[&str]) -> Vec<(f64, f64)> {
+    starts
+        .iter()
+        .map(|x0| {
+            let out = run_method(
+                &with(s, &[("plant.x0", x0)]),
+                Method::Hybrid,
+                RunOptions { record: false },
+            )
+            .unwrap()
+            .summary;
+            let n = steps(&out);
+            eprintln!(
+                "{}: x0 = {x0}: {n} steps, final error {:.4}",
+                s.name,
+                out.error_final.unwrap()
+            );
+            (n, out.error_final.unwrap())
+        })
+        .collect()
+}
+
+/// A base scenario, the shipped tuned one, the box's half width, three starts, the steps
+/// measured from them and the steps of the methods to beat.
+type Case = (
+    &'static str,
+    &'static str,
+    f64,
+    [&'static str; 3],
+    [f64; 3],
+    [f64; 3],
+);
+
+/// The shipped `tuned-hybrid-*.toml` hold the settings of one `smesc tune --method hybrid`
+/// call, written as the tool writes them, and reach in fewer steps than bounded ES's best run
+/// of a grid on the ch. 2.8 map (636, 712, 953) and than the best gradient methods on the
+/// quartic, the global minimum from every start.
+#[test]
+fn the_tuned_hybrid_scenarios_are_one_tune_call_and_reach_in_fewer_steps() {
+    use smesc_lab::tune::tune_scenario;
+    let cases: [Case; 2] = [
+        (
+            "hybrid-ch2.8.toml",
+            "tuned-hybrid-ch2.8.toml",
+            1.5,
+            ["[-1.5,-1.5]", "[-1.5,1.5]", "[1.5,1.5]"],
+            // Measured 410, 290, 198; bounded ES's best of a grid 636, 712, 953.
+            [410.0, 290.0, 198.0],
+            [636.0, 712.0, 953.0],
+        ),
+        (
+            "hybrid-quartic.toml",
+            "tuned-hybrid-quartic.toml",
+            2.0,
+            ["[-2.0]", "[-1.5]", "[0.0]"],
+            // Measured 589, 207, 169; the best gradient methods 2,256, 2,193, 881.
+            [589.0, 207.0, 169.0],
+            [2256.0, 2193.0, 881.0],
+        ),
+    ];
+    for (base, shipped, half, starts, measured, others) in cases {
+        let base = scenario(base);
+        let r = tune_scenario(
+            &base,
+            &smesc_lab::tune::Request {
+                method: Some(Method::Hybrid),
+                bounds: Some(
+                    smesc_lab::sweep::Bounds::uniform(-half, half, base.inputs()).unwrap(),
+                ),
+                ..request(base.inputs())
+            },
+        )
+        .unwrap();
+        let shipped = scenario(shipped);
+        assert_eq!(shipped.method, Method::Hybrid);
+        let mine = shipped.controller.merged(Method::Hybrid);
+        for c in &r.tuning.choices {
+            let (_, v) = mine
+                .iter()
+                .find(|(k, _)| *k == c.key)
+                .unwrap_or_else(|| panic!("{} missing from {}", c.key, shipped.name));
+            let v = v.as_float().unwrap();
+            assert!(
+                (v - c.value).abs() <= 1e-5 * c.value.abs(),
+                "{}: shipped {v}, tuned {}",
+                c.key,
+                c.value
+            );
+        }
+        // The tool's own file runs as the shipped one does.
+        let written =
+            Scenario::from_toml(&tuned_scenario(&base, &r.tuning).unwrap(), "w.toml").unwrap();
+        let runs = hybrid_runs(&shipped, &starts);
+        assert_eq!(runs, hybrid_runs(&written, &starts));
+        for ((n, e), (m, other)) in runs.iter().zip(measured.iter().zip(others)) {
+            assert!(
+                *n <= 1.1 * m && *n < other,
+                "{n} steps (measured {m}, against {other})"
+            );
+            // Within 0.1 of the global optimum at the end: the dither's amplitude, 0.05.
+            assert!(*e < 0.06, "{e}");
+        }
+    }
+}
