@@ -24,15 +24,18 @@ use crate::run_cmd::{load, Sets};
 /// monitoring function's oscillation stays wider than a local basin. The settings are checked
 /// against every condition before they are printed (a tuning that fails one exits 2 with the
 /// condition and its numbers); the file's other keys are listed as kept or removed (a
-/// ramp_limit the probe contradicts, a modulation, a time scaling). docs/tuning.md.
+/// ramp_limit the probe contradicts, a modulation, a time scaling). With --method hybrid the
+/// search is coarse (its band from the box and the bound, its cycle a sixth of the box), and
+/// the rule adds bounded ES's oscillation_size and gain and the detector's settle_range.
+/// docs/tuning.md.
 ///
 /// Example: smesc tune scenarios/successors-ch2.8.toml --box=-1.5:1.5 --probe 5 --write tuned.toml
 #[derive(Debug, Args)]
 pub(crate) struct TuneArgs {
     /// The scenario file (TOML): its plant is probed, its dt and noise are the defaults.
     scenario: PathBuf,
-    /// The method to tune: periodic-switching, salamah-ozguner, monitoring or
-    /// monitoring-observer [default: periodic-switching; monitoring with --basin].
+    /// The method to tune: periodic-switching, salamah-ozguner, monitoring,
+    /// monitoring-observer or hybrid [default: periodic-switching; monitoring with --basin].
     #[arg(long)]
     method: Option<Method>,
     /// The input box, MIN:MAX for every input or MIN:MAX,MIN:MAX,... one per input (e.g.

@@ -44,6 +44,71 @@ fn tune_prints_each_gain_with_its_condition_and_writes_a_scenario_that_runs() {
 }
 
 #[test]
+fn tune_method_hybrid_prints_the_search_the_local_law_and_the_detector() {
+    let dir = tmp("tune-hybrid");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("tuned.toml");
+    let args = [
+        "tune",
+        "scenarios/hybrid-ch2.8.toml",
+        "--method",
+        "hybrid",
+        "--box=-1.5:1.5",
+    ];
+    let mut json = args.to_vec();
+    json.extend(["--json", "--write", file.to_str().unwrap()]);
+    let v = smesc_json(&json);
+    assert_eq!(v["method"], "hybrid");
+    let choices = v["choices"].as_array().unwrap();
+    let keys: Vec<&str> = choices.iter().map(|c| c["key"].as_str().unwrap()).collect();
+    assert_eq!(
+        keys,
+        [
+            "mu",
+            "rho",
+            "ramp",
+            "lambda",
+            "period",
+            "oscillation_size",
+            "gain",
+            "settle_range"
+        ]
+    );
+    let value = |key: &str| {
+        choices.iter().find(|c| c["key"] == key).unwrap()["value"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((value("mu") - 25.5 * 3.0 / 72.0).abs() < 1e-6);
+    assert!((value("gain") - 3.0 / (25.5 * 0.0025)).abs() < 1e-4);
+    assert!((value("settle_range") - 0.883883).abs() < 1e-6);
+    assert!(choices
+        .iter()
+        .all(|c| !c["condition"].as_str().unwrap().is_empty()));
+    // The text report: one line per choice, with its condition.
+    let o = smesc(&args);
+    assert_eq!(o.status.code(), Some(0));
+    let out = text(&o.stdout);
+    assert!(
+        out.contains("  gain     = 47.06        D / (L a^2)"),
+        "{out}"
+    );
+    assert!(out.contains("  settle_range = 0.8839"), "{out}");
+    let run = smesc_json(&[
+        "run",
+        file.to_str().unwrap(),
+        "--json",
+        "--out",
+        dir.join("run").to_str().unwrap(),
+    ]);
+    assert_eq!(run["method"], "hybrid");
+    // Measured: 410 steps from (-1.5, -1.5).
+    let steps = run["reach_time"].as_f64().unwrap() / 1e-4;
+    assert!(steps < 450.0, "{steps}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn bad_tuning_input_exits_2_naming_the_option() {
     let o = smesc(&[
         "tune",
