@@ -30,6 +30,12 @@
 //!    `mu rho / (2 lambda |e|)` with `|e|` growing like `p Ts / n` over a sub-interval, must stay
 //!    wider than `W`: `p <= mu rho n / (4 lambda W Ts)` (a factor 2 of margin on that bound).
 //!
+//! 7. for the hybrid (`Method::Hybrid`) the search is coarse: `mu = max(L D / 72, 8 sigma)`,
+//!    its cycle near an extremum `rho mu / p = 12 mu / L` a sixth of the box, then 2.-4. and 6.
+//!    as for monitoring, with each sub-interval at least 25 lags; then bounded ES's
+//!    `oscillation_size a = min(0.02 D, tol / (2 sqrt(ceil(n / 2))))`, its `gain = D / (L a^2)`
+//!    and the detector's `settle_range = 1.25 sqrt(n) rho mu / p` (`hybrid_choices`).
+//!
 //! The predicted reach time is the time the ramp needs to climb from `y(x0)` to the best `y`
 //! known (the probe's, or the bound `L D_1 / 2` with `D_1` the sum of the box widths), plus
 //! one period.
@@ -178,7 +184,7 @@ pub struct Tuning {
     pub predicted_reach_s: f64,
     /// The switching laws' bound on the final distance from `x*`: their limit cycle reaches
     /// `A = rho b / (p + lambda)` along each input, so at most `sqrt(n) A` in all; `None` for
-    /// the monitoring function.
+    /// the monitoring function and the hybrid (whose final error is its dither's).
     pub predicted_final_error: Option<f64>,
     /// What to change when that bound exceeds the scenario's tolerance (the band it allows, and
     /// the noise level under which that band is above the noise band); `None` when it does not.
@@ -461,8 +467,7 @@ fn positive(field: Field, v: f64) -> Result<f64, LabError> {
 }
 
 /// The gains of `method` (`periodic-switching`, `salamah-ozguner`, `monitoring`,
-/// `monitoring-observer` or `hybrid`) by the rule of this module; for `hybrid` see
-/// [`hybrid_choices`].
+/// `monitoring-observer` or `hybrid`) by the rule of this module (for `hybrid`, its item 7).
 ///
 /// # Errors
 /// [`LabError::Option`] naming the input out of range, or a method the rule does not cover.
