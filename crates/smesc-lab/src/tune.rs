@@ -33,7 +33,8 @@
 //! 7. for the hybrid (`Method::Hybrid`) the search is coarse: `mu = max(L D / 72, 8 sigma)`,
 //!    its cycle near an extremum `rho mu / p = 12 mu / L` a sixth of the box, then 2.-4. and 6.
 //!    as for monitoring, with each sub-interval at least 25 lags; then bounded ES's
-//!    `oscillation_size a = min(0.02 D, tol / (2 sqrt(ceil(n / 2))))`, its `gain = D / (L a^2)`
+//!    `oscillation_size a = min(0.02 D, tol / (2 sqrt(ceil(n / 2))))`, its
+//!    `gain = min(D / (L a^2), 1 / (8 sigma))`
 //!    and the detector's `settle_range = 1.25 sqrt(n) rho mu / p` (`hybrid_choices`).
 //!
 //! The predicted reach time is the time the ramp needs to climb from `y(x0)` to the best `y`
@@ -768,11 +769,12 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
 /// 1. `oscillation_size a = min(0.02 D, tol / (2 sqrt(ceil(n / 2))))`: a few % of the box,
 ///    and the dither's circle (bounded ES dithers the inputs in pairs, cosine and sine at one
 ///    frequency, so each pair circles at radius `a`) within half the tolerance in `n` inputs;
-/// 2. `gain k = D / (L a^2)`: bounded ES's averaged law moves the input at
+/// 2. `gain k = min(D / (L a^2), 1 / (8 sigma))`: bounded ES's averaged law moves the input at
 ///    `k a^2 w / 2 |grad|`, and never faster than the dither's own speed `a w`; with the slope
 ///    taken to grow linearly from 0 at `x*` to `L` at half the box, `|grad| = 2 L r / D` at a
 ///    distance `r`, `k` makes the averaged speed reach `a w` at `r = a`: the law moves at its
-///    full speed until within its own dither amplitude of `x*`;
+///    full speed until within its own dither amplitude of `x*`; and the noise band `8 sigma`
+///    moves the dither's phase `k C` by at most one radian;
 /// 3. `settle_range = 1.25 sqrt(n) rho mu / p`: near a directional extremum the search's input
 ///    moves at `rho` between switchings that come every `mu / p` (the ramp outrunning a flat
 ///    `y` by the band), so its cycle reaches `rho mu / p` along each input and `sqrt(n)` times
@@ -798,7 +800,15 @@ fn hybrid_choices(
     let by_box = HYBRID_DITHER_FRACTION * d_max;
     let by_tol = tol / (2.0 * pairs.sqrt());
     let a = by_box.min(by_tol);
-    let gain = d_max / (l * a * a);
+    let by_speed = d_max / (l * a * a);
+    let noise_band = NOISE_SPAN * k.noise_std;
+    // The noise band moves the dither's phase k C by at most one radian.
+    let by_noise = if noise_band > 0.0 {
+        1.0 / noise_band
+    } else {
+        f64::INFINITY
+    };
+    let gain = by_speed.min(by_noise);
     let reach = rho * mu / p;
     let settle = HYBRID_SETTLE_MARGIN * (n as f64).sqrt() * reach;
     let w_low = smesc_core::BoundedEsConfig::at_dt(n, dt).frequency_low_rad_s;
@@ -814,9 +824,16 @@ fn hybrid_choices(
         Choice {
             key: "gain",
             value: gain,
-            condition: format!(
-                "D / (L a^2) = {d_max} / ({l:.4} * {a:.4}^2): the averaged speed k a^2 w / 2 |grad| reaches the dither's own speed a w where |grad| = 2 L a / D (a linear slope, L at half the box), at distance a from x*"
-            ),
+            condition: if by_noise < by_speed {
+                format!(
+                    "1 / ({NOISE_SPAN} sigma) = 1 / {noise_band:.4}: the noise band moves the dither's phase k C by at most 1 rad, below D / (L a^2) = {by_speed:.4} (the averaged speed k a^2 w / 2 |grad| at the dither's own speed a w where |grad| = 2 L a / D)"
+                )
+            } else {
+                format!(
+                    "D / (L a^2) = {d_max} / ({l:.4} * {a:.4}^2): the averaged speed k a^2 w / 2 |grad| reaches the dither's own speed a w where |grad| = 2 L a / D (a linear slope, L at half the box), at distance a from x*; the noise band moves the phase k C by {:.4} rad",
+                    gain * noise_band
+                )
+            },
         },
         Choice {
             key: "settle_range",

@@ -715,6 +715,8 @@ fn the_hybrid_s_rule_sizes_a_coarse_search_its_local_law_and_its_detector() {
     };
     let t = tune(Method::Hybrid, &noisy).unwrap();
     assert!(close(t.value("mu").unwrap(), 4.0));
+    // And the gain is capped so the noise band moves the dither's phase by one radian.
+    assert!(close(t.value("gain").unwrap(), 1.0 / 4.0));
     assert!(close(t.value("period").unwrap(), 2.0 * 25.0 * 1e-4));
     assert!(t.checks.iter().all(|c| c.holds), "{:?}", t.checks);
     // The basin condition is met by the coarse search's own ramp up to W = D / (1080 lambda dt)
@@ -850,5 +852,34 @@ fn the_tuned_hybrid_scenarios_are_one_tune_call_and_reach_in_fewer_steps() {
             // Within 0.1 of the global optimum at the end: the dither's amplitude, 0.05.
             assert!(*e < 0.06, "{e}");
         }
+    }
+}
+
+/// With noise std 0.01 on the ch. 2.8 map the rule's gain is 1 / (8 sigma) = 12.5, not 47: at
+/// 47 the noise moves the dither's phase k C by 3.8 rad over the noise band and the runs
+/// reach 0.1 for good only at 19,275 steps of 20,000 (seed 7); at 12.5 they do in 615, 496
+/// and 268 steps.
+#[test]
+fn a_noisy_ch_2_8_map_caps_the_hybrid_s_gain_by_the_noise() {
+    use smesc_lab::tune::tune_scenario;
+    let base = scenario("hybrid-ch2.8.toml");
+    let r = tune_scenario(
+        &base,
+        &smesc_lab::tune::Request {
+            method: Some(Method::Hybrid),
+            bounds: Some(smesc_lab::sweep::Bounds::uniform(-1.5, 1.5, 2).unwrap()),
+            noise: Some(0.01),
+            ..request(2)
+        },
+    )
+    .unwrap();
+    assert!(close(r.tuning.value("gain").unwrap(), 12.5));
+    let tuned = Scenario::from_toml(&tuned_scenario(&base, &r.tuning).unwrap(), "t.toml").unwrap();
+    let tuned = with(&tuned, &[("noise.std", "0.01"), ("noise.seed", "7")]);
+    let runs = hybrid_runs(&tuned, &["[-1.5,-1.5]", "[-1.5,1.5]", "[1.5,1.5]"]);
+    // Measured 615, 496, 268 steps, final errors 0.041-0.042.
+    for ((n, e), m) in runs.iter().zip([615.0, 496.0, 268.0]) {
+        assert!(*n <= 1.1 * m, "{n} steps (measured {m})");
+        assert!(*e < 0.06, "{e}");
     }
 }
