@@ -153,9 +153,19 @@ fn bench_suite_prints_a_leaderboard() {
 #[test]
 fn a_run_stopped_by_divergence_has_no_tracking_loss_and_fails() {
     // Newton's Riccati filter diverges on the PV plant at 11.36 s of 30: the run never reaches
-    // the last fifth, so it has no tail to score, and it counts as a failure.
+    // the last fifth, so it has no tail to score, and it counts as a failure. (The PV problem
+    // alone, in a folder of its own: Newton on the steering problems' 100 inputs takes long.)
+    let dir = tmp("suite-pv");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(
+        common::repo().join("benchmarks/pv-kc200gt.toml"),
+        dir.join("pv-kc200gt.toml"),
+    )
+    .unwrap();
     let v = smesc_json(&[
         "bench-suite",
+        "--dir",
+        dir.to_str().unwrap(),
         "--horizon",
         "full",
         "--methods",

@@ -203,7 +203,10 @@ def test_config_builds_the_same_controller_again(method):
     assert cfg["method"] == method and set(cfg) - {"method"} <= set(smesc.methods()[method].keys)
     json.dumps(cfg, allow_nan=False)
     for key, value in cfg.items():
-        assert isinstance(value, (float, str, bool, list, dict)), (key, value)
+        # Numbers are floats, but for counts (the hybrid's settle_switches, settle_sweeps).
+        assert isinstance(value, (float, str, bool, list, dict)) or (
+            type(value) is int and key.startswith("settle_")
+        ), (key, value)
         if isinstance(value, list):
             assert all(type(v) is float for v in value), key
     again = smesc.Controller.from_table(cfg, c.x0, c.dt)
