@@ -107,6 +107,13 @@ impl<const K: usize> MonitoringLanes<K> {
                 allowed: "lanes share one sign estimate per run only",
             });
         }
+        if let Some(lead) = config.ramp_lead {
+            return Err(ConfigError::OutOfRange {
+                name: "ramp_lead",
+                value: lead,
+                allowed: "lanes take the bare ramp only (ramp_lead unset)",
+            });
+        }
         if K == 0 {
             return Err(ConfigError::NoInputs);
         }

@@ -3,7 +3,7 @@
 use crate::error::{finite, positive, ConfigError};
 use crate::limits::{Free, Limiter, Limits};
 use crate::math::{abs, sgn};
-use crate::schedule::{fingerprint_schedule, Goal, PeriodRule, Tracker};
+use crate::schedule::{fingerprint_lead, fingerprint_schedule, Goal, PeriodRule, Tracker};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
 use crate::{Controller, Step};
 
@@ -70,6 +70,10 @@ pub struct MonitoringConfig {
     pub ramp_start: Option<f64>,
     /// Saturation of the ramp; `None` leaves it unbounded.
     pub ramp_limit: Option<f64>,
+    /// Lead `delta` (> `ramp * dt`, units of `y`) that holds the reference near the output, for
+    /// an extremum that moves: `r' = p - (p / delta) (r - y - delta)_+` (mirrored when
+    /// minimizing); `None`, the thesis' ramp, lets it run on past the extremum.
+    pub ramp_lead: Option<f64>,
     /// `lambda` (> 0): the decay rate of the monitoring function.
     pub lambda: f64,
     /// `mu` (> 0): the jump of the monitoring function at each switching; it sets the residual
@@ -102,6 +106,7 @@ impl MonitoringConfig {
             ramp: 3.0,
             ramp_start: None,
             ramp_limit: Some(5.0),
+            ramp_lead: None,
             lambda: 1.0,
             mu: 0.1,
             modulation: MonitoringModulation::Constant(5.0),
@@ -150,6 +155,7 @@ impl MonitoringConfig {
             (self.ramp, self.ramp_start, self.ramp_limit),
             self.goal,
         );
+        fingerprint_lead(&mut h, self.ramp_lead);
         h.f64(self.lambda).f64(self.mu);
         match self.modulation {
             MonitoringModulation::Constant(rho) => h.word(0).f64(rho),
@@ -385,7 +391,7 @@ impl SignSlots {
 impl MonitoringEsc {
     /// Builds the controller, refusing any parameter outside its range.
     pub fn new(config: MonitoringConfig) -> Result<Self, ConfigError> {
-        let law = MonitoringLaw::new(
+        let mut law = MonitoringLaw::new(
             config.inputs,
             config.dt_s,
             config.period_s,
@@ -396,6 +402,7 @@ impl MonitoringEsc {
             config.modulation,
             config.initial_sign,
         )?;
+        law.track = law.track.with_lead(config.ramp_lead)?;
         if config.sign_memory == SignMemory::PerDirection
             && config.inputs > MAX_PER_DIRECTION_INPUTS
         {

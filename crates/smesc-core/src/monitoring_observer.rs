@@ -31,7 +31,7 @@ use crate::error::{finite, positive, ConfigError};
 use crate::limits::{Free, Limits};
 use crate::math::abs;
 use crate::monitoring::{GainHook, MonitoringLaw, MonitoringModulation};
-use crate::schedule::{fingerprint_schedule, Goal, PeriodRule, Tracker};
+use crate::schedule::{fingerprint_lead, fingerprint_schedule, Goal, PeriodRule, Tracker};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
 use crate::{Controller, Step};
 
@@ -52,6 +52,10 @@ pub struct MonitoringObserverConfig {
     pub ramp_start: Option<f64>,
     /// Saturation of the ramp; `None` leaves it unbounded.
     pub ramp_limit: Option<f64>,
+    /// Lead `delta` (> `ramp * dt`, units of `y`) that holds the reference near the output, for
+    /// an extremum that moves: `r' = p - (p / delta) (r - y - delta)_+` (mirrored when
+    /// minimizing); `None`, the thesis' ramp, lets it run on past the extremum.
+    pub ramp_lead: Option<f64>,
     /// `lambda` (> 0): the decay rate of the monitoring function.
     pub lambda: f64,
     /// `mu` (> 0): the jump of the monitoring function at each switching.
@@ -83,6 +87,7 @@ impl MonitoringObserverConfig {
             ramp: 3.0,
             ramp_start: None,
             ramp_limit: Some(5.0),
+            ramp_lead: None,
             lambda: 1.0,
             mu: 0.1,
             modulation: MonitoringModulation::Constant(5.0),
@@ -129,6 +134,7 @@ impl MonitoringObserverConfig {
             (self.ramp, self.ramp_start, self.ramp_limit),
             self.goal,
         );
+        fingerprint_lead(&mut h, self.ramp_lead);
         h.f64(self.lambda).f64(self.mu);
         match self.modulation {
             MonitoringModulation::Constant(rho) => h.word(0).f64(rho),
@@ -199,7 +205,7 @@ impl MonitoringObserverEsc {
     /// Builds the controller, refusing any parameter outside its range, and an observer whose
     /// loop with the gain would diverge (`observer_gain >= observer_pole`).
     pub fn new(config: MonitoringObserverConfig) -> Result<Self, ConfigError> {
-        let law = MonitoringLaw::new(
+        let mut law = MonitoringLaw::new(
             config.inputs,
             config.dt_s,
             config.period_s,
@@ -210,6 +216,7 @@ impl MonitoringObserverEsc {
             config.modulation,
             config.initial_sign,
         )?;
+        law.track = law.track.with_lead(config.ramp_lead)?;
         positive("observer_pole", config.observer_pole)?;
         if !(finite("observer_gain", config.observer_gain)? >= 0.0
             && config.observer_gain < config.observer_pole)

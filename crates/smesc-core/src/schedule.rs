@@ -223,7 +223,8 @@ impl CyclicClock {
 }
 
 /// The ramp reference `r' = p`, started at a given value or at the first measurement,
-/// optionally saturated. Works on the internal (maximized) quantity.
+/// optionally saturated, and optionally held near the output by a lead `delta` (see
+/// [`Tracker::with_lead`]). Works on the internal (maximized) quantity.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Ramp {
     start: Option<f64>,
@@ -231,6 +232,11 @@ pub(crate) struct Ramp {
     step: f64,
     rate: f64,
     value: f64,
+    /// `delta`, how far the reference may run ahead of the output before it is pulled back;
+    /// infinite when off.
+    lead: f64,
+    /// `kappa dt = p dt / delta`, the share of the excess `r - y - delta` taken off per step.
+    leak: f64,
 }
 
 impl Ramp {
@@ -264,6 +270,8 @@ impl Ramp {
             step: rate * dt,
             rate,
             value: 0.0,
+            lead: f64::INFINITY,
+            leak: 0.0,
         })
     }
 
@@ -296,6 +304,26 @@ impl Ramp {
         }
     }
 
+    /// The value one step after `value` at the internal output `y`: [`Ramp::next_value`], less
+    /// `kappa dt (value - y - delta)` when the reference leads the output by more than `delta`.
+    /// Without a lead the excess is `-inf` and the value is [`Ramp::next_value`]'s, bit for bit.
+    #[inline(always)]
+    pub(crate) fn next_value_at(&self, value: f64, y: f64) -> f64 {
+        let next = self.next_value(value);
+        let excess = value - y - self.lead;
+        if excess > 0.0 {
+            next - self.leak * excess
+        } else {
+            next
+        }
+    }
+
+    /// Whether a lead holds the reference near the output.
+    #[inline(always)]
+    pub(crate) fn has_lead(&self) -> bool {
+        self.lead.is_finite()
+    }
+
     #[inline(always)]
     pub(crate) fn value(&self) -> f64 {
         self.value
@@ -315,6 +343,9 @@ pub(crate) struct Tracker {
     ramp: Ramp,
     sense: f64,
     started: bool,
+    /// The internal output of the step in progress, for the lead; NaN outside a step with a
+    /// finite measurement (so a held step advances the ramp without the lead's pull).
+    y: f64,
 }
 
 /// Where a step is: its time and search direction.
@@ -341,7 +372,36 @@ impl Tracker {
             ramp: Ramp::new(ramp.0, ramp.1, ramp.2, sense, dt)?,
             sense,
             started: false,
+            y: f64::NAN,
         })
+    }
+
+    /// Holds the reference near the output (`ramp_lead`, `delta` in the units of `y`, > `p dt`;
+    /// `None` leaves the ramp as it is):
+    ///
+    /// `r_{k+1} = r_k + p dt - kappa dt (r_k - y_k - delta)_+`, with `kappa = p / delta`
+    ///
+    /// (below the output when minimizing), after the saturation. Under it, with `v` the
+    /// largest fall of the output per second (`max(y_k - y_{k+1}) / dt`), the error stays
+    /// `e_k = y_k - r_k >= -delta (2 + v / p)` at every step: the excess `s = r - y - delta`
+    /// starts at `-delta` and a step takes it from `s <= S = (p + v) / kappa` to at most
+    /// `(1 - kappa dt) S + (p + v) dt = S`. The reference cannot run away from an output that
+    /// has reached its extremum, as the bare ramp does.
+    pub(crate) fn with_lead(mut self, lead: Option<f64>) -> Result<Self, ConfigError> {
+        if let Some(lead) = lead {
+            positive("ramp_lead", lead)?;
+            let leak = self.ramp.step / lead;
+            if leak >= 1.0 {
+                return Err(ConfigError::OutOfRange {
+                    name: "ramp_lead",
+                    value: lead,
+                    allowed: "must exceed one step of the ramp, ramp * dt",
+                });
+            }
+            self.ramp.lead = lead;
+            self.ramp.leak = leak;
+        }
+        Ok(self)
     }
 
     #[inline(always)]
@@ -402,6 +462,7 @@ impl Tracker {
             self.ramp.begin(yi);
             self.started = true;
         }
+        self.y = yi;
         (yi - self.ramp.value(), first)
     }
 
@@ -411,7 +472,12 @@ impl Tracker {
     pub(crate) fn end(&mut self) -> f64 {
         let reference = if self.started {
             let r = self.sense * self.ramp.value();
-            self.ramp.advance();
+            if self.ramp.has_lead() {
+                self.ramp.value = self.ramp.next_value_at(self.ramp.value, self.y);
+                self.y = f64::NAN;
+            } else {
+                self.ramp.advance();
+            }
             r
         } else {
             f64::NAN
@@ -488,6 +554,7 @@ impl Tracker {
     pub(crate) fn reset(&mut self) {
         self.clock.reset();
         self.started = false;
+        self.y = f64::NAN;
     }
 
     /// Snapshot words: the clock's, the ramp's value and whether it has started.
@@ -504,6 +571,14 @@ impl Tracker {
         self.ramp.value = r.f64();
         self.started = r.bool("started")?;
         Ok(())
+    }
+}
+
+/// Folds a lead into a configuration fingerprint, only when one is set: a configuration
+/// without it keeps the fingerprint it had before the lead existed, so its snapshots restore.
+pub(crate) fn fingerprint_lead(h: &mut Fnv, lead: Option<f64>) {
+    if let Some(lead) = lead {
+        h.word(0x6c65_6164).f64(lead);
     }
 }
 

@@ -5,7 +5,7 @@
 use crate::error::{finite, positive, ConfigError};
 use crate::limits::{Free, Limiter, Limits};
 use crate::math::{abs, sgn, sgn_sin_pi};
-use crate::schedule::{fingerprint_schedule, Goal, PeriodRule, Tracker};
+use crate::schedule::{fingerprint_lead, fingerprint_schedule, Goal, PeriodRule, Tracker};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
 use crate::{Controller, Fault, Step};
 
@@ -53,6 +53,10 @@ pub struct SwitchingConfig {
     pub ramp_start: Option<f64>,
     /// Saturation of the reference; `None` leaves it unbounded.
     pub ramp_limit: Option<f64>,
+    /// Lead `delta` (> `ramp * dt`, units of `y`) that holds the reference near the output, for
+    /// an extremum that moves: `r' = p - (p / delta) (r - y - delta)_+` (mirrored when
+    /// minimizing); `None`, the thesis' ramp, lets it run on past the extremum.
+    pub ramp_lead: Option<f64>,
     /// Width `eps` of the sliding bands (> 0): manifolds lie at `sigma = k eps`.
     pub epsilon: f64,
     /// The sliding variable.
@@ -77,6 +81,7 @@ impl SwitchingConfig {
             ramp: 0.5,
             ramp_start: Some(-2.0),
             ramp_limit: Some(0.0),
+            ramp_lead: None,
             epsilon: 0.02,
             law: SwitchingLaw::Integral { lambda: 5.0 },
             modulation: SwitchingModulation::Constant(9.3),
@@ -124,6 +129,7 @@ impl SwitchingConfig {
             (self.ramp, self.ramp_start, self.ramp_limit),
             self.goal,
         );
+        fingerprint_lead(&mut h, self.ramp_lead);
         h.f64(self.epsilon);
         match self.law {
             SwitchingLaw::Integral { lambda } => h.word(0).f64(lambda),
@@ -166,7 +172,8 @@ impl SwitchingEsc {
             config.period_s,
             (config.ramp, config.ramp_start, config.ramp_limit),
             config.goal,
-        )?;
+        )?
+        .with_lead(config.ramp_lead)?;
         positive("epsilon", config.epsilon)?;
         let lambda = match config.law {
             SwitchingLaw::Integral { lambda } => positive("lambda", lambda)?,

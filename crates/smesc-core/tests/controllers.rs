@@ -279,6 +279,7 @@ proptest! {
             ramp: p,
             ramp_start: None,
             ramp_limit: Some(10.0),
+            ramp_lead: None,
             lambda,
             mu,
             modulation: if bounded {

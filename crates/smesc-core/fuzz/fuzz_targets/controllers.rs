@@ -76,6 +76,11 @@ fn monitoring(u: &mut Unstructured<'_>, n: usize) -> Result<Option<MonitoringEsc
         } else {
             None
         },
+        ramp_lead: if u.arbitrary()? {
+            Some(param(u, 0.05)?)
+        } else {
+            None
+        },
         lambda: param(u, d.lambda)?,
         mu: param(u, d.mu)?,
         modulation,
@@ -109,6 +114,11 @@ fn switching(u: &mut Unstructured<'_>, n: usize) -> Result<Option<SwitchingEsc>>
         },
         ramp_limit: if u.arbitrary()? {
             Some(param(u, 0.0)?)
+        } else {
+            None
+        },
+        ramp_lead: if u.arbitrary()? {
+            Some(param(u, 0.05)?)
         } else {
             None
         },
