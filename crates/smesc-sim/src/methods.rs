@@ -281,6 +281,7 @@ struct MonitoringKeys {
     ramp: Option<f64>,
     ramp_start: Option<f64>,
     ramp_limit: Option<f64>,
+    ramp_lead: Option<f64>,
     lambda: Option<f64>,
     mu: Option<f64>,
     rho: Option<f64>,
@@ -304,6 +305,7 @@ struct SwitchingKeys {
     ramp: Option<f64>,
     ramp_start: Option<f64>,
     ramp_limit: Option<f64>,
+    ramp_lead: Option<f64>,
     lambda: Option<f64>,
     epsilon: Option<f64>,
     rho: Option<f64>,
@@ -324,6 +326,7 @@ struct ObserverKeys {
     ramp: Option<f64>,
     ramp_start: Option<f64>,
     ramp_limit: Option<f64>,
+    ramp_lead: Option<f64>,
     lambda: Option<f64>,
     mu: Option<f64>,
     rho: Option<f64>,
@@ -363,6 +366,7 @@ struct HybridKeys {
     ramp: Option<f64>,
     ramp_start: Option<f64>,
     ramp_limit: Option<f64>,
+    ramp_lead: Option<f64>,
     lambda: Option<f64>,
     mu: Option<f64>,
     rho: Option<f64>,
@@ -945,6 +949,7 @@ impl ControllerSpec {
             Self::Switching(c) => {
                 t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
                 reference(&mut t, c.period_s, c.ramp, c.ramp_start, c.ramp_limit);
+                lead_key(&mut t, c.ramp_lead);
                 if let SwitchingLaw::Integral { lambda } = c.law {
                     t.insert("lambda".into(), float(lambda));
                 }
@@ -986,6 +991,7 @@ impl ControllerSpec {
             Self::MonitoringObserver(c) => {
                 t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
                 reference(&mut t, c.period_s, c.ramp, c.ramp_start, c.ramp_limit);
+                lead_key(&mut t, c.ramp_lead);
                 t.insert("lambda".into(), float(c.lambda));
                 t.insert("mu".into(), float(c.mu));
                 monitoring_gain(&mut t, c.modulation);
@@ -1008,10 +1014,18 @@ impl ControllerSpec {
     }
 }
 
+/// `ramp_lead`, only when set (the bare ramp has no such key).
+fn lead_key(t: &mut Table, lead: Option<f64>) {
+    if let Some(lead) = lead {
+        t.insert("ramp_lead".into(), float(lead));
+    }
+}
+
 /// The monitoring function's keys of `c`.
 fn monitoring_keys(t: &mut Table, c: &MonitoringConfig) {
     t.insert("goal".into(), Value::String(goal_word(c.goal).into()));
     reference(t, c.period_s, c.ramp, c.ramp_start, c.ramp_limit);
+    lead_key(t, c.ramp_lead);
     t.insert("lambda".into(), float(c.lambda));
     t.insert("mu".into(), float(c.mu));
     monitoring_gain(t, c.modulation);
@@ -1275,6 +1289,7 @@ fn monitoring_config(
         ramp: k.ramp.unwrap_or(d.ramp),
         ramp_start: k.ramp_start,
         ramp_limit: k.ramp_limit,
+        ramp_lead: k.ramp_lead,
         lambda: k.lambda.unwrap_or(d.lambda),
         mu: k.mu.unwrap_or(d.mu),
         modulation,
@@ -1327,6 +1342,7 @@ fn switching(method: Method, k: SwitchingKeys, n: usize, dt_s: f64) -> Checked<C
         ramp: k.ramp.unwrap_or(d.ramp),
         ramp_start: k.ramp_start,
         ramp_limit: k.ramp_limit,
+        ramp_lead: k.ramp_lead,
         epsilon: k.epsilon.unwrap_or(d.epsilon),
         law,
         modulation,
@@ -1485,6 +1501,7 @@ fn observer(k: ObserverKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
         ramp: k.ramp.unwrap_or(d.ramp),
         ramp_start: k.ramp_start,
         ramp_limit: k.ramp_limit,
+        ramp_lead: k.ramp_lead,
         lambda: k.lambda.unwrap_or(d.lambda),
         mu: k.mu.unwrap_or(d.mu),
         modulation,
@@ -1541,6 +1558,7 @@ fn hybrid(k: HybridKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
             ramp: k.ramp,
             ramp_start: k.ramp_start,
             ramp_limit: k.ramp_limit,
+            ramp_lead: k.ramp_lead,
             lambda: k.lambda,
             mu: k.mu,
             rho: k.rho,
@@ -1652,6 +1670,37 @@ mod tests {
                     .unwrap();
                 assert_eq!(again, spec, "{method} at {n} inputs");
             }
+        }
+    }
+
+    #[test]
+    fn the_reference_lead_is_read_written_back_and_refused_out_of_range() {
+        for method in [
+            Method::Monitoring,
+            Method::MonitoringObserver,
+            Method::PeriodicSwitching,
+            Method::SalamahOzguner,
+            Method::Hybrid,
+        ] {
+            let spec = table(method, &[("ramp_lead", Value::Float(2.0))])
+                .spec(method, 2, 1e-4)
+                .unwrap();
+            let mut keys = spec.to_keys();
+            assert_eq!(keys.get("ramp_lead"), Some(&Value::Float(2.0)), "{method}");
+            keys.insert("method".into(), Value::String(method.name().into()));
+            let again = ControllerTable::from_table(keys)
+                .unwrap()
+                .spec(method, 2, 1e-4)
+                .unwrap();
+            assert_eq!(again, spec, "{method}");
+            assert_ne!(spec, table(method, &[]).spec(method, 2, 1e-4).unwrap());
+            // Unset, no key is written.
+            let bare = table(method, &[]).spec(method, 2, 1e-4).unwrap();
+            assert!(bare.to_keys().get("ramp_lead").is_none(), "{method}");
+            let err = table(method, &[("ramp_lead", Value::Float(0.0))])
+                .spec(method, 2, 1e-4)
+                .unwrap_err();
+            assert!(format!("{err}").contains("ramp_lead"), "{method}: {err}");
         }
     }
 
