@@ -243,3 +243,19 @@ fn a_snapshot_restores_only_into_the_same_lead() {
         );
     }
 }
+
+#[test]
+fn lanes_refuse_a_lead_they_would_not_apply() {
+    let err = smesc_core::MonitoringLanes::<4>::new(monitoring(Some(2.0))).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            ConfigError::OutOfRange {
+                name: "ramp_lead",
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    assert!(smesc_core::MonitoringLanes::<4>::new(monitoring(None)).is_ok());
+}
