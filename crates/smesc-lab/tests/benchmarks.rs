@@ -45,9 +45,15 @@ fn the_suite_runs_every_method_on_every_problem_on_the_short_horizon() {
         );
     }
     // Every start of the quartic lies left of the barrier at -0.75: with the documented
-    // (local) tunings every method stays in the local basin, about 2 from the global minimum.
+    // (local) tunings every single method stays in the local basin, about 2 from the global
+    // minimum; the hybrid, whose search passes the barrier, ends at the global one.
     for m in Method::ALL {
         let e = cell("juliasim-quartic", m);
+        if m == Method::Hybrid {
+            assert_eq!((e.successes, e.runs), (2, 2), "{m}");
+            assert!(e.error_median < 0.1, "{m}: {}", e.error_median);
+            continue;
+        }
         assert_eq!(e.successes, 0, "{m}");
         assert!(e.error_median > 1.5, "{m}: {}", e.error_median);
     }
