@@ -314,7 +314,7 @@ impl MonitoringLaw {
         self.anchor *= self.decay;
         Step {
             t_s: tick.t_s,
-            reference: self.track.end(),
+            reference: self.track.end_after(e),
             e: self.track.sense() * e,
             signal: phi,
             direction,

@@ -237,6 +237,8 @@ pub(crate) struct Ramp {
     lead: f64,
     /// `kappa dt = p dt / delta`, the share of the excess `r - y - delta` taken off per step.
     leak: f64,
+    /// Whether a lead is set.
+    leads: bool,
 }
 
 impl Ramp {
@@ -272,6 +274,7 @@ impl Ramp {
             value: 0.0,
             lead: f64::INFINITY,
             leak: 0.0,
+            leads: false,
         })
     }
 
@@ -304,24 +307,29 @@ impl Ramp {
         }
     }
 
-    /// The value one step after `value` at the internal output `y`: [`Ramp::next_value`], less
-    /// `kappa dt (value - y - delta)` when the reference leads the output by more than `delta`.
-    /// Without a lead the excess is `-inf` and the value is [`Ramp::next_value`]'s, bit for bit.
+    /// One step on from a step whose internal error was `e = y - value`: [`Ramp::advance`],
+    /// less `kappa dt (value - y - delta)` when a lead is set and the reference leads the
+    /// output by more than `delta`. Without a lead it is [`Ramp::advance`], bit for bit, behind
+    /// one predictable test.
     #[inline(always)]
-    pub(crate) fn next_value_at(&self, value: f64, y: f64) -> f64 {
-        let next = self.next_value(value);
-        let excess = value - y - self.lead;
-        if excess > 0.0 {
-            next - self.leak * excess
+    pub(crate) fn advance_after(&mut self, e: f64) {
+        if self.leads {
+            self.advance_pulled(e);
         } else {
-            next
+            self.advance();
         }
     }
 
-    /// Whether a lead holds the reference near the output.
-    #[inline(always)]
-    pub(crate) fn has_lead(&self) -> bool {
-        self.lead.is_finite()
+    #[cold]
+    #[inline(never)]
+    fn advance_pulled(&mut self, e: f64) {
+        let next = self.next_value(self.value);
+        let excess = -e - self.lead;
+        self.value = if excess > 0.0 {
+            next - self.leak * excess
+        } else {
+            next
+        };
     }
 
     #[inline(always)]
@@ -343,9 +351,6 @@ pub(crate) struct Tracker {
     ramp: Ramp,
     sense: f64,
     started: bool,
-    /// The internal output of the step in progress, for the lead; NaN outside a step with a
-    /// finite measurement (so a held step advances the ramp without the lead's pull).
-    y: f64,
 }
 
 /// Where a step is: its time and search direction.
@@ -372,7 +377,6 @@ impl Tracker {
             ramp: Ramp::new(ramp.0, ramp.1, ramp.2, sense, dt)?,
             sense,
             started: false,
-            y: f64::NAN,
         })
     }
 
@@ -400,6 +404,7 @@ impl Tracker {
             }
             self.ramp.lead = lead;
             self.ramp.leak = leak;
+            self.ramp.leads = true;
         }
         Ok(self)
     }
@@ -462,26 +467,32 @@ impl Tracker {
             self.ramp.begin(yi);
             self.started = true;
         }
-        self.y = yi;
         (yi - self.ramp.value(), first)
     }
 
-    /// Ends a step: returns this step's reference in the user's units (NaN before the first
-    /// finite measurement), then advances the ramp and the clock.
+    /// Ends a step that measured nothing usable: returns this step's reference in the user's
+    /// units (NaN before the first finite measurement), then advances the ramp (without the
+    /// lead's pull: there is no output to hold it to) and the clock.
     #[inline(always)]
     pub(crate) fn end(&mut self) -> f64 {
         let reference = if self.started {
             let r = self.sense * self.ramp.value();
-            if self.ramp.has_lead() {
-                self.ramp.value = self.ramp.next_value_at(self.ramp.value, self.y);
-                self.y = f64::NAN;
-            } else {
-                self.ramp.advance();
-            }
+            self.ramp.advance();
             r
         } else {
             f64::NAN
         };
+        self.clock.tick();
+        reference
+    }
+
+    /// Ends a step whose finite measurement gave the internal error `e` ([`Tracker::error`],
+    /// which started the ramp): returns this step's reference in the user's units, then advances
+    /// the ramp, pulled back by the lead if there is one, and the clock.
+    #[inline(always)]
+    pub(crate) fn end_after(&mut self, e: f64) -> f64 {
+        let reference = self.sense * self.ramp.value();
+        self.ramp.advance_after(e);
         self.clock.tick();
         reference
     }
@@ -554,7 +565,6 @@ impl Tracker {
     pub(crate) fn reset(&mut self) {
         self.clock.reset();
         self.started = false;
-        self.y = f64::NAN;
     }
 
     /// Snapshot words: the clock's, the ramp's value and whether it has started.

@@ -244,7 +244,7 @@ impl SwitchingEsc {
 
         Step {
             t_s: tick.t_s,
-            reference: self.track.end(),
+            reference: self.track.end_after(e),
             e: self.track.sense() * e,
             signal: sigma,
             direction,
