@@ -6,9 +6,8 @@
 use std::hint::black_box;
 
 use smesc_core::{
-    BoundedEsConfig, BoundedEsc, GradientConfig, GradientEsc, GradientUnitVectorEsc,
-    MonitoringConfig, MonitoringEsc, MonitoringObserverConfig, MonitoringObserverEsc, NewtonConfig,
-    NewtonEsc, NewtonUnitVectorEsc, SwitchingConfig, SwitchingEsc,
+    GradientConfig, GradientEsc, GradientUnitVectorEsc, NewtonConfig, NewtonEsc,
+    NewtonUnitVectorEsc,
 };
 use smesc_nopanic as np;
 
