@@ -237,8 +237,6 @@ pub(crate) struct Ramp {
     lead: f64,
     /// `kappa dt = p dt / delta`, the share of the excess `r - y - delta` taken off per step.
     leak: f64,
-    /// Whether a lead is set.
-    leads: bool,
 }
 
 impl Ramp {
@@ -274,7 +272,6 @@ impl Ramp {
             value: 0.0,
             lead: f64::INFINITY,
             leak: 0.0,
-            leads: false,
         })
     }
 
@@ -307,29 +304,15 @@ impl Ramp {
         }
     }
 
-    /// One step on from a step whose internal error was `e = y - value`: [`Ramp::advance`],
-    /// less `kappa dt (value - y - delta)` when a lead is set and the reference leads the
-    /// output by more than `delta`. Without a lead it is [`Ramp::advance`], bit for bit, behind
-    /// one predictable test.
+    /// After [`Ramp::advance`] from a step whose internal error was `e = y - value` (`value`
+    /// before the advance): takes `kappa dt (value - y - delta)` off when the reference led the
+    /// output by more than `delta`, which makes the step's value `next - kappa dt excess`.
+    /// Without a lead, `delta = inf` and `kappa dt = 0`: the excess is `-inf`, clipped to 0, and
+    /// the value is unchanged bit for bit, with no branch on the common path.
     #[inline(always)]
-    pub(crate) fn advance_after(&mut self, e: f64) {
-        if self.leads {
-            self.advance_pulled(e);
-        } else {
-            self.advance();
-        }
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn advance_pulled(&mut self, e: f64) {
-        let next = self.next_value(self.value);
+    fn pull_back(&mut self, e: f64) {
         let excess = -e - self.lead;
-        self.value = if excess > 0.0 {
-            next - self.leak * excess
-        } else {
-            next
-        };
+        self.value -= self.leak * excess.max(0.0);
     }
 
     #[inline(always)]
@@ -404,7 +387,6 @@ impl Tracker {
             }
             self.ramp.lead = lead;
             self.ramp.leak = leak;
-            self.ramp.leads = true;
         }
         Ok(self)
     }
@@ -470,9 +452,8 @@ impl Tracker {
         (yi - self.ramp.value(), first)
     }
 
-    /// Ends a step that measured nothing usable: returns this step's reference in the user's
-    /// units (NaN before the first finite measurement), then advances the ramp (without the
-    /// lead's pull: there is no output to hold it to) and the clock.
+    /// Ends a step: returns this step's reference in the user's units (NaN before the first
+    /// finite measurement), then advances the ramp and the clock.
     #[inline(always)]
     pub(crate) fn end(&mut self) -> f64 {
         let reference = if self.started {
@@ -486,14 +467,12 @@ impl Tracker {
         reference
     }
 
-    /// Ends a step whose finite measurement gave the internal error `e` ([`Tracker::error`],
-    /// which started the ramp): returns this step's reference in the user's units, then advances
-    /// the ramp, pulled back by the lead if there is one, and the clock.
+    /// [`Tracker::end`] for a step whose finite measurement gave the internal error `e`
+    /// ([`Tracker::error`]): with a lead, the ramp is pulled back towards the output as well.
     #[inline(always)]
     pub(crate) fn end_after(&mut self, e: f64) -> f64 {
-        let reference = self.sense * self.ramp.value();
-        self.ramp.advance_after(e);
-        self.clock.tick();
+        let reference = self.end();
+        self.ramp.pull_back(e);
         reference
     }
 
