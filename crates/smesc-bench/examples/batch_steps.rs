@@ -1,6 +1,8 @@
 //! One batch of ch. 2.8 runs (as `benches/batch.rs` runs them), for instruction counts:
 //! `valgrind --tool=callgrind target/release/examples/batch_steps builtin 64 20000` (`builtin`,
-//! `expression`, or the one-run baselines `c` and `core`, then the runs and the steps).
+//! `expression`, or the one-run baselines `c` and `core`, then the runs, the steps and the
+//! method's scenario name, `monitoring` by default: the monitoring function runs in lanes, the
+//! other methods in the general lockstep batch).
 use smesc_sim::{run_batch, Method, RunOptions, Scenario, Start};
 
 fn main() {
@@ -10,6 +12,9 @@ fn main() {
     let steps: u64 = args
         .next()
         .map_or(20_000, |s| s.parse().expect("a step count"));
+    let method = args.next().map_or(Method::Monitoring, |s| {
+        Method::parse(&s).expect("a method's scenario name")
+    });
     // The baselines of one run: the C loop, and the core controller with the map in Rust.
     if map == "c" || map == "core" {
         let run = if map == "c" {
@@ -42,7 +47,7 @@ fn main() {
         .collect();
     let out = run_batch(
         &s,
-        Method::Monitoring,
+        method,
         &starts,
         RunOptions { record: false },
     )
