@@ -1545,12 +1545,26 @@ fn bounded_config(k: BoundedKeys, d: BoundedEsConfig) -> BoundedEsConfig {
     }
 }
 
+/// The fewest steps of `dt` the hybrid's default period gives each input's sub-interval.
+const HYBRID_MIN_STEPS_PER_INPUT: f64 = 4.0;
+/// The fewest steps the hybrid's default fall-back window spans: one period of bounded ES's
+/// fastest default dither (ten steps), so the window's best is not a dither's trough.
+const HYBRID_MIN_WINDOW_STEPS: f64 = 10.0;
+
 /// `hybrid`: the search's keys read as `monitoring`'s over [`HybridConfig::ch2_8`]'s search
 /// (no time scaling: the local law would not follow it), the local law's as `bounded-es`'s
 /// over its local law, with the search's goal; then the detector's and fall-back's keys, whose
-/// defaults are [`HybridConfig::new`]'s (so `fallback_drop` follows `mu`).
+/// defaults are [`HybridConfig::new`]'s (so `fallback_drop` follows `mu`). The default period,
+/// `0.005 n` s, is raised to [`HYBRID_MIN_STEPS_PER_INPUT`] steps per input when `dt` is
+/// coarser than 1.25 ms, and the default `fallback_window`, 0.01 s, to
+/// [`HYBRID_MIN_WINDOW_STEPS`] steps when `dt` is coarser than 1 ms (at 1 ms and finer both
+/// are the core's, bit for bit).
 fn hybrid(k: HybridKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
-    let d = HybridConfig::ch2_8(n);
+    let mut d = HybridConfig::ch2_8(n);
+    let floor = n as f64 * HYBRID_MIN_STEPS_PER_INPUT * dt_s;
+    if d.search.period_s < floor {
+        d.search.period_s = floor;
+    }
     let search = monitoring_config(
         MonitoringKeys {
             goal: k.goal,
@@ -1602,7 +1616,13 @@ fn hybrid(k: HybridKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
         settle_range: k.settle_range.unwrap_or(base.settle_range),
         settle_switches: k.settle_switches.unwrap_or(base.settle_switches),
         settle_sweeps: k.settle_sweeps.unwrap_or(base.settle_sweeps),
-        fallback_window_s: k.fallback_window.unwrap_or(base.fallback_window_s),
+        fallback_window_s: k.fallback_window.unwrap_or(
+            if base.fallback_window_s < HYBRID_MIN_WINDOW_STEPS * dt_s {
+                HYBRID_MIN_WINDOW_STEPS * dt_s
+            } else {
+                base.fallback_window_s
+            },
+        ),
         fallback_drop: k.fallback_drop.unwrap_or(base.fallback_drop),
         ..base
     };
@@ -1702,6 +1722,43 @@ mod tests {
                 .unwrap_err();
             assert!(format!("{err}").contains("ramp_lead"), "{method}: {err}");
         }
+    }
+
+    #[test]
+    fn the_hybrid_s_default_period_gives_each_input_a_few_steps_at_a_coarse_dt() {
+        // At Xopt's step (10 inputs, dt = 0.359 s) the default 0.005 n = 0.05 s would be a
+        // sub-interval shorter than one step: the default is raised to 4 steps per input.
+        let spec = table(Method::Hybrid, &[])
+            .spec(Method::Hybrid, 10, 0.359)
+            .unwrap();
+        let ControllerSpec::Hybrid(c) = spec else {
+            panic!("a hybrid spec")
+        };
+        assert!(
+            (c.search.period_s - 10.0 * 4.0 * 0.359).abs() < 1e-12,
+            "{}",
+            c.search.period_s
+        );
+        // Up to dt = 1e-3 the default is the core's 0.005 n, bit for bit.
+        for (n, dt) in [(1, 1e-3), (2, 1e-4), (32, 1e-3), (100, 1e-3), (10, 1e-3)] {
+            let ControllerSpec::Hybrid(c) = table(Method::Hybrid, &[])
+                .spec(Method::Hybrid, n, dt)
+                .unwrap()
+            else {
+                panic!("a hybrid spec")
+            };
+            let core = HybridConfig::ch2_8(n).search.period_s;
+            assert_eq!(
+                c.search.period_s.to_bits(),
+                core.to_bits(),
+                "n = {n}, dt = {dt}"
+            );
+        }
+        // A period given is kept, and one too short is still refused naming the key.
+        let err = table(Method::Hybrid, &[("period", Value::Float(0.05))])
+            .spec(Method::Hybrid, 10, 0.359)
+            .unwrap_err();
+        assert!(format!("{err}").contains("period"), "{err}");
     }
 
     #[test]
