@@ -100,3 +100,84 @@ fn the_documented_table_is_the_full_horizon_leaderboard() {
         "docs/benchmarks.md's table is stale; run `smesc bench-suite --write-docs docs/benchmarks.md`. The suite prints:\n{now}"
     );
 }
+
+/// The hybrid with the settings of one `smesc tune --method hybrid` call (each file's
+/// `[scenario.controller.hybrid]` table, its command in the comment above it) on the full
+/// horizon, against the best single method of the suite's table on the same problem.
+#[test]
+fn the_tuned_hybrid_tables_reach_first_on_the_moving_map_and_the_32_correctors() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../benchmarks");
+    let read = |name: &str| {
+        smesc_lab::benchmarks::read_problem(&dir.join(format!("{name}.toml")))
+            .expect("the problem file reads")
+    };
+    let row = |name: &str, methods: &[Method]| {
+        let entries = run_suite(&[read(name)], methods, Horizon::Full);
+        move |m: Method| {
+            entries
+                .iter()
+                .find(|e| e.method == m.name())
+                .cloned()
+                .unwrap()
+        }
+    };
+    // The moving Brunton-Kutz optimum, u*(t) = 5 - sin t: 6/6 in a median of 180 steps
+    // (measured), where Newton and bounded ES need 19,989 and 19,993 and the untuned hybrid
+    // reached from no start.
+    for name in ["brunton-kutz-moving", "brunton-kutz-moving-lead"] {
+        let cell = row(name, &[Method::Hybrid, Method::Newton, Method::BoundedEs]);
+        let h = cell(Method::Hybrid);
+        assert_eq!((h.successes, h.runs), (6, 6), "{name}");
+        let steps = h.steps_median.unwrap();
+        assert!(steps <= 200.0, "{name}: {steps}");
+        for other in [Method::Newton, Method::BoundedEs] {
+            let o = cell(other);
+            assert!(o.successes <= h.successes, "{name}: {other}");
+            assert!(steps * 50.0 < o.steps_median.unwrap(), "{name}: {other}");
+        }
+        let loss = h.tracking_loss.unwrap();
+        assert!(loss < 0.005, "{name}: {loss}");
+    }
+    // 32 correctors: within 10 % of the output after 2,754 evaluations (measured), before the
+    // unit-vector laws' 3,217; the untuned hybrid took 19,736.
+    let cell = row(
+        "steering-32",
+        &[
+            Method::Hybrid,
+            Method::GradientUnitVector,
+            Method::NewtonUnitVector,
+        ],
+    );
+    let h = cell(Method::Hybrid);
+    assert_eq!((h.successes, h.runs), (1, 1));
+    let steps = h.steps_median.unwrap();
+    assert!(steps <= 2_900.0, "{steps}");
+    for other in [Method::GradientUnitVector, Method::NewtonUnitVector] {
+        let best = cell(other).steps_median.unwrap();
+        assert!(steps < best, "{other}: {best}");
+    }
+}
+
+/// At Xopt's step (dt = 0.359 s, ten inputs) the hybrid runs with its defaults and with the
+/// tuned table; the tuned one ends nearer the drifting optimum than its defaults (final error
+/// 2.08, tracking loss 2.19 measured, against 5.94 and 36.5), but not as near as bounded ES
+/// with Xopt's own gains (1.23, 0.96): no start ends within the tolerance for either.
+#[test]
+fn the_tuned_hybrid_runs_at_xopt_s_step_and_follows_the_drift_less_closely_than_bounded_es() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../benchmarks");
+    for name in ["xopt-drifting-quadratic", "xopt-drifting-quadratic-lead"] {
+        let p = smesc_lab::benchmarks::read_problem(&dir.join(format!("{name}.toml"))).unwrap();
+        let entries = run_suite(&[p], &[Method::Hybrid, Method::BoundedEs], Horizon::Full);
+        let h = entries.iter().find(|e| e.method == "hybrid").unwrap();
+        let b = entries.iter().find(|e| e.method == "bounded-es").unwrap();
+        assert!(h.error.is_none(), "{name}: {:?}", h.error);
+        assert_eq!((h.successes, h.runs), (0, 4), "{name}");
+        let (err, loss) = (h.error_median, h.tracking_loss.unwrap());
+        assert!((1.9..2.3).contains(&err), "{name}: {err}");
+        assert!((2.0..2.4).contains(&loss), "{name}: {loss}");
+        assert!(
+            b.error_median < err && b.tracking_loss.unwrap() < loss,
+            "{name}"
+        );
+    }
+}
