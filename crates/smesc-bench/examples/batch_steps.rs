@@ -45,13 +45,7 @@ fn main() {
             noise_seed: None,
         })
         .collect();
-    let out = run_batch(
-        &s,
-        method,
-        &starts,
-        RunOptions { record: false },
-    )
-    .expect("valid runs");
+    let out = run_batch(&s, method, &starts, RunOptions { record: false }).expect("valid runs");
     let y: f64 = out.iter().map(|o| o.summary.y_final).sum();
     println!("{y}");
 }
