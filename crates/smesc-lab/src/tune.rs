@@ -22,7 +22,11 @@
 //!    `|dh/dx_i| > L / 6` when a long lag makes `rho` small. For the switching laws, whose limit cycle reaches `A = rho b / (p + lambda)` along each
 //!    input and so up to `sqrt(n) A` from `x*` in `n` inputs, `rho` is then lowered (with `p`
 //!    and `lambda` kept) until `sqrt(n) A` is the tolerance, but not below `2 (p + lambda) / L`,
-//!    where the sliding condition would no longer hold over the steeper half of the slopes;
+//!    where the sliding condition would no longer hold over the steeper half of the slopes.
+//!    With noise (`sigma > 0`), the switching laws' ramp is first slowed, if need be, until a
+//!    band crossing spans `b / ((p + lambda) dt) >= (6 * 8 sigma / b)^2` samples
+//!    ([`NOISE_AVERAGING`]): the noise band averaged over a crossing is at most `b / 6`, so
+//!    the noise moves the switching instants little; `lambda` stays `min(5, p)`;
 //! 5. `Ts = n max(D / (2 rho), 100 tau)`: in one sub-interval the input can cross half the box
 //!    (`D` its widest side), and each sub-interval lasts at least a hundred lags;
 //! 6. with `basin = W` (monitoring only, the successors' rule for local extrema, arXiv
@@ -43,7 +47,8 @@
 //!
 //! Before the settings are given out, [`self_check`] tests them against every condition above
 //! (the noise band, the discretization band, the sliding condition against the bound `L`, the
-//! switching interval and the sub-interval against the lag); a tuning that fails one is refused
+//! switching interval and the sub-interval against the lag, and with noise the switching
+//! laws' averaging of it); a tuning that fails one is refused
 //! with the condition and its numbers.
 
 use std::fmt;
@@ -84,6 +89,10 @@ pub const LATIN_HYPERCUBE_POINTS: usize = 3125;
 /// the whole Latin hypercube up to 399 inputs (803,126 measurements at 128); beyond, the
 /// hypercube has as many points as fit.
 pub const MAX_PROBE_MEASUREMENTS: usize = 2_500_000;
+/// With noise, a band crossing of the switching laws spans at least `K = (NOISE_AVERAGING 8
+/// sigma / eps)^2` samples: the noise band averaged over the crossing, `8 sigma / sqrt(K)`, is
+/// at most `eps / NOISE_AVERAGING`.
+pub const NOISE_AVERAGING: f64 = 6.0;
 /// The fewest points a Latin hypercube probe may have: a map with so many inputs that fewer
 /// would fit [`MAX_PROBE_MEASUREMENTS`] must be given its bound.
 pub const MIN_LATIN_HYPERCUBE_POINTS: usize = 100;
@@ -622,7 +631,25 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
     let mut p = rho * l / RAMP_FRACTION;
     // With a long lag rho is small, and the ch. 3.4 lambda would dominate the sliding
     // condition (lambda / rho > L): lambda is capped at p.
-    let lambda = LAMBDA.min(p);
+    let mut lambda = LAMBDA.min(p);
+    // With noise, the switching laws' switching instants are decided on noisy samples: a band
+    // crossing, eps / ((p + lambda) dt) samples, must span enough of them that the noise band
+    // averaged over it is at most eps / NOISE_AVERAGING. The ramp is slowed to that (lambda
+    // kept at min(5, p)); without noise nothing changes.
+    let mut noise_ramp = None;
+    if band_key == "epsilon" && noise_band > 0.0 {
+        let needed = (NOISE_AVERAGING * noise_band / band).powi(2);
+        let spans = band / ((p + lambda) * dt);
+        if spans < needed {
+            let speed = band / (needed * dt);
+            (p, lambda) = if speed >= 2.0 * LAMBDA {
+                (speed - LAMBDA, LAMBDA)
+            } else {
+                (speed / 2.0, speed / 2.0)
+            };
+            noise_ramp = Some((needed, spans, rho * l / RAMP_FRACTION));
+        }
+    }
     // The switching laws' cycle in n dimensions: sqrt(n) rho b / (p + lambda) within the
     // tolerance, with rho no lower than the sliding condition allows.
     let rho_disc = rho;
@@ -655,7 +682,13 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
     };
     let sub = (d_max / (2.0 * rho)).max(min_lags * tau);
     let period = n as f64 * sub;
-    let mut ramp_condition = if rho < rho_disc {
+    let mut ramp_condition = if let Some((needed, spans, sliding)) = noise_ramp {
+        format!(
+            "the noise: a band crossing spans {band_key} / ((p + lambda) dt) = {needed:.4} samples, (c {NOISE_SPAN} sigma / {band_key})^2 with c = {NOISE_AVERAGING}, so the noise band averaged over it, {NOISE_SPAN} sigma / sqrt({needed:.4}) = {:.4}, is at most {band_key} / {NOISE_AVERAGING} (at the sliding condition's rho_d L / {RAMP_FRACTION} = {sliding:.4} it would span {spans:.4}); sliding condition rho |dh/dx_i| > p + lambda wherever |dh/dx_i| > (p + lambda) / rho = {:.4}",
+            noise_band / needed.sqrt(),
+            (p + lambda) / rho
+        )
+    } else if rho < rho_disc {
         format!(
             "rho_d L / {RAMP_FRACTION} with the discretization's rho_d = {rho_disc:.4}, kept when rho is lowered for the cycle: sliding condition rho |dh/dx_i| > p + lambda wherever |dh/dx_i| > (p + lambda) / rho = {:.4}",
             (p + lambda) / rho
@@ -683,7 +716,12 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
     choices.push(Choice {
         key: "lambda",
         value: lambda,
-        condition: if lambda < LAMBDA {
+        condition: if noise_ramp.is_some() {
+            format!(
+                "min({LAMBDA}, p) with the noise's ramp p = {p:.4}: lambda / rho = {:.4}",
+                lambda / rho
+            )
+        } else if lambda < LAMBDA {
             format!(
                 "p = rho L / {RAMP_FRACTION}, below the ch. 3.4 value {LAMBDA}: lambda / rho = {:.4} <= L / {RAMP_FRACTION} keeps the sliding condition",
                 lambda / rho_disc
@@ -852,8 +890,9 @@ fn hybrid_choices(
 /// (`(p + lambda) / rho <= L / 2`: sliding holds over the steeper half of the slopes at
 /// least), the switching interval against the lag (periodic switching: a band crossed in
 /// `b / (p + lambda) >= tau`; monitoring: a switching every `mu n / (lambda p Ts) >= tau`, with
-/// `|e|` at most the ramp's climb `p Ts / n` over a sub-interval) and the sub-interval
-/// (`Ts / n >= 100 tau`).
+/// `|e|` at most the ramp's climb `p Ts / n` over a sub-interval), the sub-interval
+/// (`Ts / n >= 100 tau`) and, for the switching laws with noise, the noise's averaging (a band
+/// crossing spans `b / ((p + lambda) dt) >= (6 * 8 sigma / b)^2` samples).
 #[must_use]
 pub fn self_check(t: &Tuning, tau: f64) -> Vec<Check> {
     let k = &t.knowledge;
@@ -915,6 +954,18 @@ pub fn self_check(t: &Tuning, tau: f64) -> Vec<Check> {
         holds: sub * slack >= lags * tau,
         detail: format!("Ts / n = {sub:.4e} s >= {lags} tau = {:.4e} s", lags * tau),
     });
+    if !monitoring && noise > 0.0 {
+        let dt = t.value("dt").or(k.dt).unwrap_or(f64::NAN);
+        let spans = b / ((p + lambda) * dt);
+        let needed = (NOISE_AVERAGING * noise / b).powi(2);
+        out.push(Check {
+            condition: "noise averaging",
+            holds: spans * slack >= needed,
+            detail: format!(
+                "a band crossing spans band / ((p + lambda) dt) = {b:.4} / (({p:.4} + {lambda:.4}) * {dt}) = {spans:.4} samples >= ({NOISE_AVERAGING} * {NOISE_SPAN} sigma / band)^2 = {needed:.4}"
+            ),
+        });
+    }
     out
 }
 

@@ -501,14 +501,16 @@ fn ten_and_thirty_two_inputs_reach_the_tolerance_for_good_at_the_tuned_settings(
     }
 }
 
-/// Ten inputs, `smesc tune`'s settings at three noise levels. At std 0.005 and 0.002 the band
-/// that fits the cycle (0.0790) is above the noise band, the bound is the tolerance, and the
-/// runs stay within 0.1 for good from about 2.5-3.4 s of 20. At std 0.01 the noise band
-/// `8 sigma = 0.08` sets the band, the bound stays at 0.101 and the tuning advises a noise
-/// std of at most 0.00988; the runs end within 0.1 but keep leaving it until 18-20 s: the
-/// noise moves each switching instant, a random walk of the inputs that the bound (the cycle
-/// alone) does not count, and that the advice's noise level (which only brings the band under
-/// the cycle's) does not remove.
+/// Ten inputs, `smesc tune`'s settings at four noise levels. At std 0.005 and 0.002 the band
+/// that fits the cycle (0.0790) is above the noise band, the bound is the tolerance, a band
+/// crossing spans more samples than the noise needs, and the runs stay within 0.1 for good
+/// from about 2.5-3.4 s of 20. At std 0.01 the noise band `8 sigma = 0.08` sets the band and
+/// the bound stays at 0.101; at the ramp of the sliding condition a band is crossed in 14
+/// samples and the noise, averaged over so few, moves each switching instant: the runs keep
+/// leaving the ball until 18-20 s. The noise condition slows the ramp until a crossing spans
+/// `(6 * 8 sigma / eps)^2 = 36` samples, and the runs stay within 0.1 from 8.1-8.6 s. At std
+/// 0.02 the same condition holds, but the band 0.16 puts the cycle's bound at 0.20: the runs
+/// end within 0.1 and keep leaving it until the last second.
 #[test]
 fn a_noisy_ten_input_quadratic_at_the_tuned_settings() {
     use smesc_lab::tune::tune_scenario;
@@ -521,15 +523,33 @@ fn a_noisy_ten_input_quadratic_at_the_tuned_settings() {
         advice.contains("--noise 0.00987958 --resolution 0.0790367"),
         "{advice}"
     );
+    // Samples per band crossing, eps / ((p + lambda) dt).
+    let crossing = |r: &smesc_lab::tune::Report| {
+        let v = |k: &str| r.tuning.value(k).unwrap();
+        v("epsilon") / ((v("ramp") + v("lambda")) * 1e-4)
+    };
+    let k = crossing(&r);
+    assert!((k - 36.0).abs() < 1e-6, "{k} samples per crossing");
+    let ramp = r.tuning.choices.iter().find(|c| c.key == "ramp").unwrap();
+    assert!(
+        ramp.condition.starts_with("the noise"),
+        "{}",
+        ramp.condition
+    );
+    assert!((r.tuning.value("ramp").unwrap() - (0.08 / 36e-4 - 5.0)).abs() < 1e-9);
+    // rho at the sliding condition's floor 2 (p + lambda) / L for the slower ramp.
+    let floor = 2.0 * (0.08 / 36e-4) / r.tuning.knowledge.grad_bound;
+    assert!((r.tuning.value("rho").unwrap() - floor).abs() < 1e-9);
     let measure = |r: &smesc_lab::tune::Report, sigma: f64| -> Vec<(f64, Option<f64>)> {
         [7, 8, 9]
             .iter()
             .map(|&seed| {
                 let out = run_tuned(&s, r, sigma, seed);
                 eprintln!(
-                    "noise {sigma} seed {seed}: eps {:.4} rho {:.4} bound {:.4}: final error {:.4}, reach for good {:?}, first {:?}",
+                    "noise {sigma} seed {seed}: eps {:.4} rho {:.4} ramp {:.4} bound {:.4}: final error {:.4}, reach for good {:?}, first {:?}",
                     r.tuning.value("epsilon").unwrap(),
                     r.tuning.value("rho").unwrap(),
+                    r.tuning.value("ramp").unwrap(),
                     r.tuning.predicted_final_error.unwrap(),
                     out.error_final.unwrap(),
                     out.reach_time,
@@ -539,70 +559,39 @@ fn a_noisy_ten_input_quadratic_at_the_tuned_settings() {
             })
             .collect()
     };
-    // Measured: final errors 0.0963, 0.0759, 0.0723; for good from 19.80, 18.17, 19.74 s.
+    // Measured: final errors 0.0664, 0.0321, 0.0452; for good from 8.23, 8.56, 8.11 s (at the
+    // sliding condition's ramp 53.3, 14 samples a crossing: 19.80, 18.17, 19.74 s).
     for (e, reach) in measure(&r, 0.01) {
-        assert!(e < 0.1, "{e}");
-        assert!(reach.map_or(true, |t| t > 15.0), "{reach:?}");
-    }
-    // The advice's noise level and band: the bound is within the tolerance and there is no
-    // more advice, but the runs are no better: measured, final errors 0.1122, 0.0723, 0.0745,
-    // the first never for good, the others from 15.6 and 19.7 s.
-    let advised = smesc_lab::tune::Request {
-        noise: Some(0.00987958),
-        resolution: 0.0790367,
-        ..request(10)
-    };
-    let r = tune_scenario(&s, &advised).unwrap();
-    assert!(r.tuning.predicted_final_error.unwrap() <= 0.1);
-    assert!(r.tuning.advice.is_none());
-    let runs = measure(&r, 0.00987958);
-    assert!(runs.iter().any(|(e, _)| *e > 0.1), "{runs:?}");
-    assert!(runs.iter().all(|(e, _)| *e < 0.12), "{runs:?}");
-    assert!(
-        runs.iter().all(|(_, t)| t.map_or(true, |t| t > 15.0)),
-        "{runs:?}"
-    );
-    // A slower ramp, which the rule does not choose, with the same band and cycle: ramp 13.33
-    // (a band crossed in 44 samples, not 14), rho 7.24, period 2.76 stay within 0.1 for good.
-    let tuned = Scenario::from_toml(&tuned_scenario(&s, &r.tuning).unwrap(), "tuned").unwrap();
-    for seed in [7, 8, 9] {
-        let slow = with(
-            &tuned,
-            &[
-                ("noise.std", "0.01"),
-                ("noise.seed", &seed.to_string()),
-                ("controller.periodic-switching.epsilon", "0.08"),
-                ("controller.periodic-switching.ramp", "13.33"),
-                ("controller.periodic-switching.rho", "7.24"),
-                ("controller.periodic-switching.period", "2.76"),
-            ],
-        );
-        let out = run_method(
-            &slow,
-            Method::PeriodicSwitching,
-            RunOptions { record: false },
-        )
-        .unwrap()
-        .summary;
-        eprintln!(
-            "slower ramp, seed {seed}: final error {:.4}, reach for good {:?}",
-            out.error_final.unwrap(),
-            out.reach_time
-        );
-        // Measured: final 0.0699, 0.0589, 0.0445, for good from 10.23, 9.85, 10.56 s.
-        assert!(out.error_final.unwrap() < 0.075);
-        assert!(out.reach_time.expect("reached for good") < 11.0);
+        assert!(e < 0.08, "{e}");
+        assert!(reach.expect("reached for good") < 10.5, "{reach:?}");
     }
     // Measured: std 0.005, final 0.0592, 0.0587, 0.0519, for good from 2.83, 3.40, 2.69 s;
-    // std 0.002, final 0.0409-0.0422, for good from 2.53-2.55 s.
+    // std 0.002, final 0.0409-0.0422, for good from 2.53-2.55 s. A crossing spans 13.7
+    // samples, more than the noise condition's (6 * 8 sigma / eps)^2 = 9.2 and 1.5: the
+    // sliding condition's ramp eps / (15 dt) is kept.
     for sigma in [0.005, 0.002] {
         let r = tune_scenario(&bowl(10, 20.0, sigma), &request(10)).unwrap();
         assert!(r.tuning.predicted_final_error.unwrap() <= 0.1 + 1e-9);
         assert!(r.tuning.advice.is_none());
+        let eps = r.tuning.value("epsilon").unwrap();
+        assert!((r.tuning.value("ramp").unwrap() - eps / 15e-4).abs() < 1e-9);
         for (e, reach) in measure(&r, sigma) {
             assert!(e < 0.07, "{e}");
             assert!(reach.expect("reached") < 4.0, "{reach:?}");
         }
+    }
+    // Std 0.02: a crossing of 36 samples again, but the band 8 sigma = 0.16 puts the cycle's
+    // bound, 2 sqrt(n) eps / L, at 0.20: what stops it is the cycle, not the noise's
+    // averaging. Measured: final errors 0.0756, 0.0757, 0.0663, within 0.1 for good only from
+    // 19.98, 19.81, 19.86 s of 20.
+    let s = bowl(10, 20.0, 0.02);
+    let r = tune_scenario(&s, &request(10)).unwrap();
+    assert!((crossing(&r) - 36.0).abs() < 1e-6);
+    let bound = r.tuning.predicted_final_error.unwrap();
+    assert!((bound - 0.2024).abs() < 1e-3, "{bound}");
+    for (e, reach) in measure(&r, 0.02) {
+        assert!(e < 0.1, "{e}");
+        assert!(reach.map_or(true, |t| t > 15.0), "{reach:?}");
     }
 }
 
