@@ -872,3 +872,75 @@ fn a_noisy_ch_2_8_map_caps_the_hybrid_s_gain_by_the_noise() {
         assert!(*e < 0.06, "{e}");
     }
 }
+
+/// The ch. 2.8 map behind a first-order lag of 0.05 s on each input
+/// (`scenarios/lag-ch2.8.toml`: an LTI plant, `A = -20 I`, `B = 20 I`, `C = I`, so the static
+/// map is the ch. 2.8 map). A plant with dynamics is not probed: `smesc tune --box=-1.5:1.5
+/// --grad-bound 25.5 --settling-time 0.2 --free-dt` (the settling time 4 time constants) gives
+/// the keys of `scenarios/tuned-lag-ch2.8.toml`, the quasi-static condition `rho L tau = 0.8
+/// eps` with `tau = 0.2 s` and `dt = tau / 100`, and from the three ch. 2.8 starts the tuned
+/// runs are within 0.1 of z* for good.
+#[test]
+fn a_first_order_lag_on_the_ch_2_8_map_at_the_tuned_settings() {
+    use smesc_lab::tune::tune_scenario;
+    let base = scenario("lag-ch2.8.toml");
+    let r = tune_scenario(
+        &base,
+        &smesc_lab::tune::Request {
+            bounds: Some(smesc_lab::sweep::Bounds::uniform(-1.5, 1.5, 2).unwrap()),
+            grad_bound: Some(25.5),
+            settling_time: 0.2,
+            free_dt: true,
+            ..request(2)
+        },
+    )
+    .unwrap();
+    assert!(r.probe.is_none());
+    let rho = 0.1 / (1.25 * 25.5 * 0.2);
+    assert!(close(r.tuning.value("rho").unwrap(), rho));
+    assert!(close(r.tuning.value("ramp").unwrap(), rho * 25.5 / 12.0));
+    // lambda capped at p: 5 would need |dh/dx_i| > 319 to slide, above the bound.
+    assert!(close(r.tuning.value("lambda").unwrap(), rho * 25.5 / 12.0));
+    assert!(close(
+        r.tuning.value("period").unwrap(),
+        2.0 * 3.0 / (2.0 * rho)
+    ));
+    assert!(close(r.tuning.value("dt").unwrap(), 0.002));
+    let shipped = scenario("tuned-lag-ch2.8.toml");
+    assert_eq!(shipped.method, Method::PeriodicSwitching);
+    assert!(close(shipped.dt_s, 0.002));
+    let mine = shipped.controller.merged(Method::PeriodicSwitching);
+    for c in r.tuning.choices.iter().filter(|c| c.key != "dt") {
+        let (_, v) = mine
+            .iter()
+            .find(|(k, _)| *k == c.key)
+            .unwrap_or_else(|| panic!("{} missing from {}", c.key, shipped.name));
+        let v = v.as_float().unwrap();
+        assert!(
+            (v - c.value).abs() <= 1e-5 * c.value.abs(),
+            "{}: shipped {v}, tuned {}",
+            c.key,
+            c.value
+        );
+    }
+    // Measured (t_end 2,500 s at dt = 2e-3): within 0.1 for good after 513,737, 901,354 and
+    // 887,847 steps (1,027, 1,803, 1,776 s); final errors 0.0034, 0.0048, 0.0074.
+    for (x0, measured) in [
+        ("[-1.5,-1.5]", 513_737.0),
+        ("[-1.5,1.5]", 901_354.0),
+        ("[1.5,1.5]", 887_847.0),
+    ] {
+        let out = run_method(
+            &with(&shipped, &[("plant.x0", x0)]),
+            Method::PeriodicSwitching,
+            RunOptions { record: false },
+        )
+        .unwrap()
+        .summary;
+        let n = steps(&out);
+        let e = out.error_final.unwrap();
+        eprintln!("lag, x0 = {x0}: {n} steps, final error {e:.4}");
+        assert!(n <= 1.1 * measured, "{n} steps (measured {measured})");
+        assert!(e < 0.02, "{e}");
+    }
+}
