@@ -508,7 +508,7 @@ fn ten_and_thirty_two_inputs_reach_the_tolerance_for_good_at_the_tuned_settings(
 /// the bound stays at 0.101; at the ramp of the sliding condition a band is crossed in 14
 /// samples and the noise, averaged over so few, moves each switching instant: the runs keep
 /// leaving the ball until 18-20 s. The noise condition slows the ramp until a crossing spans
-/// `(6 * 8 sigma / eps)^2 = 36` samples, and the runs stay within 0.1 from 8.1-8.6 s. At std
+/// `(6 * 8 sigma / eps)^2 = 36` samples, and the runs stay within 0.1 from 7.9-8.6 s. At std
 /// 0.02 the same condition holds, but the band 0.16 puts the cycle's bound at 0.20: the runs
 /// end within 0.1 and keep leaving it until the last second.
 #[test]
@@ -536,6 +536,17 @@ fn a_noisy_ten_input_quadratic_at_the_tuned_settings() {
         "{}",
         ramp.condition
     );
+    // The self-check tests the averaging too, a sixth condition only when there is noise.
+    let names: Vec<&str> = r.tuning.checks.iter().map(|c| c.condition).collect();
+    assert_eq!(names.len(), 6, "{names:?}");
+    assert_eq!(names[5], "noise averaging");
+    assert!(
+        r.tuning.checks.iter().all(|c| c.holds),
+        "{:?}",
+        r.tuning.checks
+    );
+    let quiet = tune_scenario(&bowl(10, 20.0, 0.0), &request(10)).unwrap();
+    assert_eq!(quiet.tuning.checks.len(), 5);
     assert!((r.tuning.value("ramp").unwrap() - (0.08 / 36e-4 - 5.0)).abs() < 1e-9);
     // rho at the sliding condition's floor 2 (p + lambda) / L for the slower ramp.
     let floor = 2.0 * (0.08 / 36e-4) / r.tuning.knowledge.grad_bound;
@@ -559,7 +570,7 @@ fn a_noisy_ten_input_quadratic_at_the_tuned_settings() {
             })
             .collect()
     };
-    // Measured: final errors 0.0664, 0.0321, 0.0452; for good from 8.23, 8.56, 8.11 s (at the
+    // Measured: final errors 0.0474, 0.0398, 0.0409; for good from 8.61, 8.55, 7.93 s (at the
     // sliding condition's ramp 53.3, 14 samples a crossing: 19.80, 18.17, 19.74 s).
     for (e, reach) in measure(&r, 0.01) {
         assert!(e < 0.08, "{e}");
@@ -582,8 +593,8 @@ fn a_noisy_ten_input_quadratic_at_the_tuned_settings() {
     }
     // Std 0.02: a crossing of 36 samples again, but the band 8 sigma = 0.16 puts the cycle's
     // bound, 2 sqrt(n) eps / L, at 0.20: what stops it is the cycle, not the noise's
-    // averaging. Measured: final errors 0.0756, 0.0757, 0.0663, within 0.1 for good only from
-    // 19.98, 19.81, 19.86 s of 20.
+    // averaging. Measured: final errors 0.0844, 0.0842, 0.0747, within 0.1 for good only from
+    // 20.00, 19.95, 19.92 s of 20.
     let s = bowl(10, 20.0, 0.02);
     let r = tune_scenario(&s, &request(10)).unwrap();
     assert!((crossing(&r) - 36.0).abs() < 1e-6);
