@@ -100,3 +100,109 @@ fn the_documented_table_is_the_full_horizon_leaderboard() {
         "docs/benchmarks.md's table is stale; run `smesc bench-suite --write-docs docs/benchmarks.md`. The suite prints:\n{now}"
     );
 }
+
+/// The full-horizon rows of `methods` on the named problems of `benchmarks/`.
+fn full_rows(names: &[&str], methods: &[Method]) -> Vec<smesc_lab::benchmarks::Entry> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../benchmarks");
+    let problems: Vec<_> = read_dir(&dir)
+        .unwrap()
+        .into_iter()
+        .filter(|p| names.contains(&p.keys.name.as_str()))
+        .collect();
+    assert_eq!(problems.len(), names.len(), "{names:?}");
+    run_suite(&problems, methods, Horizon::Full)
+}
+
+/// `docs/methods.md`, "The periodic-switching laws on a moving optimum": with the documented
+/// tunings (`smesc tune`'s band and gain for the map at rest, the drive through the bands
+/// `D = sqrt(rho eps (rho^2 - v^2) / v) = 7.1` for `|du*/dt| <= v = 1`) both laws follow
+/// `u*(t) = 5 - sin t` from all six starts, with or without the lead file, at a tracking loss
+/// within twice Newton's, the best dither method's (0.003 measured against 0.007).
+#[test]
+fn the_periodic_switching_laws_follow_the_moving_brunton_kutz_optimum_from_every_start() {
+    let switching = [Method::PeriodicSwitching, Method::SalamahOzguner];
+    let rows = full_rows(
+        &["brunton-kutz-moving", "brunton-kutz-moving-lead"],
+        &[
+            Method::PeriodicSwitching,
+            Method::SalamahOzguner,
+            Method::Newton,
+        ],
+    );
+    for problem in ["brunton-kutz-moving", "brunton-kutz-moving-lead"] {
+        let cell = |m: Method| {
+            rows.iter()
+                .find(|e| e.problem == problem && e.method == m.name())
+                .unwrap()
+        };
+        let newton = cell(Method::Newton).tracking_loss.unwrap();
+        for m in switching {
+            let e = cell(m);
+            assert_eq!((e.successes, e.runs), (6, 6), "{problem} {m}");
+            let loss = e.tracking_loss.unwrap();
+            assert!(loss < 0.006, "{problem} {m}: loss {loss}");
+            assert!(
+                loss <= 2.0 * newton,
+                "{problem} {m}: {loss} against {newton}"
+            );
+            // the distance from u*(t) at the end stays under the bound lag + half swing,
+            // lambda v / (2 (rho^2 - v^2)) + rho eps / (2 D) = 0.12 at v = 1
+            assert!(e.error_median < 0.1, "{problem} {m}: {}", e.error_median);
+        }
+    }
+}
+
+/// The same tunings on the static one-input maps (`smesc tune` on each, the drive `p + lambda`
+/// and `p` of the map at rest): every start reaches.
+#[test]
+fn the_periodic_switching_laws_reach_the_static_one_input_optima_from_every_start() {
+    let rows = full_rows(
+        &["brunton-kutz", "oxictl"],
+        &[Method::PeriodicSwitching, Method::SalamahOzguner],
+    );
+    assert_eq!(rows.len(), 4);
+    for e in &rows {
+        assert_eq!(
+            (e.successes, e.runs, e.diverged),
+            (6, 6, 0),
+            "{} {}",
+            e.problem,
+            e.method
+        );
+        assert!(
+            e.error_median < 0.1,
+            "{} {}: {}",
+            e.problem,
+            e.method,
+            e.error_median
+        );
+    }
+}
+
+/// Why the lead file gives Salamah-Özgüner no lead: its only drive through the bands is the
+/// ramp, which the lead cancels at a stalled output (`r' -> 0`), so with the same gains and
+/// `ramp_lead = 2` the input stops short of the moving optimum from every start.
+#[test]
+fn the_lead_stops_the_salamah_ozguner_law_on_the_moving_brunton_kutz_map() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let text =
+        std::fs::read_to_string(root.join("benchmarks/brunton-kutz-moving-lead.toml")).unwrap();
+    let table = "[scenario.controller.salamah-ozguner]\n";
+    assert!(text.contains(table));
+    let dir = std::env::temp_dir().join(format!("smesc-bench-so-lead-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("so-lead.toml");
+    std::fs::write(
+        &file,
+        text.replace(table, &format!("{table}ramp_lead = 2.0\n")),
+    )
+    .unwrap();
+    let problem = smesc_lab::benchmarks::read_problem(&file).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let rows = run_suite(&[problem], &[Method::SalamahOzguner], Horizon::Full);
+    let e = &rows[0];
+    assert_eq!((e.successes, e.runs), (0, 6));
+    let loss = e.tracking_loss.unwrap();
+    assert!(loss > 0.05, "{loss}");
+    assert!(e.error_median > 0.2, "{}", e.error_median);
+}
