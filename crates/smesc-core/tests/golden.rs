@@ -20,8 +20,8 @@
 
 use smesc_core::{
     Controller, Fault, Goal, GradientConfig, GradientEsc, MonitoringConfig, MonitoringEsc,
-    MonitoringModulation, NewtonConfig, NewtonEsc, Step, SwitchingConfig, SwitchingEsc,
-    SwitchingLaw, SwitchingModulation,
+    MonitoringModulation, MonitoringObserverConfig, MonitoringObserverEsc, NewtonConfig, NewtonEsc,
+    Step, SwitchingConfig, SwitchingEsc, SwitchingLaw, SwitchingModulation,
 };
 
 /// The thesis' ch. 2.8 objective `y = -(x1^2 + (x2 - x1^2)^2)`.
@@ -398,6 +398,97 @@ fn switching_bounded_and_salamah_ozguner_minimizing_with_held_steps_and_a_reset(
     );
     check("Salamah-Ozguner", &got, &GOLDEN_SALAMAH_OZGUNER);
 }
+
+/// With a reference lead (`ramp_lead`) and no saturation, the ramp runs past the output once
+/// it has reached the maximum, and the lead pulls it back: each law that takes the key.
+/// Recorded before the lead's pull became a compare and a branch (it was an excess clipped at
+/// zero), which left every bit as it was.
+#[test]
+fn the_lead_pulls_the_reference_back_bit_for_bit() {
+    let config = MonitoringConfig {
+        ramp_limit: None,
+        ramp_lead: Some(0.05),
+        ..MonitoringConfig::thesis_ch2_8(2)
+    };
+    let mut m = MonitoringEsc::new(config).unwrap();
+    let got = trace(&mut m, rosenbrock, [-1.5, -1.5], 100_000, None, 0, no_state);
+    check("monitoring with a lead", &got, &GOLDEN_MONITORING_LEAD);
+    // The pull acted: without the lead the same run differs.
+    let mut bare = MonitoringEsc::new(MonitoringConfig {
+        ramp_lead: None,
+        ..config
+    })
+    .unwrap();
+    let without = trace(
+        &mut bare,
+        rosenbrock,
+        [-1.5, -1.5],
+        100_000,
+        None,
+        0,
+        no_state,
+    );
+    assert_ne!(got.hash, without.hash);
+    let mut o = MonitoringObserverEsc::new(MonitoringObserverConfig {
+        ramp_limit: None,
+        ramp_lead: Some(0.05),
+        goal: Goal::Min,
+        ..MonitoringObserverConfig::thesis_ch2_8(3)
+    })
+    .unwrap();
+    let got = trace(
+        &mut o,
+        bowl3,
+        [1.0, -1.0, 0.5],
+        60_000,
+        Some(997),
+        1_500,
+        no_state,
+    );
+    check("observer with a lead", &got, &GOLDEN_OBSERVER_LEAD);
+    let config = SwitchingConfig {
+        ramp_limit: None,
+        ramp_lead: Some(0.05),
+        ..SwitchingConfig::thesis_ch3_4(2)
+    };
+    let mut s = SwitchingEsc::new(config).unwrap();
+    let got = trace(&mut s, rosenbrock, [-1.5, 1.5], 100_000, None, 0, no_state);
+    check("switching with a lead", &got, &GOLDEN_SWITCHING_LEAD);
+    let mut bare = SwitchingEsc::new(SwitchingConfig {
+        ramp_lead: None,
+        ..config
+    })
+    .unwrap();
+    let without = trace(
+        &mut bare,
+        rosenbrock,
+        [-1.5, 1.5],
+        100_000,
+        None,
+        0,
+        no_state,
+    );
+    assert_ne!(got.hash, without.hash);
+}
+
+const GOLDEN_MONITORING_LEAD: Golden = Golden {
+    hash: 0xbc1bbedfd29cbecf,
+    guards: 0,
+    held: 0,
+    state: &[0x3fd55810624dcb3e, 0xbfe8624dd2f1acd8],
+};
+const GOLDEN_OBSERVER_LEAD: Golden = Golden {
+    hash: 0xdf041e00da52971c,
+    guards: 0,
+    held: 63,
+    state: &[0x3fe1686258e33cc0, 0x3fc2bb5cb66cae09, 0x3fea5a0ddd3e90f7],
+};
+const GOLDEN_SWITCHING_LEAD: Golden = Golden {
+    hash: 0xeaa9e756cc27afad,
+    guards: 0,
+    held: 0,
+    state: &[0x3f815379fa983a3e, 0x3f84c447c30cd761],
+};
 
 const GOLDEN_GRADIENT_CH_2_8: Golden = Golden {
     hash: 0x6afa6e83420f418d,
