@@ -3,7 +3,7 @@
 use crate::error::{finite, positive, ConfigError};
 use crate::limits::{Free, Limiter, Limits};
 use crate::math::{abs, sgn};
-use crate::schedule::{fingerprint_lead, fingerprint_schedule, Goal, PeriodRule, Tracker};
+use crate::schedule::{fingerprint_lead, fingerprint_schedule, Goal, Lead, PeriodRule, Tracker};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
 use crate::{Controller, Step};
 
@@ -275,7 +275,8 @@ impl MonitoringLaw {
         self.anchor = 0.0;
     }
 
-    /// One step, moving the active input through the limiter `lim` ([`Free`] for `step`).
+    /// One step, moving the active input through the limiter `lim` ([`Free`] for `step`);
+    /// the lead's test is in the step whether or not a lead is set (see [`Lead`]).
     #[inline(always)]
     pub(crate) fn advance<L: Limiter, H: GainHook>(
         &mut self,
@@ -314,7 +315,7 @@ impl MonitoringLaw {
         self.anchor *= self.decay;
         Step {
             t_s: tick.t_s,
-            reference: self.track.end_after(e),
+            reference: self.track.end_after(e, Lead),
             e: self.track.sense() * e,
             signal: phi,
             direction,

@@ -232,11 +232,13 @@ pub(crate) struct Ramp {
     step: f64,
     rate: f64,
     value: f64,
-    /// `delta`, how far the reference may run ahead of the output before it is pulled back;
-    /// infinite when off.
-    lead: f64,
+    /// `-delta`, the lowest internal error `e = y - r` the reference may reach before it is
+    /// pulled back; `-inf` when off.
+    floor: f64,
     /// `kappa dt = p dt / delta`, the share of the excess `r - y - delta` taken off per step.
     leak: f64,
+    /// Whether a lead is set.
+    leads: bool,
 }
 
 impl Ramp {
@@ -270,8 +272,9 @@ impl Ramp {
             step: rate * dt,
             rate,
             value: 0.0,
-            lead: f64::INFINITY,
+            floor: f64::NEG_INFINITY,
             leak: 0.0,
+            leads: false,
         })
     }
 
@@ -304,17 +307,6 @@ impl Ramp {
         }
     }
 
-    /// After [`Ramp::advance`] from a step whose internal error was `e = y - value` (`value`
-    /// before the advance): takes `kappa dt (value - y - delta)` off when the reference led the
-    /// output by more than `delta`, which makes the step's value `next - kappa dt excess`.
-    /// Without a lead, `delta = inf` and `kappa dt = 0`: the excess is `-inf`, clipped to 0, and
-    /// the value is unchanged bit for bit, with no branch on the common path.
-    #[inline(always)]
-    fn pull_back(&mut self, e: f64) {
-        let excess = -e - self.lead;
-        self.value -= self.leak * excess.max(0.0);
-    }
-
     #[inline(always)]
     pub(crate) fn value(&self) -> f64 {
         self.value
@@ -323,6 +315,49 @@ impl Ramp {
     #[inline(always)]
     pub(crate) fn advance(&mut self) {
         self.value = self.next_value(self.value);
+    }
+}
+
+/// How a step pulls the reference back towards the output (`ramp_lead`): a type, so that a
+/// controller may step through one of two bodies chosen by one test per step
+/// ([`Tracker::leads`]), the one without the lead having no trace of it.
+pub(crate) trait Pull: Copy {
+    /// After [`Ramp::advance`] from a step whose internal error was `e = y - value` (`value`
+    /// before the advance).
+    fn pull(self, ramp: &mut Ramp, e: f64);
+}
+
+/// No lead: the ramp as the thesis has it.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Bare;
+
+/// The lead `delta`: takes `kappa dt (value - y - delta)` off when the reference led the
+/// output by more than `delta` (`e < -delta`), which makes the step's value `next - kappa dt
+/// excess`. Right with no lead as well: the floor `-delta` is then `-inf`, which no error is
+/// below.
+///
+/// Which body a controller steps through is measured (instructions a step at two inputs, the
+/// key off): the monitoring law, whose state the compiler keeps in memory, steps through this
+/// one always, where the test and its branch cost one instruction a step (two bodies cost it
+/// 13); the switching law, whose state it keeps in registers, steps through [`Bare`] unless a
+/// lead is set: inside its one body the pull took registers from the rest of the step, 7
+/// instructions of 131 whether as a select or as a branch.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Lead;
+
+impl Pull for Bare {
+    #[inline(always)]
+    fn pull(self, _: &mut Ramp, _: f64) {}
+}
+
+impl Pull for Lead {
+    #[inline(always)]
+    fn pull(self, ramp: &mut Ramp, e: f64) {
+        // `-delta - e` is `-e - delta` bit for bit, and a value the test leaves alone is the
+        // value less a zero pull.
+        if e < ramp.floor {
+            ramp.value -= ramp.leak * (ramp.floor - e);
+        }
     }
 }
 
@@ -385,8 +420,9 @@ impl Tracker {
                     allowed: "must exceed one step of the ramp, ramp * dt",
                 });
             }
-            self.ramp.lead = lead;
+            self.ramp.floor = -lead;
             self.ramp.leak = leak;
+            self.ramp.leads = true;
         }
         Ok(self)
     }
@@ -468,12 +504,18 @@ impl Tracker {
     }
 
     /// [`Tracker::end`] for a step whose finite measurement gave the internal error `e`
-    /// ([`Tracker::error`]): with a lead, the ramp is pulled back towards the output as well.
+    /// ([`Tracker::error`]): with [`Lead`], the ramp is pulled back towards the output as well.
     #[inline(always)]
-    pub(crate) fn end_after(&mut self, e: f64) -> f64 {
+    pub(crate) fn end_after<P: Pull>(&mut self, e: f64, pull: P) -> f64 {
         let reference = self.end();
-        self.ramp.pull_back(e);
+        pull.pull(&mut self.ramp, e);
         reference
+    }
+
+    /// Whether a lead is set: a step runs the body with [`Lead`], else the one with [`Bare`].
+    #[inline(always)]
+    pub(crate) fn leads(&self) -> bool {
+        self.ramp.leads
     }
 
     /// Moves the active input by the law's rate through the limiter, and every other input

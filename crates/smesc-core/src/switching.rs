@@ -5,7 +5,9 @@
 use crate::error::{finite, positive, ConfigError};
 use crate::limits::{Free, Limiter, Limits};
 use crate::math::{abs, sgn, sgn_sin_pi};
-use crate::schedule::{fingerprint_lead, fingerprint_schedule, Goal, PeriodRule, Tracker};
+use crate::schedule::{
+    fingerprint_lead, fingerprint_schedule, Bare, Goal, Lead, PeriodRule, Pull, Tracker,
+};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
 use crate::{Controller, Fault, Step};
 
@@ -212,9 +214,27 @@ impl SwitchingEsc {
         self.rho
     }
 
-    /// One step, moving the active input through the limiter `lim` ([`Free`] for `step`).
+    /// One step through the limiter `lim` ([`Free`] for `step`), with or without the lead.
     #[inline(always)]
     fn advance<L: Limiter>(&mut self, y: f64, theta: &mut [f64], u: &mut [f64], lim: L) -> Step {
+        if self.track.leads() {
+            self.advance_with(y, theta, u, lim, Lead)
+        } else {
+            self.advance_with(y, theta, u, lim, Bare)
+        }
+    }
+
+    /// One step, moving the active input through the limiter `lim`, the reference pulled as
+    /// `pull` says.
+    #[inline(always)]
+    fn advance_with<L: Limiter, P: Pull>(
+        &mut self,
+        y: f64,
+        theta: &mut [f64],
+        u: &mut [f64],
+        lim: L,
+        pull: P,
+    ) -> Step {
         let (n, theta_len) = (self.track.n(), theta.len());
         let (Some(theta), Some(u)) = (theta.get_mut(..n), u.get_mut(..n)) else {
             return self.track.refused_slices(theta_len);
@@ -244,7 +264,7 @@ impl SwitchingEsc {
 
         Step {
             t_s: tick.t_s,
-            reference: self.track.end_after(e),
+            reference: self.track.end_after(e, pull),
             e: self.track.sense() * e,
             signal: sigma,
             direction,
