@@ -562,7 +562,7 @@ pub(crate) fn step_limited<C: DitherStep<N>, const N: usize>(
     limits: &Limits<'_>,
 ) -> Step {
     let n = c.inputs_in_use();
-    if n == N && limits.inputs() == N {
+    if limits.inputs() == N && n == N {
         // The exact body, which the compiler then knows takes limits for `N` inputs.
         c.advance_n(y, theta, u, limits, N)
     } else if limits.inputs() != n {
@@ -763,7 +763,8 @@ impl<const N: usize> DitherFront<N> {
     /// (`y_hp(0) = 0`). `theta` and `u` hold the `n` inputs in use.
     #[inline(always)]
     pub(crate) fn begin(&mut self, y: f64, theta: &[f64], u: &mut [f64]) -> Tick<N> {
-        let t_s = self.state.k as f64 * self.dither.dt();
+        // The signed conversion: three instructions where `k as f64` takes six.
+        let t_s = crate::math::step_time(self.state.k, self.dither.dt());
         let first = !self.state.started;
         u.fill(0.0);
         if !y.is_finite() {
@@ -913,7 +914,10 @@ impl<const N: usize> DitherFront<N> {
     /// The report of a step refused with `fault`.
     #[cold]
     pub(crate) fn refused(&self, fault: Fault) -> Step {
-        Step::refused(self.state.k as f64 * self.dither.dt(), fault)
+        Step::refused(
+            crate::math::step_time(self.state.k, self.dither.dt()),
+            fault,
+        )
     }
 
     /// Snapshot words at the capacity `N`: the step count, whether started, the high-pass
