@@ -426,6 +426,12 @@ impl MonitoringEsc {
         &self.config
     }
 
+    /// Tests only: the fingerprint of the configuration, which a snapshot carries.
+    #[cfg(test)]
+    pub(crate) fn fingerprint_for_tests(&self) -> u64 {
+        self.config.fingerprint()
+    }
+
     /// Words of a snapshot ([`Controller::save_state`]), the same for every configuration: the
     /// frame (tag, inputs, configuration fingerprint, checksum), the clock and the ramp (step
     /// count, boundary count, reference, started), and the sign estimate, the monitoring

@@ -333,3 +333,111 @@ impl Controller for MonitoringObserverEsc {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{MonitoringConfig, MonitoringEsc};
+
+    /// The fingerprints a snapshot carries, as recorded before the two controllers built their
+    /// law from one shared part of their configurations.
+    #[test]
+    fn fingerprints_are_those_recorded() {
+        let lead = |c: MonitoringConfig| MonitoringConfig {
+            ramp_lead: Some(0.5),
+            ..c
+        };
+        let monitoring = [
+            MonitoringConfig::thesis_ch2_8(2),
+            lead(MonitoringConfig::thesis_ch2_8(3)),
+            MonitoringConfig {
+                modulation: MonitoringModulation::Bounded {
+                    lh: 0.5,
+                    gamma: 1.0,
+                },
+                goal: Goal::Min,
+                initial_sign: -1.0,
+                ..MonitoringConfig::thesis_ch2_8(2)
+            },
+        ];
+        let observer = [
+            MonitoringObserverConfig::thesis_ch2_8(2),
+            MonitoringObserverConfig {
+                ramp_lead: Some(0.5),
+                modulation: MonitoringModulation::Bounded {
+                    lh: 0.5,
+                    gamma: 1.0,
+                },
+                goal: Goal::Min,
+                ..MonitoringObserverConfig::thesis_ch2_8(3)
+            },
+        ];
+        let got: [u64; 5] = [
+            MonitoringEsc::new(monitoring[0])
+                .unwrap()
+                .fingerprint_for_tests(),
+            MonitoringEsc::new(monitoring[1])
+                .unwrap()
+                .fingerprint_for_tests(),
+            MonitoringEsc::new(monitoring[2])
+                .unwrap()
+                .fingerprint_for_tests(),
+            observer[0].fingerprint(),
+            observer[1].fingerprint(),
+        ];
+        let want = [
+            0xda67_4332_e255_f548,
+            0xfa2d_2e39_c6f1_a482,
+            0x0228_3d2f_58fc_5d40,
+            0x4398_c7ff_5bc4_b5b5,
+            0x4ce7_ef57_3172_5577,
+        ];
+        assert_eq!(got, want, "{got:#018x?}");
+    }
+
+    /// The checks run in the order they did: the search, `lambda`, `mu`, the modulation,
+    /// `initial_sign`, then the lead, then each controller's own keys.
+    #[test]
+    fn the_first_bad_key_is_the_one_named() {
+        let bad = MonitoringObserverConfig {
+            lambda: -1.0,
+            ramp_lead: Some(0.0),
+            observer_pole: -1.0,
+            ..MonitoringObserverConfig::thesis_ch2_8(2)
+        };
+        let name = |e: ConfigError| match e {
+            ConfigError::NotPositive { name, .. }
+            | ConfigError::OutOfRange { name, .. }
+            | ConfigError::NotFinite { name } => name,
+            other => panic!("{other:?}"),
+        };
+        let err = |c| name(MonitoringObserverEsc::new(c).unwrap_err());
+        assert_eq!(err(bad), "lambda");
+        assert_eq!(
+            err(MonitoringObserverConfig { lambda: 1.0, ..bad }),
+            "ramp_lead"
+        );
+        assert_eq!(
+            err(MonitoringObserverConfig {
+                lambda: 1.0,
+                ramp_lead: None,
+                ..bad
+            }),
+            "observer_pole"
+        );
+        let bad = MonitoringConfig {
+            initial_sign: 0.5,
+            ramp_lead: Some(0.0),
+            ..MonitoringConfig::thesis_ch2_8(2)
+        };
+        let err = |c| name(MonitoringEsc::new(c).unwrap_err());
+        assert_eq!(err(bad), "initial_sign");
+        assert_eq!(
+            err(MonitoringConfig {
+                initial_sign: 1.0,
+                ..bad
+            }),
+            "ramp_lead"
+        );
+    }
+}
