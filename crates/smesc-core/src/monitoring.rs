@@ -147,20 +147,7 @@ impl MonitoringConfig {
     /// FNV-1a of every field, each `f64` by its bits: the fingerprint a snapshot carries.
     fn fingerprint(&self) -> u64 {
         let mut h = Fnv::new();
-        fingerprint_schedule(
-            &mut h,
-            self.inputs,
-            self.dt_s,
-            self.period_s,
-            (self.ramp, self.ramp_start, self.ramp_limit),
-            self.goal,
-        );
-        fingerprint_lead(&mut h, self.ramp_lead);
-        h.f64(self.lambda).f64(self.mu);
-        match self.modulation {
-            MonitoringModulation::Constant(rho) => h.word(0).f64(rho),
-            MonitoringModulation::Bounded { lh, gamma } => h.word(1).f64(lh).f64(gamma),
-        };
+        SearchGains::from(self).fingerprint(&mut h);
         h.f64(self.initial_sign)
             .word(self.restart as u64)
             .word(self.sign_memory as u64);
@@ -182,6 +169,63 @@ pub struct MonitoringEsc {
     config: MonitoringConfig,
     law: MonitoringLaw,
     memory: SignSlots,
+}
+
+/// What the monitoring law takes from a configuration, the keys [`MonitoringConfig`] and
+/// [`MonitoringObserverConfig`](crate::MonitoringObserverConfig) share: the search, the
+/// reference and its lead, `lambda`, `mu`, the modulation and the initial sign.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SearchGains {
+    pub(crate) inputs: usize,
+    pub(crate) dt_s: f64,
+    pub(crate) period_s: f64,
+    /// The ramp's slope, start and limit.
+    pub(crate) ramp: (f64, Option<f64>, Option<f64>),
+    pub(crate) ramp_lead: Option<f64>,
+    pub(crate) goal: Goal,
+    pub(crate) lambda: f64,
+    pub(crate) mu: f64,
+    pub(crate) modulation: MonitoringModulation,
+    pub(crate) initial_sign: f64,
+}
+
+impl SearchGains {
+    /// Folds the shared keys but the initial sign into a configuration fingerprint, in the
+    /// order both controllers' fingerprints start with: the schedule, the lead (only when
+    /// set), `lambda`, `mu`, the modulation.
+    pub(crate) fn fingerprint(&self, h: &mut Fnv) {
+        fingerprint_schedule(
+            h,
+            self.inputs,
+            self.dt_s,
+            self.period_s,
+            self.ramp,
+            self.goal,
+        );
+        fingerprint_lead(h, self.ramp_lead);
+        h.f64(self.lambda).f64(self.mu);
+        match self.modulation {
+            MonitoringModulation::Constant(rho) => h.word(0).f64(rho),
+            MonitoringModulation::Bounded { lh, gamma } => h.word(1).f64(lh).f64(gamma),
+        };
+    }
+}
+
+impl From<&MonitoringConfig> for SearchGains {
+    fn from(c: &MonitoringConfig) -> Self {
+        Self {
+            inputs: c.inputs,
+            dt_s: c.dt_s,
+            period_s: c.period_s,
+            ramp: (c.ramp, c.ramp_start, c.ramp_limit),
+            ramp_lead: c.ramp_lead,
+            goal: c.goal,
+            lambda: c.lambda,
+            mu: c.mu,
+            modulation: c.modulation,
+            initial_sign: c.initial_sign,
+        }
+    }
 }
 
 /// The monitoring law of ch. 2 (eqs. 2.16, 2.20-2.23) on the cyclic search: what
@@ -225,19 +269,20 @@ struct SignSlots {
 
 impl MonitoringLaw {
     /// The law's checks, in the order the controllers refuse parameters: the search's clock and
-    /// reference, `lambda`, `mu`, the modulation, `initial_sign`.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn new(
-        inputs: usize,
-        dt_s: f64,
-        period_s: f64,
-        ramp: (f64, Option<f64>, Option<f64>),
-        goal: Goal,
-        lambda: f64,
-        mu: f64,
-        modulation: MonitoringModulation,
-        initial_sign: f64,
-    ) -> Result<Self, ConfigError> {
+    /// reference, `lambda`, `mu`, the modulation, `initial_sign`, the lead.
+    pub(crate) fn new(gains: SearchGains) -> Result<Self, ConfigError> {
+        let SearchGains {
+            inputs,
+            dt_s,
+            period_s,
+            ramp,
+            ramp_lead,
+            goal,
+            lambda,
+            mu,
+            modulation,
+            initial_sign,
+        } = gains;
         let track = Tracker::new(inputs, dt_s, period_s, ramp, goal)?;
         positive("lambda", lambda)?;
         positive("mu", mu)?;
@@ -257,6 +302,7 @@ impl MonitoringLaw {
                 allowed: "must be 1 or -1",
             });
         }
+        let track = track.with_lead(ramp_lead)?;
         Ok(Self {
             track,
             decay: libm::exp(-lambda * dt_s),
@@ -392,18 +438,7 @@ impl SignSlots {
 impl MonitoringEsc {
     /// Builds the controller, refusing any parameter outside its range.
     pub fn new(config: MonitoringConfig) -> Result<Self, ConfigError> {
-        let mut law = MonitoringLaw::new(
-            config.inputs,
-            config.dt_s,
-            config.period_s,
-            (config.ramp, config.ramp_start, config.ramp_limit),
-            config.goal,
-            config.lambda,
-            config.mu,
-            config.modulation,
-            config.initial_sign,
-        )?;
-        law.track = law.track.with_lead(config.ramp_lead)?;
+        let law = MonitoringLaw::new(SearchGains::from(&config))?;
         if config.sign_memory == SignMemory::PerDirection
             && config.inputs > MAX_PER_DIRECTION_INPUTS
         {

@@ -30,8 +30,8 @@
 use crate::error::{finite, positive, ConfigError};
 use crate::limits::{Free, Limits};
 use crate::math::abs;
-use crate::monitoring::{GainHook, MonitoringLaw, MonitoringModulation};
-use crate::schedule::{fingerprint_lead, fingerprint_schedule, Goal, PeriodRule, Tracker};
+use crate::monitoring::{GainHook, MonitoringLaw, MonitoringModulation, SearchGains};
+use crate::schedule::{Goal, PeriodRule, Tracker};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
 use crate::{Controller, Step};
 
@@ -126,24 +126,28 @@ impl MonitoringObserverConfig {
 
     fn fingerprint(&self) -> u64 {
         let mut h = Fnv::new();
-        fingerprint_schedule(
-            &mut h,
-            self.inputs,
-            self.dt_s,
-            self.period_s,
-            (self.ramp, self.ramp_start, self.ramp_limit),
-            self.goal,
-        );
-        fingerprint_lead(&mut h, self.ramp_lead);
-        h.f64(self.lambda).f64(self.mu);
-        match self.modulation {
-            MonitoringModulation::Constant(rho) => h.word(0).f64(rho),
-            MonitoringModulation::Bounded { lh, gamma } => h.word(1).f64(lh).f64(gamma),
-        };
+        SearchGains::from(self).fingerprint(&mut h);
         h.f64(self.observer_pole)
             .f64(self.observer_gain)
             .f64(self.initial_sign);
         h.finish()
+    }
+}
+
+impl From<&MonitoringObserverConfig> for SearchGains {
+    fn from(c: &MonitoringObserverConfig) -> Self {
+        Self {
+            inputs: c.inputs,
+            dt_s: c.dt_s,
+            period_s: c.period_s,
+            ramp: (c.ramp, c.ramp_start, c.ramp_limit),
+            ramp_lead: c.ramp_lead,
+            goal: c.goal,
+            lambda: c.lambda,
+            mu: c.mu,
+            modulation: c.modulation,
+            initial_sign: c.initial_sign,
+        }
     }
 }
 
@@ -205,18 +209,7 @@ impl MonitoringObserverEsc {
     /// Builds the controller, refusing any parameter outside its range, and an observer whose
     /// loop with the gain would diverge (`observer_gain >= observer_pole`).
     pub fn new(config: MonitoringObserverConfig) -> Result<Self, ConfigError> {
-        let mut law = MonitoringLaw::new(
-            config.inputs,
-            config.dt_s,
-            config.period_s,
-            (config.ramp, config.ramp_start, config.ramp_limit),
-            config.goal,
-            config.lambda,
-            config.mu,
-            config.modulation,
-            config.initial_sign,
-        )?;
-        law.track = law.track.with_lead(config.ramp_lead)?;
+        let law = MonitoringLaw::new(SearchGains::from(&config))?;
         positive("observer_pole", config.observer_pole)?;
         if !(finite("observer_gain", config.observer_gain)? >= 0.0
             && config.observer_gain < config.observer_pole)
