@@ -515,6 +515,12 @@ pub(crate) trait DitherStep<const N: usize>: Clone {
     /// The inputs in use, `1..=N`.
     fn inputs_in_use(&self) -> usize;
 
+    /// Whether every input of the capacity is in use, `n = N`.
+    #[inline(always)]
+    fn at_capacity(&self) -> bool {
+        self.inputs_in_use() == N
+    }
+
     /// The step over the first `n <= N` inputs, through the limiter `lim`.
     fn advance_n<L: Limiter>(
         &mut self,
@@ -543,11 +549,10 @@ pub(crate) fn step<C: DitherStep<N>, const N: usize>(
     theta: &mut [f64],
     u: &mut [f64],
 ) -> Step {
-    let n = c.inputs_in_use();
-    if n == N {
+    if c.at_capacity() {
         c.advance_n(y, theta, u, Free, N)
     } else {
-        step_part(c, y, theta, u, Free, n)
+        step_part(c, y, theta, u, Free, c.inputs_in_use())
     }
 }
 
@@ -561,11 +566,12 @@ pub(crate) fn step_limited<C: DitherStep<N>, const N: usize>(
     u: &mut [f64],
     limits: &Limits<'_>,
 ) -> Step {
-    let n = c.inputs_in_use();
-    if limits.inputs() == N && n == N {
+    if limits.inputs() == N && c.at_capacity() {
         // The exact body, which the compiler then knows takes limits for `N` inputs.
-        c.advance_n(y, theta, u, limits, N)
-    } else if limits.inputs() != n {
+        return c.advance_n(y, theta, u, limits, N);
+    }
+    let n = c.inputs_in_use();
+    if limits.inputs() != n {
         c.refused(Fault::WrongLength {
             slice: Slice::Limits,
             expected: n,
@@ -728,6 +734,13 @@ impl<const N: usize> DitherFront<N> {
     #[inline(always)]
     pub(crate) fn inputs(&self) -> usize {
         self.dither.inputs()
+    }
+
+    /// Whether every input of the capacity is in use: one compare, where `inputs() == N` takes
+    /// the `min` of [`Dither::inputs`] as well.
+    #[inline(always)]
+    pub(crate) fn at_capacity(&self) -> bool {
+        self.dither.n == N
     }
 
     /// `+1` maximizing, `-1` minimizing.

@@ -373,6 +373,11 @@ impl<const N: usize> DitherStep<N> for NewtonEsc<N> {
     }
 
     #[inline(always)]
+    fn at_capacity(&self) -> bool {
+        self.front.at_capacity()
+    }
+
+    #[inline(always)]
     fn take_state(&mut self, other: &Self) {
         self.front.take_state(&other.front);
         self.hessian = other.hessian;
