@@ -339,9 +339,9 @@ pub(crate) struct Bare;
 /// Which body a controller steps through is measured (instructions a step at two inputs, the
 /// key off): the monitoring law, whose state the compiler keeps in memory, steps through this
 /// one always, where the test and its branch cost one instruction a step (103 against 102;
-/// two bodies, 115); the switching law, whose state it keeps in registers, steps through [`Bare`] unless a
-/// lead is set: inside its one body the pull took registers from the rest of the step, 7
-/// instructions of 131 whether as a select or as a branch.
+/// two bodies, 115); the switching law, whose state it keeps in registers, steps through
+/// [`Bare`] unless a lead is set: inside its one body the pull took registers from the rest
+/// of the step, 7 instructions of 131 whether as a select or as a branch.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Lead;
 
