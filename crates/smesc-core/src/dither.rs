@@ -515,6 +515,12 @@ pub(crate) trait DitherStep<const N: usize>: Clone {
     /// The inputs in use, `1..=N`.
     fn inputs_in_use(&self) -> usize;
 
+    /// Whether every input of the capacity is in use, `n = N`.
+    #[inline(always)]
+    fn at_capacity(&self) -> bool {
+        self.inputs_in_use() == N
+    }
+
     /// The step over the first `n <= N` inputs, through the limiter `lim`.
     fn advance_n<L: Limiter>(
         &mut self,
@@ -543,11 +549,10 @@ pub(crate) fn step<C: DitherStep<N>, const N: usize>(
     theta: &mut [f64],
     u: &mut [f64],
 ) -> Step {
-    let n = c.inputs_in_use();
-    if n == N {
+    if c.at_capacity() {
         c.advance_n(y, theta, u, Free, N)
     } else {
-        step_part(c, y, theta, u, Free, n)
+        step_part(c, y, theta, u, Free, c.inputs_in_use())
     }
 }
 
@@ -561,11 +566,12 @@ pub(crate) fn step_limited<C: DitherStep<N>, const N: usize>(
     u: &mut [f64],
     limits: &Limits<'_>,
 ) -> Step {
-    let n = c.inputs_in_use();
-    if n == N && limits.inputs() == N {
+    if limits.inputs() == N && c.at_capacity() {
         // The exact body, which the compiler then knows takes limits for `N` inputs.
-        c.advance_n(y, theta, u, limits, N)
-    } else if limits.inputs() != n {
+        return c.advance_n(y, theta, u, limits, N);
+    }
+    let n = c.inputs_in_use();
+    if limits.inputs() != n {
         c.refused(Fault::WrongLength {
             slice: Slice::Limits,
             expected: n,
@@ -730,6 +736,13 @@ impl<const N: usize> DitherFront<N> {
         self.dither.inputs()
     }
 
+    /// Whether every input of the capacity is in use: one compare, where `inputs() == N` takes
+    /// the `min` of [`Dither::inputs`] as well.
+    #[inline(always)]
+    pub(crate) fn at_capacity(&self) -> bool {
+        self.dither.n == N
+    }
+
     /// `+1` maximizing, `-1` minimizing.
     #[inline(always)]
     pub(crate) fn sense(&self) -> f64 {
@@ -763,7 +776,8 @@ impl<const N: usize> DitherFront<N> {
     /// (`y_hp(0) = 0`). `theta` and `u` hold the `n` inputs in use.
     #[inline(always)]
     pub(crate) fn begin(&mut self, y: f64, theta: &[f64], u: &mut [f64]) -> Tick<N> {
-        let t_s = self.state.k as f64 * self.dither.dt();
+        // The signed conversion: three instructions where `k as f64` takes six.
+        let t_s = crate::math::step_time(self.state.k, self.dither.dt());
         let first = !self.state.started;
         u.fill(0.0);
         if !y.is_finite() {
@@ -913,7 +927,10 @@ impl<const N: usize> DitherFront<N> {
     /// The report of a step refused with `fault`.
     #[cold]
     pub(crate) fn refused(&self, fault: Fault) -> Step {
-        Step::refused(self.state.k as f64 * self.dither.dt(), fault)
+        Step::refused(
+            crate::math::step_time(self.state.k, self.dither.dt()),
+            fault,
+        )
     }
 
     /// Snapshot words at the capacity `N`: the step count, whether started, the high-pass

@@ -30,8 +30,8 @@
 use crate::error::{finite, positive, ConfigError};
 use crate::limits::{Free, Limits};
 use crate::math::abs;
-use crate::monitoring::{GainHook, MonitoringLaw, MonitoringModulation};
-use crate::schedule::{fingerprint_lead, fingerprint_schedule, Goal, PeriodRule, Tracker};
+use crate::monitoring::{GainHook, MonitoringLaw, MonitoringModulation, SearchGains};
+use crate::schedule::{Goal, PeriodRule, Tracker};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
 use crate::{Controller, Step};
 
@@ -126,24 +126,28 @@ impl MonitoringObserverConfig {
 
     fn fingerprint(&self) -> u64 {
         let mut h = Fnv::new();
-        fingerprint_schedule(
-            &mut h,
-            self.inputs,
-            self.dt_s,
-            self.period_s,
-            (self.ramp, self.ramp_start, self.ramp_limit),
-            self.goal,
-        );
-        fingerprint_lead(&mut h, self.ramp_lead);
-        h.f64(self.lambda).f64(self.mu);
-        match self.modulation {
-            MonitoringModulation::Constant(rho) => h.word(0).f64(rho),
-            MonitoringModulation::Bounded { lh, gamma } => h.word(1).f64(lh).f64(gamma),
-        };
+        SearchGains::from(self).fingerprint(&mut h);
         h.f64(self.observer_pole)
             .f64(self.observer_gain)
             .f64(self.initial_sign);
         h.finish()
+    }
+}
+
+impl From<&MonitoringObserverConfig> for SearchGains {
+    fn from(c: &MonitoringObserverConfig) -> Self {
+        Self {
+            inputs: c.inputs,
+            dt_s: c.dt_s,
+            period_s: c.period_s,
+            ramp: (c.ramp, c.ramp_start, c.ramp_limit),
+            ramp_lead: c.ramp_lead,
+            goal: c.goal,
+            lambda: c.lambda,
+            mu: c.mu,
+            modulation: c.modulation,
+            initial_sign: c.initial_sign,
+        }
     }
 }
 
@@ -205,18 +209,7 @@ impl MonitoringObserverEsc {
     /// Builds the controller, refusing any parameter outside its range, and an observer whose
     /// loop with the gain would diverge (`observer_gain >= observer_pole`).
     pub fn new(config: MonitoringObserverConfig) -> Result<Self, ConfigError> {
-        let mut law = MonitoringLaw::new(
-            config.inputs,
-            config.dt_s,
-            config.period_s,
-            (config.ramp, config.ramp_start, config.ramp_limit),
-            config.goal,
-            config.lambda,
-            config.mu,
-            config.modulation,
-            config.initial_sign,
-        )?;
-        law.track = law.track.with_lead(config.ramp_lead)?;
+        let law = MonitoringLaw::new(SearchGains::from(&config))?;
         positive("observer_pole", config.observer_pole)?;
         if !(finite("observer_gain", config.observer_gain)? >= 0.0
             && config.observer_gain < config.observer_pole)
@@ -331,5 +324,113 @@ impl Controller for MonitoringObserverEsc {
         }
         *self = next;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{MonitoringConfig, MonitoringEsc};
+
+    /// The fingerprints a snapshot carries, as recorded before the two controllers built their
+    /// law from one shared part of their configurations.
+    #[test]
+    fn fingerprints_are_those_recorded() {
+        let lead = |c: MonitoringConfig| MonitoringConfig {
+            ramp_lead: Some(0.5),
+            ..c
+        };
+        let monitoring = [
+            MonitoringConfig::thesis_ch2_8(2),
+            lead(MonitoringConfig::thesis_ch2_8(3)),
+            MonitoringConfig {
+                modulation: MonitoringModulation::Bounded {
+                    lh: 0.5,
+                    gamma: 1.0,
+                },
+                goal: Goal::Min,
+                initial_sign: -1.0,
+                ..MonitoringConfig::thesis_ch2_8(2)
+            },
+        ];
+        let observer = [
+            MonitoringObserverConfig::thesis_ch2_8(2),
+            MonitoringObserverConfig {
+                ramp_lead: Some(0.5),
+                modulation: MonitoringModulation::Bounded {
+                    lh: 0.5,
+                    gamma: 1.0,
+                },
+                goal: Goal::Min,
+                ..MonitoringObserverConfig::thesis_ch2_8(3)
+            },
+        ];
+        let got: [u64; 5] = [
+            MonitoringEsc::new(monitoring[0])
+                .unwrap()
+                .fingerprint_for_tests(),
+            MonitoringEsc::new(monitoring[1])
+                .unwrap()
+                .fingerprint_for_tests(),
+            MonitoringEsc::new(monitoring[2])
+                .unwrap()
+                .fingerprint_for_tests(),
+            observer[0].fingerprint(),
+            observer[1].fingerprint(),
+        ];
+        let want = [
+            0xda67_4332_e255_f548,
+            0xfa2d_2e39_c6f1_a482,
+            0x0228_3d2f_58fc_5d40,
+            0x4398_c7ff_5bc4_b5b5,
+            0x4ce7_ef57_3172_5577,
+        ];
+        assert_eq!(got, want, "{got:#018x?}");
+    }
+
+    /// The checks run in the order they did: the search, `lambda`, `mu`, the modulation,
+    /// `initial_sign`, then the lead, then each controller's own keys.
+    #[test]
+    fn the_first_bad_key_is_the_one_named() {
+        let bad = MonitoringObserverConfig {
+            lambda: -1.0,
+            ramp_lead: Some(0.0),
+            observer_pole: -1.0,
+            ..MonitoringObserverConfig::thesis_ch2_8(2)
+        };
+        let name = |e: ConfigError| match e {
+            ConfigError::NotPositive { name, .. }
+            | ConfigError::OutOfRange { name, .. }
+            | ConfigError::NotFinite { name } => name,
+            other => panic!("{other:?}"),
+        };
+        let err = |c| name(MonitoringObserverEsc::new(c).unwrap_err());
+        assert_eq!(err(bad), "lambda");
+        assert_eq!(
+            err(MonitoringObserverConfig { lambda: 1.0, ..bad }),
+            "ramp_lead"
+        );
+        assert_eq!(
+            err(MonitoringObserverConfig {
+                lambda: 1.0,
+                ramp_lead: None,
+                ..bad
+            }),
+            "observer_pole"
+        );
+        let bad = MonitoringConfig {
+            initial_sign: 0.5,
+            ramp_lead: Some(0.0),
+            ..MonitoringConfig::thesis_ch2_8(2)
+        };
+        let err = |c| name(MonitoringEsc::new(c).unwrap_err());
+        assert_eq!(err(bad), "initial_sign");
+        assert_eq!(
+            err(MonitoringConfig {
+                initial_sign: 1.0,
+                ..bad
+            }),
+            "ramp_lead"
+        );
     }
 }
