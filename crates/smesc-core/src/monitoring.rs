@@ -211,22 +211,31 @@ impl SearchGains {
     }
 }
 
-impl From<&MonitoringConfig> for SearchGains {
-    fn from(c: &MonitoringConfig) -> Self {
-        Self {
-            inputs: c.inputs,
-            dt_s: c.dt_s,
-            period_s: c.period_s,
-            ramp: (c.ramp, c.ramp_start, c.ramp_limit),
-            ramp_lead: c.ramp_lead,
-            goal: c.goal,
-            lambda: c.lambda,
-            mu: c.mu,
-            modulation: c.modulation,
-            initial_sign: c.initial_sign,
+/// `From<&$config> for SearchGains`, for a configuration with the search's fields under the
+/// same names: both monitoring controllers' configurations.
+macro_rules! search_gains_from {
+    ($config:ty) => {
+        impl From<&$config> for $crate::monitoring::SearchGains {
+            fn from(c: &$config) -> Self {
+                Self {
+                    inputs: c.inputs,
+                    dt_s: c.dt_s,
+                    period_s: c.period_s,
+                    ramp: (c.ramp, c.ramp_start, c.ramp_limit),
+                    ramp_lead: c.ramp_lead,
+                    goal: c.goal,
+                    lambda: c.lambda,
+                    mu: c.mu,
+                    modulation: c.modulation,
+                    initial_sign: c.initial_sign,
+                }
+            }
         }
-    }
+    };
 }
+pub(crate) use search_gains_from;
+
+search_gains_from!(MonitoringConfig);
 
 /// The monitoring law of ch. 2 (eqs. 2.16, 2.20-2.23) on the cyclic search: what
 /// [`MonitoringEsc`] and the observer variant ([`MonitoringObserverEsc`](crate::MonitoringObserverEsc))

@@ -134,22 +134,7 @@ impl MonitoringObserverConfig {
     }
 }
 
-impl From<&MonitoringObserverConfig> for SearchGains {
-    fn from(c: &MonitoringObserverConfig) -> Self {
-        Self {
-            inputs: c.inputs,
-            dt_s: c.dt_s,
-            period_s: c.period_s,
-            ramp: (c.ramp, c.ramp_start, c.ramp_limit),
-            ramp_lead: c.ramp_lead,
-            goal: c.goal,
-            lambda: c.lambda,
-            mu: c.mu,
-            modulation: c.modulation,
-            initial_sign: c.initial_sign,
-        }
-    }
-}
+crate::monitoring::search_gains_from!(MonitoringObserverConfig);
 
 /// The monitoring-function controller with a norm observer in its gain. Each step, with
 /// `e = y - r`:

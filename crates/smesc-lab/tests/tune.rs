@@ -38,6 +38,25 @@ fn knowledge(lower: f64, upper: f64, n: usize, grad_bound: f64) -> Knowledge {
     }
 }
 
+/// Every controller key `tuning` chose (all but `dt`, a scenario key) is in `shipped`'s table
+/// of its method, to 6 significant digits.
+fn assert_holds_the_tuned_keys(shipped: &Scenario, tuning: &smesc_lab::tune::Tuning) {
+    let mine = shipped.controller.merged(shipped.method);
+    for c in tuning.choices.iter().filter(|c| c.key != "dt") {
+        let (_, v) = mine
+            .iter()
+            .find(|(k, _)| *k == c.key)
+            .unwrap_or_else(|| panic!("{} missing from {}", c.key, shipped.name));
+        let v = v.as_float().unwrap();
+        assert!(
+            (v - c.value).abs() <= 1e-5 * c.value.abs(),
+            "{}: shipped {v}, tuned {}",
+            c.key,
+            c.value
+        );
+    }
+}
+
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * (1.0 + b.abs())
 }
@@ -825,20 +844,7 @@ fn the_tuned_hybrid_scenarios_are_one_tune_call_and_reach_in_fewer_steps() {
         .unwrap();
         let shipped = scenario(shipped);
         assert_eq!(shipped.method, Method::Hybrid);
-        let mine = shipped.controller.merged(Method::Hybrid);
-        for c in &r.tuning.choices {
-            let (_, v) = mine
-                .iter()
-                .find(|(k, _)| *k == c.key)
-                .unwrap_or_else(|| panic!("{} missing from {}", c.key, shipped.name));
-            let v = v.as_float().unwrap();
-            assert!(
-                (v - c.value).abs() <= 1e-5 * c.value.abs(),
-                "{}: shipped {v}, tuned {}",
-                c.key,
-                c.value
-            );
-        }
+        assert_holds_the_tuned_keys(&shipped, &r.tuning);
         // The tool's own file runs as the shipped one does.
         let written =
             Scenario::from_toml(&tuned_scenario(&base, &r.tuning).unwrap(), "w.toml").unwrap();
@@ -920,20 +926,7 @@ fn a_first_order_lag_on_the_ch_2_8_map_at_the_tuned_settings() {
     let shipped = scenario("tuned-lag-ch2.8.toml");
     assert_eq!(shipped.method, Method::PeriodicSwitching);
     assert!(close(shipped.dt_s, 0.002));
-    let mine = shipped.controller.merged(Method::PeriodicSwitching);
-    for c in r.tuning.choices.iter().filter(|c| c.key != "dt") {
-        let (_, v) = mine
-            .iter()
-            .find(|(k, _)| *k == c.key)
-            .unwrap_or_else(|| panic!("{} missing from {}", c.key, shipped.name));
-        let v = v.as_float().unwrap();
-        assert!(
-            (v - c.value).abs() <= 1e-5 * c.value.abs(),
-            "{}: shipped {v}, tuned {}",
-            c.key,
-            c.value
-        );
-    }
+    assert_holds_the_tuned_keys(&shipped, &r.tuning);
     // Measured (t_end 2,500 s at dt = 2e-3): within 0.1 for good after 513,737, 901,354 and
     // 887,847 steps (1,027, 1,803, 1,776 s); final errors 0.0034, 0.0048, 0.0074.
     for (x0, measured) in [
