@@ -287,3 +287,68 @@ fn the_lead_stops_the_salamah_ozguner_law_on_the_moving_brunton_kutz_map() {
     assert!(loss > 0.05, "{loss}");
     assert!(e.error_median > 0.2, "{}", e.error_median);
 }
+
+/// The drifting bowl (`benchmarks/drifting-bowl.toml`, two inputs, the optimum moving at up to
+/// 0.354): the sliding-mode laws with the file's tunings, against the best dither method.
+/// Measured tracking losses: Newton unit vector 0.00252 (the best), monitoring with the lead
+/// 0.00403 (1.6 times), Salamah-Özgüner 0.00504 (2.0), periodic switching 0.00549 (2.2), the
+/// monitoring-observer 0.00770 (3.1). The monitoring function and the tuned hybrid reach from
+/// every start (6/6; the hybrid in a median of 232 steps); the others end some starts just
+/// outside 0.1 (periodic switching 4/6, the observer 4/6, Salamah-Özgüner 2/6; median final
+/// errors 0.093, 0.097, 0.112): the one-input bound of `docs/methods.md` with these gains is
+/// 0.093 in two inputs, and each input is held while the other's sub-interval runs
+/// (`docs/benchmarks.md`). This holds what the goal does and does not reach.
+#[test]
+fn the_sliding_mode_laws_on_the_drifting_bowl_against_the_best_dither_loss() {
+    let sliding = [
+        Method::Monitoring,
+        Method::MonitoringObserver,
+        Method::PeriodicSwitching,
+        Method::SalamahOzguner,
+    ];
+    let dither = [
+        Method::Newton,
+        Method::GradientUnitVector,
+        Method::NewtonUnitVector,
+        Method::BoundedEs,
+    ];
+    let all: Vec<Method> = sliding
+        .iter()
+        .chain(&dither)
+        .copied()
+        .chain([Method::Hybrid])
+        .collect();
+    let rows = full_rows(&["drifting-bowl"], &all);
+    let cell = |m: Method| rows.iter().find(|e| e.method == m.name()).unwrap();
+    let best = dither
+        .iter()
+        .map(|&m| {
+            let e = cell(m);
+            assert_eq!((e.successes, e.runs), (6, 6), "{m}");
+            e.tracking_loss.unwrap()
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(best < 0.003, "{best}");
+    for m in sliding {
+        let e = cell(m);
+        let loss = e.tracking_loss.unwrap();
+        let within = if m == Method::Monitoring { 1.8 } else { 3.5 };
+        assert!(loss <= within * best, "{m}: {loss} against {best}");
+        assert!(e.error_median < 0.12, "{m}: {}", e.error_median);
+    }
+    for m in [Method::Monitoring, Method::Hybrid] {
+        let e = cell(m);
+        assert_eq!((e.successes, e.runs), (6, 6), "{m}");
+    }
+    assert!(cell(Method::Hybrid).steps_median.unwrap() < 400.0);
+    // Short of the goal: not every start of the switching laws and the observer ends within 0.1.
+    let reached: usize = [
+        Method::MonitoringObserver,
+        Method::PeriodicSwitching,
+        Method::SalamahOzguner,
+    ]
+    .iter()
+    .map(|&m| cell(m).successes)
+    .sum();
+    assert!(reached < 18, "{reached}");
+}
