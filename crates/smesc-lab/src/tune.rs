@@ -93,6 +93,18 @@ pub const MAX_PROBE_MEASUREMENTS: usize = 2_500_000;
 /// sigma / eps)^2` samples: the noise band averaged over the crossing, `8 sigma / sqrt(K)`, is
 /// at most `eps / NOISE_AVERAGING`.
 pub const NOISE_AVERAGING: f64 = 6.0;
+/// Samples a switching law's band crossing spans: the band `band` crossed at the rate
+/// `drive = p + lambda`, sampled every `dt`.
+fn crossing_samples(band: f64, drive: f64, dt: f64) -> f64 {
+    band / (drive * dt)
+}
+
+/// Samples a band crossing must span so that the noise band `noise_band = 8 sigma`, averaged
+/// over it, is at most `band / NOISE_AVERAGING`: `(NOISE_AVERAGING noise_band / band)^2`.
+fn crossing_samples_needed(noise_band: f64, band: f64) -> f64 {
+    (NOISE_AVERAGING * noise_band / band).powi(2)
+}
+
 /// The fewest points a Latin hypercube probe may have: a map with so many inputs that fewer
 /// would fit [`MAX_PROBE_MEASUREMENTS`] must be given its bound.
 pub const MIN_LATIN_HYPERCUBE_POINTS: usize = 100;
@@ -638,8 +650,8 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
     // kept at min(5, p)); without noise nothing changes.
     let mut noise_ramp = None;
     if band_key == "epsilon" && noise_band > 0.0 {
-        let needed = (NOISE_AVERAGING * noise_band / band).powi(2);
-        let spans = band / ((p + lambda) * dt);
+        let needed = crossing_samples_needed(noise_band, band);
+        let spans = crossing_samples(band, p + lambda, dt);
         if spans < needed {
             let speed = band / (needed * dt);
             (p, lambda) = if speed >= 2.0 * LAMBDA {
@@ -956,8 +968,8 @@ pub fn self_check(t: &Tuning, tau: f64) -> Vec<Check> {
     });
     if !monitoring && noise > 0.0 {
         let dt = t.value("dt").or(k.dt).unwrap_or(f64::NAN);
-        let spans = b / ((p + lambda) * dt);
-        let needed = (NOISE_AVERAGING * noise / b).powi(2);
+        let spans = crossing_samples(b, p + lambda, dt);
+        let needed = crossing_samples_needed(noise, b);
         out.push(Check {
             condition: "noise averaging",
             holds: spans * slack >= needed,
