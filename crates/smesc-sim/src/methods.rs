@@ -1561,10 +1561,10 @@ const HYBRID_MIN_WINDOW_STEPS: f64 = 10.0;
 /// are the core's, bit for bit).
 fn hybrid(k: HybridKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
     let mut d = HybridConfig::ch2_8(n);
-    let floor = n as f64 * HYBRID_MIN_STEPS_PER_INPUT * dt_s;
-    if d.search.period_s < floor {
-        d.search.period_s = floor;
-    }
+    d.search.period_s = d
+        .search
+        .period_s
+        .max(n as f64 * HYBRID_MIN_STEPS_PER_INPUT * dt_s);
     let search = monitoring_config(
         MonitoringKeys {
             goal: k.goal,
@@ -1616,13 +1616,9 @@ fn hybrid(k: HybridKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
         settle_range: k.settle_range.unwrap_or(base.settle_range),
         settle_switches: k.settle_switches.unwrap_or(base.settle_switches),
         settle_sweeps: k.settle_sweeps.unwrap_or(base.settle_sweeps),
-        fallback_window_s: k.fallback_window.unwrap_or(
-            if base.fallback_window_s < HYBRID_MIN_WINDOW_STEPS * dt_s {
-                HYBRID_MIN_WINDOW_STEPS * dt_s
-            } else {
-                base.fallback_window_s
-            },
-        ),
+        fallback_window_s: k
+            .fallback_window
+            .unwrap_or(base.fallback_window_s.max(HYBRID_MIN_WINDOW_STEPS * dt_s)),
         fallback_drop: k.fallback_drop.unwrap_or(base.fallback_drop),
         ..base
     };
