@@ -24,7 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import smesc.plant as sp  # noqa: E402
-from caplant import CaPlant, Progress, check_loopback_only  # noqa: E402
+from caplant import CaPlant, Progress, check_loopback_only, end_process  # noqa: E402
 
 
 def main() -> None:
@@ -89,8 +89,9 @@ def main() -> None:
         Path(args.record).write_text(
             json.dumps({"ended": outcome.ended, "samples": outcome.samples, "stop": stop})
         )
-    # No disconnect: its teardown can outlast the grace smesc gives a plant to exit; the
-    # process ends here and the IOC sees the circuit close.
+    # No disconnect: its teardown can outlast the grace smesc gives a plant to exit, and a late
+    # signal update logs a traceback on a channel being cleared.
+    end_process(0)
 
 
 if __name__ == "__main__":

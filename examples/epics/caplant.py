@@ -10,7 +10,10 @@ in a row raise `smesc.plant.PlantError` (the IOC is gone).
 
 from __future__ import annotations
 
+import logging
 import math
+import os
+import sys
 import threading
 import time
 from typing import List, Optional, TextIO, Tuple
@@ -128,10 +131,26 @@ class CaPlant:
         return sp.Measurement(y, timestamp=stamp)
 
     def close(self) -> None:
+        # Signal updates still in flight reach channels that are being cleared, and caproto
+        # logs each as a warning with a traceback: expected here, so not shown.
+        logging.getLogger("caproto.ch").setLevel(logging.ERROR)
         try:
             self.context.disconnect()
         except Exception:
             pass
+
+
+def end_process(code: int = 0) -> None:
+    """Ends the process now, after flushing stdout and stderr, without Python's teardown.
+
+    Dropping the client's objects at the end of `main` clears their channels while the IOC may
+    still be sending signal updates; caproto logs each update that reaches a cleared channel as a
+    warning with a traceback. Ending the process here leaves the closing of the circuit to the
+    operating system, and the IOC sees it close.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 class Progress:

@@ -328,6 +328,23 @@ def test_smesc_link_drives_the_ioc_through_the_bridge(drive_plant_bin, ca_env, i
     assert rec["stop"]["inputs"] == x == list(inputs_of(puts)[-1])
 
 
+def test_the_bridge_ends_quietly_while_the_signal_keeps_updating(
+    drive_plant_bin, ca_env, ioc, tmp_path
+):
+    """The IOC publishes the signal every few milliseconds, so updates are in flight when a
+    session ends. Twelve short sessions in a row: each bridge exits 0 without a traceback (with
+    Python's teardown clearing the channels, about one session in fifteen logged one)."""
+    for k in range(12):
+        run = tmp_path / f"s{k}"
+        run.mkdir()
+        p, _ = drive(drive_plant_bin, ca_env, run, samples=10)
+        out, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err
+        assert "Traceback" not in err and "Invalid command" not in err, (k, err[-1500:])
+        assert json.loads(out)["stats"]["answered"] == 10
+    ioc.assert_clean_log()
+
+
 def test_the_bridge_reports_a_dead_ioc_and_the_link_stops(drive_plant_bin, ca_env, ioc, tmp_path):
     """Killed mid-run, the IOC answers no more: the bridge reports each sample as failed, then
     after three in a row a plant error; smesc-link ends the run and sends its stop, which the
