@@ -6,6 +6,7 @@ fast as C), and the same for the CPU time (user + system), which a loaded machin
 
     cargo build --release -p smesc-cli
     python3 crates/smesc-cli/scripts/run_vs_c.py --steps 2e7 --repeat 7
+    python3 crates/smesc-cli/scripts/run_vs_c.py --steps 2e7 --repeat 7 --map builtin
     python3 crates/smesc-cli/scripts/run_vs_c.py --steps 1e9 --repeat 1 --rss --trace-format parquet
 """
 
@@ -54,6 +55,11 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--trace-format", default="csv", choices=["csv", "parquet"])
     ap.add_argument("--rss", action="store_true", help="also measure smesc's peak RSS")
+    ap.add_argument(
+        "--map", default="expression", choices=["expression", "builtin"],
+        help="the scenario's map as its expression (as shipped) or as the built-in "
+        "`map = \"rosenbrock\"`, the same function evaluated in Rust",
+    )
     a = ap.parse_args()
     steps = int(a.steps)
     with tempfile.TemporaryDirectory(prefix="smesc-vs-c-") as tmp:
@@ -63,7 +69,14 @@ def main() -> int:
         subprocess.run(["gcc", "-O2", "-o", str(c_exe), str(tmp / "main.c"),
                         str(REPO / "crates/smesc-bench/c/reference.c"), "-lm"], check=True)
         c_cmd = [str(c_exe), str(steps)]
-        s_cmd = [a.smesc, "run", str(REPO / "scenarios/thesis-fig-2.8.toml"),
+        scenario = REPO / "scenarios/thesis-fig-2.8.toml"
+        if a.map == "builtin":
+            text = scenario.read_text()
+            line = 'objective = "-(x1^2 + (x2 - x1^2)^2)"'
+            assert line in text, f"{scenario} no longer holds {line}"
+            scenario = tmp / "builtin.toml"
+            scenario.write_text(text.replace(line, 'map = "rosenbrock"'))
+        s_cmd = [a.smesc, "run", str(scenario),
                  "--set", f"t_end={steps * 1e-4!r}", "--trace-format", a.trace_format,
                  "--out", str(tmp / "out")]
         c_runs, s_runs = [], []
