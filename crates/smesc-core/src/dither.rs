@@ -516,6 +516,10 @@ pub(crate) trait DitherStep<const N: usize>: Clone {
     fn inputs_in_use(&self) -> usize;
 
     /// Whether every input of the capacity is in use, `n = N`.
+    ///
+    /// Newton overrides it with its front's compare of the stored count, which skips the
+    /// `min`. Gradient keeps this default: with the same override its limited step measured 246.4
+    /// instructions against 240.4 (cachegrind, `benches/step.rs`), its free step 110.4 either way.
     #[inline(always)]
     fn at_capacity(&self) -> bool {
         self.inputs_in_use() == N
