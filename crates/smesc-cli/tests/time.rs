@@ -79,3 +79,102 @@ fn bounded_es_follows_a_maximum_that_moves_with_t() {
 /// a = 0.1 included; the margin is for another platform's `sin`.
 const TRACKING_END: f64 = 0.2;
 const TRACKING_TAIL: f64 = 0.25;
+
+/// The largest distance of the input from `u*(t) = 5 - sin t` over the last fifth of a 20 s run
+/// of a periodic-switching law on Brunton & Kutz's moving map, written with `t`, and the last
+/// time the input was 0.1 or more from it.
+fn switching_on_the_moving_map(law: &str, dt: f64, gains: &str, x0: f64) -> (f64, f64) {
+    let out = tmp(&format!("bk-{law}-{dt}-{x0}"));
+    std::fs::create_dir_all(&out).unwrap();
+    let file = out.join("scenario.toml");
+    let scenario = format!(
+        "name = \"bk-moving\"\nt_end = 20.0\ndt = {dt:?}\nrecord_every = 1\n\
+         [plant]\nkind = \"static\"\nobjective = \"25 - (5 - x1 - sin(t))^2\"\nx0 = [{x0:?}]\n\
+         [controller]\nmethod = \"{law}\"\nperiod = 0.625\n{gains}"
+    );
+    std::fs::write(&file, scenario).unwrap();
+    let o = smesc(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.join("run").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("run/trace.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (ct, cx) = (col("t"), col("x1"));
+    let (mut peak, mut last_outside) = (0.0f64, 0.0f64);
+    for line in lines {
+        let v: Vec<f64> = line.split(',').map(|f| f.parse().unwrap()).collect();
+        let d = (v[cx] - (5.0 - v[ct].sin())).abs();
+        if v[ct] >= 16.0 {
+            peak = peak.max(d);
+        }
+        if d >= 0.1 {
+            last_outside = v[ct];
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    (peak, last_outside)
+}
+
+/// docs/methods.md, "The periodic-switching laws on a moving optimum": for `J = 25 - (u - u*)^2`
+/// with `|du*/dt| <= v = 1`, band `eps = 0.1`, `rho = eps / (1.25 L dt)` (the discretization
+/// condition, `L = 10`), the ramp `p = rho L / 12` and the drive through the bands
+/// `D = sqrt(rho eps (rho^2 - v^2) / v)` (the thesis' law with the reference lead: `lambda = D`;
+/// Salamah-Özgüner without it: `p = D`), the distance from `u*(t)` is bounded by
+/// `D v / (2 (rho^2 - v^2)) + rho eps / (2 D)`: 0.1127 at the suite's `dt = 1e-3` (the gains of
+/// benchmarks/brunton-kutz-moving-lead.toml), 0.1005 at `dt = 8e-4`, the sample time at which
+/// the bound first promises a tube of 0.1.
+///
+/// Measured over the last fifth, which holds a moment of `v = 1` (t = 6 pi), from `u = 0`, 3 and
+/// 10, the sampled laws' peak distance is 1.13 to 1.20 times the bound: 0.1284 to 0.1292
+/// (thesis' law) and 0.1274 to 0.1280 (Salamah-Özgüner) at `dt = 1e-3`, 0.1187 to 0.1208 and
+/// 0.1173 to 0.1187 at `dt = 8e-4`. So the tube of 0.1 is not held at `dt = 8e-4`, where the
+/// continuous-time bound says it would be: the bound leaves out the sampling. (At `dt = 5e-4`
+/// the peak moves between 0.048 and 0.118 with `D` from 10 to 25, docs/methods.md.)
+#[test]
+fn the_periodic_switching_laws_on_the_moving_brunton_kutz_optimum_exceed_the_bound_by_under_a_quarter(
+) {
+    let (eps, lipschitz, v) = (0.1, 10.0, 1.0);
+    for dt in [1e-3, 8e-4] {
+        let rho: f64 = eps / (1.25 * lipschitz * dt);
+        let ramp = rho * lipschitz / 12.0;
+        let drive = (rho * eps * (rho * rho - v * v) / v).sqrt();
+        let bound = drive * v / (2.0 * (rho * rho - v * v)) + rho * eps / (2.0 * drive);
+        let laws = [
+            (
+                "periodic-switching",
+                format!(
+                    "epsilon = {eps:?}\nrho = {rho:?}\nramp = {ramp:?}\nlambda = {drive:?}\n\
+                     ramp_lead = 2.0\n"
+                ),
+            ),
+            (
+                "salamah-ozguner",
+                format!("epsilon = {eps:?}\nrho = {rho:?}\nramp = {drive:?}\n"),
+            ),
+        ];
+        for (law, gains) in &laws {
+            for x0 in [0.0, 3.0, 10.0] {
+                let (peak, last_outside) = switching_on_the_moving_map(law, dt, gains, x0);
+                eprintln!(
+                    "{law} dt = {dt}, u0 = {x0}: peak {peak:.4} over t >= 16 s, bound \
+                     {bound:.4} (x {:.3}), last >= 0.1 away at t = {last_outside:.3} s",
+                    peak / bound
+                );
+                assert!(
+                    peak >= bound && peak <= 1.25 * bound,
+                    "{law} dt = {dt}, u0 = {x0}: peak {peak} against the bound {bound}"
+                );
+                assert!(
+                    peak > 0.1,
+                    "{law} dt = {dt}: the 0.1 tube is held, peak {peak}"
+                );
+                assert!(last_outside > 16.0, "{law} dt = {dt}: {last_outside}");
+            }
+        }
+    }
+}
