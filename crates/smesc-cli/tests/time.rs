@@ -13,6 +13,20 @@ fn distance(x: &[f64], t: f64) -> f64 {
     ((x[0] - o[0]).powi(2) + (x[1] - o[1]).powi(2)).sqrt()
 }
 
+/// The columns `names` of every row of the trace `path`, in that order.
+fn trace_columns<const K: usize>(path: &std::path::Path, names: [&str; K]) -> Vec<[f64; K]> {
+    let csv = std::fs::read_to_string(path).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let cols = names.map(|name| header.iter().position(|h| *h == name).unwrap());
+    lines
+        .map(|line| {
+            let v: Vec<f64> = line.split(',').map(|f| f.parse().unwrap()).collect();
+            cols.map(|c| v[c])
+        })
+        .collect()
+}
+
 #[test]
 fn bounded_es_follows_a_maximum_that_moves_with_t() {
     let out = tmp("moving-bowl");
@@ -50,17 +64,11 @@ fn bounded_es_follows_a_maximum_that_moves_with_t() {
     assert!((y + d_end * d_end).abs() < 1e-12, "y_final {y}");
 
     // Over the last half of the run the input stays near the optimum of each row's time.
-    let csv = std::fs::read_to_string(out.join("trace.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (ct, cx1, cx2) = (col("t"), col("x1"), col("x2"));
     let mut worst = 0.0f64;
     let mut rows = 0;
-    for line in lines {
-        let v: Vec<f64> = line.split(',').map(|f| f.parse().unwrap()).collect();
-        if v[ct] >= t_end / 2.0 {
-            worst = worst.max(distance(&[v[cx1], v[cx2]], v[ct]));
+    for [t, x1, x2] in trace_columns(&out.join("trace.csv"), ["t", "x1", "x2"]) {
+        if t >= t_end / 2.0 {
+            worst = worst.max(distance(&[x1, x2], t));
             rows += 1;
         }
     }
@@ -100,20 +108,14 @@ fn switching_on_the_moving_map(law: &str, dt: f64, gains: &str, x0: f64) -> (f64
         out.join("run").to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o.stderr));
-    let csv = std::fs::read_to_string(out.join("run/trace.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (ct, cx) = (col("t"), col("x1"));
     let (mut peak, mut last_outside) = (0.0f64, 0.0f64);
-    for line in lines {
-        let v: Vec<f64> = line.split(',').map(|f| f.parse().unwrap()).collect();
-        let d = (v[cx] - (5.0 - v[ct].sin())).abs();
-        if v[ct] >= 16.0 {
+    for [t, x] in trace_columns(&out.join("run/trace.csv"), ["t", "x1"]) {
+        let d = (x - (5.0 - t.sin())).abs();
+        if t >= 16.0 {
             peak = peak.max(d);
         }
         if d >= 0.1 {
-            last_outside = v[ct];
+            last_outside = t;
         }
     }
     let _ = std::fs::remove_dir_all(&out);
