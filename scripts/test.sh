@@ -55,11 +55,13 @@ venv "$venv" crates/smesc-py/requirements-test.txt
 export PATH="$PWD/$venv/bin:$PATH"
 # The package as a user installs it: a wheel built once by the pinned maturin, installed here
 # and, by tests/test_cli.py, in a fresh environment of its own (SMESC_WHEEL). Built with the dev
-# profile (optimized as the Rust tests are, debug assertions on), which reuses part of the test
-# build; a user's pip builds it as a release. (Not the test profile: `cargo rustc --profile test`
-# makes the library a test harness, which Python cannot load.)
+# profile (optimized as the Rust tests are, debug assertions on) and the feature
+# `reuse-test-build`, which turns on in the dependencies the features the test build has, so that
+# only the extension module is compiled again; a user's pip builds it as a release, without the
+# feature. (Not the test profile: `cargo rustc --profile test` makes the library a test harness,
+# which Python cannot load.)
 rm -f target/wheels/smesc-*.whl
-MATURIN_PEP517_ARGS="--profile dev" \
+MATURIN_PEP517_ARGS="--profile dev --features reuse-test-build" \
   pip wheel -q --no-deps --no-build-isolation -w target/wheels ./crates/smesc-py
 wheel=$(echo target/wheels/smesc-*.whl)
 pip install -q --force-reinstall --no-deps "$wheel"
