@@ -247,7 +247,7 @@ pub struct Entry {
     /// The problem.
     pub problem: String,
     /// The method.
-    pub method: String,
+    pub method: Method,
     /// Runs made.
     pub runs: usize,
     /// Runs that ran to the end and ended within the tolerance.
@@ -494,7 +494,7 @@ pub fn run_suite(problems: &[Problem], methods: &[Method], horizon: Horizon) -> 
                 errs.sort_by(f64::total_cmp);
                 Entry {
                     problem: p.keys.name.clone(),
-                    method: m.name().to_string(),
+                    method: m,
                     runs: ok.len(),
                     successes: ok.iter().filter(|o| o.success(tol)).count(),
                     diverged: ok.iter().filter(|o| o.stop == StopReason::Diverged).count(),

@@ -9,7 +9,7 @@ use crate::LabError;
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
     /// The method.
-    pub method: String,
+    pub method: Method,
     /// First time after which ||x - x*|| < tolerance to the end (s); null if never.
     pub reach_time: Option<f64>,
     /// First time ||x - x*|| < tolerance (s); null if never.
@@ -47,7 +47,7 @@ impl Row {
             ));
         }
         Self {
-            method: s.method.clone(),
+            method: s.method,
             reach_time: s.reach_time,
             first_reach_time: s.first_reach_time,
             error_final: s.error_final,
@@ -103,7 +103,7 @@ pub fn write_csv(rows: &[Row], w: &mut impl std::io::Write) -> std::io::Result<(
     let f = |v: Option<f64>| v.map_or_else(String::new, |x| x.to_string());
     for r in rows {
         csv.write_record([
-            r.method.clone(),
+            r.method.name().to_string(),
             f(r.reach_time),
             f(r.first_reach_time),
             f(r.error_final),
@@ -123,9 +123,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_method_name_with_a_comma_and_a_quote_is_quoted() {
-        let row = |method: &str| Row {
-            method: method.into(),
+    fn rows_read_as_csv_with_the_numbers_as_rust_prints_them() {
+        let row = |method: Method| Row {
+            method,
             reach_time: Some(1.5),
             first_reach_time: None,
             error_final: Some(1e-17),
@@ -138,7 +138,11 @@ mod tests {
             warnings: Vec::new(),
         };
         let mut out = Vec::new();
-        write_csv(&[row("monitoring"), row("a, \"b\"")], &mut out).unwrap();
+        write_csv(
+            &[row(Method::Monitoring), row(Method::PeriodicSwitching)],
+            &mut out,
+        )
+        .unwrap();
         let text = String::from_utf8(out).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         // The numbers as Rust prints them, as the table always had them.
@@ -148,7 +152,7 @@ mod tests {
         );
         let cells = crate::shard::tests::rfc4180(&text);
         assert_eq!(cells[0].len(), 10);
-        assert_eq!(cells[2][0], "a, \"b\"");
+        assert_eq!(cells[2][0], "periodic-switching");
         assert_eq!(cells[2][1..], cells[1][1..]);
     }
 }

@@ -35,7 +35,7 @@ pub struct ShardManifest {
     /// The seed of the initial conditions.
     pub seed: u64,
     /// The methods, in the sweep's order.
-    pub methods: Vec<String>,
+    pub methods: Vec<Method>,
     /// The grid points' labels, in the sweep's order.
     pub grid: Vec<String>,
     /// The rows of methods that skip grid keys they do not read ([`Plan::grid_notes`]).
@@ -113,7 +113,7 @@ impl ShardManifest {
             n: scenario.inputs(),
             samples: definition.samples,
             seed: definition.seed,
-            methods: plan.methods.iter().map(|m| m.name().to_string()).collect(),
+            methods: plan.methods.clone(),
             grid: plan.points.iter().map(|(label, _)| label.clone()).collect(),
             grid_notes: plan.grid_notes(),
         }
@@ -292,7 +292,7 @@ fn parse_rows_csv(text: &str, n: usize) -> Result<Vec<RunRow>, String> {
                 .collect::<Result<_, _>>()?;
             let f = |i: usize| &record[3 + n + i];
             Ok(RunRow {
-                method: record[0].to_string(),
+                method: Method::parse(&record[0]).map_err(bad)?,
                 grid: record[1].to_string(),
                 sample: record[2]
                     .parse()
@@ -321,7 +321,7 @@ pub(crate) mod tests {
     fn rows_read_back_exactly() {
         let rows = vec![
             RunRow {
-                method: "monitoring".into(),
+                method: Method::Monitoring,
                 grid: "controller.mu=0.1, controller.rho=5".into(),
                 sample: 3,
                 x0: vec![-1.234_567_890_123_456_7, 2.0e-300],
@@ -332,7 +332,7 @@ pub(crate) mod tests {
                 y_final: f64::NAN,
             },
             RunRow {
-                method: "gradient".into(),
+                method: Method::Gradient,
                 grid: String::new(),
                 sample: 0,
                 x0: vec![f64::MAX, -0.0],
@@ -369,8 +369,8 @@ pub(crate) mod tests {
 
     #[test]
     fn labels_with_commas_and_quotes_round_trip_and_read_as_csv() {
-        let row = |method: &str, grid: &str, sample| RunRow {
-            method: method.into(),
+        let row = |method: Method, grid: &str, sample| RunRow {
+            method,
             grid: grid.into(),
             sample,
             x0: vec![0.5],
@@ -382,12 +382,12 @@ pub(crate) mod tests {
         };
         let rows = vec![
             row(
-                "my, \"own\" method",
+                Method::PeriodicSwitching,
                 "plant.label=\"a, b\", controller.mu=0.1",
                 0,
             ),
-            row("monitoring", "x=\"", 1),
-            row("monitoring", "", 2),
+            row(Method::Monitoring, "x=\"", 1),
+            row(Method::Monitoring, "", 2),
         ];
         let mut out = Vec::new();
         write_rows_csv(&rows, 1, &mut out).unwrap();
@@ -401,7 +401,7 @@ pub(crate) mod tests {
             );
         }
         let cells = rfc4180(&text);
-        assert_eq!(cells[1][0], rows[0].method);
+        assert_eq!(cells[1][0], rows[0].method.name());
         assert_eq!(cells[1][1], rows[0].grid);
         assert_eq!(cells[2][1], "x=\"");
         assert_eq!(cells[3][1], "");
@@ -425,6 +425,11 @@ pub(crate) mod tests {
                      monitoring,\"\",0,0.5\n";
         let e = parse_rows_csv(short, 1).unwrap_err();
         assert!(e.starts_with("line 2: expected 9 fields"), "{e}");
+        let unknown =
+            "method,grid,sample,x0_1,success,error_final,reach_time,first_reach_time,y_final\n\
+                       nope,\"\",0,0.5,true,,,,1\n";
+        let e = parse_rows_csv(unknown, 1).unwrap_err();
+        assert!(e.starts_with("line 2: unknown method \"nope\""), "{e}");
     }
 
     #[test]

@@ -19,7 +19,7 @@ use crate::{Field, LabError, Message};
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct RunRow {
     /// The method.
-    pub method: String,
+    pub method: Method,
     /// The grid point, `key=value, ...` (empty without a grid).
     pub grid: String,
     /// Index of the initial condition.
@@ -42,7 +42,7 @@ pub struct RunRow {
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Stats {
     /// The method.
-    pub method: String,
+    pub method: Method,
     /// The grid point.
     pub grid: String,
     /// Runs.
@@ -252,7 +252,7 @@ pub struct Plan {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
 pub struct GridNote {
     /// The method.
-    pub method: String,
+    pub method: Method,
     /// The row's grid label (the keys the method reads).
     pub grid: String,
     /// The grid keys the method does not read.
@@ -263,12 +263,12 @@ pub struct GridNote {
 
 /// Sets [`Stats::ignored_grid_keys`] and [`Stats::grid_points`] of the rows `notes` name.
 pub fn apply_grid_notes(stats: &mut [Stats], notes: &[GridNote]) {
-    let by_row: std::collections::HashMap<(&str, &str), &GridNote> = notes
+    let by_row: std::collections::HashMap<(Method, &str), &GridNote> = notes
         .iter()
-        .map(|n| ((n.method.as_str(), n.grid.as_str()), n))
+        .map(|n| ((n.method, n.grid.as_str()), n))
         .collect();
     for st in stats.iter_mut() {
-        if let Some(n) = by_row.get(&(st.method.as_str(), st.grid.as_str())) {
+        if let Some(n) = by_row.get(&(st.method, st.grid.as_str())) {
             st.ignored_grid_keys.clone_from(&n.ignored_grid_keys);
             st.grid_points = n.grid_points;
         }
@@ -449,7 +449,7 @@ impl Plan {
             }
             for (_, label) in &self.runs_of[mi] {
                 out.push(GridNote {
-                    method: m.name().to_string(),
+                    method: *m,
                     grid: label.clone(),
                     ignored_grid_keys: self.ignored_keys[mi].clone(),
                     grid_points: counts.get(label.as_str()).copied().unwrap_or(0),
@@ -503,7 +503,7 @@ impl Plan {
                         progress(finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
                         let sm = out.summary;
                         RunRow {
-                            method: method.name().to_string(),
+                            method,
                             grid: label.to_string(),
                             sample: i,
                             x0: ics[i].clone(),
@@ -618,7 +618,7 @@ impl Plan {
             progress(finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
             let sm = out.summary;
             Ok(RunRow {
-                method: method.name().to_string(),
+                method,
                 grid: label.clone(),
                 sample: i,
                 x0: ics[i].clone(),
@@ -675,11 +675,11 @@ pub use smesc_analysis::stats::quantile;
 pub fn statistics(rows: &[RunRow]) -> Vec<Stats> {
     // One pass groups the rows by (method, grid point), in the order they first appear: the
     // work is linear in the rows, whatever the number of groups.
-    let mut index: std::collections::HashMap<(&str, &str), usize> =
+    let mut index: std::collections::HashMap<(Method, &str), usize> =
         std::collections::HashMap::new();
-    let mut groups: Vec<((&str, &str), Vec<&RunRow>)> = Vec::new();
+    let mut groups: Vec<((Method, &str), Vec<&RunRow>)> = Vec::new();
     for r in rows {
-        let k = (r.method.as_str(), r.grid.as_str());
+        let k = (r.method, r.grid.as_str());
         let i = *index.entry(k).or_insert_with(|| {
             groups.push((k, Vec::new()));
             groups.len() - 1
@@ -689,7 +689,7 @@ pub fn statistics(rows: &[RunRow]) -> Vec<Stats> {
     groups
         .into_iter()
         .map(|((method, grid), group)| {
-            let (method, grid) = (method.to_string(), grid.to_string());
+            let grid = grid.to_string();
             let successes = group.iter().filter(|r| r.success).count();
             let mut reach: Vec<f64> = group.iter().filter_map(|r| r.reach_time).collect();
             reach.sort_by(f64::total_cmp);
@@ -743,7 +743,7 @@ pub fn write_rows_csv(
     let opt = |v: Option<f64>| v.map_or_else(String::new, |x| x.to_string());
     for r in rows {
         line.clear();
-        line.text(&r.method)
+        line.text(r.method.name())
             .quoted(&r.grid)
             .number(&r.sample.to_string());
         for x in &r.x0 {
@@ -889,10 +889,7 @@ mod tests {
         assert_eq!(one, plan.run_on(2, &|_| {}).unwrap());
         assert_eq!(one.len(), 5 * 7);
         for row in &one {
-            let method = Method::THESIS
-                .into_iter()
-                .find(|m| m.name() == row.method)
-                .unwrap();
+            let method = row.method;
             let mut alone = s.clone();
             alone.plant.x0.clone_from(&row.x0);
             if let Some(n) = &mut alone.noise {
@@ -955,7 +952,7 @@ mod tests {
         let points = 40 * 40 * 40;
         let rows: Vec<RunRow> = (0..2 * points)
             .map(|i| RunRow {
-                method: "monitoring".into(),
+                method: Method::Monitoring,
                 grid: format!("p={}", i % points),
                 sample: i / points,
                 x0: vec![0.0],

@@ -192,7 +192,7 @@ pub struct Kept {
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Tuning {
     /// The method tuned.
-    pub method: String,
+    pub method: Method,
     /// What the rule was given.
     pub knowledge: Knowledge,
     /// The chosen values, in the rule's order.
@@ -785,7 +785,7 @@ pub fn tune(method: Method, k: &Knowledge) -> Result<Tuning, LabError> {
         ));
     }
     let mut tuning = Tuning {
-        method: method.name().to_string(),
+        method,
         knowledge: k.clone(),
         choices,
         checks: Vec::new(),
@@ -956,7 +956,7 @@ pub fn self_check(t: &Tuning, tau: f64) -> Vec<Check> {
         detail: format!("{how} = {interval:.4e} s >= the lag tau = {tau} s"),
     });
     let sub = period / n;
-    let lags = if t.method == Method::Hybrid.name() {
+    let lags = if t.method == Method::Hybrid {
         HYBRID_MIN_LAGS_PER_DIRECTION
     } else {
         MIN_LAGS_PER_DIRECTION
@@ -1162,9 +1162,7 @@ fn kept_keys(
     probed: Option<&Probe>,
     maximize: bool,
 ) -> Vec<Kept> {
-    let Ok(method) = Method::parse(&tuning.method) else {
-        return Vec::new();
-    };
+    let method = tuning.method;
     let tuned: Vec<&str> = tuning.choices.iter().map(|c| c.key).collect();
     let mut out = Vec::new();
     for (key, value) in scenario.controller.merged(method) {
@@ -1337,9 +1335,12 @@ pub fn tuned_scenario(scenario: &Scenario, tuning: &Tuning) -> Result<String, La
             "the scenario's [controller] is not a table".into(),
         ));
     };
-    controller.insert("method".into(), toml::Value::String(tuning.method.clone()));
+    controller.insert(
+        "method".into(),
+        toml::Value::String(tuning.method.name().into()),
+    );
     let own = controller
-        .entry(tuning.method.clone())
+        .entry(tuning.method.name())
         .or_insert_with(|| toml::Value::Table(toml::Table::new()));
     let Some(own) = own.as_table_mut() else {
         return Err(LabError::Unmeasurable(format!(
@@ -1422,7 +1423,7 @@ mod tests {
     fn the_box_is_probed_on_the_default_grid_unless_a_bound_is_given() {
         let s = scenario("successors-ch2.8.toml");
         let r = tune_scenario(&s, &request(cube(&s, 1.5))).unwrap();
-        assert_eq!(r.tuning.method, "periodic-switching");
+        assert_eq!(r.tuning.method, Method::PeriodicSwitching);
         let p = r.probe.as_ref().expect("probed");
         let (n, points) = (s.inputs(), DEFAULT_PROBE_POINTS.pow(s.inputs() as u32));
         assert_eq!(p.points, points);
@@ -1450,7 +1451,7 @@ mod tests {
         };
         assert_eq!(
             tune_scenario(&s, &basin).unwrap().tuning.method,
-            "monitoring"
+            Method::Monitoring
         );
         let e = tune_scenario(&scenario("thesis-fig-2.8.toml"), &request(None)).unwrap_err();
         assert!(e.is_input());

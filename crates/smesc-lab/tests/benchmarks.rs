@@ -30,7 +30,7 @@ fn the_suite_runs_every_method_on_every_problem_on_the_short_horizon() {
     let cell = |p: &str, m: Method| {
         entries
             .iter()
-            .find(|e| e.problem == p && e.method == m.name())
+            .find(|e| e.problem == p && e.method == m)
             .unwrap()
     };
     // The dither baselines' default frequencies for 10 inputs (1000 rad/s and up) lie far above
@@ -113,13 +113,7 @@ fn the_tuned_hybrid_tables_reach_first_on_the_moving_map_and_the_32_correctors()
     };
     let row = |name: &str, methods: &[Method]| {
         let entries = run_suite(&[read(name)], methods, Horizon::Full);
-        move |m: Method| {
-            entries
-                .iter()
-                .find(|e| e.method == m.name())
-                .cloned()
-                .unwrap()
-        }
+        move |m: Method| entries.iter().find(|e| e.method == m).cloned().unwrap()
     };
     // The moving Brunton-Kutz optimum, u*(t) = 5 - sin t: 6/6 in a median of 180 steps
     // (measured), where Newton and bounded ES need 19,989 and 19,993 and the untuned hybrid
@@ -168,8 +162,11 @@ fn the_tuned_hybrid_runs_at_xopt_s_step_and_follows_the_drift_less_closely_than_
     for name in ["xopt-drifting-quadratic", "xopt-drifting-quadratic-lead"] {
         let p = smesc_lab::benchmarks::read_problem(&dir.join(format!("{name}.toml"))).unwrap();
         let entries = run_suite(&[p], &[Method::Hybrid, Method::BoundedEs], Horizon::Full);
-        let h = entries.iter().find(|e| e.method == "hybrid").unwrap();
-        let b = entries.iter().find(|e| e.method == "bounded-es").unwrap();
+        let h = entries.iter().find(|e| e.method == Method::Hybrid).unwrap();
+        let b = entries
+            .iter()
+            .find(|e| e.method == Method::BoundedEs)
+            .unwrap();
         assert!(h.error.is_none(), "{name}: {:?}", h.error);
         assert_eq!((h.successes, h.runs), (0, 4), "{name}");
         let (err, loss) = (h.error_median, h.tracking_loss.unwrap());
@@ -213,7 +210,7 @@ fn the_periodic_switching_laws_follow_the_moving_brunton_kutz_optimum_from_every
     for problem in ["brunton-kutz-moving", "brunton-kutz-moving-lead"] {
         let cell = |m: Method| {
             rows.iter()
-                .find(|e| e.problem == problem && e.method == m.name())
+                .find(|e| e.problem == problem && e.method == m)
                 .unwrap()
         };
         let newton = cell(Method::Newton).tracking_loss.unwrap();
@@ -319,7 +316,7 @@ fn the_sliding_mode_laws_on_the_drifting_bowl_against_the_best_dither_loss() {
         .chain([Method::Hybrid])
         .collect();
     let rows = full_rows(&["drifting-bowl"], &all);
-    let cell = |m: Method| rows.iter().find(|e| e.method == m.name()).unwrap();
+    let cell = |m: Method| rows.iter().find(|e| e.method == m).unwrap();
     let best = dither
         .iter()
         .map(|&m| {

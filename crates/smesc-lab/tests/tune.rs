@@ -685,7 +685,7 @@ fn the_hybrid_s_rule_sizes_a_coarse_search_its_local_law_and_its_detector() {
         ..knowledge(-1.5, 1.5, 2, 25.5)
     };
     let t = tune(Method::Hybrid, &k).unwrap();
-    assert_eq!(t.method, "hybrid");
+    assert_eq!(t.method, Method::Hybrid);
     let mu = 25.5 * 3.0 / 72.0;
     let rho = mu / (1.25 * 25.5 * 1e-4);
     let p = rho * 25.5 / 12.0;

@@ -13,6 +13,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use smesc_sim::Method;
+
 use crate::error::LoopError;
 
 /// The checkpoint's file name in the output folder.
@@ -111,7 +113,7 @@ pub struct Checkpoint {
     /// The scenario's name.
     pub scenario: String,
     /// The controller method.
-    pub method: String,
+    pub method: Method,
     /// Number of inputs.
     pub n: usize,
     /// The sample period (s).
@@ -207,7 +209,7 @@ mod tests {
             format: CHECKPOINT_FORMAT.into(),
             version: CHECKPOINT_VERSION,
             scenario: "s".into(),
-            method: "monitoring".into(),
+            method: Method::Monitoring,
             n: theta.len(),
             dt: 1e-4,
             next_step: 7,
@@ -254,6 +256,28 @@ mod tests {
             prop_assert_eq!(&back.controller, &c.controller);
             prop_assert_eq!(&back.metrics, &c.metrics);
         }
+    }
+
+    #[test]
+    fn the_method_is_written_as_its_name_and_an_unknown_one_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut c = sample(vec![0.5], 1.0);
+        c.method = Method::PeriodicSwitching;
+        c.write(dir.path()).unwrap();
+        let path = dir.path().join(CHECKPOINT_FILE);
+        let text = fs::read_to_string(&path).unwrap();
+        assert!(
+            text.contains("\"method\": \"periodic-switching\""),
+            "{text}"
+        );
+        assert_eq!(Checkpoint::read(dir.path()).unwrap().method, c.method);
+        fs::write(&path, text.replace("periodic-switching", "sliding")).unwrap();
+        let e = Checkpoint::read(dir.path()).unwrap_err().to_string();
+        assert!(
+            e.contains("not a loop checkpoint: unknown method \"sliding\"")
+                && e.contains("\"monitoring\", \"periodic-switching\""),
+            "{e}"
+        );
     }
 
     #[test]

@@ -10,7 +10,7 @@ use std::time::Duration;
 use smesc_core::Goal;
 use smesc_sim::engine::{Flow, Measurement, Observer, Stepped, StopReason};
 use smesc_sim::observe::{Faults, Metrics};
-use smesc_sim::TraceRow;
+use smesc_sim::{Method, TraceRow};
 
 use crate::checkpoint::{Best, Checkpoint, LoopState, CHECKPOINT_FORMAT, CHECKPOINT_VERSION};
 use crate::control::{LiveSample, LoopControl, Mode};
@@ -22,7 +22,7 @@ use crate::status::StatusFeed;
 #[derive(Clone, Debug)]
 pub(crate) struct Header {
     pub scenario: String,
-    pub method: String,
+    pub method: Method,
     pub n: usize,
     pub dt: f64,
 }
@@ -274,7 +274,7 @@ impl LoopObserver {
             format: CHECKPOINT_FORMAT.into(),
             version: CHECKPOINT_VERSION,
             scenario: self.header.scenario.clone(),
-            method: self.header.method.clone(),
+            method: self.header.method,
             n: self.header.n,
             dt: self.header.dt,
             next_step: steps,

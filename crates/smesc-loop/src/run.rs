@@ -156,11 +156,11 @@ impl Loop {
         if checkpoint.scenario != scenario.name {
             return Err(differs("name", scenario.name, checkpoint.scenario));
         }
-        if checkpoint.method != scenario.method.name() {
+        if checkpoint.method != scenario.method {
             return Err(differs(
                 "method",
                 scenario.method.name().into(),
-                checkpoint.method,
+                checkpoint.method.name().into(),
             ));
         }
         if checkpoint.n != scenario.inputs() {
@@ -444,7 +444,7 @@ impl Loop {
         );
         let header = Header {
             scenario: s.name.clone(),
-            method: method.name().into(),
+            method,
             n,
             dt,
         };
@@ -641,7 +641,7 @@ impl Loop {
             smesc_sim::measurement_warnings(out.steps, observer.faults.non_finite(), &m.residual);
         let run = Summary {
             name: s.name.clone(),
-            method: s.method.name().to_string(),
+            method: s.method,
             n: s.inputs(),
             steps: out.steps,
             t_end: out.t_end,

@@ -216,9 +216,27 @@ impl Method {
     }
 }
 
+/// The name, padded as a format's width asks (`{:<19}`).
 impl std::fmt::Display for Method {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
+    }
+}
+
+/// A method is written as its name, `"monitoring"`, in every file the tools write (summaries,
+/// CSV rows, tunings, checkpoints).
+impl serde::Serialize for Method {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+/// A method is read from its name; any other string is refused with the message of
+/// [`Method::parse`], which lists the names.
+impl<'de> Deserialize<'de> for Method {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        Method::parse(&name).map_err(serde::de::Error::custom)
     }
 }
 

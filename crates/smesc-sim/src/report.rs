@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use crate::engine::StopReason;
-use crate::methods::Signal;
+use crate::methods::{Method, Signal};
 
 /// The state at the end of a run, after the last step: the trace's final CSV row.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -580,8 +580,8 @@ pub struct Tracking {
 pub struct Summary {
     /// Scenario name.
     pub name: String,
-    /// Controller method.
-    pub method: String,
+    /// Controller method, written as its name.
+    pub method: Method,
     /// Number of inputs.
     pub n: usize,
     /// Steps simulated.

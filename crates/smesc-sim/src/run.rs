@@ -422,7 +422,7 @@ impl Run<'_> {
         let warnings = measurement_warnings(end.steps, non_finite, &m.residual);
         Summary {
             name: s.name.clone(),
-            method: self.method.name().to_string(),
+            method: self.method,
             n: s.inputs(),
             steps: end.steps,
             t_end: end.t_end,

@@ -120,7 +120,7 @@ fn trace_hash(t: &Trace) -> u64 {
 fn summary_hash(s: &Summary) -> u64 {
     let mut h = Hasher::new();
     h.s(&s.name);
-    h.s(&s.method);
+    h.s(s.method.name());
     h.word(s.n as u64);
     h.word(s.steps);
     h.f(s.t_end);

@@ -39,7 +39,7 @@ use smesc_loop::{
 };
 use smesc_sim::archive::{Archive, RunDir, Status, CHECKPOINT_FILE, RUNNING_FILE};
 use smesc_sim::overrides::parse_assignment;
-use smesc_sim::{Scenario, ScenarioError};
+use smesc_sim::{Method, Scenario, ScenarioError};
 use tokio::sync::{broadcast, oneshot};
 
 use crate::catalog::PlantEntry;
@@ -184,7 +184,7 @@ struct LiveRun {
     id: u64,
     plant: String,
     scenario: String,
-    method: String,
+    method: Method,
     dir: PathBuf,
     /// The run's id in the archive, when it is a run folder of it.
     archive_id: Option<String>,
@@ -339,7 +339,7 @@ impl LiveRun {
             run: self.id,
             plant: &self.plant,
             scenario: &self.scenario,
-            method: &self.method,
+            method: self.method.name(),
             dir: self.dir.display().to_string(),
             archive_id: self.archive_id.as_deref(),
             resumed_at: self.resumed_at,
@@ -842,7 +842,7 @@ async fn launch(
         id,
         plant: name.to_string(),
         scenario: lp.scenario().name.clone(),
-        method: lp.scenario().method.name().to_string(),
+        method: lp.scenario().method,
         dir: lp.dir().to_path_buf(),
         archive_id: folder.id(),
         resumed_at: lp.resumes_at(),

@@ -176,8 +176,8 @@ pub(crate) struct ScenarioInfo {
     name: String,
     file: String,
     n: usize,
-    method: String,
-    methods: Vec<String>,
+    method: Method,
+    methods: Vec<Method>,
     signals: Vec<String>,
     t_end: f64,
     dt: f64,
@@ -200,8 +200,8 @@ impl ScenarioInfo {
             name: s.name.clone(),
             file: s.file.clone(),
             n: s.inputs(),
-            method: s.method.name().to_string(),
-            methods: c.methods.iter().map(|m| m.name().to_string()).collect(),
+            method: s.method,
+            methods: c.methods.clone(),
             signals: c
                 .methods
                 .iter()
