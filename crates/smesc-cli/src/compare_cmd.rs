@@ -66,7 +66,7 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<()> {
     check_trace_size(
         &scenario,
         methods.len(),
-        smesc_sim::scenario::TraceEstimate::CSV_BYTES_PER_VALUE,
+        smesc_sim::TraceFormat::Csv.bytes_per_value(),
         &out,
         args.cap,
     )?;

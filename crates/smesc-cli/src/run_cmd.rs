@@ -1,24 +1,16 @@
 //! `smesc run`.
 
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use clap::Args;
-use smesc_sim::report::{EndState, TraceLayout, TraceRow};
-use smesc_sim::{CsvSink, RunOptions, RunOutput, Scenario, TraceSink};
+use smesc_sim::{FolderError, RunOptions, RunOutput, Scenario, TraceFormat};
 
 use smesc_plot::Formats;
 
-use crate::output::{
-    check_trace_size, default_out, ensure_dir, print_wrote, write_json, write_with, TraceCap,
-};
+use crate::output::{check_trace_size, default_out, ensure_dir, print_wrote, TraceCap};
 use crate::status::{RunStatus, Status, StatusArgs};
 use crate::words::Words;
 use crate::{Diverged, InputError};
-#[cfg(feature = "parquet")]
-use smesc_sim::parquet::ParquetSink;
 
 /// Simulate one scenario and write its trace and summary.
 ///
@@ -79,65 +71,32 @@ pub(crate) struct RunArgs {
     status: StatusArgs,
 }
 
-/// The format of a run's trace file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub(crate) enum TraceFormat {
-    /// `trace.csv`.
-    Csv,
-    /// `trace.parquet`.
-    Parquet,
+/// `--trace-format parquet` in a build without Parquet is refused before the run (exit code 2).
+///
+/// # Errors
+/// The flag and the feature it needs.
+pub(crate) fn check_available(format: TraceFormat) -> Result<(), InputError> {
+    if format.is_available() {
+        return Ok(());
+    }
+    Err(InputError(anyhow::anyhow!(
+        "--trace-format parquet: this smesc was built without Parquet output (the smesc-cli \
+         feature `parquet`, on by default; build with `--features parquet`); use \
+         --trace-format csv"
+    )))
 }
 
-impl TraceFormat {
-    /// The trace's file name.
-    pub(crate) fn file_name(self) -> &'static str {
-        match self {
-            Self::Csv => "trace.csv",
-            Self::Parquet => "trace.parquet",
-        }
-    }
-
-    /// About how many bytes one value of a trace takes in this format.
-    pub(crate) fn bytes_per_value(self) -> u64 {
-        use smesc_sim::scenario::TraceEstimate;
-        match self {
-            Self::Csv => TraceEstimate::CSV_BYTES_PER_VALUE,
-            Self::Parquet => TraceEstimate::PARQUET_BYTES_PER_VALUE,
-        }
-    }
-
-    /// A sink writing this format into `file`.
-    fn sink(self, file: File) -> Box<dyn TraceSink> {
-        match self {
-            Self::Csv => Box::new(CsvSink::new(BufWriter::with_capacity(1 << 16, file))),
-            #[cfg(feature = "parquet")]
-            Self::Parquet => Box::new(ParquetSink::new(file)),
-            #[cfg(not(feature = "parquet"))]
-            Self::Parquet => Box::new(smesc_sim::report::FailedSink::new(std::io::Error::other(
-                PARQUET_MISSING,
-            ))),
-        }
-    }
-
-    /// Whether this smesc writes the format: a build without the `parquet` feature refuses
-    /// `--trace-format parquet` before the run (exit code 2).
-    ///
-    /// # Errors
-    /// The format asked for and the feature it needs.
-    pub(crate) fn check_available(self) -> Result<(), InputError> {
-        match self {
-            Self::Parquet if !cfg!(feature = "parquet") => Err(InputError(anyhow::anyhow!(
-                "--trace-format parquet: {PARQUET_MISSING}"
-            ))),
-            _ => Ok(()),
-        }
+/// A run folder's error as the command reports it: a scenario that does not run, or a format
+/// this build lacks, is bad input (exit code 2); the rest is the machine's (exit code 1).
+fn folder_error(e: FolderError) -> anyhow::Error {
+    match e {
+        FolderError::Run(e) => InputError(e.into()).into(),
+        FolderError::Unavailable { format } => check_available(format)
+            .err()
+            .map_or_else(|| anyhow::Error::new(e), anyhow::Error::from),
+        e => e.into(),
     }
 }
-
-/// Why a build without Parquet writes no Parquet trace.
-#[cfg_attr(feature = "parquet", allow(dead_code))]
-const PARQUET_MISSING: &str = "this smesc was built without Parquet output (the smesc-cli \
-     feature `parquet`, on by default; build with `--features parquet`); use --trace-format csv";
 
 /// `--set KEY=VALUE`, shared by the commands that read a scenario.
 #[derive(Debug, Clone, Default, clap::Args)]
@@ -177,7 +136,7 @@ fn read(path: &Path, sets: &Sets) -> anyhow::Result<Scenario> {
 }
 
 pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
-    args.trace_format.check_available()?;
+    check_available(args.trace_format)?;
     let scenario = load(&args.scenario, &args.sets)?;
     let out_dir = args
         .out
@@ -210,7 +169,20 @@ pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
         )?);
         (output, written)
     } else {
-        stream_run(&scenario, &out_dir, args.trace_format, &mut feed)?
+        let written = smesc_sim::folder::stream_run(
+            &scenario,
+            scenario.method,
+            &out_dir,
+            args.trace_format,
+            |row| feed.sample(row.t, row.y, row.x),
+        )
+        .map_err(folder_error)?;
+        let s = &written.output.summary;
+        feed.finish(s.t_end, s.y_final, &s.x_final);
+        if let Some(e) = written.trace_error {
+            return Err(e.into());
+        }
+        (written.output, written.files)
     };
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&output.summary)?);
@@ -249,60 +221,6 @@ pub(crate) fn run(args: &RunArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Runs the scenario with its trace streaming into `dir` in `format` as it is recorded, then
-/// writes `summary.json`; the summary is written even when the trace could not be, and the
-/// error then says so.
-fn stream_run(
-    scenario: &Scenario,
-    dir: &Path,
-    format: TraceFormat,
-    feed: &mut RunStatus<'_>,
-) -> anyhow::Result<(RunOutput, Vec<PathBuf>)> {
-    ensure_dir(dir)?;
-    let trace_path = dir.join(format.file_name());
-    // A trace that cannot be created (a folder in its place) does not stop the run: its
-    // summary is still written, and the error then says the trace was not.
-    let mut sink = Watched {
-        sink: match File::create(&trace_path) {
-            Ok(file) => format.sink(file),
-            Err(e) => Box::new(smesc_sim::report::FailedSink::new(e)),
-        },
-        feed,
-    };
-    let streamed = smesc_sim::run_streamed(scenario, scenario.method, &mut sink)
-        .map_err(|e| InputError(e.into()))?;
-    let s = &streamed.output.summary;
-    sink.feed.finish(s.t_end, s.y_final, &s.x_final);
-    let summary = write_json(&dir.join("summary.json"), &streamed.output.summary)?;
-    if let Some(e) = streamed.trace_error {
-        return Err(anyhow::Error::new(e)
-            .context(format!("cannot write {}", trace_path.display()))
-            .context("the summary was written; the trace was not"));
-    }
-    Ok((streamed.output, vec![trace_path, summary]))
-}
-
-/// A trace sink that also feeds the run's status with every row.
-struct Watched<'f, 's> {
-    sink: Box<dyn TraceSink>,
-    feed: &'f mut RunStatus<'s>,
-}
-
-impl TraceSink for Watched<'_, '_> {
-    fn begin(&mut self, layout: &TraceLayout) -> std::io::Result<()> {
-        self.sink.begin(layout)
-    }
-
-    fn row(&mut self, row: &TraceRow<'_>) -> std::io::Result<()> {
-        self.feed.sample(row.t, row.y, row.x);
-        self.sink.row(row)
-    }
-
-    fn finish(&mut self, end: &EndState) -> std::io::Result<()> {
-        self.sink.finish(end)
-    }
-}
-
 /// Writes `trace.csv` and `summary.json` into `dir`. The summary is written first: it is small
 /// and holds the answer, so a failure writing the trace does not lose it.
 pub(crate) fn write_run(output: &RunOutput, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
@@ -310,27 +228,11 @@ pub(crate) fn write_run(output: &RunOutput, dir: &Path) -> anyhow::Result<Vec<Pa
 }
 
 /// [`write_run`] with the trace in `format`.
-pub(crate) fn write_run_as(
+fn write_run_as(
     output: &RunOutput,
     dir: &Path,
     format: TraceFormat,
 ) -> anyhow::Result<Vec<PathBuf>> {
     ensure_dir(dir)?;
-    let summary = write_json(&dir.join("summary.json"), &output.summary)?;
-    let path = dir.join(format.file_name());
-    let trace = match format {
-        TraceFormat::Csv => write_with(&path, |w| Ok(output.trace.write_csv(w)?)),
-        #[cfg(feature = "parquet")]
-        TraceFormat::Parquet => File::create(&path)
-            .and_then(|f| output.trace.write_to(&mut ParquetSink::new(f)))
-            .with_context(|| format!("cannot write {}", path.display()))
-            .map(|()| path.clone()),
-        #[cfg(not(feature = "parquet"))]
-        TraceFormat::Parquet => Err(TraceFormat::Parquet
-            .check_available()
-            .err()
-            .map_or_else(|| anyhow::anyhow!(PARQUET_MISSING), anyhow::Error::from)),
-    }
-    .context("the summary was written; the trace was not")?;
-    Ok(vec![trace, summary])
+    smesc_sim::folder::write_run(output, dir, format).map_err(folder_error)
 }

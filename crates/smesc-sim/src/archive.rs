@@ -22,12 +22,7 @@ use serde_json::Value;
 use crate::methods::Method;
 use crate::report::Trace;
 
-/// The summary of a run.
-pub const SUMMARY_FILE: &str = "summary.json";
-/// The trace of a run, as CSV.
-pub const TRACE_FILE: &str = "trace.csv";
-/// The trace of a run, as Parquet (`smesc run --trace-format parquet`).
-pub const TRACE_PARQUET_FILE: &str = "trace.parquet";
+pub use crate::folder::{SUMMARY_FILE, TRACE_FILE, TRACE_PARQUET_FILE};
 /// The scenario a run ran, as edited, its overrides applied.
 pub const SCENARIO_FILE: &str = "scenario.toml";
 /// A loop's faults, one row per failed sample.
@@ -564,10 +559,7 @@ impl RunDir {
     /// # Errors
     /// [`ArchiveError::Io`] when it cannot be written.
     pub fn write_summary(&self, summary: &impl Serialize) -> Result<PathBuf, ArchiveError> {
-        self.write_whole(SUMMARY_FILE, |w| {
-            serde_json::to_writer_pretty(&mut *w, summary)?;
-            w.write_all(b"\n")
-        })
+        self.write_whole(SUMMARY_FILE, |w| crate::folder::summary_json(w, summary))
     }
 
     /// Writes `trace.csv` (whole or not at all).

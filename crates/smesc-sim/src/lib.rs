@@ -3,7 +3,8 @@
 
 // The layers, each using only those above it: the file as written (spec), checked models of
 // its parts (map, methods, plants), the checked scenario, the report types, the loop (engine)
-// and its observers, and the run that ties them together.
+// and its observers, the run that ties them together, and the run's folder on disk and the
+// archive of such folders.
 pub mod error;
 pub mod spec;
 
@@ -27,6 +28,7 @@ pub mod observe;
 pub mod run;
 
 pub mod archive;
+pub mod folder;
 
 pub mod batch;
 mod lanes;
@@ -36,6 +38,7 @@ pub use archive::{Archive, ArchiveError, RunDir, RunEntry};
 pub use batch::{batch_len, run_batch, Start, MAX_BATCH};
 pub use engine::StopReason;
 pub use error::{KeyError, ScenarioError};
+pub use folder::{FolderError, TraceFormat};
 pub use map::MapSpec;
 pub use methods::{ControllerSpec, InputLimits, Method, Signal};
 pub use observe::Sample;
