@@ -290,155 +290,101 @@ pub struct ModulationKeys {
     pub delta: Option<f64>,
 }
 
-/// The keys of `monitoring`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct MonitoringKeys {
-    goal: Option<GoalKey>,
-    period: Option<f64>,
-    ramp: Option<f64>,
-    ramp_start: Option<f64>,
-    ramp_limit: Option<f64>,
-    ramp_lead: Option<f64>,
-    lambda: Option<f64>,
-    mu: Option<f64>,
-    rho: Option<f64>,
-    initial_sign: Option<f64>,
-    modulation: Option<ModulationKeys>,
-    eta: Option<f64>,
-    period_rule: Option<PeriodRuleKey>,
-    restart: Option<bool>,
-    sign_memory: Option<SignMemoryKey>,
-    lower: Option<OneOrMany>,
-    upper: Option<OneOrMany>,
-    max_rate: Option<OneOrMany>,
+/// The type of each controller key, stated once for every method that reads it: a key not
+/// named here is a number (`f64`). Each key is optional in a keys struct ([`keys!`]).
+macro_rules! key_type {
+    (goal) => { GoalKey };
+    (modulation) => { ModulationKeys };
+    (period_rule) => { PeriodRuleKey };
+    (restart) => { bool };
+    (sign_memory) => { SignMemoryKey };
+    (settle_switches) => { u32 };
+    (settle_sweeps) => { u32 };
+    (amplitudes) => { OneOrMany };
+    (frequencies) => { Vec<f64> };
+    (lower) => { OneOrMany };
+    (upper) => { OneOrMany };
+    (max_rate) => { OneOrMany };
+    ($number:ident) => { f64 };
 }
 
-/// The keys of `periodic-switching` and `salamah-ozguner` (which has no `lambda` term).
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SwitchingKeys {
-    goal: Option<GoalKey>,
-    period: Option<f64>,
-    ramp: Option<f64>,
-    ramp_start: Option<f64>,
-    ramp_limit: Option<f64>,
-    ramp_lead: Option<f64>,
-    lambda: Option<f64>,
-    epsilon: Option<f64>,
-    rho: Option<f64>,
-    modulation: Option<ModulationKeys>,
-    eta: Option<f64>,
-    period_rule: Option<PeriodRuleKey>,
-    lower: Option<OneOrMany>,
-    upper: Option<OneOrMany>,
-    max_rate: Option<OneOrMany>,
+/// A method's keys struct from the names of its keys, in the order messages list them: every
+/// key optional, of its [`key_type!`], and a key it does not name refused. Every method reads
+/// the input bounds `lower`, `upper` and `max_rate`, added last.
+macro_rules! keys {
+    ($($(#[$doc:meta])* struct $name:ident { $($key:ident),* $(,)? })*) => {$(
+        $(#[$doc])*
+        #[derive(Debug, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct $name {
+            $($key: Option<key_type!($key)>,)*
+            lower: Option<OneOrMany>,
+            upper: Option<OneOrMany>,
+            max_rate: Option<OneOrMany>,
+        }
+
+        impl BoundKeys for $name {
+            fn bounds(self) -> [(&'static str, Option<OneOrMany>); 3] {
+                [
+                    ("lower", self.lower),
+                    ("upper", self.upper),
+                    ("max_rate", self.max_rate),
+                ]
+            }
+        }
+    )*};
 }
 
-/// The keys of `monitoring-observer`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ObserverKeys {
-    goal: Option<GoalKey>,
-    period: Option<f64>,
-    ramp: Option<f64>,
-    ramp_start: Option<f64>,
-    ramp_limit: Option<f64>,
-    ramp_lead: Option<f64>,
-    lambda: Option<f64>,
-    mu: Option<f64>,
-    rho: Option<f64>,
-    initial_sign: Option<f64>,
-    modulation: Option<ModulationKeys>,
-    eta: Option<f64>,
-    period_rule: Option<PeriodRuleKey>,
-    observer_pole: Option<f64>,
-    observer_gain: Option<f64>,
-    lower: Option<OneOrMany>,
-    upper: Option<OneOrMany>,
-    max_rate: Option<OneOrMany>,
+/// Another method's keys struct made of the keys `$from` has (moved out of it), the others
+/// unset.
+macro_rules! keys_from {
+    ($from:ident => $target:ident { $($key:ident),*; unset $($none:ident),* }) => {
+        $target { $($key: $from.$key,)* $($none: None,)* }
+    };
 }
 
-/// The keys of `bounded-es`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct BoundedKeys {
-    goal: Option<GoalKey>,
-    gain: Option<f64>,
-    oscillation_size: Option<f64>,
-    frequency_low: Option<f64>,
-    frequency_high: Option<f64>,
-    decay: Option<f64>,
-    lower: Option<OneOrMany>,
-    upper: Option<OneOrMany>,
-    max_rate: Option<OneOrMany>,
-}
+keys! {
+    /// The keys of `monitoring`.
+    struct MonitoringKeys {
+        goal, period, ramp, ramp_start, ramp_limit, ramp_lead, lambda, mu, rho, initial_sign,
+        modulation, eta, period_rule, restart, sign_memory,
+    }
 
-/// The keys of `hybrid`: its search's (`monitoring`'s but the time scaling), its local law's
-/// (`bounded-es`'s; one `goal` for both) and its detector's and fall-back's.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct HybridKeys {
-    goal: Option<GoalKey>,
-    period: Option<f64>,
-    ramp: Option<f64>,
-    ramp_start: Option<f64>,
-    ramp_limit: Option<f64>,
-    ramp_lead: Option<f64>,
-    lambda: Option<f64>,
-    mu: Option<f64>,
-    rho: Option<f64>,
-    initial_sign: Option<f64>,
-    modulation: Option<ModulationKeys>,
-    restart: Option<bool>,
-    sign_memory: Option<SignMemoryKey>,
-    gain: Option<f64>,
-    oscillation_size: Option<f64>,
-    frequency_low: Option<f64>,
-    frequency_high: Option<f64>,
-    decay: Option<f64>,
-    settle_range: Option<f64>,
-    settle_switches: Option<u32>,
-    settle_sweeps: Option<u32>,
-    fallback_window: Option<f64>,
-    fallback_drop: Option<f64>,
-    lower: Option<OneOrMany>,
-    upper: Option<OneOrMany>,
-    max_rate: Option<OneOrMany>,
-}
+    /// The keys of `periodic-switching` and `salamah-ozguner` (which has no `lambda` term).
+    struct SwitchingKeys {
+        goal, period, ramp, ramp_start, ramp_limit, ramp_lead, lambda, epsilon, rho, modulation,
+        eta, period_rule,
+    }
 
-/// The keys of `gradient` and `gradient-unit-vector`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct GradientKeys {
-    goal: Option<GoalKey>,
-    gain: Option<f64>,
-    amplitudes: Option<OneOrMany>,
-    frequencies: Option<Vec<f64>>,
-    highpass: Option<f64>,
-    lowpass: Option<f64>,
-    lower: Option<OneOrMany>,
-    upper: Option<OneOrMany>,
-    max_rate: Option<OneOrMany>,
-}
+    /// The keys of `monitoring-observer`.
+    struct ObserverKeys {
+        goal, period, ramp, ramp_start, ramp_limit, ramp_lead, lambda, mu, rho, initial_sign,
+        modulation, eta, period_rule, observer_pole, observer_gain,
+    }
 
-/// The keys of `newton` and `newton-unit-vector`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct NewtonKeys {
-    goal: Option<GoalKey>,
-    gain: Option<f64>,
-    amplitudes: Option<OneOrMany>,
-    frequencies: Option<Vec<f64>>,
-    highpass: Option<f64>,
-    lowpass: Option<f64>,
-    hessian_lowpass: Option<f64>,
-    riccati_rate: Option<f64>,
-    initial_gamma: Option<f64>,
-    gamma_limit: Option<f64>,
-    lower: Option<OneOrMany>,
-    upper: Option<OneOrMany>,
-    max_rate: Option<OneOrMany>,
+    /// The keys of `bounded-es`.
+    struct BoundedKeys {
+        goal, gain, oscillation_size, frequency_low, frequency_high, decay,
+    }
+
+    /// The keys of `hybrid`: its search's (`monitoring`'s but the time scaling), its local
+    /// law's (`bounded-es`'s; one `goal` for both) and its detector's and fall-back's.
+    struct HybridKeys {
+        goal, period, ramp, ramp_start, ramp_limit, ramp_lead, lambda, mu, rho, initial_sign,
+        modulation, restart, sign_memory, gain, oscillation_size, frequency_low, frequency_high,
+        decay, settle_range, settle_switches, settle_sweeps, fallback_window, fallback_drop,
+    }
+
+    /// The keys of `gradient` and `gradient-unit-vector`.
+    struct GradientKeys {
+        goal, gain, amplitudes, frequencies, highpass, lowpass,
+    }
+
+    /// The keys of `newton` and `newton-unit-vector`.
+    struct NewtonKeys {
+        goal, gain, amplitudes, frequencies, highpass, lowpass, hessian_lowpass, riccati_rate,
+        initial_gamma, gamma_limit,
+    }
 }
 
 /// Each method's keys, signal and specification, and the controller it runs.
@@ -1584,43 +1530,20 @@ fn hybrid(k: HybridKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
         .period_s
         .max(n as f64 * HYBRID_MIN_STEPS_PER_INPUT * dt_s);
     let search = monitoring_config(
-        MonitoringKeys {
-            goal: k.goal,
-            period: k.period,
-            ramp: k.ramp,
-            ramp_start: k.ramp_start,
-            ramp_limit: k.ramp_limit,
-            ramp_lead: k.ramp_lead,
-            lambda: k.lambda,
-            mu: k.mu,
-            rho: k.rho,
-            initial_sign: k.initial_sign,
-            modulation: k.modulation,
-            eta: None,
-            period_rule: None,
-            restart: k.restart,
-            sign_memory: k.sign_memory,
-            lower: None,
-            upper: None,
-            max_rate: None,
-        },
+        keys_from!(k => MonitoringKeys {
+            goal, period, ramp, ramp_start, ramp_limit, ramp_lead, lambda, mu, rho, initial_sign,
+            modulation, restart, sign_memory; unset eta, period_rule, lower, upper, max_rate
+        }),
         n,
         dt_s,
         d.search,
         Method::Hybrid,
     )?;
     let local = bounded_config(
-        BoundedKeys {
-            goal: None,
-            gain: k.gain,
-            oscillation_size: k.oscillation_size,
-            frequency_low: k.frequency_low,
-            frequency_high: k.frequency_high,
-            decay: k.decay,
-            lower: None,
-            upper: None,
-            max_rate: None,
-        },
+        keys_from!(k => BoundedKeys {
+            gain, oscillation_size, frequency_low, frequency_high, decay;
+            unset goal, lower, upper, max_rate
+        }),
         BoundedEsConfig {
             gain: d.local.gain,
             oscillation_size: d.local.oscillation_size,
@@ -1643,31 +1566,6 @@ fn hybrid(k: HybridKeys, n: usize, dt_s: f64) -> Checked<ControllerSpec> {
     HybridEsc::new(cfg).map_err(config_error)?;
     Ok(ControllerSpec::Hybrid(cfg))
 }
-
-/// `BoundKeys` for keys structs with the fields `lower`, `upper` and `max_rate`.
-macro_rules! bound_keys {
-    ($($keys:ty),*) => {$(
-        impl BoundKeys for $keys {
-            fn bounds(self) -> [(&'static str, Option<OneOrMany>); 3] {
-                [
-                    ("lower", self.lower),
-                    ("upper", self.upper),
-                    ("max_rate", self.max_rate),
-                ]
-            }
-        }
-    )*};
-}
-
-bound_keys!(
-    MonitoringKeys,
-    SwitchingKeys,
-    ObserverKeys,
-    BoundedKeys,
-    HybridKeys,
-    GradientKeys,
-    NewtonKeys
-);
 
 #[cfg(test)]
 mod tests {
