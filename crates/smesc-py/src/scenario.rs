@@ -1,16 +1,19 @@
 //! Scenarios from Python (a path or TOML text, with overrides) and `run`: the simulator's own
 //! run, its summary as `summary.json` has it and its trace as the columns of `trace.csv`.
 
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
 use numpy::PyArray1;
-use pyo3::exceptions::PyTypeError;
+use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyString, PyTuple};
 use smesc_sim::overrides::parse_assignment;
-use smesc_sim::{Method, RunOptions, RunOutput, Scenario, ScenarioError, Trace};
+use smesc_sim::{
+    FolderError, Method, RunOptions, RunOutput, Scenario, ScenarioError, Trace, TraceFormat,
+};
 
 use crate::convert::to_toml;
 use crate::errors::{config_error, scenario_error};
@@ -191,22 +194,41 @@ fn interruptible(
 /// fields and values), the trace's columns, and the scenario's warnings.
 type RunResult<'py> = (String, Vec<(String, Bound<'py, PyAny>)>, Vec<String>);
 
-/// Runs a scenario as ``smesc run`` does (``smesc.run`` wraps this).
+/// Runs a scenario as ``smesc run`` does (``smesc.run`` wraps this); with `out`, also writes
+/// the run's folder as ``smesc run --out`` does.
 #[pyfunction]
-#[pyo3(signature = (scenario, overrides = None, *, method = None, record = true))]
+#[pyo3(signature = (scenario, overrides = None, *, method = None, record = true, out = None, trace_format = "csv"))]
 pub fn run<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyAny>,
     overrides: Option<&Bound<'py, PyAny>>,
     method: Option<&str>,
     record: bool,
+    out: Option<PathBuf>,
+    trace_format: &str,
 ) -> PyResult<RunResult<'py>> {
+    let format = TraceFormat::parse(trace_format)
+        .map_err(|m| PyValueError::new_err(format!("trace_format: {m}")))?;
+    if out.is_some() && !record {
+        return Err(PyValueError::new_err(
+            "out: a run's folder holds its trace; give record=True (the default) or no out",
+        ));
+    }
+    if !format.is_available() {
+        return Err(PyValueError::new_err(
+            FolderError::Unavailable { format }.to_string(),
+        ));
+    }
     let s = load(scenario, overrides)?;
     let method = match method {
         Some(m) => Method::parse(m).map_err(|e| config_error(Some("method"), e))?,
         None => s.method,
     };
     let output = interruptible(py, &s, method, RunOptions { record })?.map_err(scenario_error)?;
+    if let Some(dir) = &out {
+        py.detach(|| smesc_sim::folder::write_run(&output, dir, format))
+            .map_err(|e| PyOSError::new_err(e.to_string()))?;
+    }
     let summary = serde_json::to_string(&output.summary)
         .map_err(|e| PyTypeError::new_err(format!("the summary does not serialize: {e}")))?;
     let cols = if record {

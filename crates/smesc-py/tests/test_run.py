@@ -118,6 +118,40 @@ def test_run_with_overrides_is_run_with_set(smesc_bin, tmp_path, scenario, sets)
     assert again.columns == {}
 
 
+def test_out_writes_the_folder_smesc_run_writes(smesc_bin, tmp_path):
+    """``out=`` writes summary.json and trace.csv as ``smesc run --out`` does: the trace the
+    same bytes, the summary the same but for the wall clock."""
+    sets = {"t_end": 2.0, "controller.mu": 0.2}
+    cli = cli_run(smesc_bin, CH28, tmp_path / "cli", *[f"{k}={v}" for k, v in sets.items()])
+    r = smesc.run(CH28, sets, out=tmp_path / "py" / "new")
+    folder = tmp_path / "py" / "new"
+    assert sorted(p.name for p in folder.iterdir()) == ["summary.json", "trace.csv"]
+    written = json.loads((folder / "summary.json").read_text())
+    assert_same_summary(written, cli)
+    assert_same_summary(written, r.summary)
+    assert written["trace_rows"] == 20_000 // 10 + 1
+    assert (folder / "trace.csv").read_bytes() == (tmp_path / "cli" / "trace.csv").read_bytes()
+
+    pq = smesc.run(CH28, {"t_end": 0.5}, out=tmp_path / "pq", trace_format="parquet")
+    frame = pd.read_parquet(tmp_path / "pq" / "trace.parquet")
+    assert len(frame) == pq.summary["trace_rows"] == 5_000 // 10 + 1
+    assert_same_bits(frame, {k: v.tolist() for k, v in pq.columns.items()})
+
+
+def test_out_is_refused_without_a_trace_and_a_trace_that_cannot_be_written_keeps_the_summary(
+    tmp_path,
+):
+    with pytest.raises(ValueError, match="record=True"):
+        smesc.run(CH28, {"t_end": 0.1}, record=False, out=tmp_path / "a")
+    with pytest.raises(ValueError, match='trace_format: unknown trace format "tsv"'):
+        smesc.run(CH28, {"t_end": 0.1}, out=tmp_path / "a", trace_format="tsv")
+    assert not (tmp_path / "a").exists()
+    (tmp_path / "b" / "trace.csv").mkdir(parents=True)
+    with pytest.raises(OSError, match="the summary was written; the trace was not"):
+        smesc.run(CH28, {"t_end": 0.1}, out=tmp_path / "b")
+    assert json.loads((tmp_path / "b" / "summary.json").read_text())["steps"] == 1_000
+
+
 def test_method_runs_another_method_of_the_file():
     a = smesc.run(SCENARIOS / "compare-ch2.8.toml", {"t_end": 1.0}, method="salamah-ozguner")
     b = smesc.run(

@@ -37,6 +37,31 @@ pub enum TraceFormat {
 }
 
 impl TraceFormat {
+    /// Every format.
+    pub const ALL: [Self; 2] = [Self::Csv, Self::Parquet];
+
+    /// The format's name, as `--trace-format` and the Python API take it.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Csv => "csv",
+            Self::Parquet => "parquet",
+        }
+    }
+
+    /// The format of a name ([`TraceFormat::name`]).
+    ///
+    /// # Errors
+    /// The name given and the names there are.
+    pub fn parse(name: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|f| f.name() == name)
+            .ok_or_else(|| {
+                format!("unknown trace format {name:?}; expected \"csv\" or \"parquet\"")
+            })
+    }
+
     /// The trace's file name in a run's folder.
     #[must_use]
     pub const fn file_name(self) -> &'static str {
@@ -116,7 +141,7 @@ pub enum FolderError {
     },
     /// The format asked for is not in this build ([`TraceFormat::is_available`]): nothing was
     /// written.
-    #[error("{format:?} traces: {NO_PARQUET}")]
+    #[error("{} traces: {NO_PARQUET}", .format.name())]
     Unavailable {
         /// The format.
         format: TraceFormat,

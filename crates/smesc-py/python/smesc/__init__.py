@@ -164,6 +164,8 @@ def run(
     *,
     method: Optional[str] = None,
     record: bool = True,
+    out: Union[str, "os.PathLike[str]", None] = None,
+    trace_format: str = "csv",
 ) -> RunResult:
     """Runs a scenario as ``smesc run`` does.
 
@@ -172,10 +174,23 @@ def run(
     ``{"controller.mu": 0.2, "plant.x0": [0.5, 1.0]}``, or a list of ``"KEY=VALUE"`` strings.
     ``method`` runs another method than the file selects; ``record=False`` skips the trace.
 
+    ``out`` also writes the run's folder as ``smesc run --out`` does, made if missing:
+    ``summary.json`` first, then ``trace.csv``, or ``trace.parquet`` with
+    ``trace_format="parquet"``, the same bytes the command writes. A trace that cannot be
+    written raises ``OSError`` saying so, after the summary is written.
+
     The GIL is released while the simulation runs. Bad keys raise :class:`ConfigError`
-    naming the key and its allowed range; a missing file raises ``FileNotFoundError``.
+    naming the key and its allowed range; a missing file raises ``FileNotFoundError``;
+    ``out`` with ``record=False``, or an unknown ``trace_format``, raises ``ValueError``.
     """
-    summary_json, cols, warnings = _run(scenario, overrides, method=method, record=record)
+    summary_json, cols, warnings = _run(
+        scenario,
+        overrides,
+        method=method,
+        record=record,
+        out=None if out is None else os.fspath(out),
+        trace_format=trace_format,
+    )
     return RunResult(json.loads(summary_json), dict(cols), list(warnings))
 
 

@@ -189,8 +189,11 @@ def run(
     *,
     method: Optional[str] = None,
     record: bool = True,
+    out: Optional[str] = None,
+    trace_format: str = "csv",
 ) -> Tuple[str, List[Tuple[str, np.ndarray]], List[str]]:
-    """The summary as JSON text, the trace's columns, the scenario's warnings."""
+    """The summary as JSON text, the trace's columns, the scenario's warnings; with ``out``,
+    the run's folder written there."""
 def _cli_main(argv: List[str]) -> int:
     """Runs the ``smesc`` command line on ``argv`` (the program's name first); its exit code.
     For the console script ``smesc`` only: the tool may end the process."""
