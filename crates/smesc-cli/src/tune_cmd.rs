@@ -99,7 +99,10 @@ pub(crate) fn run(args: &TuneArgs) -> anyhow::Result<()> {
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        out!("{report}");
+        out!(
+            "{}",
+            report.text(&|f| crate::vocab::lab_flag(f).to_string())
+        );
     }
     Ok(())
 }

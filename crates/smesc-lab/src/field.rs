@@ -190,6 +190,13 @@ impl fmt::Display for Message {
     }
 }
 
+/// Written as its text, each field spelled by its key ([`Field::key`]).
+impl serde::Serialize for Message {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

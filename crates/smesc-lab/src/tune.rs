@@ -210,7 +210,9 @@ pub struct Tuning {
     pub predicted_final_error: Option<f64>,
     /// What to change when that bound exceeds the scenario's tolerance (the band it allows, and
     /// the noise level under which that band is above the noise band); `None` when it does not.
-    pub advice: Option<String>,
+    /// It names the request's fields `noise` and `resolution`, which a caller spells its own
+    /// way ([`Report::text`]); serialized with their keys.
+    pub advice: Option<Message>,
     /// How the prediction was made.
     pub prediction: String,
 }
@@ -1099,7 +1101,7 @@ pub fn tune_scenario(scenario: &Scenario, request: &Request) -> Result<Report, L
 /// `sqrt(n) A = 2 sqrt(n) b / L`, so `b_tol = tolerance L / (2 sqrt(n))`; without, the rule's
 /// `p = rho L / 12` gives `A <= 12 b / L` and `b_tol = tolerance L / (12 sqrt(n))`.
 #[must_use]
-pub fn advice(t: &Tuning, tolerance: f64) -> Option<String> {
+pub fn advice(t: &Tuning, tolerance: f64) -> Option<Message> {
     let e = t.predicted_final_error?;
     if e.is_nan() || e <= tolerance * (1.0 + 1e-9) {
         return None;
@@ -1122,21 +1124,24 @@ pub fn advice(t: &Tuning, tolerance: f64) -> Option<String> {
     let noise_band = NOISE_SPAN * k.noise_std;
     Some(if noise_band > b_tol {
         let sigma = round_sig_down(b_tol / NOISE_SPAN);
-        format!(
-            "the limit cycle may end up to {} from x*, above the tolerance {tolerance}: that needs a band of at most {rule} = {}, below the noise band {NOISE_SPAN} sigma = {}; filter or average the measurement to a noise std of at most {} and tune with --noise {} --resolution {}",
+        Message::from(format!(
+            "the limit cycle may end up to {} from x*, above the tolerance {tolerance}: that needs a band of at most {rule} = {}, below the noise band {NOISE_SPAN} sigma = {}; filter or average the measurement to a noise std of at most {} and tune with ",
             fmt_num(e),
             fmt_num(b_tol),
             fmt_num(noise_band),
             fmt_num(sigma),
-            sigma,
-            b_tol
-        )
+        ))
+        .field(Field::Noise)
+        .text(format!(" {sigma} "))
+        .field(Field::Resolution)
+        .text(format!(" {b_tol}"))
     } else {
-        format!(
-            "the limit cycle may end up to {} from x*, above the tolerance {tolerance}: tune with --resolution {} ({rule})",
+        Message::from(format!(
+            "the limit cycle may end up to {} from x*, above the tolerance {tolerance}: tune with ",
             fmt_num(e),
-            b_tol
-        )
+        ))
+        .field(Field::Resolution)
+        .text(format!(" {b_tol} ({rule})"))
     })
 }
 
@@ -1240,18 +1245,40 @@ fn kept_keys(
     out
 }
 
+impl Report {
+    /// The text report with each field an advice names spelled by `name` (a command line's
+    /// flags); [`Display`](fmt::Display) spells them by their keys.
+    #[must_use]
+    pub fn text<'a>(&'a self, name: &'a dyn Fn(Field) -> String) -> impl fmt::Display + 'a {
+        ReportText { report: self, name }
+    }
+}
+
 impl fmt::Display for Report {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let (t, k) = (&self.tuning, &self.tuning.knowledge);
+        self.text(&|field| field.key().to_string()).fmt(f)
+    }
+}
+
+/// [`Report::text`].
+struct ReportText<'a> {
+    report: &'a Report,
+    name: &'a dyn Fn(Field) -> String,
+}
+
+impl fmt::Display for ReportText<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let report = self.report;
+        let (t, k) = (&report.tuning, &report.tuning.knowledge);
         writeln!(
             f,
             "{}: {} tuned for the box {} .. {}",
-            self.scenario,
+            report.scenario,
             t.method,
             fmt_vec(&k.lower),
             fmt_vec(&k.upper)
         )?;
-        if let Some(p) = &self.probe {
+        if let Some(p) = &report.probe {
             writeln!(
                 f,
                 "  probe: {} measurements at {} points; max |dh/dx_i| = {} at {}; best y = {} at {}; y(x0) = {}",
@@ -1304,9 +1331,9 @@ impl fmt::Display for Report {
             )?;
         }
         if let Some(a) = &t.advice {
-            writeln!(f, "  advice: {a}")?;
+            writeln!(f, "  advice: {}", a.render(self.name))?;
         }
-        match &self.wrote {
+        match &report.wrote {
             Some(path) => writeln!(f, "  wrote {}", path.display()),
             None => Ok(()),
         }

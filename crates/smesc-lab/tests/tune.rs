@@ -466,8 +466,16 @@ fn the_limit_cycle_is_sized_by_its_reach_in_n_inputs() {
         10f64.sqrt() * 0.08 / 2.5
     ));
     let advice = smesc_lab::tune::advice(&t, 0.1).expect("advice");
+    // The advice names the request's fields; a caller spells them (here as flags).
+    let flags = advice.render(&|f| format!("--{}", f.key()));
     assert!(
-        advice.contains("--noise 0.00988211 --resolution 0.0790569"),
+        flags.contains("--noise 0.00988211 --resolution 0.0790569"),
+        "{flags}"
+    );
+    assert!(
+        advice
+            .to_string()
+            .contains("tune with noise 0.00988211 resolution 0.0790569"),
         "{advice}"
     );
     // Monitoring has no such cycle: unchanged.
@@ -537,11 +545,13 @@ fn a_noisy_ten_input_quadratic_at_the_tuned_settings() {
     let r = tune_scenario(&s, &request(10)).unwrap();
     let bound = r.tuning.predicted_final_error.unwrap();
     assert!((bound - 0.1012).abs() < 1e-4, "{bound}");
-    let advice = r.tuning.advice.as_deref().expect("advice");
+    let advice = r.tuning.advice.as_ref().expect("advice").to_string();
     assert!(
-        advice.contains("--noise 0.00987958 --resolution 0.0790367"),
+        advice.contains("noise 0.00987958 resolution 0.0790367"),
         "{advice}"
     );
+    let json = serde_json::to_value(&r).unwrap();
+    assert_eq!(json["advice"], advice.as_str());
     // Samples per band crossing, eps / ((p + lambda) dt).
     let crossing = |r: &smesc_lab::tune::Report| {
         let v = |k: &str| r.tuning.value(k).unwrap();

@@ -4,24 +4,18 @@
 use std::fs;
 
 use smesc_sim::folder::{stream_run, write_run, Written, SUMMARY_FILE, TRACE_FILE};
+use smesc_sim::overrides::parse_assignment;
 use smesc_sim::{FolderError, RunOptions, Scenario, TraceFormat};
 
-const SHORT: &str = r#"
-name = "bowl"
-t_end = 0.5
-dt = 1e-3
-record_every = 7
-[plant]
-kind = "static"
-objective = "-(x1^2 + x2^2)"
-x0 = [0.5, -0.5]
-optimum = [0.0, 0.0]
-[controller]
-method = "monitoring"
-"#;
-
+/// The thesis' ch. 2.8 run, cut to 500 steps recorded every 7th.
 fn scenario() -> Scenario {
-    Scenario::from_toml(SHORT, "bowl.toml").unwrap()
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/thesis-fig-2.8.toml"
+    );
+    let sets = ["t_end=0.05", "record_every=7"].map(|s| parse_assignment(s).unwrap());
+    let s = Scenario::from_file(std::path::Path::new(path)).unwrap();
+    s.with_overrides(&sets).unwrap()
 }
 
 fn streamed(dir: &std::path::Path, format: TraceFormat) -> (Written, usize) {
