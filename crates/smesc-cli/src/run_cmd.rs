@@ -75,7 +75,7 @@ pub(crate) struct RunArgs {
 ///
 /// # Errors
 /// The flag and the feature it needs.
-pub(crate) fn check_available(format: TraceFormat) -> Result<(), InputError> {
+fn check_available(format: TraceFormat) -> Result<(), InputError> {
     if format.is_available() {
         return Ok(());
     }

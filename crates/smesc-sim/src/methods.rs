@@ -318,9 +318,9 @@ macro_rules! keys {
         #[serde(deny_unknown_fields)]
         struct $name {
             $($key: Option<key_type!($key)>,)*
-            lower: Option<OneOrMany>,
-            upper: Option<OneOrMany>,
-            max_rate: Option<OneOrMany>,
+            lower: Option<key_type!(lower)>,
+            upper: Option<key_type!(upper)>,
+            max_rate: Option<key_type!(max_rate)>,
         }
 
         impl BoundKeys for $name {
