@@ -4,8 +4,8 @@
 //!
 //! [`stream_run`] runs a scenario with its trace going to the file as it is recorded, so memory
 //! does not grow with the run's length; [`write_run`] writes a run that kept its trace. `smesc
-//! run` and `smesc compare` write their folders through these; [`crate::archive`], above this
-//! module, names and lists such folders.
+//! run`, `smesc compare` and the Python package's `smesc.run(out=...)` write their folders
+//! through these; [`crate::archive`], above this module, names and lists such folders.
 
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
