@@ -7,7 +7,9 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import time
 from pathlib import Path
+from typing import List
 
 import pytest
 
@@ -69,6 +71,43 @@ def test_a_failing_shard_names_itself(local_ray, smesc_bin: Path, tmp_path: Path
     with pytest.raises(Exception, match="shard [01]/2"):
         smesc.ray.sweep(CH28, out=tmp_path, shards=2, smesc_bin=str(smesc_bin), timeout=120,
                         sets=["controller.mu=-1"], samples=2)
+
+
+def test_shards_failing_together_raise_every_time(local_ray, smesc_bin: Path, tmp_path: Path) -> None:
+    """Both shards fail at once, ten times over: each sweep raises naming a shard, and this
+    process lives on. (Cancelling with force=True the shards that had ended could abort Ray's
+    driver, and with it this process.)"""
+    for k in range(10):
+        with pytest.raises(Exception, match="shard [01]/2"):
+            smesc.ray.sweep(CH28, out=tmp_path / str(k), shards=2, smesc_bin=str(smesc_bin),
+                            timeout=120, sets=["controller.mu=-1"], samples=2)
+
+
+def shard_processes() -> List[int]:
+    """The pids of the shards' ``smesc sweep`` processes still alive."""
+    pids = []
+    for proc in Path("/proc").iterdir():
+        try:
+            cmd = (proc / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"sweep" in cmd and any(b"smesc-shard-" in a for a in cmd):
+            pids.append(int(proc.name))
+    return pids
+
+
+@pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="reads /proc")
+def test_shards_still_running_are_stopped_when_the_wait_times_out(
+    local_ray, smesc_bin: Path, tmp_path: Path
+) -> None:
+    with pytest.raises(ray.exceptions.GetTimeoutError):
+        # 1e5 s of simulated time a run: hours of work, cut off after 3 s.
+        smesc.ray.sweep(CH28, out=tmp_path, shards=2, smesc_bin=str(smesc_bin), timeout=3,
+                        samples=2, t_end=1e5)
+    deadline = time.monotonic() + 30
+    while shard_processes():
+        assert time.monotonic() < deadline, f"shards still running: {shard_processes()}"
+        time.sleep(0.1)
 
 
 def test_bad_options_are_refused_before_anything_runs(local_ray, tmp_path: Path) -> None:

@@ -87,6 +87,25 @@ def shard_args(
     return args
 
 
+def _wait_killable(cmd: List[str]) -> "tuple[int, str]":
+    """Runs ``cmd`` to its end and gives its exit code and standard error; the program is
+    killed if this task is cancelled or interrupted meanwhile. The wait returns to Python
+    every half second, where Ray's cancel raises its ``KeyboardInterrupt``: a wait blocked in
+    the system until the shard ended would let it run on for as long as it takes."""
+    with subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                          text=True) as proc:
+        try:
+            while True:
+                try:
+                    _, stderr = proc.communicate(timeout=0.5)
+                    return proc.returncode, stderr
+                except subprocess.TimeoutExpired:
+                    continue
+        except BaseException:
+            proc.kill()
+            raise
+
+
 def _run_shard(
     scenario_text: str,
     scenario_name: str,
@@ -104,16 +123,30 @@ def _run_shard(
         out = Path(tmp) / "out"
         cmd = [exe, "sweep", str(scenario), *args, "--shard", f"{index}/{count}",
                "--threads", str(threads), "--json", "--out", str(out)]
-        done = subprocess.run(cmd, capture_output=True, text=True)
-        if done.returncode != 0:
+        returncode, stderr = _wait_killable(cmd)
+        if returncode != 0:
             raise RuntimeError(
-                f"shard {index}/{count}: {' '.join(cmd)} exited {done.returncode}: "
-                f"{done.stderr.strip()}"
+                f"shard {index}/{count}: {' '.join(cmd)} exited {returncode}: {stderr.strip()}"
             )
         return {
             "runs.csv": (out / "runs.csv").read_text(),
             "shard.json": (out / "shard.json").read_text(),
         }
+
+
+def _stop(ray: Any, pending: List[Any]) -> None:
+    """Cancels the shards that have not ended, after one failed or the wait timed out.
+
+    Only those: a shard that has ended is left alone. And not with ``force=True``, which kills
+    the worker at once and leaves its ``smesc`` running: the driver of Ray 2.60 also aborts the
+    whole Python process ("Check failed: ... Tried to complete task that was not pending") when
+    the reply of a force-cancelled task arrives as it is cancelled, which two shards failing
+    together make likely. A plain cancel interrupts the task, which then kills its ``smesc``
+    (:func:`_wait_killable`).
+    """
+    _, running = ray.wait(pending, num_returns=len(pending), timeout=0)
+    for ref in running:
+        ray.cancel(ref)
 
 
 def sweep(
@@ -165,8 +198,7 @@ def sweep(
     try:
         results = ray.get(pending, timeout=timeout)
     except BaseException:
-        for ref in pending:
-            ray.cancel(ref, force=True)
+        _stop(ray, pending)
         raise
     out = Path(out)
     dirs = []
