@@ -138,11 +138,10 @@ def _stop(ray: Any, pending: List[Any]) -> None:
     """Cancels the shards that have not ended, after one failed or the wait timed out.
 
     Only those: a shard that has ended is left alone. And not with ``force=True``, which kills
-    the worker at once and leaves its ``smesc`` running: the driver of Ray 2.60 also aborts the
-    whole Python process ("Check failed: ... Tried to complete task that was not pending") when
-    the reply of a force-cancelled task arrives as it is cancelled, which two shards failing
-    together make likely. A plain cancel interrupts the task, which then kills its ``smesc``
-    (:func:`_wait_killable`).
+    the worker at once: the driver of Ray 2.60 aborts the whole Python process ("Check failed:
+    ... Tried to complete task that was not pending") when the reply of a force-cancelled task
+    arrives as it is cancelled, which two shards failing together make likely. A plain cancel
+    interrupts the task, which then kills its ``smesc`` (:func:`_wait_killable`).
     """
     _, running = ray.wait(pending, num_returns=len(pending), timeout=0)
     for ref in running:
