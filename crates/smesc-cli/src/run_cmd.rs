@@ -74,16 +74,22 @@ pub(crate) struct RunArgs {
 /// `--trace-format parquet` in a build without Parquet is refused before the run (exit code 2).
 ///
 /// # Errors
-/// The flag and the feature it needs.
+/// The flag and the feature it needs ([`no_parquet`]).
 fn check_available(format: TraceFormat) -> Result<(), InputError> {
     if format.is_available() {
-        return Ok(());
+        Ok(())
+    } else {
+        Err(no_parquet())
     }
-    Err(InputError(anyhow::anyhow!(
+}
+
+/// The one format a build can lack, the flag that asked for it and the feature it needs.
+fn no_parquet() -> InputError {
+    InputError(anyhow::anyhow!(
         "--trace-format parquet: this smesc was built without Parquet output (the smesc-cli \
          feature `parquet`, on by default; build with `--features parquet`); use \
          --trace-format csv"
-    )))
+    ))
 }
 
 /// A run folder's error as the command reports it: a scenario that does not run, or a format
@@ -91,9 +97,7 @@ fn check_available(format: TraceFormat) -> Result<(), InputError> {
 fn folder_error(e: FolderError) -> anyhow::Error {
     match e {
         FolderError::Run(e) => InputError(e.into()).into(),
-        FolderError::Unavailable { format } => check_available(format)
-            .err()
-            .map_or_else(|| anyhow::Error::new(e), anyhow::Error::from),
+        FolderError::Unavailable { .. } => no_parquet().into(),
         e => e.into(),
     }
 }
