@@ -85,7 +85,10 @@ pub struct LiveSample {
 pub struct ControlStatus {
     /// Whether the loop has taken its first sample.
     pub started: bool,
-    /// The mode (`running`, `paused`, `going-to-best`); `None` before the first sample.
+    /// The mode (`running`, `paused`, `going-to-best`) the next sample is taken in: an
+    /// operator's command shows here at once, while `x` and the counts are still those of the
+    /// last sample taken (each [`LiveSample`] says the mode it was taken in). `None` before the
+    /// first sample.
     pub mode: Option<Mode>,
     /// Whether the inputs are held (`mode` is `paused`).
     pub paused: bool,

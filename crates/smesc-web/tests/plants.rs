@@ -249,8 +249,11 @@ async fn a_live_run_streams_pauses_resumes_and_stops_to_best() {
     .await;
     assert_eq!(p0["mode"], "paused");
     assert_eq!(p0["paused"], true);
-    let p1 = wait_status(addr, "ch28", "300 paused samples", |s| {
-        s["paused_samples"].as_u64() > Some(300)
+    // 300 paused samples after p0: a poll that comes right after p0's (the loop may have
+    // taken no sample in between) would prove nothing.
+    let p0_paused = p0["paused_samples"].as_u64().unwrap();
+    let p1 = wait_status(addr, "ch28", "300 more paused samples", |s| {
+        s["paused_samples"].as_u64() > Some(p0_paused + 300)
     })
     .await;
     assert!(p1["samples"].as_u64() > p0["samples"].as_u64());
@@ -264,12 +267,16 @@ async fn a_live_run_streams_pauses_resumes_and_stops_to_best() {
     // Resume: the inputs move on.
     let r = control(addr, "ch28", &lease, "resume", None).await;
     assert_eq!(r.status, 200, "{}", r.body);
-    let n = p1["samples"].as_u64().unwrap();
+    // The status's mode is the command, shown at once; the samples still in flight may be
+    // paused ones. Count the samples the controller stepped: 300 after the resume.
+    let stepped =
+        |s: &Value| s["samples"].as_u64().unwrap() - s["paused_samples"].as_u64().unwrap();
+    let n = stepped(&p1);
     let r1 = wait_status(addr, "ch28", "moving again", |s| {
-        s["samples"].as_u64() > Some(n + 300) && s["mode"] == "running"
+        stepped(s) > n + 300 && s["mode"] == "running"
     })
     .await;
-    assert_ne!(r1["x"], p1["x"]);
+    assert_ne!(r1["x"], p1["x"], "{r1}");
 
     // Stop to best: the plant is left at the best input measured.
     let r = control(addr, "ch28", &lease, "stop", Some("best")).await;
