@@ -251,7 +251,11 @@ fn merged_shards_are_the_single_machine_sweep_row_for_row() {
 
     let d = |i: usize| shard_dirs[i].to_str().unwrap().to_string();
     // A shard missing, a shard twice, a shard of another sweep: each refused, naming it.
-    assert_input_error(&["merge", &d(0), &d(1)], "2/3 of the sweep are missing");
+    // The hints name the command's flags, spelled from the library's fields.
+    assert_input_error(
+        &["merge", &d(0), &d(1)],
+        "2/3 of the sweep are missing; run each with the others' settings and --shard I/N",
+    );
     assert_input_error(&["merge", &d(0), &d(1), &d(1), &d(2)], "given twice");
     let other = dir.join("other");
     let mut args: Vec<&str> = SWEEP
@@ -262,7 +266,7 @@ fn merged_shards_are_the_single_machine_sweep_row_for_row() {
     assert!(smesc(&args).status.success());
     assert_input_error(
         &["merge", &d(0), other.to_str().unwrap(), &d(2)],
-        "another sweep",
+        "the same scenario, --methods, --box, --samples, seed and --grid",
     );
     assert_input_error(&["merge", dir.to_str().unwrap()], "shard.json");
     let _ = std::fs::remove_dir_all(&dir);

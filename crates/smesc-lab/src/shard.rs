@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use smesc_sim::{Method, Scenario};
 
 use crate::sweep::{Grid, GridNote, Plan, RunRow, Shard};
-use crate::{Field, LabError};
+use crate::{Field, LabError, Message};
 
 /// What a shard folder's `shard.json` says: which sweep, which shard of how many.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -156,7 +156,7 @@ fn read_shard(dir: &Path) -> Result<ShardRows, LabError> {
         file(
             &path,
             format!(
-                "cannot read it: {e} (is {} the output of smesc sweep --shard?)",
+                "cannot read it: {e} (is {} the folder of one shard of a sweep?)",
                 dir.display()
             ),
         )
@@ -185,23 +185,29 @@ fn read_shard(dir: &Path) -> Result<ShardRows, LabError> {
 }
 
 /// Puts the shards' rows back in job order: job `k` is row `k / N` of shard `k % N`.
-fn merge(mut shards: Vec<ShardRows>) -> Result<(ShardManifest, Vec<RunRow>), String> {
+fn merge(mut shards: Vec<ShardRows>) -> Result<(ShardManifest, Vec<RunRow>), Message> {
     let first = shards[0].manifest.clone();
     let n = first.shards;
     for s in &shards {
         let m = &s.manifest;
         if m.sweep_id != first.sweep_id || m.shards != n || m.runs != first.runs {
-            return Err(format!(
+            return Err(Message::from(format!(
                 "{} is a shard of another sweep than {} (sweep {} of {} shards vs sweep {} of \
-                 {}): merge only the shards of one `smesc sweep` with the same scenario, \
-                 methods, box, samples, seed and grid",
+                 {}): merge only the shards of one sweep, with the same scenario, ",
                 s.dir.display(),
                 shards[0].dir.display(),
                 m.sweep_id,
                 m.shards,
                 first.sweep_id,
                 n
-            ));
+            ))
+            .field(Field::Methods)
+            .text(", ")
+            .field(Field::Bounds)
+            .text(", ")
+            .field(Field::Samples)
+            .text(", seed and ")
+            .field(Field::Grid));
         }
     }
     shards.sort_by_key(|s| s.manifest.shard);
@@ -212,7 +218,8 @@ fn merge(mut shards: Vec<ShardRows>) -> Result<(ShardManifest, Vec<RunRow>), Str
                 w[0].manifest.shard,
                 w[0].dir.display(),
                 w[1].dir.display()
-            ));
+            )
+            .into());
         }
     }
     let missing: Vec<String> = (0..n)
@@ -220,10 +227,12 @@ fn merge(mut shards: Vec<ShardRows>) -> Result<(ShardManifest, Vec<RunRow>), Str
         .map(|i| format!("{i}/{n}"))
         .collect();
     if !missing.is_empty() {
-        return Err(format!(
-            "shard(s) {} of the sweep are missing; run them with smesc sweep --shard",
+        return Err(Message::from(format!(
+            "shard(s) {} of the sweep are missing; run each with the others' settings and ",
             missing.join(", ")
-        ));
+        ))
+        .field(Field::Shard)
+        .text(" I/N"));
     }
     for s in &shards {
         let expected = (first.runs + n - 1 - s.manifest.shard) / n;
@@ -234,7 +243,8 @@ fn merge(mut shards: Vec<ShardRows>) -> Result<(ShardManifest, Vec<RunRow>), Str
                 s.manifest.shard,
                 first.runs,
                 s.rows.len()
-            ));
+            )
+            .into());
         }
     }
     let mut iters: Vec<_> = shards.into_iter().map(|s| s.rows.into_iter()).collect();
