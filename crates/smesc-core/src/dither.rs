@@ -20,7 +20,7 @@ pub(crate) const DEFAULT_COINCIDENCE_TOL: f64 = 0.01;
 
 /// The most inputs whose default frequencies avoid every coincidence the Newton controller
 /// checks at the default tolerance, and the most for which it checks the relations of its
-/// Hessian estimate. The greedy search of [`default_frequencies`] reaches ratio 9.17 at 8
+/// Hessian estimate. The greedy search of `default_frequencies` reaches ratio 9.17 at 8
 /// inputs and 69.8 at 12: the sums of pairs and triples soon cover the band below the Nyquist
 /// frequency, so no larger coincidence-free set fits there.
 pub const COINCIDENCE_FREE_INPUTS: usize = 8;

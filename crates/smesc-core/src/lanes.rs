@@ -6,28 +6,21 @@
 //! runs is then a loop over the lanes without a branch that differs between them, which the
 //! compiler turns into vector instructions, and `K` independent chains hide one chain's latency.
 //!
-//! Every lane computes what [`MonitoringEsc`] computes for its run alone, in the same order of
-//! floating-point operations: bit for bit the same input, rate and switching. The lanes handle
+//! Every lane computes what [`MonitoringEsc`] computes for its run alone, from the same source:
+//! the monitoring function's test and the sliding-mode law are one function generic over the
+//! number type, `f64` in the single controller and `[f64; K]` here, so the lanes give bit for bit
+//! the same input, rate and switching. The lanes handle
 //! the common case only: a constant gain, one shared sign estimate, finite measurements, no
 //! limits. A step with a non-finite measurement in any lane is refused and changes nothing, so
 //! the caller can hand the runs to single controllers from their start.
 
 use crate::error::ConfigError;
-use crate::math::abs;
-#[cfg(doc)]
-use crate::math::sgn;
-use crate::monitoring::{MonitoringConfig, MonitoringModulation, Restart, SignMemory};
+use crate::lane::Lane;
+use crate::monitoring::{
+    monitor, sliding_law, MonitoringConfig, MonitoringModulation, Restart, SignMemory,
+};
 use crate::schedule::{CyclicClock, Ramp, Tracker};
 use crate::MonitoringEsc;
-
-/// [`sgn`] as arithmetic on two comparisons, so that a loop over lanes has no branch: the same
-/// `1`, `-1` or `+0` for every finite `v`.
-#[inline(always)]
-fn sgn_select(v: f64) -> f64 {
-    let plus = if v > 0.0 { 1.0 } else { 0.0 };
-    let minus = if v < 0.0 { 1.0 } else { 0.0 };
-    plus - minus
-}
 
 /// Whether any of `values` is NaN or infinite, without a branch per value: `v - v` is +0 for a
 /// finite `v` and NaN otherwise, so a loop over lanes vectorizes.
@@ -173,30 +166,24 @@ impl<const K: usize> MonitoringLanes<K> {
         let (sense, rho, mu, decay, dt) =
             (self.sense, self.rho, self.mu, self.decay, self.clock.dt());
         let column = &mut theta[direction];
-        let mut u = [0.0; K];
-        let mut switched = [false; K];
+        let y = <[f64; K]>::splat(sense).mul(*y);
         if first {
             for j in 0..K {
-                self.reference[j] = self.ramp.first_value(sense * y[j]);
+                self.reference[j] = self.ramp.first_value(y[j]);
             }
         }
+        let r = self.reference;
+        let e = y.sub(r);
+        let abs_e = e.abs();
+        let anchor = if restart { abs_e } else { self.anchor };
+        let (sign, anchor, switched) = monitor(abs_e, anchor, self.sign, mu);
+        let u = sliding_law(Lane::splat(rho), sign, e);
         for j in 0..K {
-            let yi = sense * y[j];
-            let r = self.reference[j];
-            let e = yi - r;
-            let abs_e = abs(e);
-            let anchor = if restart { abs_e } else { self.anchor[j] };
-            let sw = abs_e >= anchor + mu;
-            let sign = if sw { -self.sign[j] } else { self.sign[j] };
-            let anchor = if sw { abs_e } else { anchor };
-            let law = -rho * sign * sgn_select(e);
-            column[j] += dt * law;
-            u[j] = law;
-            switched[j] = sw;
-            self.sign[j] = sign;
-            self.anchor[j] = anchor * decay;
-            self.reference[j] = self.ramp.next_value(r);
+            column[j] += dt * u[j];
+            self.reference[j] = self.ramp.next_value(r[j]);
         }
+        self.sign = sign;
+        self.anchor = anchor.mul(Lane::splat(decay));
         self.started = true;
         self.clock.tick();
         Ok(LaneStep {
@@ -277,17 +264,6 @@ mod tests {
         assert!(!any_not_finite(&[]));
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             assert!(any_not_finite(&[1.0, bad, 2.0]), "{bad}");
-        }
-    }
-
-    #[test]
-    fn the_branch_free_sign_is_sgn() {
-        for v in [-2.5, -1e-300, -0.0, 0.0, 1e-300, 3.0, f64::MAX, f64::MIN] {
-            assert_eq!(
-                sgn_select(v).to_bits(),
-                crate::math::sgn(v).to_bits(),
-                "{v}"
-            );
         }
     }
 

@@ -7,6 +7,7 @@ mod dither;
 mod error;
 mod gradient;
 mod hybrid;
+mod lane;
 mod lanes;
 mod limits;
 mod math;

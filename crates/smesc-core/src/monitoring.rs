@@ -1,8 +1,9 @@
 //! Monitoring-function ESC with cyclic search (thesis ch. 2, eqs 2.7-2.22).
 
 use crate::error::{finite, positive, ConfigError};
+use crate::lane::Lane;
 use crate::limits::{Free, Limiter, Limits};
-use crate::math::{abs, sgn};
+use crate::math::abs;
 use crate::schedule::{fingerprint_lead, fingerprint_schedule, Goal, Lead, PeriodRule, Tracker};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
 use crate::{Controller, Step};
@@ -254,6 +255,26 @@ pub(crate) struct MonitoringLaw {
     modulation: MonitoringModulation,
 }
 
+/// The monitoring function's test at one sample (eqs. 2.21-2.23), over any [`Lane`]: the sign
+/// estimate `U` switches, and the anchor `w` restarts at `|e|`, when `|e| >= w + mu`. Returns
+/// `U`, `w` and whether `U` switched. With [`sliding_law`], the one source of the law for a
+/// single controller ([`MonitoringLaw::advance`]) and for the lanes of a sweep
+/// ([`MonitoringLanes`]).
+///
+/// [`MonitoringLanes`]: crate::MonitoringLanes
+#[inline(always)]
+pub(crate) fn monitor<L: Lane>(abs_e: L, anchor: L, sign: L, mu: f64) -> (L, L, L::Mask) {
+    let switched = abs_e.ge(anchor.add(L::splat(mu)));
+    let (sign, anchor) = L::select_pair(switched, (sign.neg(), abs_e), (sign, anchor));
+    (sign, anchor, switched)
+}
+
+/// The sliding-mode law along the active direction (eq. 2.20): the rate `-rho U sgn(e)`.
+#[inline(always)]
+pub(crate) fn sliding_law<L: Lane>(rho: L, sign: L, e: L) -> L {
+    rho.neg().mul(sign).mul(e.sgn())
+}
+
 /// What a variant of the monitoring law adds to it.
 pub(crate) trait GainHook {
     /// At a new search direction, before the measurement is looked at: whether the monitoring
@@ -356,15 +377,14 @@ impl MonitoringLaw {
         if restart {
             self.anchor = abs_e;
         }
-        let mut switched = false;
-        if abs_e >= self.anchor + self.mu {
-            self.sign = -self.sign;
-            self.anchor = abs_e;
-            switched = true;
+        let (sign, anchor, switched) = monitor(abs_e, self.anchor, self.sign, self.mu);
+        // Only a switch changes them: no stores on the common path.
+        if switched {
+            (self.sign, self.anchor) = (sign, anchor);
         }
         let phi = self.anchor + self.mu;
         let rho = hook.gain(self.rho(abs_e));
-        let law = -rho * self.sign * sgn(e);
+        let law = sliding_law(rho, self.sign, e);
         let applied = self.track.apply(theta, u, direction, law, lim);
         hook.applied(applied);
         self.anchor *= self.decay;
