@@ -9,7 +9,10 @@
 //! - `batch/builtin`, `batch/expression`: the same runs as one batch on one core, with the
 //!   built-in Rosenbrock map and with the map as an expression;
 //! - `batch_threads/1`, `batch_threads/2`: the runs split into batches as `smesc sweep` splits
-//!   them, on a rayon pool of one and of two threads.
+//!   them, on a rayon pool of one and of two threads;
+//! - `switching/builtin`, `switching/expression`: one batch of the periodic switching function
+//!   (`scenarios/thesis-fig-3.2.toml`, ch. 3.4) from 64 starts within 0.25 of its `x0`, which
+//!   keep every band and so run in lanes.
 //!
 //! Run: `cargo bench -p smesc-bench --bench batch`.
 
@@ -27,10 +30,12 @@ const STEPS: u64 = 20_000;
 const RUNS: usize = 64;
 
 fn scenario(map_line: &str) -> Scenario {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/thesis-fig-2.8.toml"
-    );
+    shipped("thesis-fig-2.8", map_line)
+}
+
+fn shipped(name: &str, map_line: &str) -> Scenario {
+    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = path.as_str();
     let text = std::fs::read_to_string(path).expect("shipped scenario");
     let text = text
         .replace("objective = \"-(x1^2 + (x2 - x1^2)^2)\"", map_line)
@@ -52,8 +57,22 @@ fn starts() -> Vec<Start> {
 
 const QUIET: RunOptions = RunOptions { record: false };
 
+/// Starts within 0.25 of ch. 3.4's `x0 = (-1.5, 1.5)` in `x1`.
+fn switching_starts() -> Vec<Start> {
+    (0..RUNS)
+        .map(|i| Start {
+            x0: vec![-1.75 + 0.5 * i as f64 / RUNS as f64, 1.5],
+            noise_seed: None,
+        })
+        .collect()
+}
+
 fn sum_y(s: &Scenario, starts: &[Start]) -> f64 {
-    run_batch(s, Method::Monitoring, starts, QUIET)
+    sum_y_of(s, Method::Monitoring, starts)
+}
+
+fn sum_y_of(s: &Scenario, method: Method, starts: &[Start]) -> f64 {
+    run_batch(s, method, starts, QUIET)
         .expect("valid runs")
         .iter()
         .map(|o| o.summary.y_final)
@@ -109,6 +128,16 @@ fn sweep(c: &mut Criterion) {
             })
         });
     }
+    let switching = shipped("thesis-fig-3.2", "map = \"rosenbrock\"");
+    let switching_expr = shipped("thesis-fig-3.2", "objective = \"-(x1^2 + (x2 - x1^2)^2)\"");
+    let near = switching_starts();
+    let ps = Method::PeriodicSwitching;
+    g.bench_function("switching/builtin", |b| {
+        b.iter(|| sum_y_of(&switching, ps, black_box(&near)))
+    });
+    g.bench_function("switching/expression", |b| {
+        b.iter(|| sum_y_of(&switching_expr, ps, black_box(&near)))
+    });
     g.finish();
 }
 

@@ -1,8 +1,11 @@
 //! One batch of ch. 2.8 runs (as `benches/batch.rs` runs them), for instruction counts:
 //! `valgrind --tool=callgrind target/release/examples/batch_steps builtin 64 20000` (`builtin`,
 //! `expression`, or the one-run baselines `c` and `core`, then the runs, the steps and the
-//! method's scenario name, `monitoring` by default: the monitoring function runs in lanes, the
-//! other methods in the general lockstep batch).
+//! method's scenario name, `monitoring` by default, and a shipped scenario's name,
+//! `thesis-fig-2.8` by default. The monitoring function and the periodic switching laws run in
+//! lanes, the other methods in the general lockstep batch. With the default scenario the runs
+//! start on `x2 = 1.5` from `x1 = -2` to `2`; with another, within 0.25 of its `x1` and on its
+//! `x2`).
 use smesc_sim::{run_batch, Method, RunOptions, Scenario, Start};
 
 fn main() {
@@ -26,10 +29,13 @@ fn main() {
         println!("{y}");
         return;
     }
-    let path = concat!(
+    let name = args.next();
+    let path = format!(
+        "{}/../../scenarios/{}.toml",
         env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/thesis-fig-2.8.toml"
+        name.as_deref().unwrap_or("thesis-fig-2.8")
     );
+    let path = path.as_str();
     let line = match map.as_str() {
         "builtin" => "map = \"rosenbrock\"",
         _ => "objective = \"-(x1^2 + (x2 - x1^2)^2)\"",
@@ -41,7 +47,13 @@ fn main() {
     let s = Scenario::from_toml(&text, path).expect("valid scenario");
     let starts: Vec<Start> = (0..runs)
         .map(|i| Start {
-            x0: vec![-2.0 + 4.0 * i as f64 / runs as f64, 1.5],
+            x0: match name {
+                None => vec![-2.0 + 4.0 * i as f64 / runs as f64, 1.5],
+                Some(_) => {
+                    let x = &s.plant.x0;
+                    vec![x[0] - 0.25 + 0.5 * i as f64 / runs as f64, x[1]]
+                }
+            },
             noise_seed: None,
         })
         .collect();

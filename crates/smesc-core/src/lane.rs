@@ -8,7 +8,7 @@
 //! them (a comparison gives a mask, a choice is a select), which the compiler turns into vector
 //! instructions; for `f64` each is the plain operation.
 
-use crate::math::{abs, sgn};
+use crate::math::{abs, sgn, sgn_sin_pi};
 
 /// One value per run: `f64` for one run, `[f64; K]` for `K` runs.
 pub(crate) trait Lane: Copy {
@@ -28,6 +28,8 @@ pub(crate) trait Lane: Copy {
     fn abs(self) -> Self;
     /// `sgn(self)`, with `sgn(0) = 0`: the same `1`, `-1` or `+0` for every finite value.
     fn sgn(self) -> Self;
+    /// `sgn(sin(pi self))`, without a `sin` (see `math::sgn_sin_pi`).
+    fn sgn_sin_pi(self) -> Self;
     /// `self >= o`.
     fn ge(self, o: Self) -> Self::Mask;
     /// `a` where `m` holds, else `b`.
@@ -69,6 +71,10 @@ impl Lane for f64 {
     #[inline(always)]
     fn sgn(self) -> Self {
         sgn(self)
+    }
+    #[inline(always)]
+    fn sgn_sin_pi(self) -> Self {
+        sgn_sin_pi(self)
     }
     #[inline(always)]
     fn ge(self, o: Self) -> bool {
@@ -131,6 +137,10 @@ impl<const K: usize> Lane for [f64; K] {
         core::array::from_fn(|j| sgn_select(self[j]))
     }
     #[inline(always)]
+    fn sgn_sin_pi(self) -> Self {
+        core::array::from_fn(|j| sgn_sin_pi(self[j]))
+    }
+    #[inline(always)]
     fn ge(self, o: Self) -> [bool; K] {
         core::array::from_fn(|j| self[j] >= o[j])
     }
@@ -162,6 +172,7 @@ mod tests {
             a.neg(),
             a.abs(),
             a.sgn(),
+            a.sgn_sin_pi(),
             <[f64; 4]>::select(a.ge(b), a, b),
         ];
         for j in 0..4 {
@@ -173,6 +184,7 @@ mod tests {
                 x.neg(),
                 Lane::abs(x),
                 Lane::sgn(x),
+                Lane::sgn_sin_pi(x),
                 f64::select(x.ge(y), x, y),
             ];
             for (l, s) in lanes.iter().zip(single) {

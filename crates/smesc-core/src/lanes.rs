@@ -1,4 +1,5 @@
-//! `K` runs of one monitoring-function controller in lockstep, in structure-of-arrays form.
+//! `K` runs of one monitoring-function controller ([`MonitoringLanes`]) or one
+//! periodic-switching controller ([`SwitchingLanes`]) in lockstep, in structure-of-arrays form.
 //!
 //! The runs of a sweep share their configuration and start together, so they share the clock,
 //! the search direction and the ramp's slope; what differs per run (the sign estimate, the
@@ -6,13 +7,14 @@
 //! runs is then a loop over the lanes without a branch that differs between them, which the
 //! compiler turns into vector instructions, and `K` independent chains hide one chain's latency.
 //!
-//! Every lane computes what [`MonitoringEsc`] computes for its run alone, from the same source:
-//! the monitoring function's test and the sliding-mode law are one function generic over the
-//! number type, `f64` in the single controller and `[f64; K]` here, so the lanes give bit for bit
-//! the same input, rate and switching. The lanes handle
-//! the common case only: a constant gain, one shared sign estimate, finite measurements, no
-//! limits. A step with a non-finite measurement in any lane is refused and changes nothing, so
-//! the caller can hand the runs to single controllers from their start.
+//! Every lane computes what [`MonitoringEsc`] (or [`SwitchingEsc`]) computes for its run alone,
+//! from the same source: each law is one function generic over the number type, `f64` in the
+//! single controller and `[f64; K]` here, so the lanes give bit for bit the same input, rate and
+//! switching. The lanes handle the common case only: finite measurements, no limits, the bare
+//! ramp; for the monitoring function a constant gain and one shared sign estimate. A step the
+//! lanes do not cover (a non-finite measurement in any lane, a periodic switching function that
+//! skips a band) is refused and changes nothing, so the caller can hand the runs to single
+//! controllers from their start.
 
 use crate::error::ConfigError;
 use crate::lane::Lane;
@@ -20,7 +22,8 @@ use crate::monitoring::{
     monitor, sliding_law, MonitoringConfig, MonitoringModulation, Restart, SignMemory,
 };
 use crate::schedule::{CyclicClock, Ramp, Tracker};
-use crate::MonitoringEsc;
+use crate::switching::periodic_switch;
+use crate::{MonitoringEsc, SwitchingConfig, SwitchingEsc};
 
 /// Whether any of `values` is NaN or infinite, without a branch per value: `v - v` is +0 for a
 /// finite `v` and NaN otherwise, so a loop over lanes vectorizes.
@@ -68,6 +71,12 @@ pub struct LaneStep<const K: usize> {
 pub enum LaneError {
     /// The measurement of lane `lane` (the first such) was not finite.
     NonFinite {
+        /// The lane.
+        lane: usize,
+    },
+    /// The sliding variable of lane `lane` (the first such) would move by a whole band or more
+    /// in this step, which a single controller reports as [`crate::Fault::BandSkipped`].
+    BandSkipped {
         /// The lane.
         lane: usize,
     },
@@ -148,16 +157,7 @@ impl<const K: usize> MonitoringLanes<K> {
     /// `theta` does not have `n` columns; nothing changes then.
     #[inline(always)]
     pub fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError> {
-        if theta.len() != self.clock.n() {
-            return Err(LaneError::Columns {
-                expected: self.clock.n(),
-                got: theta.len(),
-            });
-        }
-        if any_not_finite(y) {
-            let lane = y.iter().position(|v| !v.is_finite()).unwrap_or(0);
-            return Err(LaneError::NonFinite { lane });
-        }
+        check(self.clock.n(), y, theta)?;
         let t_s = self.clock.t();
         let restart_anchor = self.restart_every_direction || self.clock.first_step();
         let (direction, direction_changed) = self.clock.direction();
@@ -184,6 +184,142 @@ impl<const K: usize> MonitoringLanes<K> {
         }
         self.sign = sign;
         self.anchor = anchor.mul(Lane::splat(decay));
+        self.started = true;
+        self.clock.tick();
+        Ok(LaneStep {
+            t_s,
+            direction,
+            direction_changed,
+            u,
+            switched,
+        })
+    }
+}
+
+/// The checks every lanes' step makes first: `theta` has `n` columns and every measurement is
+/// finite.
+#[inline(always)]
+fn check<const K: usize>(n: usize, y: &[f64; K], theta: &[[f64; K]]) -> Result<(), LaneError> {
+    if theta.len() != n {
+        return Err(LaneError::Columns {
+            expected: n,
+            got: theta.len(),
+        });
+    }
+    if any_not_finite(y) {
+        let lane = y.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        return Err(LaneError::NonFinite { lane });
+    }
+    Ok(())
+}
+
+/// `K` periodic-switching controllers (ch. 3) of one configuration, stepped together: the
+/// thesis' law (eq. 3.2) or Salamah and Özgüner's (Remark 2), with either gain (a constant, or
+/// eq. 3.11's, which is a constant too).
+#[derive(Clone, Debug)]
+pub struct SwitchingLanes<const K: usize> {
+    clock: CyclicClock,
+    ramp: Ramp,
+    sense: f64,
+    lambda: f64,
+    inv_eps: f64,
+    epsilon: f64,
+    rho: f64,
+    started: bool,
+    reference: [f64; K],
+    integral: [f64; K],
+    last_sigma: [f64; K],
+    last_sign: [f64; K],
+}
+
+impl<const K: usize> SwitchingLanes<K> {
+    /// `K` controllers of `config`, before their first step. Refused: every configuration
+    /// [`SwitchingEsc::new`] refuses, a lead (`ramp_lead`, as [`ConfigError::OutOfRange`]), and
+    /// `K = 0`.
+    pub fn new(config: SwitchingConfig) -> Result<Self, ConfigError> {
+        let single = SwitchingEsc::new(config)?;
+        if let Some(lead) = config.ramp_lead {
+            return Err(ConfigError::OutOfRange {
+                name: "ramp_lead",
+                value: lead,
+                allowed: "lanes take the bare ramp only (ramp_lead unset)",
+            });
+        }
+        if K == 0 {
+            return Err(ConfigError::NoInputs);
+        }
+        let (clock, ramp, sense) = Tracker::new(
+            config.inputs,
+            config.dt_s,
+            config.period_s,
+            (config.ramp, config.ramp_start, config.ramp_limit),
+            config.goal,
+        )?
+        .into_parts();
+        let (lambda, inv_eps) = single.law_constants();
+        Ok(Self {
+            clock,
+            ramp,
+            sense,
+            lambda,
+            inv_eps,
+            epsilon: config.epsilon,
+            rho: single.rho(),
+            started: false,
+            reference: [0.0; K],
+            integral: [0.0; K],
+            last_sigma: [0.0; K],
+            last_sign: [0.0; K],
+        })
+    }
+
+    /// The number of inputs `n` of every lane.
+    #[must_use]
+    pub fn inputs(&self) -> usize {
+        self.clock.n()
+    }
+
+    /// One step of every lane, as [`MonitoringLanes::step`] makes it, moving each lane's active
+    /// input as [`SwitchingEsc`]'s step moves it.
+    ///
+    /// # Errors
+    /// [`LaneError::NonFinite`] when a measurement is not finite, [`LaneError::BandSkipped`]
+    /// when a lane's sliding variable would jump a whole band, [`LaneError::Columns`] when
+    /// `theta` does not have `n` columns; nothing changes then.
+    #[inline(always)]
+    pub fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError> {
+        check(self.clock.n(), y, theta)?;
+        let first = !self.started;
+        let y = <[f64; K]>::splat(self.sense).mul(*y);
+        let r = if first {
+            core::array::from_fn(|j| self.ramp.first_value(y[j]))
+        } else {
+            self.reference
+        };
+        let e = y.sub(r);
+        let dt = self.clock.dt();
+        let (sigma, integral, sign) =
+            periodic_switch(e, self.integral, self.lambda, dt, self.inv_eps);
+        if !first {
+            let jump = sigma.sub(self.last_sigma).abs();
+            let skipped = jump.ge(Lane::splat(self.epsilon));
+            if skipped.iter().fold(false, |any, &s| any | s) {
+                let lane = skipped.iter().position(|&s| s).unwrap_or(0);
+                return Err(LaneError::BandSkipped { lane });
+            }
+        }
+        let t_s = self.clock.t();
+        let (direction, direction_changed) = self.clock.direction();
+        let u = <[f64; K]>::splat(self.rho).mul(sign);
+        let column = &mut theta[direction];
+        for j in 0..K {
+            column[j] += dt * u[j];
+            self.reference[j] = self.ramp.next_value(r[j]);
+        }
+        let switched = core::array::from_fn(|j| !first && sign[j] != self.last_sign[j]);
+        self.integral = integral;
+        self.last_sigma = sigma;
+        self.last_sign = sign;
         self.started = true;
         self.clock.tick();
         Ok(LaneStep {
@@ -250,6 +386,94 @@ mod tests {
             ..MonitoringConfig::thesis_ch2_8(2)
         };
         lanes_against_single(never, 5_000);
+    }
+
+    /// Lanes of `config` against single controllers for `steps` steps of the ch. 3 map from
+    /// four starts: every step's time, direction, rate and switching, and every input, bit for
+    /// bit. Returns the switchings counted, and the first refusal if a step was refused.
+    fn switching_against_single(config: SwitchingConfig, steps: usize) -> (u64, Option<LaneError>) {
+        const K: usize = 4;
+        let starts = [[-1.5, 1.5], [-1.2, 1.0], [-0.8, 1.2], [-1.0, 0.5]];
+        let mut lanes = SwitchingLanes::<K>::new(config).unwrap();
+        let mut singles: [SwitchingEsc; K] =
+            core::array::from_fn(|_| SwitchingEsc::new(config).unwrap());
+        let mut theta = [[0.0; K]; 2];
+        let mut xs = starts;
+        for j in 0..K {
+            theta[0][j] = starts[j][0];
+            theta[1][j] = starts[j][1];
+        }
+        let mut u = [0.0; 2];
+        let mut switchings = 0;
+        for k in 0..steps {
+            let y: [f64; K] = core::array::from_fn(|j| h(theta[0][j], theta[1][j]));
+            let before = (lanes.clone(), theta);
+            let got = match lanes.step(&y, &mut theta) {
+                Ok(got) => got,
+                Err(e) => {
+                    // Refused: nothing changed, and a single controller reports the skip.
+                    assert_eq!(theta, before.1);
+                    assert_eq!(lanes.last_sigma, before.0.last_sigma);
+                    assert_eq!(lanes.clock.t(), before.0.clock.t());
+                    if let LaneError::BandSkipped { lane } = e {
+                        let step = singles[lane].step(y[lane], &mut xs[lane], &mut u);
+                        assert!(matches!(step.fault, Some(crate::Fault::BandSkipped { .. })));
+                    }
+                    return (switchings, Some(e));
+                }
+            };
+            for j in 0..K {
+                let step = singles[j].step(h(xs[j][0], xs[j][1]), &mut xs[j], &mut u);
+                assert_eq!(step.fault, None, "k = {k}");
+                assert_eq!(got.t_s.to_bits(), step.t_s.to_bits(), "k = {k}");
+                assert_eq!(got.direction, step.direction, "k = {k}");
+                assert_eq!(got.direction_changed, step.direction_changed, "k = {k}");
+                assert_eq!(got.u[j].to_bits(), step.u.to_bits(), "k = {k}, lane {j}");
+                assert_eq!(got.switched[j], step.switched, "k = {k}, lane {j}");
+                switchings += u64::from(step.switched);
+                for i in 0..2 {
+                    assert_eq!(theta[i][j].to_bits(), xs[j][i].to_bits(), "k = {k}");
+                }
+            }
+        }
+        (switchings, None)
+    }
+
+    #[test]
+    fn every_switching_lane_is_the_single_controller_bit_for_bit() {
+        // Two seconds of ch. 3.4 (eight direction changes), the thesis' law and Salamah and
+        // Özgüner's, each switching thousands of times.
+        let (n, refused) = switching_against_single(SwitchingConfig::thesis_ch3_4(2), 20_000);
+        assert_eq!(refused, None);
+        assert!(n > 1_000, "{n} switchings");
+        let so = SwitchingConfig {
+            law: crate::SwitchingLaw::SalamahOzguner,
+            goal: crate::Goal::Max,
+            ..SwitchingConfig::thesis_ch3_4(2)
+        };
+        let (n, refused) = switching_against_single(so, 20_000);
+        assert_eq!(refused, None);
+        assert!(n > 1_000, "{n} switchings");
+    }
+
+    #[test]
+    fn a_skipped_band_is_refused_and_changes_nothing() {
+        // A band ten times too narrow for dt: the sliding variable jumps over it.
+        let narrow = SwitchingConfig {
+            epsilon: 1e-6,
+            ..SwitchingConfig::thesis_ch3_4(2)
+        };
+        let (_, refused) = switching_against_single(narrow, 20_000);
+        assert!(
+            matches!(refused, Some(LaneError::BandSkipped { .. })),
+            "{refused:?}"
+        );
+        let lead = SwitchingConfig {
+            ramp_lead: Some(0.1),
+            ..SwitchingConfig::thesis_ch3_4(2)
+        };
+        assert!(SwitchingLanes::<4>::new(lead).is_err());
+        assert!(SwitchingLanes::<0>::new(SwitchingConfig::thesis_ch3_4(2)).is_err());
     }
 
     #[test]

@@ -3,8 +3,9 @@
 //! Drakunov–Özgüner law of eq. (1.7).
 
 use crate::error::{finite, positive, ConfigError};
+use crate::lane::Lane;
 use crate::limits::{Free, Limiter, Limits};
-use crate::math::{abs, sgn, sgn_sin_pi};
+use crate::math::abs;
 use crate::schedule::{
     fingerprint_lead, fingerprint_schedule, Bare, Goal, Lead, PeriodRule, Pull, Tracker,
 };
@@ -145,6 +146,26 @@ impl SwitchingConfig {
     }
 }
 
+/// The periodic switching function at one sample (eqs. 3.1-3.2), over any [`Lane`]: with `e`
+/// the error and `I` the integral, the sliding variable `sigma = e + lambda I`, the integral
+/// after the step `I + dt sgn(e)`, and the sign `sgn(sin(pi sigma / eps))` the gain is applied
+/// with. The one source of the law for a single controller ([`SwitchingEsc`]) and for the lanes
+/// of a sweep ([`SwitchingLanes`]).
+///
+/// [`SwitchingLanes`]: crate::SwitchingLanes
+#[inline(always)]
+pub(crate) fn periodic_switch<L: Lane>(
+    e: L,
+    integral: L,
+    lambda: f64,
+    dt: f64,
+    inv_eps: f64,
+) -> (L, L, L) {
+    let sigma = e.add(L::splat(lambda).mul(integral));
+    let integral = integral.add(L::splat(dt).mul(e.sgn()));
+    (sigma, integral, sigma.mul(L::splat(inv_eps)).sgn_sin_pi())
+}
+
 /// The periodic-switching controller (ch. 3). Each step, with `e = y - y_m`:
 ///
 /// 1. `sigma = e + lambda I` (eq. 3.2), then `I += dt sgn(e)`;
@@ -208,6 +229,11 @@ impl SwitchingEsc {
         &self.config
     }
 
+    /// `lambda` (0 for the Salamah–Özgüner law) and `1 / eps`, for [`crate::SwitchingLanes`].
+    pub(crate) fn law_constants(&self) -> (f64, f64) {
+        (self.lambda, self.inv_eps)
+    }
+
     /// The gain `rho` in use (constant, or from eq. 3.11).
     #[must_use]
     pub fn rho(&self) -> f64 {
@@ -247,9 +273,9 @@ impl SwitchingEsc {
         }
         let direction = tick.direction;
         let (e, first) = self.track.error(y);
-        let sigma = e + self.lambda * self.integral;
-        self.integral += self.track.dt() * sgn(e);
-        let sign = sgn_sin_pi(sigma * self.inv_eps);
+        let (sigma, integral, sign) =
+            periodic_switch(e, self.integral, self.lambda, self.track.dt(), self.inv_eps);
+        self.integral = integral;
         let applied = self.track.apply(theta, u, direction, self.rho * sign, lim);
 
         let jump = abs(sigma - self.last_sigma);

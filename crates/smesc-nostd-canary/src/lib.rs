@@ -226,3 +226,17 @@ pub fn firmware_step_lanes(
 pub fn build_lanes() -> Result<MonitoringLanes<4>, ConfigError> {
     MonitoringLanes::new(MonitoringConfig::thesis_ch2_8(2))
 }
+
+/// The same four plants with the periodic-switching controller in lanes.
+pub fn firmware_step_switching_lanes(
+    lanes: &mut SwitchingLanes<4>,
+    y: &[f64; 4],
+    theta: &mut [[f64; 4]; 2],
+) -> Result<LaneStep<4>, LaneError> {
+    lanes.step(y, theta)
+}
+
+/// The lanes of the thesis' ch. 3.4 configuration.
+pub fn build_switching_lanes() -> Result<SwitchingLanes<4>, ConfigError> {
+    SwitchingLanes::new(SwitchingConfig::thesis_ch3_4(2))
+}

@@ -141,22 +141,23 @@ pub fn run_batch(
         method,
         options,
     };
-    if let Some(parts) = crate::lanes::run(&batch, &controllers) {
-        let mut outputs = Vec::with_capacity(starts.len());
-        for part in parts {
-            match part {
-                Part::Done(done) => outputs.extend(done),
-                // A group the lanes gave back, from its start.
-                Part::General { runs, controllers } => {
-                    outputs.extend(batch.part(runs).general(controllers));
+    let controllers = match crate::lanes::run(&batch, controllers) {
+        Ok(parts) => {
+            let mut outputs = Vec::with_capacity(starts.len());
+            for part in parts {
+                match part {
+                    Part::Done(done) => outputs.extend(done),
+                    // A group the lanes gave back, from its start.
+                    Part::General { runs, controllers } => {
+                        outputs.extend(batch.part(runs).general_any(controllers));
+                    }
                 }
             }
+            return Ok(outputs);
         }
-        return Ok(outputs);
-    }
-    let mut rest = controllers.into_iter();
-    let first = rest.next().expect("at least one start");
-    Ok(with_controller!(first, c => batch.with_controller(c, rest)))
+        Err(controllers) => controllers,
+    };
+    Ok(batch.general_any(controllers))
 }
 
 /// One run of a batch: its controller, input, rate, noise and observers.
@@ -226,6 +227,15 @@ impl Batch<'_> {
                 .expect("one method builds one controller type")
         }));
         self.general(controllers)
+    }
+
+    /// [`Batch::general`] for controllers of one method, not yet stepped.
+    fn general_any(&self, controllers: Vec<AnyController>) -> Vec<RunOutput> {
+        let mut rest = controllers.into_iter();
+        let Some(first) = rest.next() else {
+            return Vec::new();
+        };
+        with_controller!(first, c => self.with_controller(c, rest))
     }
 
     /// The general lockstep loop, for any controller, map and observer set.

@@ -1,21 +1,23 @@
-//! The sweep's fast path: the runs of a batch of the monitoring-function method on a static map
-//! in structure-of-arrays form, [`LANES`] at a time ([`EXPRESSION_LANES`] with an expression
-//! map; [`smesc_core::MonitoringLanes`]), with the
-//! report's observers (reach times, residual, effort, switchings, divergence) kept as arrays
-//! beside them. The map is evaluated for all lanes at once from the columns of their inputs.
+//! The sweep's fast path: the runs of a batch on a static map in structure-of-arrays form,
+//! [`LANES`] at a time ([`EXPRESSION_LANES`] with an expression map), for the methods whose
+//! control law the core writes over lanes: the monitoring function
+//! ([`smesc_core::MonitoringLanes`]) and the periodic switching function, the thesis' law and
+//! Salamah and Özgüner's ([`smesc_core::SwitchingLanes`]). The report's observers (reach times,
+//! residual, effort, switchings, divergence) are kept as arrays beside them, and the map is
+//! evaluated for all lanes at once from the columns of their inputs.
 //!
 //! It covers the common case of a sweep and nothing else: no trace kept, no measurement noise,
-//! no input limits, one configuration for every run with a constant gain and one shared sign.
-//! Within it every run reports what [`crate::run_method`] reports for it alone, bit for bit:
-//! the lanes compute each run's step in the single controller's order of operations, and the
-//! observers' arithmetic here is theirs. The first step at which any run of a group leaves the
-//! common case (a non-finite output, an input or output beyond the divergence bound) gives the
-//! group back, from its start, to the general batch ([`crate::batch`]), which handles it: the
-//! lanes return it as a [`Part::General`].
+//! no input limits, one configuration for every run (for the monitoring function, a constant
+//! gain and one shared sign). Within it every run reports what [`crate::run_method`] reports for
+//! it alone, bit for bit: the lanes compute each run's step from the single controller's own
+//! law, and the observers' arithmetic here is theirs. The first step at which any run of a
+//! group leaves the common case (a non-finite output, a skipped band, an input or output beyond
+//! the divergence bound) gives the group back, from its start, to the general batch
+//! ([`crate::batch`]), which handles it: the lanes return it as a [`Part::General`].
 
 use std::time::Instant;
 
-use smesc_core::{MonitoringConfig, MonitoringEsc, MonitoringLanes};
+use smesc_core::{LaneError, LaneStep, MonitoringLanes, SwitchingLanes};
 
 use crate::lockstep::{Batch, Ended};
 use crate::map::{rosenbrock, MapSpec};
@@ -36,54 +38,110 @@ pub(crate) const EXPRESSION_LANES: usize = 16;
 pub(crate) enum Part {
     /// Their outputs, from the lanes.
     Done(Vec<RunOutput>),
-    /// Runs the lanes gave back, to be run by the general batch from their start with these
-    /// (fresh) controllers.
+    /// Runs the lanes gave back, to be run by the general batch from their start with their
+    /// controllers (not stepped).
     General {
         runs: std::ops::Range<usize>,
-        controllers: Vec<MonitoringEsc>,
+        controllers: Vec<AnyController>,
     },
 }
 
-/// The runs through the lanes, if the batch is in their case, as consecutive parts; `None`
-/// otherwise (and nothing was run).
-pub(crate) fn run(batch: &Batch<'_>, controllers: &[AnyController]) -> Option<Vec<Part>> {
-    let base = batch.variants.first()?;
-    let covered = batch.method == Method::Monitoring
-        && !batch.options.record
+/// A core controller's lanes, as a group steps them.
+trait Stepper<const K: usize>: Clone + Sized {
+    /// What every run's controller must share.
+    type Config: Copy + PartialEq;
+    /// The configuration of `c`, if it is of this controller.
+    fn config(c: &AnyController) -> Option<Self::Config>;
+    /// Lanes of `config`, if the lanes take it.
+    fn new(config: Self::Config) -> Option<Self>;
+    fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError>;
+}
+
+impl<const K: usize> Stepper<K> for MonitoringLanes<K> {
+    type Config = smesc_core::MonitoringConfig;
+    fn config(c: &AnyController) -> Option<Self::Config> {
+        match c {
+            AnyController::Monitoring(m) => Some(*m.config()),
+            _ => None,
+        }
+    }
+    fn new(config: Self::Config) -> Option<Self> {
+        Self::new(config).ok()
+    }
+    #[inline(always)]
+    fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError> {
+        Self::step(self, y, theta)
+    }
+}
+
+impl<const K: usize> Stepper<K> for SwitchingLanes<K> {
+    type Config = smesc_core::SwitchingConfig;
+    fn config(c: &AnyController) -> Option<Self::Config> {
+        match c {
+            AnyController::PeriodicSwitching(m) | AnyController::SalamahOzguner(m) => {
+                Some(*m.config())
+            }
+            _ => None,
+        }
+    }
+    fn new(config: Self::Config) -> Option<Self> {
+        Self::new(config).ok()
+    }
+    #[inline(always)]
+    fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError> {
+        Self::step(self, y, theta)
+    }
+}
+
+/// The runs through the lanes, if the batch is in their case, as consecutive parts; the
+/// controllers back otherwise (and nothing was run).
+pub(crate) fn run(
+    batch: &Batch<'_>,
+    controllers: Vec<AnyController>,
+) -> Result<Vec<Part>, Vec<AnyController>> {
+    let Some(base) = batch.variants.first() else {
+        return Err(controllers);
+    };
+    let covered = !batch.options.record
         && base.plant.model.is_none()
         && batch.variants.iter().all(|s| s.noise.is_none())
         && batch.limits.iter().all(Option::is_none);
     if !covered {
-        return None;
+        return Err(controllers);
     }
-    let mut config = None;
-    let mut monitors = Vec::with_capacity(controllers.len());
-    for c in controllers {
-        let AnyController::Monitoring(m) = c else {
-            return None;
-        };
-        monitors.push(m);
-        match config {
-            None => config = Some(*m.config()),
-            Some(first) if first == *m.config() => {}
-            Some(_) => return None,
-        }
-    }
-    let config = config?;
     // An expression's evaluator runs sixteen points per instruction: give it as many.
-    Some(match base.plant.map {
-        MapSpec::Expression(_) => groups::<EXPRESSION_LANES>(batch, &monitors, config)?,
-        _ => groups::<LANES>(batch, &monitors, config)?,
-    })
+    let expression = matches!(base.plant.map, MapSpec::Expression(_));
+    match (batch.method, expression) {
+        (Method::Monitoring, false) => groups::<LANES, MonitoringLanes<LANES>>(batch, controllers),
+        (Method::Monitoring, true) => {
+            groups::<EXPRESSION_LANES, MonitoringLanes<EXPRESSION_LANES>>(batch, controllers)
+        }
+        (Method::PeriodicSwitching | Method::SalamahOzguner, false) => {
+            groups::<LANES, SwitchingLanes<LANES>>(batch, controllers)
+        }
+        (Method::PeriodicSwitching | Method::SalamahOzguner, true) => {
+            groups::<EXPRESSION_LANES, SwitchingLanes<EXPRESSION_LANES>>(batch, controllers)
+        }
+        _ => Err(controllers),
+    }
 }
 
-/// The runs in groups of `K` lanes; `None` if the lanes do not take `config`.
-fn groups<const K: usize>(
+/// The runs in groups of `K` lanes of `L`; the controllers back if they do not share one
+/// configuration that the lanes take.
+fn groups<const K: usize, L: Stepper<K>>(
     batch: &Batch<'_>,
-    controllers: &[&MonitoringEsc],
-    config: MonitoringConfig,
-) -> Option<Vec<Part>> {
-    let fresh = MonitoringLanes::<K>::new(config).ok()?;
+    controllers: Vec<AnyController>,
+) -> Result<Vec<Part>, Vec<AnyController>> {
+    let mut configs = controllers.iter().map(L::config);
+    let Some(Some(config)) = configs.next() else {
+        return Err(controllers);
+    };
+    if !configs.all(|c| c == Some(config)) {
+        return Err(controllers);
+    }
+    let Some(fresh) = L::new(config) else {
+        return Err(controllers);
+    };
     let started = Instant::now();
     let starts: Vec<&[f64]> = batch.variants.iter().map(|s| &s.plant.x0[..]).collect();
     let mut groups = Vec::with_capacity(starts.len().div_ceil(K));
@@ -96,21 +154,22 @@ fn groups<const K: usize>(
     }
     let wall_time_s = started.elapsed().as_secs_f64() / starts.len() as f64;
 
-    let parts = groups.into_iter().map(|(first, len, group)| match group {
-        Some(group) => Part::Done(
-            (0..len)
-                .map(|j| group.output(batch, first + j, j, wall_time_s))
-                .collect(),
-        ),
-        None => Part::General {
-            runs: first..first + len,
-            controllers: controllers[first..first + len]
-                .iter()
-                .map(|&m| m.clone())
-                .collect(),
-        },
+    let mut controllers = controllers.into_iter();
+    let parts = groups.into_iter().map(|(first, len, group)| {
+        let mine: Vec<AnyController> = controllers.by_ref().take(len).collect();
+        match group {
+            Some(group) => Part::Done(
+                (0..len)
+                    .map(|j| group.output(batch, first + j, j, wall_time_s))
+                    .collect(),
+            ),
+            None => Part::General {
+                runs: first..first + len,
+                controllers: mine,
+            },
+        }
     });
-    Some(parts.collect())
+    Ok(parts.collect())
 }
 
 /// What [`crate::observe::Metrics`] and [`crate::observe::Divergence`] keep, one value per
@@ -132,7 +191,7 @@ struct Group<const K: usize> {
 impl<const K: usize> Group<K> {
     /// The whole run of `lanes` (before their first step) from `starts`, or `None` at the
     /// first step a lane leaves the lanes' case.
-    fn run(batch: &Batch<'_>, mut lanes: MonitoringLanes<K>, starts: &[&[f64]; K]) -> Option<Self> {
+    fn run(batch: &Batch<'_>, mut lanes: impl Stepper<K>, starts: &[&[f64]; K]) -> Option<Self> {
         let s = &batch.variants[0];
         let n = s.inputs();
         let steps = s.steps();
@@ -301,8 +360,8 @@ mod tests {
     }
 
     /// The groups the lanes ran through to the end (`Some`) or gave back (`None`), for runs of
-    /// `s` from `x0s`.
-    fn groups(s: &Scenario, x0s: &[[f64; 2]], record: bool) -> Option<Vec<bool>> {
+    /// `method` on `s` from `x0s`.
+    fn groups(s: &Scenario, method: Method, x0s: &[[f64; 2]], record: bool) -> Option<Vec<bool>> {
         let variants: Vec<Scenario> = x0s
             .iter()
             .map(|x0| {
@@ -313,32 +372,37 @@ mod tests {
             .collect();
         let specs: Vec<_> = variants
             .iter()
-            .map(|v| v.controller_spec(Method::Monitoring).unwrap())
+            .map(|v| v.controller_spec(method).unwrap())
             .collect();
         let limits = vec![None; variants.len()];
-        let controllers: Vec<_> = specs.iter().map(|sp| sp.build().unwrap()).collect();
+        let build = || -> Vec<_> { specs.iter().map(|sp| sp.build().unwrap()).collect() };
         let batch = Batch {
             variants: &variants,
             specs: &specs,
             limits: &limits,
-            method: Method::Monitoring,
+            method,
             options: RunOptions { record },
         };
-        run(&batch, &controllers)?;
-        let config = match &controllers[0] {
-            AnyController::Monitoring(m) => *m.config(),
-            _ => unreachable!(),
-        };
-        Some(
-            x0s.chunks(LANES)
-                .map(|c| {
-                    let lanes: [&[f64]; LANES] =
-                        std::array::from_fn(|j| &c[j.min(c.len() - 1)][..]);
-                    let fresh = MonitoringLanes::<LANES>::new(config).unwrap();
-                    Group::run(&batch, fresh, &lanes).is_some()
-                })
-                .collect(),
-        )
+        run(&batch, build()).ok()?;
+        let controllers = build();
+        Some(match method {
+            Method::Monitoring => each::<MonitoringLanes<LANES>>(&batch, &controllers, x0s),
+            _ => each::<SwitchingLanes<LANES>>(&batch, &controllers, x0s),
+        })
+    }
+
+    fn each<L: Stepper<LANES>>(
+        batch: &Batch<'_>,
+        controllers: &[AnyController],
+        x0s: &[[f64; 2]],
+    ) -> Vec<bool> {
+        let config = L::config(&controllers[0]).unwrap();
+        x0s.chunks(LANES)
+            .map(|c| {
+                let lanes: [&[f64]; LANES] = std::array::from_fn(|j| &c[j.min(c.len() - 1)][..]);
+                Group::run(batch, L::new(config).unwrap(), &lanes).is_some()
+            })
+            .collect()
     }
 
     #[test]
@@ -347,18 +411,50 @@ mod tests {
             .map(|i| [-1.5 + 0.3 * f64::from(i), 1.2 - 0.2 * f64::from(i)])
             .collect();
         let s = scenario(&["t_end=1.0"]);
-        assert_eq!(groups(&s, &x0s, false), Some(vec![true, true]));
+        assert_eq!(
+            groups(&s, Method::Monitoring, &x0s, false),
+            Some(vec![true, true])
+        );
         // Keeping the trace is not the lanes' case.
-        assert_eq!(groups(&s, &x0s, true), None);
+        assert_eq!(groups(&s, Method::Monitoring, &x0s, true), None);
         // Noise neither.
         assert_eq!(
-            groups(&scenario(&["t_end=1.0", "noise.std=0.01"]), &x0s, false),
+            groups(
+                &scenario(&["t_end=1.0", "noise.std=0.01"]),
+                Method::Monitoring,
+                &x0s,
+                false
+            ),
             None
         );
         // With the bound at 1.1 times the start's scale, a run of the first group (starts
         // from (-1.5, 1.2) to (0.6, -0.2)) leaves it: that group goes back to the general
         // batch; the second (from (0.9, -0.4) on) stays inside and in the lanes.
         let tight = scenario(&["t_end=1.0", "divergence.factor=1.1"]);
-        assert_eq!(groups(&tight, &x0s, false), Some(vec![false, true]));
+        assert_eq!(
+            groups(&tight, Method::Monitoring, &x0s, false),
+            Some(vec![false, true])
+        );
+    }
+
+    #[test]
+    fn a_sweep_of_the_periodic_switching_laws_runs_in_lanes_and_a_skipped_band_goes_back() {
+        // Starts near the ch. 3.4 one, (-1.5, 1.5): both laws keep every band.
+        let x0s: Vec<[f64; 2]> = (0..11)
+            .map(|i| [-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)])
+            .collect();
+        let s = scenario(&["t_end=1.0"]);
+        for m in [Method::PeriodicSwitching, Method::SalamahOzguner] {
+            assert_eq!(groups(&s, m, &x0s, false), Some(vec![true, true]), "{m:?}");
+        }
+        // Bands far too narrow for dt: every group skips one, and goes back to the general
+        // batch.
+        let narrow = scenario(&["t_end=1.0", "controller.periodic-switching.epsilon=2e-5"]);
+        assert_eq!(
+            groups(&narrow, Method::PeriodicSwitching, &x0s, false),
+            Some(vec![false, false])
+        );
+        // The other methods are not in lanes.
+        assert_eq!(groups(&s, Method::Gradient, &x0s, false), None);
     }
 }

@@ -168,6 +168,35 @@ fn a_bad_start_is_refused_with_the_key() {
     );
 }
 
+/// The sweep's fast path for the periodic switching function, the thesis' law (ch. 3.4) and
+/// Salamah and Özgüner's (Fig. 3.3), in lanes: every run as alone, with the built-in map and
+/// with an expression, eleven runs from starts near ch. 3.4's (-1.5, 1.5), which keep every
+/// band and stay in lanes (`lanes.rs`'s tests show it), and eleven from seeded starts in
+/// `[-2, 2]^2` (a group whose runs skip a band goes back to the general batch).
+#[test]
+fn the_lanes_of_a_noise_free_switching_sweep_match_the_single_runs_bit_for_bit() {
+    for replace in [
+        None,
+        Some((
+            "map = \"rosenbrock\"",
+            "objective = \"-(x1^2 + (x2 - x1^2)^2)\"",
+        )),
+    ] {
+        let s = load("compare-ch2.8", replace, &["t_end=3.0"]);
+        let near: Vec<Start> = (0..11)
+            .map(|i| Start {
+                x0: vec![-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)],
+                noise_seed: None,
+            })
+            .collect();
+        for m in [Method::PeriodicSwitching, Method::SalamahOzguner] {
+            for st in [&near, &starts(11, 23)] {
+                check(&s, m, st, RunOptions { record: false });
+            }
+        }
+    }
+}
+
 /// The sweep's fast path (the monitoring function in lanes, no noise, no trace kept): every run
 /// as alone, with the built-in map and with an expression, eleven runs (a whole group of eight
 /// lanes and a short one), from starts that converge and starts that leave the divergence bound
