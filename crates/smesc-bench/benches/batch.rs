@@ -12,7 +12,9 @@
 //!   them, on a rayon pool of one and of two threads;
 //! - `switching/builtin`, `switching/expression`: one batch of the periodic switching function
 //!   (`scenarios/thesis-fig-3.2.toml`, ch. 3.4) from 64 starts within 0.25 of its `x0`, which
-//!   keep every band and so run in lanes.
+//!   keep every band and so run in lanes;
+//! - `observer/builtin`: one batch of the monitoring function with the norm observer
+//!   (`scenarios/successors-ch2.8.toml`) from the same seeded starts as `batch/builtin`.
 //!
 //! Run: `cargo bench -p smesc-bench --bench batch`.
 
@@ -137,6 +139,10 @@ fn sweep(c: &mut Criterion) {
     });
     g.bench_function("switching/expression", |b| {
         b.iter(|| sum_y_of(&switching_expr, ps, black_box(&near)))
+    });
+    let observer = shipped("successors-ch2.8", "map = \"rosenbrock\"");
+    g.bench_function("observer/builtin", |b| {
+        b.iter(|| sum_y_of(&observer, Method::MonitoringObserver, black_box(&starts)))
     });
     g.finish();
 }

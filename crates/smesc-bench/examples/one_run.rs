@@ -1,11 +1,16 @@
-//! One whole ch. 2.8 run (200 000 steps) of the simulator, for instruction counts.
+//! Five whole ch. 2.8 runs (200 000 steps each) of the simulator, for instruction counts:
+//! `one_run builtin|expr [SCENARIO]`, the map built in or as an expression, and another
+//! shipped scenario's name on the same map (`thesis-fig-3.2`, the periodic switching function).
 use smesc_sim::{run, RunOptions, Scenario};
 fn main() {
     let which = std::env::args().nth(1).unwrap_or_default();
-    let path = concat!(
+    let name = std::env::args().nth(2);
+    let path = format!(
+        "{}/../../scenarios/{}.toml",
         env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/thesis-fig-2.8.toml"
+        name.as_deref().unwrap_or("thesis-fig-2.8")
     );
+    let path = path.as_str();
     let text = std::fs::read_to_string(path).unwrap();
     let line = if which == "builtin" {
         "map = \"rosenbrock\""

@@ -22,6 +22,8 @@ pub(crate) trait Lane: Copy {
     fn sub(self, o: Self) -> Self;
     /// `self * o`.
     fn mul(self, o: Self) -> Self;
+    /// `self / o`.
+    fn div(self, o: Self) -> Self;
     /// `-self`.
     fn neg(self) -> Self;
     /// `|self|`.
@@ -59,6 +61,10 @@ impl Lane for f64 {
     #[inline(always)]
     fn mul(self, o: Self) -> Self {
         self * o
+    }
+    #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        self / o
     }
     #[inline(always)]
     fn neg(self) -> Self {
@@ -125,6 +131,10 @@ impl<const K: usize> Lane for [f64; K] {
         core::array::from_fn(|j| self[j] * o[j])
     }
     #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        core::array::from_fn(|j| self[j] / o[j])
+    }
+    #[inline(always)]
     fn neg(self) -> Self {
         core::array::from_fn(|j| -self[j])
     }
@@ -169,6 +179,7 @@ mod tests {
             a.add(b),
             a.sub(b),
             a.mul(b),
+            a.div(b),
             a.neg(),
             a.abs(),
             a.sgn(),
@@ -181,6 +192,7 @@ mod tests {
                 x.add(y),
                 x.sub(y),
                 x.mul(y),
+                x.div(y),
                 x.neg(),
                 Lane::abs(x),
                 Lane::sgn(x),

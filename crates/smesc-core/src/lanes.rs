@@ -1,5 +1,6 @@
-//! `K` runs of one monitoring-function controller ([`MonitoringLanes`]) or one
-//! periodic-switching controller ([`SwitchingLanes`]) in lockstep, in structure-of-arrays form.
+//! `K` runs of one monitoring-function controller ([`MonitoringLanes`], with the norm observer
+//! [`MonitoringObserverLanes`]) or one periodic-switching controller ([`SwitchingLanes`]) in
+//! lockstep, in structure-of-arrays form.
 //!
 //! The runs of a sweep share their configuration and start together, so they share the clock,
 //! the search direction and the ramp's slope; what differs per run (the sign estimate, the
@@ -7,7 +8,8 @@
 //! runs is then a loop over the lanes without a branch that differs between them, which the
 //! compiler turns into vector instructions, and `K` independent chains hide one chain's latency.
 //!
-//! Every lane computes what [`MonitoringEsc`] (or [`SwitchingEsc`]) computes for its run alone,
+//! Every lane computes what [`MonitoringEsc`] ([`MonitoringObserverEsc`], [`SwitchingEsc`])
+//! computes for its run alone,
 //! from the same source: each law is one function generic over the number type, `f64` in the
 //! single controller and `[f64; K]` here, so the lanes give bit for bit the same input, rate and
 //! switching. The lanes handle the common case only: finite measurements, no limits, the bare
@@ -21,9 +23,12 @@ use crate::lane::Lane;
 use crate::monitoring::{
     monitor, sliding_law, MonitoringConfig, MonitoringModulation, Restart, SignMemory,
 };
+use crate::monitoring_observer::{observe, observed_gain};
 use crate::schedule::{CyclicClock, Ramp, Tracker};
 use crate::switching::periodic_switch;
-use crate::{MonitoringEsc, SwitchingConfig, SwitchingEsc};
+use crate::{
+    MonitoringEsc, MonitoringObserverConfig, MonitoringObserverEsc, SwitchingConfig, SwitchingEsc,
+};
 
 /// Whether any of `values` is NaN or infinite, without a branch per value: `v - v` is +0 for a
 /// finite `v` and NaN otherwise, so a loop over lanes vectorizes.
@@ -157,6 +162,17 @@ impl<const K: usize> MonitoringLanes<K> {
     /// `theta` does not have `n` columns; nothing changes then.
     #[inline(always)]
     pub fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError> {
+        self.step_with(y, theta, &mut Plain)
+    }
+
+    /// [`MonitoringLanes::step`] with a variant's `hook`.
+    #[inline(always)]
+    fn step_with<H: LaneGain<K>>(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+        hook: &mut H,
+    ) -> Result<LaneStep<K>, LaneError> {
         check(self.clock.n(), y, theta)?;
         let t_s = self.clock.t();
         let restart_anchor = self.restart_every_direction || self.clock.first_step();
@@ -177,11 +193,12 @@ impl<const K: usize> MonitoringLanes<K> {
         let abs_e = e.abs();
         let anchor = if restart { abs_e } else { self.anchor };
         let (sign, anchor, switched) = monitor(abs_e, anchor, self.sign, mu);
-        let u = sliding_law(Lane::splat(rho), sign, e);
+        let u = sliding_law(hook.gain(Lane::splat(rho)), sign, e);
         for j in 0..K {
             column[j] += dt * u[j];
             self.reference[j] = self.ramp.next_value(r[j]);
         }
+        hook.applied(u);
         self.sign = sign;
         self.anchor = anchor.mul(Lane::splat(decay));
         self.started = true;
@@ -193,6 +210,109 @@ impl<const K: usize> MonitoringLanes<K> {
             u,
             switched,
         })
+    }
+}
+
+/// What a variant of the monitoring law adds to its lanes' step, as [`GainHook`] does to the
+/// single controller's: a term of the gain, per lane, and what the applied rates drive.
+///
+/// [`GainHook`]: crate::monitoring::GainHook
+trait LaneGain<const K: usize> {
+    fn gain(&self, rho: [f64; K]) -> [f64; K];
+    fn applied(&mut self, u: [f64; K]);
+}
+
+/// The ch. 2 law's lanes: the gain as it is.
+struct Plain;
+
+impl<const K: usize> LaneGain<K> for Plain {
+    #[inline(always)]
+    fn gain(&self, rho: [f64; K]) -> [f64; K] {
+        rho
+    }
+    #[inline(always)]
+    fn applied(&mut self, _: [f64; K]) {}
+}
+
+/// The norm observer of [`MonitoringObserverEsc`], one per lane.
+#[derive(Clone, Debug)]
+struct ObserverLanes<const K: usize> {
+    decay: f64,
+    pole: f64,
+    gain: f64,
+    norm: [f64; K],
+}
+
+impl<const K: usize> LaneGain<K> for ObserverLanes<K> {
+    #[inline(always)]
+    fn gain(&self, rho: [f64; K]) -> [f64; K] {
+        observed_gain(rho, self.gain, self.norm)
+    }
+    #[inline(always)]
+    fn applied(&mut self, u: [f64; K]) {
+        self.norm = observe(self.norm, self.decay, u, self.pole);
+    }
+}
+
+/// `K` monitoring-function controllers with the norm observer ([`MonitoringObserverEsc`]) of
+/// one configuration, stepped together: the lanes of the ch. 2 law, whose gain each lane's
+/// observer raises.
+#[derive(Clone, Debug)]
+pub struct MonitoringObserverLanes<const K: usize> {
+    lanes: MonitoringLanes<K>,
+    observer: ObserverLanes<K>,
+}
+
+impl<const K: usize> MonitoringObserverLanes<K> {
+    /// `K` controllers of `config`, before their first step. Refused: every configuration
+    /// [`MonitoringObserverEsc::new`] refuses, and what [`MonitoringLanes::new`] refuses (the
+    /// bounded modulation, a lead, `K = 0`).
+    pub fn new(config: MonitoringObserverConfig) -> Result<Self, ConfigError> {
+        let single = MonitoringObserverEsc::new(config)?;
+        // The observer variant restarts the monitoring function at every direction and shares
+        // one sign estimate.
+        let lanes = MonitoringLanes::new(MonitoringConfig {
+            inputs: config.inputs,
+            dt_s: config.dt_s,
+            period_s: config.period_s,
+            ramp: config.ramp,
+            ramp_start: config.ramp_start,
+            ramp_limit: config.ramp_limit,
+            ramp_lead: config.ramp_lead,
+            lambda: config.lambda,
+            mu: config.mu,
+            modulation: config.modulation,
+            goal: config.goal,
+            initial_sign: config.initial_sign,
+            restart: Restart::EveryDirection,
+            sign_memory: SignMemory::Shared,
+        })?;
+        let (decay, pole, gain) = single.observer_constants();
+        Ok(Self {
+            lanes,
+            observer: ObserverLanes {
+                decay,
+                pole,
+                gain,
+                norm: [0.0; K],
+            },
+        })
+    }
+
+    /// The number of inputs `n` of every lane.
+    #[must_use]
+    pub fn inputs(&self) -> usize {
+        self.lanes.inputs()
+    }
+
+    /// One step of every lane, as [`MonitoringLanes::step`] makes it, moving each lane's active
+    /// input as [`MonitoringObserverEsc`]'s step moves it.
+    ///
+    /// # Errors
+    /// As [`MonitoringLanes::step`]; nothing changes then.
+    #[inline(always)]
+    pub fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError> {
+        self.lanes.step_with(y, theta, &mut self.observer)
     }
 }
 
@@ -371,6 +491,56 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn every_observer_lane_is_the_single_controller_bit_for_bit() {
+        const K: usize = 4;
+        let config = MonitoringObserverConfig::thesis_ch2_8(2);
+        let starts = [[-1.5, -1.5], [-1.5, 1.5], [1.5, 1.5], [0.3, -0.7]];
+        let mut lanes = MonitoringObserverLanes::<K>::new(config).unwrap();
+        let mut singles: [MonitoringObserverEsc; K] =
+            core::array::from_fn(|_| MonitoringObserverEsc::new(config).unwrap());
+        let mut theta = [[0.0; K]; 2];
+        let mut xs = starts;
+        for j in 0..K {
+            theta[0][j] = starts[j][0];
+            theta[1][j] = starts[j][1];
+        }
+        let mut u = [0.0; 2];
+        let mut switchings = 0;
+        // Two seconds: four direction changes, the observer's term grown to about rho_0.
+        for k in 0..20_000 {
+            let y: [f64; K] = core::array::from_fn(|j| h(theta[0][j], theta[1][j]));
+            let got = lanes.step(&y, &mut theta).unwrap();
+            for j in 0..K {
+                let step = singles[j].step(h(xs[j][0], xs[j][1]), &mut xs[j], &mut u);
+                assert_eq!(got.t_s.to_bits(), step.t_s.to_bits(), "k = {k}");
+                assert_eq!(got.direction, step.direction, "k = {k}");
+                assert_eq!(got.u[j].to_bits(), step.u.to_bits(), "k = {k}, lane {j}");
+                assert_eq!(got.switched[j], step.switched, "k = {k}, lane {j}");
+                assert_eq!(
+                    lanes.observer.norm[j].to_bits(),
+                    singles[j].observer().to_bits()
+                );
+                switchings += u64::from(step.switched);
+                for i in 0..2 {
+                    assert_eq!(theta[i][j].to_bits(), xs[j][i].to_bits(), "k = {k}");
+                }
+            }
+        }
+        // 230 switchings over the four lanes: the comparison covers them.
+        assert!(switchings > 100, "{switchings} switchings");
+        // The observer's term is in the gain: |u| = rho_0 + c_o x_n is above rho_0 = 5.
+        assert!(singles[0].observer() > 1.0, "{}", singles[0].observer());
+        let bounded = MonitoringObserverConfig {
+            modulation: MonitoringModulation::Bounded {
+                lh: 1.0,
+                gamma: 1.0,
+            },
+            ..config
+        };
+        assert!(MonitoringObserverLanes::<4>::new(bounded).is_err());
     }
 
     #[test]

@@ -28,8 +28,8 @@
 //! past it. `docs/methods.md` has the measured numbers on the multimodal quartic.
 
 use crate::error::{finite, positive, ConfigError};
+use crate::lane::Lane;
 use crate::limits::{Free, Limits};
-use crate::math::abs;
 use crate::monitoring::{GainHook, MonitoringLaw, MonitoringModulation, SearchGains};
 use crate::schedule::{Goal, PeriodRule, Tracker};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
@@ -180,14 +180,29 @@ impl GainHook for NormObserver {
 
     #[inline(always)]
     fn gain(&self, rho: f64) -> f64 {
-        rho + self.gain * self.norm
+        observed_gain(rho, self.gain, self.norm)
     }
 
     #[inline(always)]
     fn applied(&mut self, u: f64) {
-        let p = self.decay;
-        self.norm = p * self.norm + (1.0 - p) * abs(u) / self.pole;
+        self.norm = observe(self.norm, self.decay, u, self.pole);
     }
+}
+
+/// The gain with the observer's term, `rho + c_o x_n` (step 3), over any [`Lane`]: the one
+/// source for [`MonitoringObserverEsc`] and its lanes
+/// ([`MonitoringObserverLanes`](crate::MonitoringObserverLanes)).
+#[inline(always)]
+pub(crate) fn observed_gain<L: Lane>(rho: L, gain: f64, norm: L) -> L {
+    rho.add(L::splat(gain).mul(norm))
+}
+
+/// The observer after a step at the rate `u` (step 5): `p x_n + (1 - p) |u| / lambda_o`, with
+/// `p = exp(-lambda_o dt)`, over any [`Lane`].
+#[inline(always)]
+pub(crate) fn observe<L: Lane>(norm: L, decay: f64, u: L, pole: f64) -> L {
+    let fresh = L::splat(1.0 - decay).mul(u.abs()).div(L::splat(pole));
+    L::splat(decay).mul(norm).add(fresh)
 }
 
 impl MonitoringObserverEsc {
@@ -222,6 +237,12 @@ impl MonitoringObserverEsc {
     #[must_use]
     pub fn config(&self) -> &MonitoringObserverConfig {
         &self.config
+    }
+
+    /// The observer's `exp(-lambda_o dt)`, `lambda_o` and `c_o`, for its lanes.
+    pub(crate) fn observer_constants(&self) -> (f64, f64, f64) {
+        let o = &self.observer;
+        (o.decay, o.pole, o.gain)
     }
 
     /// The norm observer's state `x_n`.

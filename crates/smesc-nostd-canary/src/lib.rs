@@ -240,3 +240,17 @@ pub fn firmware_step_switching_lanes(
 pub fn build_switching_lanes() -> Result<SwitchingLanes<4>, ConfigError> {
     SwitchingLanes::new(SwitchingConfig::thesis_ch3_4(2))
 }
+
+/// The same four plants with the monitoring function and its norm observer in lanes.
+pub fn firmware_step_observer_lanes(
+    lanes: &mut MonitoringObserverLanes<4>,
+    y: &[f64; 4],
+    theta: &mut [[f64; 4]; 2],
+) -> Result<LaneStep<4>, LaneError> {
+    lanes.step(y, theta)
+}
+
+/// The observer lanes of the ch. 2.8 configuration with the norm observer.
+pub fn build_observer_lanes() -> Result<MonitoringObserverLanes<4>, ConfigError> {
+    MonitoringObserverLanes::new(MonitoringObserverConfig::thesis_ch2_8(2))
+}

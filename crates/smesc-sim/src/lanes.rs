@@ -1,7 +1,8 @@
 //! The sweep's fast path: the runs of a batch on a static map in structure-of-arrays form,
 //! [`LANES`] at a time ([`EXPRESSION_LANES`] with an expression map), for the methods whose
 //! control law the core writes over lanes: the monitoring function
-//! ([`smesc_core::MonitoringLanes`]) and the periodic switching function, the thesis' law and
+//! ([`smesc_core::MonitoringLanes`]), with the norm observer
+//! ([`smesc_core::MonitoringObserverLanes`]), and the periodic switching function, the thesis' law and
 //! Salamah and Özgüner's ([`smesc_core::SwitchingLanes`]). The report's observers (reach times,
 //! residual, effort, switchings, divergence) are kept as arrays beside them, and the map is
 //! evaluated for all lanes at once from the columns of their inputs.
@@ -17,7 +18,7 @@
 
 use std::time::Instant;
 
-use smesc_core::{LaneError, LaneStep, MonitoringLanes, SwitchingLanes};
+use smesc_core::{LaneError, LaneStep, MonitoringLanes, MonitoringObserverLanes, SwitchingLanes};
 
 use crate::lockstep::{Batch, Ended};
 use crate::map::{rosenbrock, MapSpec};
@@ -74,6 +75,23 @@ impl<const K: usize> Stepper<K> for MonitoringLanes<K> {
     }
 }
 
+impl<const K: usize> Stepper<K> for MonitoringObserverLanes<K> {
+    type Config = smesc_core::MonitoringObserverConfig;
+    fn config(c: &AnyController) -> Option<Self::Config> {
+        match c {
+            AnyController::MonitoringObserver(m) => Some(*m.config()),
+            _ => None,
+        }
+    }
+    fn new(config: Self::Config) -> Option<Self> {
+        Self::new(config).ok()
+    }
+    #[inline(always)]
+    fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError> {
+        Self::step(self, y, theta)
+    }
+}
+
 impl<const K: usize> Stepper<K> for SwitchingLanes<K> {
     type Config = smesc_core::SwitchingConfig;
     fn config(c: &AnyController) -> Option<Self::Config> {
@@ -116,6 +134,13 @@ pub(crate) fn run(
         (Method::Monitoring, true) => {
             groups::<EXPRESSION_LANES, MonitoringLanes<EXPRESSION_LANES>>(batch, controllers)
         }
+        (Method::MonitoringObserver, false) => {
+            groups::<LANES, MonitoringObserverLanes<LANES>>(batch, controllers)
+        }
+        (Method::MonitoringObserver, true) => groups::<
+            EXPRESSION_LANES,
+            MonitoringObserverLanes<EXPRESSION_LANES>,
+        >(batch, controllers),
         (Method::PeriodicSwitching | Method::SalamahOzguner, false) => {
             groups::<LANES, SwitchingLanes<LANES>>(batch, controllers)
         }
@@ -387,6 +412,9 @@ mod tests {
         let controllers = build();
         Some(match method {
             Method::Monitoring => each::<MonitoringLanes<LANES>>(&batch, &controllers, x0s),
+            Method::MonitoringObserver => {
+                each::<MonitoringObserverLanes<LANES>>(&batch, &controllers, x0s)
+            }
             _ => each::<SwitchingLanes<LANES>>(&batch, &controllers, x0s),
         })
     }
@@ -413,6 +441,10 @@ mod tests {
         let s = scenario(&["t_end=1.0"]);
         assert_eq!(
             groups(&s, Method::Monitoring, &x0s, false),
+            Some(vec![true, true])
+        );
+        assert_eq!(
+            groups(&s, Method::MonitoringObserver, &x0s, false),
             Some(vec![true, true])
         );
         // Keeping the trace is not the lanes' case.

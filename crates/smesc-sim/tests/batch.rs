@@ -197,7 +197,8 @@ fn the_lanes_of_a_noise_free_switching_sweep_match_the_single_runs_bit_for_bit()
     }
 }
 
-/// The sweep's fast path (the monitoring function in lanes, no noise, no trace kept): every run
+/// The sweep's fast path (the monitoring function in lanes, with and without the norm observer,
+/// no noise, no trace kept): every run
 /// as alone, with the built-in map and with an expression, eleven runs (a whole group of eight
 /// lanes and a short one), from starts that converge and starts that leave the divergence bound
 /// (whose group goes back to the general batch).
@@ -212,13 +213,11 @@ fn the_lanes_of_a_noise_free_monitoring_sweep_match_the_single_runs_bit_for_bit(
     ] {
         let s = load("compare-ch2.8", replace, &["t_end=3.0"]);
         let starts = starts(11, 23);
-        let reached = check(
-            &s,
-            Method::Monitoring,
-            &starts,
-            RunOptions { record: false },
-        );
-        assert!(reached > 0, "the comparison covers reach times");
+        // The ch. 2 law, and the same with the norm observer in its gain (its own lanes).
+        for m in [Method::Monitoring, Method::MonitoringObserver] {
+            let reached = check(&s, m, &starts, RunOptions { record: false });
+            assert!(reached > 0, "{m:?}: the comparison covers reach times");
+        }
     }
     // A divergence bound so tight that some runs leave it: their group is run by the general
     // batch, the other group by the lanes; both as alone.
@@ -229,7 +228,9 @@ fn the_lanes_of_a_noise_free_monitoring_sweep_match_the_single_runs_bit_for_bit(
     );
     let mut st = starts(8, 5);
     st.extend(starts(3, 6));
-    check(&s, Method::Monitoring, &st, RunOptions { record: false });
+    for m in [Method::Monitoring, Method::MonitoringObserver] {
+        check(&s, m, &st, RunOptions { record: false });
+    }
 }
 
 /// The ch. 2.8 map with its maximum moved to `(0.3 sin(2 t), 0.2 t / 3)`.
