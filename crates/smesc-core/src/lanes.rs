@@ -114,24 +114,14 @@ impl<const K: usize> MonitoringLanes<K> {
                 allowed: "lanes share one sign estimate per run only",
             });
         }
-        if let Some(lead) = config.ramp_lead {
-            return Err(ConfigError::OutOfRange {
-                name: "ramp_lead",
-                value: lead,
-                allowed: "lanes take the bare ramp only (ramp_lead unset)",
-            });
-        }
-        if K == 0 {
-            return Err(ConfigError::NoInputs);
-        }
-        let (clock, ramp, sense) = Tracker::new(
+        let (clock, ramp, sense) = shared_clock::<K>(
             config.inputs,
             config.dt_s,
             config.period_s,
             (config.ramp, config.ramp_start, config.ramp_limit),
             config.goal,
-        )?
-        .into_parts();
+            config.ramp_lead,
+        )?;
         Ok(Self {
             clock,
             ramp,
@@ -316,6 +306,29 @@ impl<const K: usize> MonitoringObserverLanes<K> {
     }
 }
 
+/// The clock, the ramp and the sense the `K` lanes share: refused for a lead (`ramp_lead`,
+/// which the lanes do not take, as [`ConfigError::OutOfRange`]) and for `K = 0`.
+fn shared_clock<const K: usize>(
+    inputs: usize,
+    dt_s: f64,
+    period_s: f64,
+    ramp: (f64, Option<f64>, Option<f64>),
+    goal: crate::Goal,
+    lead: Option<f64>,
+) -> Result<(CyclicClock, Ramp, f64), ConfigError> {
+    if let Some(lead) = lead {
+        return Err(ConfigError::OutOfRange {
+            name: "ramp_lead",
+            value: lead,
+            allowed: "lanes take the bare ramp only (ramp_lead unset)",
+        });
+    }
+    if K == 0 {
+        return Err(ConfigError::NoInputs);
+    }
+    Ok(Tracker::new(inputs, dt_s, period_s, ramp, goal)?.into_parts())
+}
+
 /// The checks every lanes' step makes first: `theta` has `n` columns and every measurement is
 /// finite.
 #[inline(always)]
@@ -358,24 +371,14 @@ impl<const K: usize> SwitchingLanes<K> {
     /// `K = 0`.
     pub fn new(config: SwitchingConfig) -> Result<Self, ConfigError> {
         let single = SwitchingEsc::new(config)?;
-        if let Some(lead) = config.ramp_lead {
-            return Err(ConfigError::OutOfRange {
-                name: "ramp_lead",
-                value: lead,
-                allowed: "lanes take the bare ramp only (ramp_lead unset)",
-            });
-        }
-        if K == 0 {
-            return Err(ConfigError::NoInputs);
-        }
-        let (clock, ramp, sense) = Tracker::new(
+        let (clock, ramp, sense) = shared_clock::<K>(
             config.inputs,
             config.dt_s,
             config.period_s,
             (config.ramp, config.ramp_start, config.ramp_limit),
             config.goal,
-        )?
-        .into_parts();
+            config.ramp_lead,
+        )?;
         let (lambda, inv_eps) = single.law_constants();
         Ok(Self {
             clock,
@@ -463,110 +466,29 @@ mod tests {
         -(x1 * x1 + a * a)
     }
 
-    fn lanes_against_single(config: MonitoringConfig, steps: usize) {
-        const K: usize = 4;
-        let starts = [[-1.5, -1.5], [-1.5, 1.5], [1.5, 1.5], [0.3, -0.7]];
-        let mut lanes = MonitoringLanes::<K>::new(config).unwrap();
-        let mut singles: [MonitoringEsc; K] =
-            core::array::from_fn(|_| MonitoringEsc::new(config).unwrap());
-        let mut theta = [[0.0; K]; 2];
-        let mut xs = starts;
-        for j in 0..K {
-            theta[0][j] = starts[j][0];
-            theta[1][j] = starts[j][1];
-        }
-        let mut u = [0.0; 2];
-        for k in 0..steps {
-            let y: [f64; K] = core::array::from_fn(|j| h(theta[0][j], theta[1][j]));
-            let got = lanes.step(&y, &mut theta).unwrap();
-            for j in 0..K {
-                let step = singles[j].step(h(xs[j][0], xs[j][1]), &mut xs[j], &mut u);
-                assert_eq!(got.t_s.to_bits(), step.t_s.to_bits(), "k = {k}");
-                assert_eq!(got.direction, step.direction, "k = {k}");
-                assert_eq!(got.direction_changed, step.direction_changed, "k = {k}");
-                assert_eq!(got.u[j].to_bits(), step.u.to_bits(), "k = {k}, lane {j}");
-                assert_eq!(got.switched[j], step.switched, "k = {k}, lane {j}");
-                for i in 0..2 {
-                    assert_eq!(theta[i][j].to_bits(), xs[j][i].to_bits(), "k = {k}");
-                }
-            }
-        }
+    const K: usize = 4;
+
+    /// How far a comparison of lanes with single controllers went.
+    struct Compared<L> {
+        /// Switchings over all lanes.
+        switchings: u64,
+        /// The first refusal, with the measurements refused and the lanes just before and just
+        /// after it.
+        refused: Option<(LaneError, [f64; K], L, L)>,
     }
 
-    #[test]
-    fn every_observer_lane_is_the_single_controller_bit_for_bit() {
-        const K: usize = 4;
-        let config = MonitoringObserverConfig::thesis_ch2_8(2);
-        let starts = [[-1.5, -1.5], [-1.5, 1.5], [1.5, 1.5], [0.3, -0.7]];
-        let mut lanes = MonitoringObserverLanes::<K>::new(config).unwrap();
-        let mut singles: [MonitoringObserverEsc; K] =
-            core::array::from_fn(|_| MonitoringObserverEsc::new(config).unwrap());
-        let mut theta = [[0.0; K]; 2];
-        let mut xs = starts;
-        for j in 0..K {
-            theta[0][j] = starts[j][0];
-            theta[1][j] = starts[j][1];
-        }
-        let mut u = [0.0; 2];
-        let mut switchings = 0;
-        // Two seconds: four direction changes, the observer's term grown to about rho_0.
-        for k in 0..20_000 {
-            let y: [f64; K] = core::array::from_fn(|j| h(theta[0][j], theta[1][j]));
-            let got = lanes.step(&y, &mut theta).unwrap();
-            for j in 0..K {
-                let step = singles[j].step(h(xs[j][0], xs[j][1]), &mut xs[j], &mut u);
-                assert_eq!(got.t_s.to_bits(), step.t_s.to_bits(), "k = {k}");
-                assert_eq!(got.direction, step.direction, "k = {k}");
-                assert_eq!(got.u[j].to_bits(), step.u.to_bits(), "k = {k}, lane {j}");
-                assert_eq!(got.switched[j], step.switched, "k = {k}, lane {j}");
-                assert_eq!(
-                    lanes.observer.norm[j].to_bits(),
-                    singles[j].observer().to_bits()
-                );
-                switchings += u64::from(step.switched);
-                for i in 0..2 {
-                    assert_eq!(theta[i][j].to_bits(), xs[j][i].to_bits(), "k = {k}");
-                }
-            }
-        }
-        // 230 switchings over the four lanes: the comparison covers them.
-        assert!(switchings > 100, "{switchings} switchings");
-        // The observer's term is in the gain: |u| = rho_0 + c_o x_n is above rho_0 = 5.
-        assert!(singles[0].observer() > 1.0, "{}", singles[0].observer());
-        let bounded = MonitoringObserverConfig {
-            modulation: MonitoringModulation::Bounded {
-                lh: 1.0,
-                gamma: 1.0,
-            },
-            ..config
-        };
-        assert!(MonitoringObserverLanes::<4>::new(bounded).is_err());
-    }
-
-    #[test]
-    fn every_lane_is_the_single_controller_bit_for_bit() {
-        // Two seconds of ch. 2.8 (four direction changes, thousands of switchings).
-        lanes_against_single(MonitoringConfig::thesis_ch2_8(2), 20_000);
-        let never = MonitoringConfig {
-            restart: Restart::Never,
-            ramp_start: Some(1.0),
-            ramp_limit: None,
-            goal: crate::Goal::Min,
-            initial_sign: -1.0,
-            ..MonitoringConfig::thesis_ch2_8(2)
-        };
-        lanes_against_single(never, 5_000);
-    }
-
-    /// Lanes of `config` against single controllers for `steps` steps of the ch. 3 map from
-    /// four starts: every step's time, direction, rate and switching, and every input, bit for
-    /// bit. Returns the switchings counted, and the first refusal if a step was refused.
-    fn switching_against_single(config: SwitchingConfig, steps: usize) -> (u64, Option<LaneError>) {
-        const K: usize = 4;
-        let starts = [[-1.5, 1.5], [-1.2, 1.0], [-0.8, 1.2], [-1.0, 0.5]];
-        let mut lanes = SwitchingLanes::<K>::new(config).unwrap();
-        let mut singles: [SwitchingEsc; K] =
-            core::array::from_fn(|_| SwitchingEsc::new(config).unwrap());
+    /// Steps `lanes` (through `step`) and one single controller per lane from `starts` on the
+    /// map `h` for at most `steps` steps, comparing every step's time, direction, rate and
+    /// switching and every input bit for bit, and `also` after each step. At a refusal the
+    /// inputs must be untouched; the comparison stops there.
+    fn against_single<L: Clone, C: Controller>(
+        mut lanes: L,
+        singles: &mut [C; K],
+        starts: [[f64; 2]; K],
+        steps: usize,
+        step: impl Fn(&mut L, &[f64; K], &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError>,
+        also: impl Fn(&L, &[C; K]),
+    ) -> Compared<L> {
         let mut theta = [[0.0; K]; 2];
         let mut xs = starts;
         for j in 0..K {
@@ -577,19 +499,15 @@ mod tests {
         let mut switchings = 0;
         for k in 0..steps {
             let y: [f64; K] = core::array::from_fn(|j| h(theta[0][j], theta[1][j]));
-            let before = (lanes.clone(), theta);
-            let got = match lanes.step(&y, &mut theta) {
+            let (before, inputs) = (lanes.clone(), theta);
+            let got = match step(&mut lanes, &y, &mut theta) {
                 Ok(got) => got,
                 Err(e) => {
-                    // Refused: nothing changed, and a single controller reports the skip.
-                    assert_eq!(theta, before.1);
-                    assert_eq!(lanes.last_sigma, before.0.last_sigma);
-                    assert_eq!(lanes.clock.t(), before.0.clock.t());
-                    if let LaneError::BandSkipped { lane } = e {
-                        let step = singles[lane].step(y[lane], &mut xs[lane], &mut u);
-                        assert!(matches!(step.fault, Some(crate::Fault::BandSkipped { .. })));
-                    }
-                    return (switchings, Some(e));
+                    assert_eq!(theta, inputs, "a refused step moved the inputs");
+                    return Compared {
+                        switchings,
+                        refused: Some((e, y, before, lanes)),
+                    };
                 }
             };
             for j in 0..K {
@@ -605,8 +523,115 @@ mod tests {
                     assert_eq!(theta[i][j].to_bits(), xs[j][i].to_bits(), "k = {k}");
                 }
             }
+            also(&lanes, singles);
         }
-        (switchings, None)
+        Compared {
+            switchings,
+            refused: None,
+        }
+    }
+
+    /// Starts of the ch. 2.8 map, in and out of the search's first quadrant.
+    const STARTS: [[f64; 2]; K] = [[-1.5, -1.5], [-1.5, 1.5], [1.5, 1.5], [0.3, -0.7]];
+
+    fn lanes_against_single(config: MonitoringConfig, steps: usize) -> u64 {
+        let lanes = MonitoringLanes::<K>::new(config).unwrap();
+        let mut singles = core::array::from_fn(|_| MonitoringEsc::new(config).unwrap());
+        let c = against_single(
+            lanes,
+            &mut singles,
+            STARTS,
+            steps,
+            MonitoringLanes::step,
+            |_, _| {},
+        );
+        assert!(c.refused.is_none());
+        c.switchings
+    }
+
+    #[test]
+    fn every_observer_lane_is_the_single_controller_bit_for_bit() {
+        let config = MonitoringObserverConfig::thesis_ch2_8(2);
+        let lanes = MonitoringObserverLanes::<K>::new(config).unwrap();
+        let mut singles = core::array::from_fn(|_| MonitoringObserverEsc::new(config).unwrap());
+        // Two seconds: four direction changes, the observer's term grown to about rho_0; the
+        // observer's state compared after every step too.
+        let c = against_single(
+            lanes,
+            &mut singles,
+            STARTS,
+            20_000,
+            MonitoringObserverLanes::step,
+            |lanes, singles| {
+                for (j, single) in singles.iter().enumerate() {
+                    assert_eq!(
+                        lanes.observer.norm[j].to_bits(),
+                        single.observer().to_bits()
+                    );
+                }
+            },
+        );
+        assert!(c.refused.is_none());
+        // 230 switchings over the four lanes: the comparison covers them.
+        assert!(c.switchings > 100, "{} switchings", c.switchings);
+        // The observer's term is in the gain: |u| = rho_0 + c_o x_n is above rho_0 = 5.
+        assert!(singles[0].observer() > 1.0, "{}", singles[0].observer());
+        let bounded = MonitoringObserverConfig {
+            modulation: MonitoringModulation::Bounded {
+                lh: 1.0,
+                gamma: 1.0,
+            },
+            ..config
+        };
+        assert!(MonitoringObserverLanes::<4>::new(bounded).is_err());
+    }
+
+    #[test]
+    fn every_lane_is_the_single_controller_bit_for_bit() {
+        // Two seconds of ch. 2.8: four direction changes, and 227 switchings over the four
+        // lanes.
+        let switchings = lanes_against_single(MonitoringConfig::thesis_ch2_8(2), 20_000);
+        assert!(switchings > 100, "{switchings} switchings");
+        let never = MonitoringConfig {
+            restart: Restart::Never,
+            ramp_start: Some(1.0),
+            ramp_limit: None,
+            goal: crate::Goal::Min,
+            initial_sign: -1.0,
+            ..MonitoringConfig::thesis_ch2_8(2)
+        };
+        lanes_against_single(never, 5_000);
+    }
+
+    /// Lanes of `config` against single controllers for `steps` steps of the ch. 3 map from
+    /// four starts near the thesis' (see [`against_single`]). Returns the switchings counted,
+    /// and the first refusal if a step was refused: nothing of the lanes changed then, and for
+    /// a skipped band the lane's single controller reports the skip.
+    fn switching_against_single(config: SwitchingConfig, steps: usize) -> (u64, Option<LaneError>) {
+        let starts = [[-1.5, 1.5], [-1.2, 1.0], [-0.8, 1.2], [-1.0, 0.5]];
+        let lanes = SwitchingLanes::<K>::new(config).unwrap();
+        let mut singles = core::array::from_fn(|_| SwitchingEsc::new(config).unwrap());
+        let c = against_single(
+            lanes,
+            &mut singles,
+            starts,
+            steps,
+            SwitchingLanes::step,
+            |_, _| {},
+        );
+        let Some((e, y, before, after)) = c.refused else {
+            return (c.switchings, None);
+        };
+        assert_eq!(after.last_sigma, before.last_sigma);
+        assert_eq!(after.integral, before.integral);
+        assert_eq!(after.clock.t(), before.clock.t());
+        if let LaneError::BandSkipped { lane } = e {
+            // The single controller, at the same state, reports the skip (its input plays no
+            // part in it).
+            let step = singles[lane].step(y[lane], &mut [0.0; 2], &mut [0.0; 2]);
+            assert!(matches!(step.fault, Some(crate::Fault::BandSkipped { .. })));
+        }
+        (c.switchings, Some(e))
     }
 
     #[test]

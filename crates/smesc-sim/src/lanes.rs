@@ -58,58 +58,44 @@ trait Stepper<const K: usize>: Clone + Sized {
     fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError>;
 }
 
-impl<const K: usize> Stepper<K> for MonitoringLanes<K> {
-    type Config = smesc_core::MonitoringConfig;
-    fn config(c: &AnyController) -> Option<Self::Config> {
-        match c {
-            AnyController::Monitoring(m) => Some(*m.config()),
-            _ => None,
-        }
-    }
-    fn new(config: Self::Config) -> Option<Self> {
-        Self::new(config).ok()
-    }
-    #[inline(always)]
-    fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError> {
-        Self::step(self, y, theta)
-    }
-}
-
-impl<const K: usize> Stepper<K> for MonitoringObserverLanes<K> {
-    type Config = smesc_core::MonitoringObserverConfig;
-    fn config(c: &AnyController) -> Option<Self::Config> {
-        match c {
-            AnyController::MonitoringObserver(m) => Some(*m.config()),
-            _ => None,
-        }
-    }
-    fn new(config: Self::Config) -> Option<Self> {
-        Self::new(config).ok()
-    }
-    #[inline(always)]
-    fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError> {
-        Self::step(self, y, theta)
-    }
-}
-
-impl<const K: usize> Stepper<K> for SwitchingLanes<K> {
-    type Config = smesc_core::SwitchingConfig;
-    fn config(c: &AnyController) -> Option<Self::Config> {
-        match c {
-            AnyController::PeriodicSwitching(m) | AnyController::SalamahOzguner(m) => {
-                Some(*m.config())
+/// A core lanes type as a [`Stepper`]: its configuration is that of the controllers of the
+/// `AnyController` variants named.
+macro_rules! stepper {
+    ($lanes:ident, $config:ty, $($variant:ident)|+) => {
+        impl<const K: usize> Stepper<K> for $lanes<K> {
+            type Config = $config;
+            fn config(c: &AnyController) -> Option<Self::Config> {
+                match c {
+                    $(AnyController::$variant(m))|+ => Some(*m.config()),
+                    _ => None,
+                }
             }
-            _ => None,
+            fn new(config: Self::Config) -> Option<Self> {
+                Self::new(config).ok()
+            }
+            #[inline(always)]
+            fn step(
+                &mut self,
+                y: &[f64; K],
+                theta: &mut [[f64; K]],
+            ) -> Result<LaneStep<K>, LaneError> {
+                Self::step(self, y, theta)
+            }
         }
-    }
-    fn new(config: Self::Config) -> Option<Self> {
-        Self::new(config).ok()
-    }
-    #[inline(always)]
-    fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError> {
-        Self::step(self, y, theta)
-    }
+    };
 }
+
+stepper!(MonitoringLanes, smesc_core::MonitoringConfig, Monitoring);
+stepper!(
+    MonitoringObserverLanes,
+    smesc_core::MonitoringObserverConfig,
+    MonitoringObserver
+);
+stepper!(
+    SwitchingLanes,
+    smesc_core::SwitchingConfig,
+    PeriodicSwitching | SalamahOzguner
+);
 
 /// The runs through the lanes, if the batch is in their case, as consecutive parts; the
 /// controllers back otherwise (and nothing was run).
@@ -129,24 +115,20 @@ pub(crate) fn run(
     }
     // An expression's evaluator runs sixteen points per instruction: give it as many.
     let expression = matches!(base.plant.map, MapSpec::Expression(_));
-    match (batch.method, expression) {
-        (Method::Monitoring, false) => groups::<LANES, MonitoringLanes<LANES>>(batch, controllers),
-        (Method::Monitoring, true) => {
-            groups::<EXPRESSION_LANES, MonitoringLanes<EXPRESSION_LANES>>(batch, controllers)
-        }
-        (Method::MonitoringObserver, false) => {
-            groups::<LANES, MonitoringObserverLanes<LANES>>(batch, controllers)
-        }
-        (Method::MonitoringObserver, true) => groups::<
-            EXPRESSION_LANES,
-            MonitoringObserverLanes<EXPRESSION_LANES>,
-        >(batch, controllers),
-        (Method::PeriodicSwitching | Method::SalamahOzguner, false) => {
-            groups::<LANES, SwitchingLanes<LANES>>(batch, controllers)
-        }
-        (Method::PeriodicSwitching | Method::SalamahOzguner, true) => {
-            groups::<EXPRESSION_LANES, SwitchingLanes<EXPRESSION_LANES>>(batch, controllers)
-        }
+    // The groups of `$lanes`, as wide as the map wants.
+    macro_rules! width {
+        ($lanes:ident) => {
+            if expression {
+                groups::<EXPRESSION_LANES, $lanes<EXPRESSION_LANES>>(batch, controllers)
+            } else {
+                groups::<LANES, $lanes<LANES>>(batch, controllers)
+            }
+        };
+    }
+    match batch.method {
+        Method::Monitoring => width!(MonitoringLanes),
+        Method::MonitoringObserver => width!(MonitoringObserverLanes),
+        Method::PeriodicSwitching | Method::SalamahOzguner => width!(SwitchingLanes),
         _ => Err(controllers),
     }
 }

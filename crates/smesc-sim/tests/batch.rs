@@ -168,6 +168,15 @@ fn a_bad_start_is_refused_with_the_key() {
     );
 }
 
+/// The built-in map, and the same as an expression (`load`'s replacement).
+const MAPS: [Option<(&str, &str)>; 2] = [
+    None,
+    Some((
+        "map = \"rosenbrock\"",
+        "objective = \"-(x1^2 + (x2 - x1^2)^2)\"",
+    )),
+];
+
 /// The sweep's fast path for the periodic switching function, the thesis' law (ch. 3.4) and
 /// Salamah and Özgüner's (Fig. 3.3), in lanes: every run as alone, with the built-in map and
 /// with an expression, eleven runs from starts near ch. 3.4's (-1.5, 1.5), which keep every
@@ -175,13 +184,7 @@ fn a_bad_start_is_refused_with_the_key() {
 /// `[-2, 2]^2` (a group whose runs skip a band goes back to the general batch).
 #[test]
 fn the_lanes_of_a_noise_free_switching_sweep_match_the_single_runs_bit_for_bit() {
-    for replace in [
-        None,
-        Some((
-            "map = \"rosenbrock\"",
-            "objective = \"-(x1^2 + (x2 - x1^2)^2)\"",
-        )),
-    ] {
+    for replace in MAPS {
         let s = load("compare-ch2.8", replace, &["t_end=3.0"]);
         let near: Vec<Start> = (0..11)
             .map(|i| Start {
@@ -204,13 +207,7 @@ fn the_lanes_of_a_noise_free_switching_sweep_match_the_single_runs_bit_for_bit()
 /// (whose group goes back to the general batch).
 #[test]
 fn the_lanes_of_a_noise_free_monitoring_sweep_match_the_single_runs_bit_for_bit() {
-    for replace in [
-        None,
-        Some((
-            "map = \"rosenbrock\"",
-            "objective = \"-(x1^2 + (x2 - x1^2)^2)\"",
-        )),
-    ] {
+    for replace in MAPS {
         let s = load("compare-ch2.8", replace, &["t_end=3.0"]);
         let starts = starts(11, 23);
         // The ch. 2 law, and the same with the norm observer in its gain (its own lanes).
