@@ -28,9 +28,10 @@
 //! Plants with dynamics (a `[plant]` with a model) are run one at a time through
 //! [`crate::run_method`]: their state does not batch without changing the plant models.
 //!
-//! The common sweep (the monitoring function, no noise, no trace kept, no input limits) goes
-//! first to [`crate::lanes`], which steps eight runs at a time in structure-of-arrays form and
-//! gives a group back to the loop here, from its start, at the first step it cannot handle.
+//! The common sweep (the monitoring function with or without the norm observer, or the periodic
+//! switching laws; no trace kept, no input limits) goes first to [`crate::lanes`], which steps
+//! eight runs at a time in structure-of-arrays form and gives a group back to the loop here,
+//! from its start, at the first step it cannot handle.
 
 use std::time::Instant;
 
@@ -80,7 +81,7 @@ pub const MAX_BATCH: usize = 32;
 /// most [`MAX_BATCH`], and at most a `threads`-th of the runs, so that no worker is left idle.
 /// Within that, small enough that each worker has four batches to take, so that a core that runs
 /// faster than the other (a busy or shared core) takes more of them instead of waiting for it;
-/// but not below 16 runs, the widest lane group of the noise-free monitoring path, which a smaller
+/// but not below 16 runs, the widest lane group of the sweeps' fast path, which a smaller
 /// batch would leave part empty. Which batch a run goes in never changes its result.
 #[must_use]
 pub fn batch_len(runs: usize, threads: usize) -> usize {

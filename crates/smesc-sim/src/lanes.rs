@@ -2,24 +2,26 @@
 //! [`LANES`] at a time ([`EXPRESSION_LANES`] with an expression map), for the methods whose
 //! control law the core writes over lanes: the monitoring function
 //! ([`smesc_core::MonitoringLanes`]), with the norm observer
-//! ([`smesc_core::MonitoringObserverLanes`]), and the periodic switching function, the thesis' law and
-//! Salamah and Özgüner's ([`smesc_core::SwitchingLanes`]). The report's observers (reach times,
-//! residual, effort, switchings, divergence) are kept as arrays beside them, and the map is
-//! evaluated for all lanes at once from the columns of their inputs.
+//! ([`smesc_core::MonitoringObserverLanes`]), and the periodic switching function, the thesis'
+//! law and Salamah and Özgüner's ([`smesc_core::SwitchingLanes`]). The report's observers
+//! (reach times, residual, effort, switchings, divergence) are kept as arrays beside them, and
+//! the map is evaluated for all lanes at once from the columns of their inputs.
 //!
-//! It covers the common case of a sweep and nothing else: no trace kept, no measurement noise,
-//! no input limits, one configuration for every run (for the monitoring function, a constant
-//! gain and one shared sign). Within it every run reports what [`crate::run_method`] reports for
-//! it alone, bit for bit: the lanes compute each run's step from the single controller's own
-//! law, and the observers' arithmetic here is theirs. The first step at which any run of a
-//! group leaves the common case (a non-finite output, a skipped band, an input or output beyond
-//! the divergence bound) gives the group back, from its start, to the general batch
-//! ([`crate::batch`]), which handles it: the lanes return it as a [`Part::General`].
+//! It covers the common case of a sweep and nothing else: no trace kept, no input limits, one
+//! configuration for every run (for the monitoring function, a constant gain and one shared
+//! sign); each run's measurement noise is added to its lane, seeded as alone. Within it every
+//! run reports what [`crate::run_method`] reports for it alone, bit for bit: the lanes compute
+//! each run's step from the single controller's own law, and the observers' arithmetic here is
+//! theirs. The first step at which any run of a group leaves the common case (a non-finite
+//! output, a skipped band, an input or output beyond the divergence bound) gives the group
+//! back, from its start, to the general batch ([`crate::batch`]), which handles it: the lanes
+//! return it as a [`Part::General`].
 
 use std::time::Instant;
 
 use smesc_core::{LaneError, LaneStep, MonitoringLanes, MonitoringObserverLanes, SwitchingLanes};
 
+use crate::engine::{measure, Noise};
 use crate::lockstep::{Batch, Ended};
 use crate::map::{rosenbrock, MapSpec};
 use crate::methods::{AnyController, Method};
@@ -108,7 +110,6 @@ pub(crate) fn run(
     };
     let covered = !batch.options.record
         && base.plant.model.is_none()
-        && batch.variants.iter().all(|s| s.noise.is_none())
         && batch.limits.iter().all(Option::is_none);
     if !covered {
         return Err(controllers);
@@ -150,16 +151,18 @@ fn groups<const K: usize, L: Stepper<K>>(
         return Err(controllers);
     };
     let started = Instant::now();
-    let starts: Vec<&[f64]> = batch.variants.iter().map(|s| &s.plant.x0[..]).collect();
-    let mut groups = Vec::with_capacity(starts.len().div_ceil(K));
-    for (g, chunk) in starts.chunks(K).enumerate() {
+    let runs = batch.variants.len();
+    let mut groups = Vec::with_capacity(runs.div_ceil(K));
+    for (g, chunk) in batch.variants.chunks(K).enumerate() {
         // A short last group is filled with copies of its last run, whose results are dropped.
-        let lanes: [&[f64]; K] =
-            std::array::from_fn(|j| chunk.get(j).copied().unwrap_or(chunk[chunk.len() - 1]));
-        let group = Group::run(batch, fresh.clone(), &lanes);
+        let run = |j: usize| &chunk[j.min(chunk.len() - 1)];
+        let starts: [&[f64]; K] = std::array::from_fn(|j| &run(j).plant.x0[..]);
+        // Each run's own noise, seeded as alone.
+        let noises: [Option<Noise>; K] = std::array::from_fn(|j| Noise::of(run(j).noise));
+        let group = Group::run(batch, fresh.clone(), &starts, noises);
         groups.push((g * K, chunk.len(), group));
     }
-    let wall_time_s = started.elapsed().as_secs_f64() / starts.len() as f64;
+    let wall_time_s = started.elapsed().as_secs_f64() / runs as f64;
 
     let mut controllers = controllers.into_iter();
     let parts = groups.into_iter().map(|(first, len, group)| {
@@ -198,7 +201,12 @@ struct Group<const K: usize> {
 impl<const K: usize> Group<K> {
     /// The whole run of `lanes` (before their first step) from `starts`, or `None` at the
     /// first step a lane leaves the lanes' case.
-    fn run(batch: &Batch<'_>, mut lanes: impl Stepper<K>, starts: &[&[f64]; K]) -> Option<Self> {
+    fn run(
+        batch: &Batch<'_>,
+        mut lanes: impl Stepper<K>,
+        starts: &[&[f64]; K],
+        mut noises: [Option<Noise>; K],
+    ) -> Option<Self> {
         let s = &batch.variants[0];
         let n = s.inputs();
         let steps = s.steps();
@@ -228,11 +236,19 @@ impl<const K: usize> Group<K> {
             effort: [0.0; K],
             switches: [0; K],
         };
-        let mut y = [0.0; K];
+        let noisy = noises.iter().any(Option::is_some);
+        // `y` is the map's true output (what the observers see), `measured` what the
+        // controllers are given: the same without noise.
+        let (mut y, mut measured) = ([0.0; K], [0.0; K]);
         let mut point = vec![0.0; n];
         for k in 0..steps {
             let t = smesc_core::step_time(k, dt);
             eval(&s.plant.map, &g.x, t, &mut y, &mut point);
+            if noisy {
+                for j in 0..K {
+                    measured[j] = measure(&mut noises[j], y[j]);
+                }
+            }
             // A non-finite output is refused by the lanes' step below, and the group given back:
             // what is measured here before it is then dropped.
             if k == 0 {
@@ -267,7 +283,9 @@ impl<const K: usize> Group<K> {
                     }
                 }
             }
-            let step = lanes.step(&y, &mut g.x).ok()?;
+            let step = lanes
+                .step(if noisy { &measured } else { &y }, &mut g.x)
+                .ok()?;
             // Metrics::stepped: the other inputs' rates are zero.
             for j in 0..K {
                 g.switches[j] += u64::from(step.switched[j]);
@@ -410,13 +428,15 @@ mod tests {
         x0s.chunks(LANES)
             .map(|c| {
                 let lanes: [&[f64]; LANES] = std::array::from_fn(|j| &c[j.min(c.len() - 1)][..]);
-                Group::run(batch, L::new(config).unwrap(), &lanes).is_some()
+                // Every run here has the scenario's noise.
+                let noises = std::array::from_fn(|_| Noise::of(batch.variants[0].noise));
+                Group::run(batch, L::new(config).unwrap(), &lanes, noises).is_some()
             })
             .collect()
     }
 
     #[test]
-    fn a_noise_free_sweep_runs_in_lanes_and_a_group_that_diverges_goes_back() {
+    fn a_sweep_runs_in_lanes_with_or_without_noise_and_a_group_that_diverges_goes_back() {
         let x0s: Vec<[f64; 2]> = (0..11)
             .map(|i| [-1.5 + 0.3 * f64::from(i), 1.2 - 0.2 * f64::from(i)])
             .collect();
@@ -431,7 +451,7 @@ mod tests {
         );
         // Keeping the trace is not the lanes' case.
         assert_eq!(groups(&s, Method::Monitoring, &x0s, true), None);
-        // Noise neither.
+        // Measurement noise is: each lane adds its run's own.
         assert_eq!(
             groups(
                 &scenario(&["t_end=1.0", "noise.std=0.01"]),
@@ -439,7 +459,7 @@ mod tests {
                 &x0s,
                 false
             ),
-            None
+            Some(vec![true, true])
         );
         // With the bound at 1.1 times the start's scale, a run of the first group (starts
         // from (-1.5, 1.2) to (0.6, -0.2)) leaves it: that group goes back to the general

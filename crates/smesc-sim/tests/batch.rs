@@ -201,8 +201,7 @@ fn the_lanes_of_a_noise_free_switching_sweep_match_the_single_runs_bit_for_bit()
 }
 
 /// The sweep's fast path (the monitoring function in lanes, with and without the norm observer,
-/// no noise, no trace kept): every run
-/// as alone, with the built-in map and with an expression, eleven runs (a whole group of eight
+/// no trace kept): every run as alone, with the built-in map and with an expression, eleven runs (a whole group of eight
 /// lanes and a short one), from starts that converge and starts that leave the divergence bound
 /// (whose group goes back to the general batch).
 #[test]
