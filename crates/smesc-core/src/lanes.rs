@@ -9,10 +9,9 @@
 //! compiler turns into vector instructions, and `K` independent chains hide one chain's latency.
 //!
 //! Every lane computes what [`MonitoringEsc`] ([`MonitoringObserverEsc`], [`SwitchingEsc`])
-//! computes for its run alone,
-//! from the same source: each law is one function generic over the number type, `f64` in the
-//! single controller and `[f64; K]` here, so the lanes give bit for bit the same input, rate and
-//! switching. The lanes handle the common case only: finite measurements, no limits, the bare
+//! computes for its run alone, from the same source: each law is one function generic over the
+//! number type, `f64` in the single controller and `[f64; K]` here, so the lanes give bit for
+//! bit the same input, rate and switching. The lanes handle the common case only: finite measurements, no limits, the bare
 //! ramp; for the monitoring function a constant gain and one shared sign estimate. A step the
 //! lanes do not cover (a non-finite measurement in any lane, a periodic switching function that
 //! skips a band) is refused and changes nothing, so the caller can hand the runs to single

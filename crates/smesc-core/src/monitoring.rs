@@ -255,8 +255,8 @@ pub(crate) struct MonitoringLaw {
     modulation: MonitoringModulation,
 }
 
-/// The monitoring function's test at one sample (eqs. 2.21-2.23), over any [`Lane`]: the sign
-/// estimate `U` switches, and the anchor `w` restarts at `|e|`, when `|e| >= w + mu`. Returns
+/// The monitoring function's test at one sample (eqs. 2.20-2.23), over any [`Lane`]: the sign
+/// estimate `U` switches, and the anchor `w` restarts at `|e|`, when `|e| >= phi = w + mu`. Returns
 /// `U`, `w` and whether `U` switched. With [`sliding_law`], the one source of the law for a
 /// single controller ([`MonitoringLaw::advance`]) and for the lanes of a sweep
 /// ([`MonitoringLanes`]).
@@ -269,7 +269,7 @@ pub(crate) fn monitor<L: Lane>(abs_e: L, anchor: L, sign: L, mu: f64) -> (L, L, 
     (sign, anchor, switched)
 }
 
-/// The sliding-mode law along the active direction (eq. 2.20): the rate `-rho U sgn(e)`.
+/// The sliding-mode law along the active direction (eq. 2.16): the rate `-rho U sgn(e)`.
 #[inline(always)]
 pub(crate) fn sliding_law<L: Lane>(rho: L, sign: L, e: L) -> L {
     rho.neg().mul(sign).mul(e.sgn())
