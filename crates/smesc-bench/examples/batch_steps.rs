@@ -5,7 +5,8 @@
 //! `thesis-fig-2.8` by default. The monitoring function (with or without the norm observer) and
 //! the periodic switching laws run in lanes, the other methods in the general lockstep batch.
 //! With the default scenario the runs start on `x2 = 1.5` from `x1 = -2` to `2`; with another,
-//! within 0.25 of its `x1` and on its `x2`).
+//! within 0.25 of its `x1` and on its `x2`. Last, a measurement noise std, each run seeded with
+//! its index).
 use smesc_sim::{run_batch, Method, RunOptions, Scenario, Start};
 
 fn main() {
@@ -44,7 +45,14 @@ fn main() {
         .expect("shipped scenario")
         .replace("objective = \"-(x1^2 + (x2 - x1^2)^2)\"", line)
         .replace("t_end = 20.0", &format!("t_end = {}", steps as f64 * 1e-4));
-    let s = Scenario::from_toml(&text, path).expect("valid scenario");
+    let mut s = Scenario::from_toml(&text, path).expect("valid scenario");
+    // Measurement noise of this std, each run with its own seed.
+    let noise: Option<f64> = args.next().map(|v| v.parse().expect("a noise std"));
+    if let Some(std) = noise {
+        let set = smesc_sim::overrides::parse_assignment(&format!("noise.std={std}"))
+            .expect("an assignment");
+        s = s.with_overrides(&[set]).expect("a valid noise");
+    }
     let starts: Vec<Start> = (0..runs)
         .map(|i| Start {
             x0: match name {
@@ -54,7 +62,7 @@ fn main() {
                     vec![x[0] - 0.25 + 0.5 * i as f64 / runs as f64, x[1]]
                 }
             },
-            noise_seed: None,
+            noise_seed: noise.map(|_| i as u64),
         })
         .collect();
     let out = run_batch(&s, method, &starts, RunOptions { record: false }).expect("valid runs");
