@@ -11,16 +11,16 @@
 //! Every lane computes what [`MonitoringEsc`] ([`MonitoringObserverEsc`], [`SwitchingEsc`])
 //! computes for its run alone, from the same source: each law is one function generic over the
 //! number type, `f64` in the single controller and `[f64; K]` here, so the lanes give bit for
-//! bit the same input, rate and switching. The lanes handle the common case only: finite measurements, no limits, the bare
-//! ramp; for the monitoring function a constant gain and one shared sign estimate. A step the
-//! lanes do not cover (a non-finite measurement in any lane, a periodic switching function that
-//! skips a band) is refused and changes nothing, so the caller can hand the runs to single
-//! controllers from their start.
+//! bit the same input, rate and switching. The lanes handle the common case only: finite
+//! measurements, no limits, the bare ramp; for the monitoring function a constant gain and one
+//! shared sign estimate. A step the lanes do not cover (a non-finite measurement in any lane, a
+//! periodic switching function that skips a band) is refused and changes nothing, so the
+//! caller can hand the runs to single controllers from their start.
 
 use crate::error::ConfigError;
 use crate::lane::Lane;
 use crate::monitoring::{
-    monitor, sliding_law, MonitoringConfig, MonitoringModulation, Restart, SignMemory,
+    monitor, sliding_law, MonitoringConfig, MonitoringModulation, Restart, SearchGains, SignMemory,
 };
 use crate::monitoring_observer::{observe, observed_gain};
 use crate::schedule::{CyclicClock, Ramp, Tracker};
@@ -99,14 +99,29 @@ impl<const K: usize> MonitoringLanes<K> {
     /// (as [`ConfigError::OutOfRange`]), and `K = 0`.
     pub fn new(config: MonitoringConfig) -> Result<Self, ConfigError> {
         MonitoringEsc::new(config)?;
-        let MonitoringModulation::Constant(rho) = config.modulation else {
+        Self::of_search(
+            SearchGains::from(&config),
+            config.restart == Restart::EveryDirection,
+            config.sign_memory,
+        )
+    }
+
+    /// The lanes of a search that a controller's constructor accepted: its `gains`, whether
+    /// the monitoring function restarts at every direction, and its sign memory; refused as
+    /// [`MonitoringLanes::new`] says.
+    fn of_search(
+        gains: SearchGains,
+        restart_every_direction: bool,
+        sign_memory: SignMemory,
+    ) -> Result<Self, ConfigError> {
+        let MonitoringModulation::Constant(rho) = gains.modulation else {
             return Err(ConfigError::OutOfRange {
                 name: "modulation",
                 value: f64::NAN,
                 allowed: "lanes take a constant rho only",
             });
         };
-        if config.sign_memory != SignMemory::Shared {
+        if sign_memory != SignMemory::Shared {
             return Err(ConfigError::OutOfRange {
                 name: "sign_memory",
                 value: f64::NAN,
@@ -114,23 +129,23 @@ impl<const K: usize> MonitoringLanes<K> {
             });
         }
         let (clock, ramp, sense) = shared_clock::<K>(
-            config.inputs,
-            config.dt_s,
-            config.period_s,
-            (config.ramp, config.ramp_start, config.ramp_limit),
-            config.goal,
-            config.ramp_lead,
+            gains.inputs,
+            gains.dt_s,
+            gains.period_s,
+            gains.ramp,
+            gains.goal,
+            gains.ramp_lead,
         )?;
         Ok(Self {
             clock,
             ramp,
             sense,
             rho,
-            mu: config.mu,
-            decay: libm::exp(-config.lambda * config.dt_s),
-            restart_every_direction: config.restart == Restart::EveryDirection,
+            mu: gains.mu,
+            decay: libm::exp(-gains.lambda * gains.dt_s),
+            restart_every_direction,
             started: false,
-            sign: [config.initial_sign; K],
+            sign: [gains.initial_sign; K],
             anchor: [0.0; K],
             reference: [0.0; K],
         })
@@ -260,22 +275,8 @@ impl<const K: usize> MonitoringObserverLanes<K> {
         let single = MonitoringObserverEsc::new(config)?;
         // The observer variant restarts the monitoring function at every direction and shares
         // one sign estimate.
-        let lanes = MonitoringLanes::new(MonitoringConfig {
-            inputs: config.inputs,
-            dt_s: config.dt_s,
-            period_s: config.period_s,
-            ramp: config.ramp,
-            ramp_start: config.ramp_start,
-            ramp_limit: config.ramp_limit,
-            ramp_lead: config.ramp_lead,
-            lambda: config.lambda,
-            mu: config.mu,
-            modulation: config.modulation,
-            goal: config.goal,
-            initial_sign: config.initial_sign,
-            restart: Restart::EveryDirection,
-            sign_memory: SignMemory::Shared,
-        })?;
+        let lanes =
+            MonitoringLanes::of_search(SearchGains::from(&config), true, SignMemory::Shared)?;
         let (decay, pole, gain) = single.observer_constants();
         Ok(Self {
             lanes,
