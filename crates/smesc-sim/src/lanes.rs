@@ -203,6 +203,22 @@ impl<const K: usize> Group<K> {
     /// first step a lane leaves the lanes' case.
     fn run(
         batch: &Batch<'_>,
+        lanes: impl Stepper<K>,
+        starts: &[&[f64]; K],
+        noises: [Option<Noise>; K],
+    ) -> Option<Self> {
+        // The loop compiled twice: without noise it has no test for it.
+        if noises.iter().any(Option::is_some) {
+            Self::run_as::<true>(batch, lanes, starts, noises)
+        } else {
+            Self::run_as::<false>(batch, lanes, starts, noises)
+        }
+    }
+
+    /// [`Group::run`], with noise or without (`NOISY`).
+    #[inline(always)]
+    fn run_as<const NOISY: bool>(
+        batch: &Batch<'_>,
         mut lanes: impl Stepper<K>,
         starts: &[&[f64]; K],
         mut noises: [Option<Noise>; K],
@@ -236,7 +252,6 @@ impl<const K: usize> Group<K> {
             effort: [0.0; K],
             switches: [0; K],
         };
-        let noisy = noises.iter().any(Option::is_some);
         // `y` is the map's true output (what the observers see), `measured` what the
         // controllers are given: the same without noise.
         let (mut y, mut measured) = ([0.0; K], [0.0; K]);
@@ -244,7 +259,7 @@ impl<const K: usize> Group<K> {
         for k in 0..steps {
             let t = smesc_core::step_time(k, dt);
             eval(&s.plant.map, &g.x, t, &mut y, &mut point);
-            if noisy {
+            if NOISY {
                 for j in 0..K {
                     measured[j] = measure(&mut noises[j], y[j]);
                 }
@@ -284,7 +299,7 @@ impl<const K: usize> Group<K> {
                 }
             }
             let step = lanes
-                .step(if noisy { &measured } else { &y }, &mut g.x)
+                .step(if NOISY { &measured } else { &y }, &mut g.x)
                 .ok()?;
             // Metrics::stepped: the other inputs' rates are zero.
             for j in 0..K {
@@ -400,7 +415,7 @@ mod tests {
             .map(|v| v.controller_spec(method).unwrap())
             .collect();
         let limits = vec![None; variants.len()];
-        let build = || -> Vec<_> { specs.iter().map(|sp| sp.build().unwrap()).collect() };
+        let controllers = specs.iter().map(|sp| sp.build().unwrap()).collect();
         let batch = Batch {
             variants: &variants,
             specs: &specs,
@@ -408,31 +423,9 @@ mod tests {
             method,
             options: RunOptions { record },
         };
-        run(&batch, build()).ok()?;
-        let controllers = build();
-        Some(match method {
-            Method::Monitoring => each::<MonitoringLanes<LANES>>(&batch, &controllers, x0s),
-            Method::MonitoringObserver => {
-                each::<MonitoringObserverLanes<LANES>>(&batch, &controllers, x0s)
-            }
-            _ => each::<SwitchingLanes<LANES>>(&batch, &controllers, x0s),
-        })
-    }
-
-    fn each<L: Stepper<LANES>>(
-        batch: &Batch<'_>,
-        controllers: &[AnyController],
-        x0s: &[[f64; 2]],
-    ) -> Vec<bool> {
-        let config = L::config(&controllers[0]).unwrap();
-        x0s.chunks(LANES)
-            .map(|c| {
-                let lanes: [&[f64]; LANES] = std::array::from_fn(|j| &c[j.min(c.len() - 1)][..]);
-                // Every run here has the scenario's noise.
-                let noises = std::array::from_fn(|_| Noise::of(batch.variants[0].noise));
-                Group::run(batch, L::new(config).unwrap(), &lanes, noises).is_some()
-            })
-            .collect()
+        // One part per group, in order: done in lanes, or given back.
+        let parts = run(&batch, controllers).ok()?;
+        Some(parts.iter().map(|p| matches!(p, Part::Done(_))).collect())
     }
 
     #[test]
