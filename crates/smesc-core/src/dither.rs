@@ -8,6 +8,7 @@
 //! every `dt`. The high-pass `s / (s + w)` is `u - x` with `x` that low-pass state.
 
 use crate::error::{finite, positive, ConfigError};
+use crate::lane::Lane;
 use crate::limits::{Free, Limiter, Limits};
 use crate::math::abs;
 use crate::schedule::Goal;
@@ -392,7 +393,7 @@ impl<const N: usize> Dither<N> {
     ) {
         let n = n.min(N).min(theta.len());
         for i in 0..n {
-            let target = theta_hat[i] + self.amplitude[i] * phase.sin[i];
+            let target = dithered(theta_hat[i], self.amplitude[i], phase.sin[i]);
             theta[i] = lim.input(i, theta[i], target, self.dt);
         }
     }
@@ -419,10 +420,37 @@ pub(crate) fn pole(w: f64, dt: f64) -> f64 {
     libm::exp(-w * dt)
 }
 
-/// One exactly discretized low-pass step: `x <- p x + (1 - p) u`.
+/// One exactly discretized low-pass step: `x <- p x + (1 - p) u`, for one run or for lanes.
 #[inline(always)]
-pub(crate) fn lowpass(x: &mut f64, p: f64, u: f64) {
-    *x = p * *x + (1.0 - p) * u;
+pub(crate) fn lowpass<L: Lane>(x: &mut L, p: f64, u: L) {
+    *x = L::splat(p).mul(*x).add(L::splat(1.0 - p).mul(u));
+}
+
+/// One step of the high-pass `s / (s + w_h)` of pole `p` whose low-pass part is `low`: returns
+/// `(y - low, low)`, the high-passed sample and the part it removed, then `low` takes one
+/// low-pass step towards `y`.
+#[inline(always)]
+pub(crate) fn highpass<L: Lane>(low: &mut L, p: f64, y: L) -> (L, L) {
+    let removed = *low;
+    lowpass(low, p, y);
+    (y.sub(removed), removed)
+}
+
+/// One input's gradient estimate `G_hat_i = m_i y_hp`, through the low-pass of pole `pole` if
+/// there is one; `m_i` is the demodulation signal at this step.
+#[inline(always)]
+pub(crate) fn demodulate<L: Lane>(g: &mut L, pole: Option<f64>, m: f64, y_hp: L) {
+    let raw = L::splat(m).mul(y_hp);
+    match pole {
+        Some(p) => lowpass(g, p, raw),
+        None => *g = raw,
+    }
+}
+
+/// The plant input `theta_hat_i + a_i sin(w_i t)` of one input, `s` the sine.
+#[inline(always)]
+pub(crate) fn dithered<L: Lane>(theta_hat: L, a: f64, s: f64) -> L {
+    theta_hat.add(L::splat(a * s))
 }
 
 /// The high-pass `s / (s + w_h)` on `y`: output `y - x`, then `x` takes one low-pass step.
@@ -450,9 +478,13 @@ impl HighPass {
     /// Returns `(y_hp, x)`: the high-passed sample and the low-pass part it removed.
     #[inline(always)]
     pub(crate) fn apply(&mut self, y: f64) -> (f64, f64) {
-        let low = self.low;
-        lowpass(&mut self.low, self.pole, y);
-        (y - low, low)
+        highpass(&mut self.low, self.pole, y)
+    }
+
+    /// The pole `exp(-w_h dt)`.
+    #[inline(always)]
+    pub(crate) fn pole(&self) -> f64 {
+        self.pole
     }
 
     #[inline(always)]
@@ -753,6 +785,18 @@ impl<const N: usize> DitherFront<N> {
         self.sense
     }
 
+    /// The dither, with its checked parameters.
+    #[inline(always)]
+    pub(crate) fn dither(&self) -> &Dither<N> {
+        &self.dither
+    }
+
+    /// The poles of the high-pass on `y` and of the optional low-pass on the gradient estimate.
+    #[inline(always)]
+    pub(crate) fn poles(&self) -> (f64, Option<f64>) {
+        (self.state.highpass.pole(), self.gradient_pole)
+    }
+
     /// The estimate `theta_hat` of the optimizer (entries past `n` stay zero).
     #[inline(always)]
     pub(crate) fn estimate(&self) -> &[f64; N] {
@@ -837,11 +881,7 @@ impl<const N: usize> DitherFront<N> {
     #[inline(always)]
     pub(crate) fn demodulate_gradient(&mut self, m: &[f64; N], y_hp: f64, n: usize) {
         for (gi, &mi) in self.state.gradient.iter_mut().zip(m).take(n) {
-            let g = mi * y_hp;
-            match self.gradient_pole {
-                Some(p) => lowpass(gi, p, g),
-                None => *gi = g,
-            }
+            demodulate(gi, self.gradient_pole, mi, y_hp);
         }
     }
 

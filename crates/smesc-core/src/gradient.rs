@@ -3,6 +3,7 @@
 
 use crate::dither::{self, fingerprint_dither, nonnegative_gain, Dither, DitherFront, DitherStep};
 use crate::error::ConfigError;
+use crate::lane::Lane;
 use crate::limits::{Limiter, Limits};
 use crate::schedule::Goal;
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
@@ -240,14 +241,32 @@ impl<const N: usize> DitherStep<N> for GradientEsc<N> {
         }
         self.front.demodulate_gradient(&m, measured.y_hp, n);
         for (ui, &g) in u.iter_mut().zip(self.front.internal_gradient()) {
-            *ui = gain * g;
+            *ui = rate(gain, g);
         }
         self.front
             .finish(&tick, &measured, u, theta, gain, None, lim, n)
     }
 }
 
+/// The gradient law's rate of one input, `u_i = k G_hat_i`, for one run or for lanes.
+#[inline(always)]
+pub(crate) fn rate<L: Lane>(gain: f64, g: L) -> L {
+    L::splat(gain).mul(g)
+}
+
 impl<const N: usize> GradientEsc<N> {
+    /// The front end, for the lanes to read the parameters it checked.
+    #[inline(always)]
+    pub(crate) fn front(&self) -> &DitherFront<N> {
+        &self.front
+    }
+
+    /// The demodulation gains `2 / a_i`.
+    #[inline(always)]
+    pub(crate) fn demodulation(&self) -> &[f64; N] {
+        &self.demod
+    }
+
     /// Tests only: the shared front end, to switch its dither to the exact reference.
     #[cfg(test)]
     pub(crate) fn front_mut(&mut self) -> &mut DitherFront<N> {

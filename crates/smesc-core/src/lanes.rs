@@ -17,16 +17,21 @@
 //! periodic switching function that skips a band) is refused and changes nothing, so the
 //! caller can hand the runs to single controllers from their start.
 
+use crate::dither::{demodulate, dithered, highpass, Phase};
 use crate::error::ConfigError;
+use crate::gradient::rate;
 use crate::lane::Lane;
+use crate::limits::euler;
 use crate::monitoring::{
     monitor, sliding_law, MonitoringConfig, MonitoringModulation, Restart, SearchGains, SignMemory,
 };
 use crate::monitoring_observer::{observe, observed_gain};
 use crate::schedule::{CyclicClock, Ramp, Tracker};
 use crate::switching::periodic_switch;
+use crate::unit_vector::{ascent, unit};
 use crate::{
-    MonitoringEsc, MonitoringObserverConfig, MonitoringObserverEsc, SwitchingConfig, SwitchingEsc,
+    GradientConfig, GradientEsc, GradientUnitVectorEsc, MonitoringEsc, MonitoringObserverConfig,
+    MonitoringObserverEsc, SwitchingConfig, SwitchingEsc,
 };
 
 /// Whether any of `values` is NaN or infinite, without a branch per value: `v - v` is +0 for a
@@ -455,6 +460,208 @@ impl<const K: usize> SwitchingLanes<K> {
     }
 }
 
+/// `K` gradient-based dither controllers ([`GradientEsc`], Fig. 1.5) of one configuration,
+/// stepped together, with capacity `N` and the `n` inputs in use.
+///
+/// The lanes share the clock and the dither's oscillator (one phase per input for every
+/// lane); what differs per lane is the high-pass state, the gradient estimate and the estimate
+/// `theta_hat`. Every lane computes what the single controller computes for its run from the
+/// same source (the dither front's high-pass, demodulation, Euler step and dithered input,
+/// each written over [`Lane`]). The lanes move every input at every step, as the single
+/// controller does, with no limits.
+#[derive(Clone, Debug)]
+pub struct GradientLanes<const N: usize, const K: usize> {
+    /// The controller the configuration built, never stepped: its checked parameters.
+    params: GradientEsc<N>,
+    k: u64,
+    phase: Phase<N>,
+    started: bool,
+    low: [f64; K],
+    theta_hat: [[f64; K]; N],
+    gradient: [[f64; K]; N],
+}
+
+impl<const N: usize, const K: usize> GradientLanes<N, K> {
+    /// `K` controllers of `config` with `n` inputs in use, before their first step. Refused:
+    /// every configuration [`GradientEsc::with_inputs`] refuses, and `K = 0` (as
+    /// [`ConfigError::OutOfRange`]).
+    pub fn new(config: GradientConfig<N>, n: usize) -> Result<Self, ConfigError> {
+        if K == 0 {
+            return Err(ConfigError::OutOfRange {
+                name: "lanes",
+                value: 0.0,
+                allowed: "must be at least 1",
+            });
+        }
+        let params = GradientEsc::with_inputs(config, n)?;
+        Ok(Self {
+            phase: params.front().dither().phase_at(0),
+            params,
+            k: 0,
+            started: false,
+            low: [0.0; K],
+            theta_hat: [[0.0; K]; N],
+            gradient: [[0.0; K]; N],
+        })
+    }
+
+    /// The number of inputs `n` of every lane.
+    #[must_use]
+    pub fn inputs(&self) -> usize {
+        self.params.front().inputs()
+    }
+
+    /// One step of every lane: `y[j]` is lane `j`'s measurement at its input, `theta[i][j]` its
+    /// input `i`, set to `theta_hat + S(t + dt)` as [`GradientEsc`]'s step sets it, and `u[i][j]`
+    /// the rate of its estimate. Returns the step's time (s).
+    ///
+    /// # Errors
+    /// [`LaneError::NonFinite`] when a measurement is not finite, [`LaneError::Columns`] when
+    /// `theta` or `u` does not have `n` columns; nothing changes then.
+    #[inline(always)]
+    pub fn step(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+        u: &mut [[f64; K]],
+    ) -> Result<f64, LaneError> {
+        let front = self.params.front();
+        let n = front.inputs();
+        check(n, y, theta)?;
+        if u.len() != n {
+            return Err(LaneError::Columns {
+                expected: n,
+                got: u.len(),
+            });
+        }
+        let dither = front.dither();
+        let dt = dither.dt();
+        let (highpass_pole, gradient_pole) = front.poles();
+        let (gain, demod, a) = (
+            self.params.config().gain,
+            self.params.demodulation(),
+            dither.amplitude(),
+        );
+        let t_s = crate::math::step_time(self.k, dt);
+        let y = <[f64; K]>::splat(front.sense()).mul(*y);
+        if !self.started {
+            for (th, column) in self.theta_hat.iter_mut().zip(theta.iter()) {
+                *th = *column;
+            }
+            self.low = y;
+            self.started = true;
+        }
+        let (y_hp, _) = highpass(&mut self.low, highpass_pole, y);
+        for i in 0..n {
+            demodulate(
+                &mut self.gradient[i],
+                gradient_pole,
+                demod[i] * self.phase.sin[i],
+                y_hp,
+            );
+            u[i] = rate(gain, self.gradient[i]);
+            self.theta_hat[i] = euler(self.theta_hat[i], u[i], dt);
+        }
+        self.k = self.k.wrapping_add(1);
+        dither.advance(&mut self.phase, self.k, n);
+        for i in 0..n {
+            theta[i] = dithered(self.theta_hat[i], a[i], self.phase.sin[i]);
+        }
+        Ok(t_s)
+    }
+}
+
+/// `K` gradient-based unit-vector controllers ([`GradientUnitVectorEsc`], arXiv 2508.08485) of
+/// one configuration, stepped together, with capacity `N` and the `n` inputs in use.
+///
+/// As the single controller runs the gradient controller with gain zero as its estimator and
+/// moves its own estimate at the relay speed `k` along the estimated ascent, these lanes run
+/// [`GradientLanes`] with gain zero and move each lane's estimate by the single controller's
+/// own unit-vector law, lane by lane.
+#[derive(Clone, Debug)]
+pub struct GradientUnitVectorLanes<const N: usize, const K: usize> {
+    estimator: GradientLanes<N, K>,
+    gain: f64,
+    started: bool,
+    theta_hat: [[f64; K]; N],
+}
+
+impl<const N: usize, const K: usize> GradientUnitVectorLanes<N, K> {
+    /// `K` controllers of `config` (whose `gain` is the relay speed `k`) with `n` inputs in
+    /// use, before their first step. Refused: every configuration
+    /// [`GradientUnitVectorEsc::with_inputs`] refuses, and `K = 0`.
+    pub fn new(config: GradientConfig<N>, n: usize) -> Result<Self, ConfigError> {
+        GradientUnitVectorEsc::with_inputs(config, n)?;
+        Ok(Self {
+            estimator: GradientLanes::new(
+                GradientConfig {
+                    gain: 0.0,
+                    ..config
+                },
+                n,
+            )?,
+            gain: config.gain,
+            started: false,
+            theta_hat: [[0.0; K]; N],
+        })
+    }
+
+    /// The number of inputs `n` of every lane.
+    #[must_use]
+    pub fn inputs(&self) -> usize {
+        self.estimator.inputs()
+    }
+
+    /// One step of every lane, as [`GradientLanes::step`] makes it: `theta` is set to each
+    /// lane's `theta_hat + S(t + dt)` and `u` to the rate of its estimate, as
+    /// [`GradientUnitVectorEsc`]'s step sets them. Returns the step's time (s).
+    ///
+    /// # Errors
+    /// As [`GradientLanes::step`]; nothing changes then.
+    #[inline(always)]
+    pub fn step(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+        u: &mut [[f64; K]],
+    ) -> Result<f64, LaneError> {
+        let n = self.inputs();
+        if theta.len() != n || u.len() != n {
+            return Err(LaneError::Columns {
+                expected: n,
+                got: theta.len().min(u.len()),
+            });
+        }
+        // The estimator's own estimate stays at zero, so what it writes is the dither.
+        let mut dither = [[0.0; K]; N];
+        let mut unused = [[0.0; K]; N];
+        let t_s = self.estimator.step(y, &mut dither[..n], &mut unused[..n])?;
+        if !self.started {
+            for (th, column) in self.theta_hat.iter_mut().zip(theta.iter()) {
+                *th = *column;
+            }
+            self.started = true;
+        }
+        let front = self.estimator.params.front();
+        let (sense, dt) = (front.sense(), front.dt());
+        let g = &self.estimator.gradient;
+        for j in 0..K {
+            let mut d = [0.0; N];
+            for i in 0..n {
+                d[i] = ascent(g[i][j], sense);
+            }
+            let rates = unit(&d, self.gain, n);
+            for i in 0..n {
+                let th = euler(self.theta_hat[i][j], rates[i], dt);
+                self.theta_hat[i][j] = th;
+                u[i][j] = rates[i];
+                theta[i][j] = th + dither[i][j];
+            }
+        }
+        Ok(t_s)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -669,6 +876,174 @@ mod tests {
         };
         assert!(SwitchingLanes::<4>::new(lead).is_err());
         assert!(SwitchingLanes::<0>::new(SwitchingConfig::thesis_ch3_4(2)).is_err());
+    }
+
+    /// `config` in arrays of capacity 8, its first `M` entries in use.
+    fn widen<const M: usize>(config: GradientConfig<M>) -> GradientConfig<8> {
+        let (mut amplitude, mut frequency) = ([0.0; 8], [0.0; 8]);
+        amplitude[..M].copy_from_slice(&config.amplitude);
+        frequency[..M].copy_from_slice(&config.frequency);
+        GradientConfig {
+            dt_s: config.dt_s,
+            amplitude,
+            frequency,
+            highpass: config.highpass,
+            lowpass: config.lowpass,
+            gain: config.gain,
+            goal: config.goal,
+            coincidence_tol: config.coincidence_tol,
+        }
+    }
+
+    /// Steps dither lanes (through `step`) and single controllers of exact capacity `M` from
+    /// `starts` on the map `f` for `steps` steps, comparing every step's time, every rate and
+    /// every input bit for bit; returns the lanes' inputs at the end.
+    fn dither_against_single<const M: usize, C: Controller>(
+        mut step: impl FnMut(&[f64; K], &mut [[f64; K]], &mut [[f64; K]]) -> Result<f64, LaneError>,
+        singles: &mut [C; K],
+        starts: [[f64; M]; K],
+        f: impl Fn(&[f64; M]) -> f64,
+        steps: usize,
+    ) -> [[f64; M]; K] {
+        let mut theta = [[0.0; K]; M];
+        let mut rates = [[0.0; K]; M];
+        let mut xs = starts;
+        for j in 0..K {
+            for i in 0..M {
+                theta[i][j] = starts[j][i];
+            }
+        }
+        let mut u = [0.0; M];
+        for k in 0..steps {
+            let y: [f64; K] = core::array::from_fn(|j| f(&core::array::from_fn(|i| theta[i][j])));
+            let t = step(&y, &mut theta, &mut rates).unwrap();
+            for j in 0..K {
+                let step = singles[j].step(f(&xs[j]), &mut xs[j], &mut u);
+                assert_eq!(step.fault, None, "k = {k}");
+                assert_eq!(t.to_bits(), step.t_s.to_bits(), "k = {k}");
+                for i in 0..M {
+                    assert_eq!(rates[i][j].to_bits(), u[i].to_bits(), "k = {k}, lane {j}");
+                    assert_eq!(theta[i][j].to_bits(), xs[j][i].to_bits(), "k = {k}");
+                }
+            }
+        }
+        xs
+    }
+
+    /// [`dither_against_single`] for the gradient law: lanes of capacity 8 against
+    /// [`GradientEsc`]s of capacity `M`.
+    fn gradient_against_single<const M: usize>(
+        config: GradientConfig<M>,
+        starts: [[f64; M]; K],
+        f: impl Fn(&[f64; M]) -> f64,
+        steps: usize,
+    ) -> [[f64; M]; K] {
+        let mut lanes = GradientLanes::<8, K>::new(widen(config), M).unwrap();
+        let mut singles: [GradientEsc<M>; K] =
+            core::array::from_fn(|_| GradientEsc::new(config).unwrap());
+        dither_against_single(
+            |y, theta, u| lanes.step(y, theta, u),
+            &mut singles,
+            starts,
+            f,
+            steps,
+        )
+    }
+
+    #[test]
+    fn every_gradient_unit_vector_lane_is_the_single_controller_bit_for_bit() {
+        // The defaults (speed 0.5, the gradient low-pass) on the ch. 2.8 map for 3 s, and
+        // minimizing its negative.
+        let max = GradientUnitVectorEsc::<2>::default_config();
+        let min = GradientConfig {
+            goal: crate::Goal::Min,
+            ..max
+        };
+        for (config, sign) in [(max, 1.0), (min, -1.0)] {
+            let mut lanes = GradientUnitVectorLanes::<8, K>::new(widen(config), 2).unwrap();
+            let mut singles: [GradientUnitVectorEsc<2>; K] =
+                core::array::from_fn(|_| GradientUnitVectorEsc::new(config).unwrap());
+            let ends = dither_against_single(
+                |y, theta, u| lanes.step(y, theta, u),
+                &mut singles,
+                STARTS,
+                |x| sign * h(x[0], x[1]),
+                30_000,
+            );
+            // Moving at 0.5 per second for 3 s, every lane's estimate has come at least 0.5
+            // nearer the optimum at the origin than it started.
+            for (x, x0) in ends.iter().zip(STARTS) {
+                let r = |p: &[f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
+                assert!(r(x) < r(&x0) - 0.5 || r(x) < 0.2, "{x:?} from {x0:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn every_gradient_lane_is_the_single_controller_bit_for_bit() {
+        // The ch. 2.8 map for 3 s (2.9 resyncs of the oscillator), with the gradient's
+        // low-pass and without, maximizing as the thesis does and minimizing its negative.
+        let with = GradientConfig::<2>::default();
+        let without = GradientConfig {
+            lowpass: None,
+            ..with
+        };
+        for config in [with, without] {
+            gradient_against_single(config, STARTS, |x| h(x[0], x[1]), 30_000);
+        }
+        let min = GradientConfig {
+            goal: crate::Goal::Min,
+            ..with
+        };
+        gradient_against_single(min, STARTS, |x| -h(x[0], x[1]), 30_000);
+        // Three inputs on a quadratic with its maximum at (1, -1, 0.5): each lane ends within
+        // 0.1 of it (2 s at k = 2).
+        let three = GradientConfig {
+            gain: 2.0,
+            ..GradientConfig::<3>::default()
+        };
+        let q =
+            |x: &[f64; 3]| -((x[0] - 1.0).powi(2) + (x[1] + 1.0).powi(2) + (x[2] - 0.5).powi(2));
+        let starts = [
+            [0.0; 3],
+            [0.5, 0.0, 0.0],
+            [1.5, -1.5, 0.0],
+            [0.8, -0.5, 1.0],
+        ];
+        let ends = gradient_against_single(three, starts, q, 20_000);
+        for x in ends {
+            assert!(-q(&x) < 0.01, "{x:?}");
+        }
+    }
+
+    #[test]
+    fn a_gradient_step_without_a_column_per_input_or_a_finite_measurement_is_refused() {
+        let mut lanes = GradientLanes::<2, 2>::new(GradientConfig::default(), 2).unwrap();
+        let (mut theta, mut u) = ([[1.0, 2.0], [3.0, 4.0]], [[0.0; 2]; 2]);
+        assert_eq!(
+            lanes.step(&[0.5, f64::INFINITY], &mut theta, &mut u),
+            Err(LaneError::NonFinite { lane: 1 })
+        );
+        assert_eq!(
+            lanes.step(&[0.5, 0.5], &mut theta, &mut u[..1]),
+            Err(LaneError::Columns {
+                expected: 2,
+                got: 1
+            })
+        );
+        assert_eq!(theta, [[1.0, 2.0], [3.0, 4.0]]);
+        assert!(!lanes.started);
+        assert!(GradientLanes::<2, 0>::new(GradientConfig::default(), 2).is_err());
+        assert!(GradientLanes::<2, 2>::new(GradientConfig::default(), 3).is_err());
+        let mut relay =
+            GradientUnitVectorLanes::<2, 2>::new(GradientUnitVectorEsc::<2>::default_config(), 2)
+                .unwrap();
+        assert_eq!(
+            relay.step(&[f64::NAN, 0.5], &mut theta, &mut u),
+            Err(LaneError::NonFinite { lane: 0 })
+        );
+        assert_eq!(theta, [[1.0, 2.0], [3.0, 4.0]]);
+        assert!(!relay.started);
     }
 
     #[test]

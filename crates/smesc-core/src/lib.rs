@@ -25,7 +25,10 @@ pub use dither::COINCIDENCE_FREE_INPUTS;
 pub use error::{ConfigError, Fault, Slice};
 pub use gradient::{GradientConfig, GradientEsc};
 pub use hybrid::{HybridConfig, HybridEsc, HybridPhase};
-pub use lanes::{LaneError, LaneStep, MonitoringLanes, MonitoringObserverLanes, SwitchingLanes};
+pub use lanes::{
+    GradientLanes, GradientUnitVectorLanes, LaneError, LaneStep, MonitoringLanes,
+    MonitoringObserverLanes, SwitchingLanes,
+};
 pub use limits::Limits;
 pub use monitoring::{
     MonitoringConfig, MonitoringEsc, MonitoringModulation, Restart, SignMemory,

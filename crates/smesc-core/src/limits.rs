@@ -21,6 +21,7 @@
 //! What each method does at a bound is described at [`Controller::step_limited`](crate::Controller::step_limited).
 
 use crate::error::ConfigError;
+use crate::lane::Lane;
 use crate::math::abs;
 
 /// Per-input hard bounds and optional rate limits, borrowed from the caller.
@@ -243,10 +244,16 @@ pub(crate) trait Limiter: Copy {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Free;
 
+/// One forward-Euler step `x + dt u` of an input or an estimate, for one run or for lanes.
+#[inline(always)]
+pub(crate) fn euler<L: Lane>(x: L, u: L, dt: f64) -> L {
+    x.add(L::splat(dt).mul(u))
+}
+
 impl Limiter for Free {
     #[inline(always)]
     fn advance(&self, _: usize, theta: &mut f64, ui: f64, dt: f64) -> f64 {
-        *theta += dt * ui;
+        *theta = euler(*theta, ui, dt);
         ui
     }
 
@@ -255,7 +262,7 @@ impl Limiter for Free {
 
     #[inline(always)]
     fn estimate(&self, _: usize, theta_hat: f64, ui: f64, dt: f64, _: f64) -> (f64, f64) {
-        (theta_hat + dt * ui, ui)
+        (euler(theta_hat, ui, dt), ui)
     }
 
     #[inline(always)]

@@ -98,9 +98,10 @@ impl<const N: usize> Estimator<N> for GradientEsc<N> {
         // `gradient()` is in the user's units; the ascent direction of the maximized quantity
         // is `sense * dy/dtheta`.
         let sense = self.config().goal.sense();
-        let mut d = self.gradient();
-        for (di, &f) in d.iter_mut().zip(free).take(n) {
-            *di = if f { *di * sense } else { 0.0 };
+        let g = self.front().internal_gradient();
+        let mut d = [0.0; N];
+        for ((di, &gi), &f) in d.iter_mut().zip(g).zip(free).take(n) {
+            *di = if f { ascent(gi, sense) } else { 0.0 };
         }
         d
     }
@@ -182,6 +183,13 @@ impl<const N: usize> Estimator<N> for NewtonEsc<N> {
         }
         d
     }
+}
+
+/// The gradient law's ascent direction of one input, from its internal (maximized) gradient
+/// estimate `g`: the estimate in the user's units, `sense g`, times the sense.
+#[inline(always)]
+pub(crate) fn ascent(g: f64, sense: f64) -> f64 {
+    g * sense * sense
 }
 
 /// The relay gain `k` of the defaults: `theta_hat` moves at 0.5 units per second.
@@ -378,7 +386,7 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> DitherStep<N> for Uni
 
 /// `gain * d / |d|` over the first `n` entries, or zero when `d` is zero or not finite.
 #[inline(always)]
-fn unit<const N: usize>(d: &[f64; N], gain: f64, n: usize) -> [f64; N] {
+pub(crate) fn unit<const N: usize>(d: &[f64; N], gain: f64, n: usize) -> [f64; N] {
     let norm = libm::sqrt(d.iter().take(n).map(|x| x * x).sum());
     let mut out = [0.0; N];
     if norm > 0.0 && norm.is_finite() {

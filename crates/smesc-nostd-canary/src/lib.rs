@@ -254,3 +254,34 @@ pub fn firmware_step_observer_lanes(
 pub fn build_observer_lanes() -> Result<MonitoringObserverLanes<4>, ConfigError> {
     MonitoringObserverLanes::new(MonitoringObserverConfig::thesis_ch2_8(2))
 }
+
+/// The same four plants with the gradient baseline in lanes (capacity two, both inputs in use):
+/// every input moves at every step, `u[i][j]` is the rate of plant `j`'s estimate `i`.
+pub fn firmware_step_gradient_lanes(
+    lanes: &mut GradientLanes<2, 4>,
+    y: &[f64; 4],
+    theta: &mut [[f64; 4]; 2],
+    u: &mut [[f64; 4]; 2],
+) -> Result<f64, LaneError> {
+    lanes.step(y, theta, u)
+}
+
+/// The gradient lanes of the baseline's defaults.
+pub fn build_gradient_lanes() -> Result<GradientLanes<2, 4>, ConfigError> {
+    GradientLanes::new(GradientConfig::default(), 2)
+}
+
+/// The same four plants with the gradient unit-vector law in lanes.
+pub fn firmware_step_gradient_unit_vector_lanes(
+    lanes: &mut GradientUnitVectorLanes<2, 4>,
+    y: &[f64; 4],
+    theta: &mut [[f64; 4]; 2],
+    u: &mut [[f64; 4]; 2],
+) -> Result<f64, LaneError> {
+    lanes.step(y, theta, u)
+}
+
+/// The unit-vector lanes of the law's defaults.
+pub fn build_gradient_unit_vector_lanes() -> Result<GradientUnitVectorLanes<2, 4>, ConfigError> {
+    GradientUnitVectorLanes::new(GradientUnitVectorEsc::<2>::default_config(), 2)
+}

@@ -2,8 +2,10 @@
 //! [`LANES`] at a time ([`EXPRESSION_LANES`] with an expression map), for the methods whose
 //! control law the core writes over lanes: the monitoring function
 //! ([`smesc_core::MonitoringLanes`]), with the norm observer
-//! ([`smesc_core::MonitoringObserverLanes`]), and the periodic switching function, the thesis'
-//! law and Salamah and Özgüner's ([`smesc_core::SwitchingLanes`]). The report's observers
+//! ([`smesc_core::MonitoringObserverLanes`]), the periodic switching function, the thesis'
+//! law and Salamah and Özgüner's ([`smesc_core::SwitchingLanes`]), and, with up to
+//! [`DITHER_INPUTS`] inputs, the gradient baseline ([`smesc_core::GradientLanes`]) and its
+//! unit-vector law ([`smesc_core::GradientUnitVectorLanes`]). The report's observers
 //! (reach times, residual, effort, switchings, divergence) are kept as arrays beside them, and
 //! the map is evaluated for all lanes at once from the columns of their inputs.
 //!
@@ -19,12 +21,15 @@
 
 use std::time::Instant;
 
-use smesc_core::{LaneError, LaneStep, MonitoringLanes, MonitoringObserverLanes, SwitchingLanes};
+use smesc_core::{
+    GradientLanes, GradientUnitVectorLanes, LaneError, MonitoringLanes, MonitoringObserverLanes,
+    SwitchingLanes,
+};
 
 use crate::engine::{measure, Noise};
 use crate::lockstep::{Batch, Ended};
 use crate::map::{rosenbrock, MapSpec};
-use crate::methods::{AnyController, Method};
+use crate::methods::{AnyController, ControllerSpec, GradientSpec, Method};
 use crate::observe::{tail_start, Divergence, Metrics};
 use crate::report::RunOutput;
 use crate::run::faults;
@@ -49,26 +54,36 @@ pub(crate) enum Part {
     },
 }
 
+/// The most inputs a sweep of a dither method runs in lanes with: the lanes' capacity.
+const DITHER_INPUTS: usize = 8;
+
+/// What one step of a group's lanes did that the report counts, per lane: the step's effort
+/// `sum_i |u_i|` and whether the lane switched.
+struct Moved<const K: usize> {
+    effort: [f64; K],
+    switched: [bool; K],
+}
+
 /// A core controller's lanes, as a group steps them.
 trait Stepper<const K: usize>: Clone + Sized {
     /// What every run's controller must share.
-    type Config: Copy + PartialEq;
-    /// The configuration of `c`, if it is of this controller.
-    fn config(c: &AnyController) -> Option<Self::Config>;
+    type Config: Clone + PartialEq;
+    /// The configuration of a run's controller, if it is of this controller.
+    fn config(spec: &ControllerSpec) -> Option<Self::Config>;
     /// Lanes of `config`, if the lanes take it.
     fn new(config: Self::Config) -> Option<Self>;
-    fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError>;
+    fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<Moved<K>, LaneError>;
 }
 
-/// A core lanes type as a [`Stepper`]: its configuration is that of the controllers of the
-/// `AnyController` variants named.
+/// A core lanes type of a sliding-mode law as a [`Stepper`]: its configuration is that of the
+/// controller specifications named, and a step moves one input.
 macro_rules! stepper {
-    ($lanes:ident, $config:ty, $($variant:ident)|+) => {
+    ($lanes:ident, $config:ty, $variant:ident) => {
         impl<const K: usize> Stepper<K> for $lanes<K> {
             type Config = $config;
-            fn config(c: &AnyController) -> Option<Self::Config> {
-                match c {
-                    $(AnyController::$variant(m))|+ => Some(*m.config()),
+            fn config(spec: &ControllerSpec) -> Option<Self::Config> {
+                match spec {
+                    ControllerSpec::$variant(c) => Some(*c),
                     _ => None,
                 }
             }
@@ -80,8 +95,13 @@ macro_rules! stepper {
                 &mut self,
                 y: &[f64; K],
                 theta: &mut [[f64; K]],
-            ) -> Result<LaneStep<K>, LaneError> {
-                Self::step(self, y, theta)
+            ) -> Result<Moved<K>, LaneError> {
+                // Metrics::stepped: the other inputs' rates are zero.
+                let step = Self::step(self, y, theta)?;
+                Ok(Moved {
+                    effort: step.u.map(f64::abs),
+                    switched: step.switched,
+                })
             }
         }
     };
@@ -93,11 +113,76 @@ stepper!(
     smesc_core::MonitoringObserverConfig,
     MonitoringObserver
 );
-stepper!(
-    SwitchingLanes,
-    smesc_core::SwitchingConfig,
-    PeriodicSwitching | SalamahOzguner
+stepper!(SwitchingLanes, smesc_core::SwitchingConfig, Switching);
+
+/// A core lanes type of a dither law on the gradient baseline's parameters as a [`Stepper`]
+/// named `$name`, with the rates of its last step: its configuration is that of the
+/// controller specifications named, and a step moves every input.
+macro_rules! dither_stepper {
+    ($name:ident, $lanes:ident, $variant:ident) => {
+        #[derive(Clone)]
+        struct $name<const K: usize> {
+            lanes: $lanes<DITHER_INPUTS, K>,
+            u: Vec<[f64; K]>,
+        }
+
+        impl<const K: usize> Stepper<K> for $name<K> {
+            type Config = GradientSpec;
+            fn config(spec: &ControllerSpec) -> Option<Self::Config> {
+                match spec {
+                    ControllerSpec::$variant(g) => Some(g.clone()),
+                    _ => None,
+                }
+            }
+            fn new(config: Self::Config) -> Option<Self> {
+                let n = config.amplitude.len();
+                if n > DITHER_INPUTS {
+                    return None;
+                }
+                let lanes = $lanes::new(config.config::<DITHER_INPUTS>(), n).ok()?;
+                Some(Self {
+                    lanes,
+                    u: vec![[0.0; K]; n],
+                })
+            }
+            #[inline(always)]
+            fn step(
+                &mut self,
+                y: &[f64; K],
+                theta: &mut [[f64; K]],
+            ) -> Result<Moved<K>, LaneError> {
+                self.lanes.step(y, theta, &mut self.u)?;
+                Ok(Moved {
+                    effort: effort(&self.u),
+                    switched: [false; K],
+                })
+            }
+        }
+    };
+}
+
+dither_stepper!(Gradient, GradientLanes, Gradient);
+dither_stepper!(
+    GradientUnitVector,
+    GradientUnitVectorLanes,
+    GradientUnitVector
 );
+
+/// Each lane's `sum_i |u_i|`, summed over the inputs in their order as
+/// [`crate::observe::Metrics`] sums them.
+#[inline(always)]
+fn effort<const K: usize>(u: &[[f64; K]]) -> [f64; K] {
+    let Some((first, rest)) = u.split_first() else {
+        return [0.0; K];
+    };
+    let mut sum = first.map(f64::abs);
+    for column in rest {
+        for j in 0..K {
+            sum[j] += column[j].abs();
+        }
+    }
+    sum
+}
 
 /// The runs through the lanes, if the batch is in their case, as consecutive parts; the
 /// controllers back otherwise (and nothing was run).
@@ -130,6 +215,8 @@ pub(crate) fn run(
         Method::Monitoring => width!(MonitoringLanes),
         Method::MonitoringObserver => width!(MonitoringObserverLanes),
         Method::PeriodicSwitching | Method::SalamahOzguner => width!(SwitchingLanes),
+        Method::Gradient => width!(Gradient),
+        Method::GradientUnitVector => width!(GradientUnitVector),
         _ => Err(controllers),
     }
 }
@@ -140,11 +227,11 @@ fn groups<const K: usize, L: Stepper<K>>(
     batch: &Batch<'_>,
     controllers: Vec<AnyController>,
 ) -> Result<Vec<Part>, Vec<AnyController>> {
-    let mut configs = controllers.iter().map(L::config);
+    let mut configs = batch.specs.iter().map(L::config);
     let Some(Some(config)) = configs.next() else {
         return Err(controllers);
     };
-    if !configs.all(|c| c == Some(config)) {
+    if !configs.all(|c| c.as_ref() == Some(&config)) {
         return Err(controllers);
     }
     let Some(fresh) = L::new(config) else {
@@ -301,10 +388,10 @@ impl<const K: usize> Group<K> {
             let step = lanes
                 .step(if NOISY { &measured } else { &y }, &mut g.x)
                 .ok()?;
-            // Metrics::stepped: the other inputs' rates are zero.
+            // Metrics::stepped.
             for j in 0..K {
                 g.switches[j] += u64::from(step.switched[j]);
-                g.effort[j] += step.u[j].abs();
+                g.effort[j] += step.effort[j];
             }
             // Divergence::stepped, on the inputs after the step.
             if divergence.enabled {
@@ -481,7 +568,20 @@ mod tests {
             groups(&narrow, Method::PeriodicSwitching, &x0s, false),
             Some(vec![false, false])
         );
-        // The other methods are not in lanes.
-        assert_eq!(groups(&s, Method::Gradient, &x0s, false), None);
+        // The methods that move one input at a time along a reference are not all there is:
+        // Newton's law is not in lanes yet.
+        assert_eq!(groups(&s, Method::Newton, &x0s, false), None);
+    }
+
+    #[test]
+    fn a_sweep_of_the_gradient_laws_runs_in_lanes_and_one_keeping_its_trace_does_not() {
+        let x0s: Vec<[f64; 2]> = (0..11)
+            .map(|i| [-1.5 + 0.3 * f64::from(i), 1.2 - 0.2 * f64::from(i)])
+            .collect();
+        let s = scenario(&["t_end=1.0"]);
+        for m in [Method::Gradient, Method::GradientUnitVector] {
+            assert_eq!(groups(&s, m, &x0s, false), Some(vec![true, true]), "{m:?}");
+            assert_eq!(groups(&s, m, &x0s, true), None, "{m:?}");
+        }
     }
 }
