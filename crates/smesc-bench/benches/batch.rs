@@ -14,7 +14,9 @@
 //!   (`scenarios/thesis-fig-3.2.toml`, ch. 3.4) from 64 starts within 0.25 of its `x0`, which
 //!   keep every band and so run in lanes;
 //! - `observer/builtin`: one batch of the monitoring function with the norm observer
-//!   (`scenarios/successors-ch2.8.toml`) from the same seeded starts as `batch/builtin`.
+//!   (`scenarios/successors-ch2.8.toml`) from the same seeded starts as `batch/builtin`;
+//! - `gradient/builtin`, `newton/builtin`: one batch of each dither baseline with its defaults
+//!   on the same scenario and from the same starts as `batch/builtin`, in lanes.
 //!
 //! Run: `cargo bench -p smesc-bench --bench batch`.
 
@@ -144,6 +146,15 @@ fn sweep(c: &mut Criterion) {
     g.bench_function("observer/builtin", |b| {
         b.iter(|| sum_y_of(&observer, Method::MonitoringObserver, black_box(&starts)))
     });
+    // The dither baselines with their defaults, in lanes.
+    for (name, method) in [
+        ("gradient/builtin", Method::Gradient),
+        ("newton/builtin", Method::Newton),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| sum_y_of(&builtin, method, black_box(&starts)))
+        });
+    }
     g.finish();
 }
 

@@ -17,7 +17,7 @@
 //! periodic switching function that skips a band) is refused and changes nothing, so the
 //! caller can hand the runs to single controllers from their start.
 
-use crate::dither::{demodulate, dithered, highpass, Phase};
+use crate::dither::{demodulate, dithered, highpass, DitherFront, Phase};
 use crate::error::ConfigError;
 use crate::gradient::rate;
 use crate::lane::Lane;
@@ -26,12 +26,14 @@ use crate::monitoring::{
     monitor, sliding_law, MonitoringConfig, MonitoringModulation, Restart, SearchGains, SignMemory,
 };
 use crate::monitoring_observer::{observe, observed_gain};
+use crate::newton::{demodulation, hessian_update, newton_rate, riccati_next};
 use crate::schedule::{CyclicClock, Ramp, Tracker};
 use crate::switching::periodic_switch;
-use crate::unit_vector::{ascent, unit};
+use crate::unit_vector::{ascent, newton_ascent, unit};
 use crate::{
     GradientConfig, GradientEsc, GradientUnitVectorEsc, MonitoringEsc, MonitoringObserverConfig,
-    MonitoringObserverEsc, SwitchingConfig, SwitchingEsc,
+    MonitoringObserverEsc, NewtonConfig, NewtonEsc, NewtonUnitVectorEsc, SwitchingConfig,
+    SwitchingEsc,
 };
 
 /// Whether any of `values` is NaN or infinite, without a branch per value: `v - v` is +0 for a
@@ -460,19 +462,16 @@ impl<const K: usize> SwitchingLanes<K> {
     }
 }
 
-/// `K` gradient-based dither controllers ([`GradientEsc`], Fig. 1.5) of one configuration,
-/// stepped together, with capacity `N` and the `n` inputs in use.
-///
-/// The lanes share the clock and the dither's oscillator (one phase per input for every
-/// lane); what differs per lane is the high-pass state, the gradient estimate and the estimate
-/// `theta_hat`. Every lane computes what the single controller computes for its run from the
-/// same source (the dither front's high-pass, demodulation, Euler step and dithered input,
-/// each written over [`Lane`]). The lanes move every input at every step, as the single
-/// controller does, with no limits.
+/// The dither front of `K` lanes of one configuration, as [`DitherFront`] is a single dither
+/// controller's: the clock and the dither's oscillator, shared (one phase per input for every
+/// lane); per lane the high-pass state, the gradient estimate and the estimate `theta_hat`.
+/// A step is [`FrontLanes::measure`], which changes nothing, then [`FrontLanes::take`], the
+/// law's own work and [`FrontLanes::finish`].
 #[derive(Clone, Debug)]
-pub struct GradientLanes<const N: usize, const K: usize> {
-    /// The controller the configuration built, never stepped: its checked parameters.
-    params: GradientEsc<N>,
+struct FrontLanes<const N: usize, const K: usize> {
+    /// The front end a single controller of the configuration built, never stepped: its
+    /// checked parameters.
+    params: DitherFront<N>,
     k: u64,
     phase: Phase<N>,
     started: bool,
@@ -481,11 +480,17 @@ pub struct GradientLanes<const N: usize, const K: usize> {
     gradient: [[f64; K]; N],
 }
 
-impl<const N: usize, const K: usize> GradientLanes<N, K> {
-    /// `K` controllers of `config` with `n` inputs in use, before their first step. Refused:
-    /// every configuration [`GradientEsc::with_inputs`] refuses, and `K = 0` (as
-    /// [`ConfigError::OutOfRange`]).
-    pub fn new(config: GradientConfig<N>, n: usize) -> Result<Self, ConfigError> {
+/// Every lane's measurement through the high-pass, not yet taken.
+struct Measure<const K: usize> {
+    t_s: f64,
+    y_hp: [f64; K],
+    /// The high-pass state after it.
+    low: [f64; K],
+}
+
+impl<const N: usize, const K: usize> FrontLanes<N, K> {
+    /// The lanes of `params` before their first step; refused for `K = 0`.
+    fn new(params: DitherFront<N>) -> Result<Self, ConfigError> {
         if K == 0 {
             return Err(ConfigError::OutOfRange {
                 name: "lanes",
@@ -493,9 +498,8 @@ impl<const N: usize, const K: usize> GradientLanes<N, K> {
                 allowed: "must be at least 1",
             });
         }
-        let params = GradientEsc::with_inputs(config, n)?;
         Ok(Self {
-            phase: params.front().dither().phase_at(0),
+            phase: params.dither().phase_at(0),
             params,
             k: 0,
             started: false,
@@ -505,10 +509,108 @@ impl<const N: usize, const K: usize> GradientLanes<N, K> {
         })
     }
 
+    #[inline(always)]
+    fn inputs(&self) -> usize {
+        self.params.inputs()
+    }
+
+    /// The step's time and every lane's `y` (`theta` and `u` having `n` columns) through the
+    /// high-pass, as [`DitherFront::begin`] makes them; nothing changes.
+    #[inline(always)]
+    fn measure(
+        &self,
+        y: &[f64; K],
+        theta: &[[f64; K]],
+        u: &[[f64; K]],
+    ) -> Result<Measure<K>, LaneError> {
+        let n = self.inputs();
+        check(n, y, theta)?;
+        if u.len() != n {
+            return Err(LaneError::Columns {
+                expected: n,
+                got: u.len(),
+            });
+        }
+        let y = <[f64; K]>::splat(self.params.sense()).mul(*y);
+        // The first measurement starts the high-pass at itself.
+        let mut low = if self.started { self.low } else { y };
+        let (y_hp, _) = highpass(&mut low, self.params.poles().0, y);
+        Ok(Measure {
+            t_s: crate::math::step_time(self.k, self.params.dt()),
+            y_hp,
+            low,
+        })
+    }
+
+    /// Takes `m`: at the first step `theta` becomes `theta_hat(0)`; the high-pass moves on, and
+    /// the gradient estimates take `M_i y_hp` (`demod` holds `M_i` at this step) through
+    /// their low-pass.
+    #[inline(always)]
+    fn take(&mut self, m: &Measure<K>, theta: &[[f64; K]], demod: &[f64; N]) {
+        if !self.started {
+            for (th, column) in self.theta_hat.iter_mut().zip(theta) {
+                *th = *column;
+            }
+            self.started = true;
+        }
+        self.low = m.low;
+        let pole = self.params.poles().1;
+        for i in 0..self.inputs() {
+            demodulate(&mut self.gradient[i], pole, demod[i], m.y_hp);
+        }
+    }
+
+    /// Ends the step as [`DitherFront::finish`] does with no limits: `theta_hat += dt u`, the
+    /// clock and the oscillator on by one step, then `theta = theta_hat + S(t + dt)`.
+    #[inline(always)]
+    fn finish(&mut self, u: &[[f64; K]], theta: &mut [[f64; K]]) {
+        let n = self.inputs();
+        let dither = self.params.dither();
+        let dt = dither.dt();
+        for (th, &ui) in self.theta_hat.iter_mut().zip(u).take(n) {
+            *th = euler(*th, ui, dt);
+        }
+        self.k = self.k.wrapping_add(1);
+        dither.advance(&mut self.phase, self.k, n);
+        let a = dither.amplitude();
+        for i in 0..n {
+            theta[i] = dithered(self.theta_hat[i], a[i], self.phase.sin[i]);
+        }
+    }
+}
+
+/// `K` gradient-based dither controllers ([`GradientEsc`], Fig. 1.5) of one configuration,
+/// stepped together, with capacity `N` and the `n` inputs in use.
+///
+/// Every lane computes what the single controller computes for its run from the same source:
+/// the dither front's high-pass, demodulation, Euler step and dithered input and the gradient
+/// law's rate, each written over [`Lane`]. The lanes move every input at every step, as the
+/// single controller does, with no limits.
+#[derive(Clone, Debug)]
+pub struct GradientLanes<const N: usize, const K: usize> {
+    front: FrontLanes<N, K>,
+    gain: f64,
+    /// `2 / a_i`.
+    demod: [f64; N],
+}
+
+impl<const N: usize, const K: usize> GradientLanes<N, K> {
+    /// `K` controllers of `config` with `n` inputs in use, before their first step. Refused:
+    /// every configuration [`GradientEsc::with_inputs`] refuses, and `K = 0` (as
+    /// [`ConfigError::OutOfRange`]).
+    pub fn new(config: GradientConfig<N>, n: usize) -> Result<Self, ConfigError> {
+        let single = GradientEsc::with_inputs(config, n)?;
+        Ok(Self {
+            front: FrontLanes::new(*single.front())?,
+            gain: config.gain,
+            demod: *single.demodulation(),
+        })
+    }
+
     /// The number of inputs `n` of every lane.
     #[must_use]
     pub fn inputs(&self) -> usize {
-        self.params.front().inputs()
+        self.front.inputs()
     }
 
     /// One step of every lane: `y[j]` is lane `j`'s measurement at its input, `theta[i][j]` its
@@ -525,96 +627,88 @@ impl<const N: usize, const K: usize> GradientLanes<N, K> {
         theta: &mut [[f64; K]],
         u: &mut [[f64; K]],
     ) -> Result<f64, LaneError> {
-        let front = self.params.front();
+        let front = &mut self.front;
+        let m = front.measure(y, theta, u)?;
         let n = front.inputs();
-        check(n, y, theta)?;
-        if u.len() != n {
-            return Err(LaneError::Columns {
-                expected: n,
-                got: u.len(),
-            });
-        }
-        let dither = front.dither();
-        let dt = dither.dt();
-        let (highpass_pole, gradient_pole) = front.poles();
-        let (gain, demod, a) = (
-            self.params.config().gain,
-            self.params.demodulation(),
-            dither.amplitude(),
-        );
-        let t_s = crate::math::step_time(self.k, dt);
-        let y = <[f64; K]>::splat(front.sense()).mul(*y);
-        if !self.started {
-            for (th, column) in self.theta_hat.iter_mut().zip(theta.iter()) {
-                *th = *column;
-            }
-            self.low = y;
-            self.started = true;
-        }
-        let (y_hp, _) = highpass(&mut self.low, highpass_pole, y);
+        let mut demod = [0.0; N];
         for i in 0..n {
-            demodulate(
-                &mut self.gradient[i],
-                gradient_pole,
-                demod[i] * self.phase.sin[i],
-                y_hp,
-            );
-            u[i] = rate(gain, self.gradient[i]);
-            self.theta_hat[i] = euler(self.theta_hat[i], u[i], dt);
+            demod[i] = self.demod[i] * front.phase.sin[i];
         }
-        self.k = self.k.wrapping_add(1);
-        dither.advance(&mut self.phase, self.k, n);
+        front.take(&m, theta, &demod);
         for i in 0..n {
-            theta[i] = dithered(self.theta_hat[i], a[i], self.phase.sin[i]);
+            u[i] = rate(self.gain, front.gradient[i]);
         }
-        Ok(t_s)
+        front.finish(u, theta);
+        Ok(m.t_s)
     }
 }
 
-/// `K` gradient-based unit-vector controllers ([`GradientUnitVectorEsc`], arXiv 2508.08485) of
-/// one configuration, stepped together, with capacity `N` and the `n` inputs in use.
+/// `K` Newton-based dither controllers ([`NewtonEsc`], Fig. 1.6, eq. 1.8) of one
+/// configuration, stepped together, with capacity `N` and the `n` inputs in use.
 ///
-/// As the single controller runs the gradient controller with gain zero as its estimator and
-/// moves its own estimate at the relay speed `k` along the estimated ascent, these lanes run
-/// [`GradientLanes`] with gain zero and move each lane's estimate by the single controller's
-/// own unit-vector law, lane by lane.
+/// On [`GradientLanes`]' front each lane keeps its own Hessian estimate and Riccati estimate
+/// `Gamma` of its inverse (`N x N` per lane), computed by the single controller's own Hessian
+/// update, Riccati step and rate, written over [`Lane`]. The guard acts per lane as the single
+/// controller's does: a lane whose `Gamma` leaves it starts again from `initial_gamma I`
+/// ([`NewtonLanes::guarded`] says which did at the last step).
 #[derive(Clone, Debug)]
-pub struct GradientUnitVectorLanes<const N: usize, const K: usize> {
-    estimator: GradientLanes<N, K>,
+pub struct NewtonLanes<const N: usize, const K: usize> {
+    front: FrontLanes<N, K>,
     gain: f64,
-    started: bool,
-    theta_hat: [[f64; K]; N],
+    hessian_pole: f64,
+    /// `dt` times the Riccati rate.
+    riccati: f64,
+    gamma_limit: f64,
+    initial_gamma: f64,
+    hessian: [[[f64; K]; N]; N],
+    gamma: [[[f64; K]; N]; N],
+    /// The Riccati step's `H Gamma` and its result before the guard (scratch: every entry
+    /// read is written first).
+    product: [[[f64; K]; N]; N],
+    next: [[[f64; K]; N]; N],
+    guarded: [bool; K],
 }
 
-impl<const N: usize, const K: usize> GradientUnitVectorLanes<N, K> {
-    /// `K` controllers of `config` (whose `gain` is the relay speed `k`) with `n` inputs in
-    /// use, before their first step. Refused: every configuration
-    /// [`GradientUnitVectorEsc::with_inputs`] refuses, and `K = 0`.
-    pub fn new(config: GradientConfig<N>, n: usize) -> Result<Self, ConfigError> {
-        GradientUnitVectorEsc::with_inputs(config, n)?;
+impl<const N: usize, const K: usize> NewtonLanes<N, K> {
+    /// `K` controllers of `config` with `n` inputs in use, before their first step. Refused:
+    /// every configuration [`NewtonEsc::with_inputs`] refuses, and `K = 0` (as
+    /// [`ConfigError::OutOfRange`]).
+    pub fn new(config: NewtonConfig<N>, n: usize) -> Result<Self, ConfigError> {
+        let single = NewtonEsc::with_inputs(config, n)?;
+        let mut gamma = [[[0.0; K]; N]; N];
+        for (i, row) in gamma.iter_mut().enumerate().take(n) {
+            row[i] = [config.initial_gamma; K];
+        }
         Ok(Self {
-            estimator: GradientLanes::new(
-                GradientConfig {
-                    gain: 0.0,
-                    ..config
-                },
-                n,
-            )?,
+            front: FrontLanes::new(*single.front())?,
             gain: config.gain,
-            started: false,
-            theta_hat: [[0.0; K]; N],
+            hessian_pole: single.hessian_pole(),
+            riccati: config.dt_s * config.riccati,
+            gamma_limit: config.gamma_limit,
+            initial_gamma: config.initial_gamma,
+            hessian: [[[0.0; K]; N]; N],
+            gamma,
+            product: [[[0.0; K]; N]; N],
+            next: [[[0.0; K]; N]; N],
+            guarded: [false; K],
         })
     }
 
     /// The number of inputs `n` of every lane.
     #[must_use]
     pub fn inputs(&self) -> usize {
-        self.estimator.inputs()
+        self.front.inputs()
     }
 
-    /// One step of every lane, as [`GradientLanes::step`] makes it: `theta` is set to each
-    /// lane's `theta_hat + S(t + dt)` and `u` to the rate of its estimate, as
-    /// [`GradientUnitVectorEsc`]'s step sets them. Returns the step's time (s).
+    /// Which lanes' guard acted at the last step (their single controller reported
+    /// [`crate::Fault::RiccatiGuard`]).
+    #[must_use]
+    pub fn guarded(&self) -> [bool; K] {
+        self.guarded
+    }
+
+    /// One step of every lane, as [`GradientLanes::step`] makes it, with the Newton law's rate
+    /// as [`NewtonEsc`]'s step computes it. Returns the step's time (s).
     ///
     /// # Errors
     /// As [`GradientLanes::step`]; nothing changes then.
@@ -625,7 +719,139 @@ impl<const N: usize, const K: usize> GradientUnitVectorLanes<N, K> {
         theta: &mut [[f64; K]],
         u: &mut [[f64; K]],
     ) -> Result<f64, LaneError> {
-        let n = self.inputs();
+        let m = self.front.measure(y, theta, u)?;
+        let n = self.front.inputs();
+        let (d, demod) = demodulation(&self.front.phase.sin, self.front.params.amplitude(), n);
+        self.front.take(&m, theta, &demod);
+        hessian_update(
+            &mut self.hessian,
+            &d,
+            self.front.params.amplitude(),
+            self.hessian_pole,
+            m.y_hp,
+            n,
+        );
+        let next = &mut self.next;
+        let sq = riccati_next(
+            &self.gamma,
+            &self.hessian,
+            self.riccati,
+            &mut self.product,
+            next,
+            n,
+        );
+        // The guard, per lane.
+        for j in 0..K {
+            let norm = libm::sqrt(sq[j]);
+            self.guarded[j] = norm.is_nan() || norm > self.gamma_limit;
+        }
+        for (i, (row, next_row)) in self.gamma.iter_mut().zip(next.iter()).enumerate().take(n) {
+            for (m, (g, v)) in row.iter_mut().zip(next_row).enumerate().take(n) {
+                let reset = if i == m { self.initial_gamma } else { 0.0 };
+                for j in 0..K {
+                    g[j] = if self.guarded[j] { reset } else { v[j] };
+                }
+            }
+        }
+        for i in 0..n {
+            u[i] = newton_rate(&self.gamma[i], &self.front.gradient, self.gain, n);
+        }
+        self.front.finish(u, theta);
+        Ok(m.t_s)
+    }
+}
+
+/// Dither lanes with gain zero as the estimator of a unit-vector law: their step, their front
+/// and the direction the law moves each lane's estimate along (in the maximized sense).
+trait EstimatorLanes<const N: usize, const K: usize>: Clone {
+    fn step(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+        u: &mut [[f64; K]],
+    ) -> Result<f64, LaneError>;
+    fn front(&self) -> &FrontLanes<N, K>;
+    fn direction(&self, lane: usize) -> [f64; N];
+}
+
+impl<const N: usize, const K: usize> EstimatorLanes<N, K> for GradientLanes<N, K> {
+    #[inline(always)]
+    fn step(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+        u: &mut [[f64; K]],
+    ) -> Result<f64, LaneError> {
+        GradientLanes::step(self, y, theta, u)
+    }
+    #[inline(always)]
+    fn front(&self) -> &FrontLanes<N, K> {
+        &self.front
+    }
+    #[inline(always)]
+    fn direction(&self, lane: usize) -> [f64; N] {
+        let (g, sense) = (&self.front.gradient, self.front.params.sense());
+        let mut d = [0.0; N];
+        for (di, gi) in d.iter_mut().zip(g).take(self.front.inputs()) {
+            *di = ascent(gi[lane], sense);
+        }
+        d
+    }
+}
+
+impl<const N: usize, const K: usize> EstimatorLanes<N, K> for NewtonLanes<N, K> {
+    #[inline(always)]
+    fn step(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+        u: &mut [[f64; K]],
+    ) -> Result<f64, LaneError> {
+        NewtonLanes::step(self, y, theta, u)
+    }
+    #[inline(always)]
+    fn front(&self) -> &FrontLanes<N, K> {
+        &self.front
+    }
+    #[inline(always)]
+    fn direction(&self, lane: usize) -> [f64; N] {
+        // The single controller's: `Gamma` and `G` in the user's units.
+        let (n, sense) = (self.front.inputs(), self.front.params.sense());
+        let mut g = [0.0; N];
+        for (gi, column) in g.iter_mut().zip(&self.front.gradient).take(n) {
+            *gi = column[lane] * sense;
+        }
+        let mut d = [0.0; N];
+        for (di, rows) in d.iter_mut().zip(&self.gamma).take(n) {
+            let mut row = [0.0; N];
+            for (r, v) in row.iter_mut().zip(rows).take(n) {
+                *r = v[lane] * sense;
+            }
+            *di = newton_ascent(&row, &g, &[true; N], n);
+        }
+        d
+    }
+}
+
+/// The unit-vector law's lanes on the estimator lanes `E` (gain zero): each lane's own
+/// estimate, moved at the relay speed `k` along its estimator's direction.
+#[derive(Clone, Debug)]
+struct UnitVectorLanes<E, const N: usize, const K: usize> {
+    estimator: E,
+    gain: f64,
+    started: bool,
+    theta_hat: [[f64; K]; N],
+}
+
+impl<E: EstimatorLanes<N, K>, const N: usize, const K: usize> UnitVectorLanes<E, N, K> {
+    #[inline(always)]
+    fn step(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+        u: &mut [[f64; K]],
+    ) -> Result<f64, LaneError> {
+        let n = self.estimator.front().inputs();
         if theta.len() != n || u.len() != n {
             return Err(LaneError::Columns {
                 expected: n,
@@ -642,15 +868,9 @@ impl<const N: usize, const K: usize> GradientUnitVectorLanes<N, K> {
             }
             self.started = true;
         }
-        let front = self.estimator.params.front();
-        let (sense, dt) = (front.sense(), front.dt());
-        let g = &self.estimator.gradient;
+        let dt = self.estimator.front().params.dt();
         for j in 0..K {
-            let mut d = [0.0; N];
-            for i in 0..n {
-                d[i] = ascent(g[i][j], sense);
-            }
-            let rates = unit(&d, self.gain, n);
+            let rates = unit(&self.estimator.direction(j), self.gain, n);
             for i in 0..n {
                 let th = euler(self.theta_hat[i][j], rates[i], dt);
                 self.theta_hat[i][j] = th;
@@ -661,6 +881,86 @@ impl<const N: usize, const K: usize> GradientUnitVectorLanes<N, K> {
         Ok(t_s)
     }
 }
+
+/// A public unit-vector lanes type on its estimator lanes.
+macro_rules! unit_vector_lanes {
+    ($(#[$doc:meta])* $name:ident, $single:ident, $estimator:ident, $config:ident) => {
+        $(#[$doc])*
+        #[derive(Clone, Debug)]
+        pub struct $name<const N: usize, const K: usize>(
+            UnitVectorLanes<$estimator<N, K>, N, K>,
+        );
+
+        impl<const N: usize, const K: usize> $name<N, K> {
+            #[doc = concat!(
+                "`K` controllers of `config` (whose `gain` is the relay speed `k`) with `n` ",
+                "inputs in use, before their first step. Refused: every configuration [`",
+                stringify!($single),
+                "::with_inputs`] refuses, and `K = 0`."
+            )]
+            pub fn new(config: $config<N>, n: usize) -> Result<Self, ConfigError> {
+                $single::with_inputs(config, n)?;
+                Ok(Self(UnitVectorLanes {
+                    estimator: $estimator::new($config { gain: 0.0, ..config }, n)?,
+                    gain: config.gain,
+                    started: false,
+                    theta_hat: [[0.0; K]; N],
+                }))
+            }
+
+            /// The number of inputs `n` of every lane.
+            #[must_use]
+            pub fn inputs(&self) -> usize {
+                self.0.estimator.front().inputs()
+            }
+
+            #[doc = concat!(
+                "One step of every lane, as the estimator's lanes make it: `theta` is set to ",
+                "each lane's `theta_hat + S(t + dt)` and `u` to the rate of its estimate, as [`",
+                stringify!($single),
+                "`]'s step sets them. Returns the step's time (s).\n\n# Errors\n",
+                "[`LaneError::NonFinite`] when a measurement is not finite, ",
+                "[`LaneError::Columns`] when `theta` or `u` does not have `n` columns; nothing ",
+                "changes then."
+            )]
+            #[inline(always)]
+            pub fn step(
+                &mut self,
+                y: &[f64; K],
+                theta: &mut [[f64; K]],
+                u: &mut [[f64; K]],
+            ) -> Result<f64, LaneError> {
+                self.0.step(y, theta, u)
+            }
+        }
+    };
+}
+
+unit_vector_lanes!(
+    /// `K` gradient-based unit-vector controllers ([`GradientUnitVectorEsc`], arXiv
+    /// 2508.08485) of one configuration, stepped together, with capacity `N` and the `n`
+    /// inputs in use.
+    ///
+    /// As the single controller runs the gradient controller with gain zero as its estimator
+    /// and moves its own estimate at the relay speed `k` along the estimated ascent, these
+    /// lanes run [`GradientLanes`] with gain zero and move each lane's estimate by the single
+    /// controller's own unit-vector law, lane by lane.
+    GradientUnitVectorLanes,
+    GradientUnitVectorEsc,
+    GradientLanes,
+    GradientConfig
+);
+
+unit_vector_lanes!(
+    /// `K` Newton-based unit-vector controllers ([`NewtonUnitVectorEsc`], arXiv 2508.08485) of
+    /// one configuration, stepped together, with capacity `N` and the `n` inputs in use: the
+    /// Newton direction `-Gamma G_hat` of [`NewtonLanes`] with gain zero, lane by lane, as
+    /// [`GradientUnitVectorLanes`] does with the gradient.
+    NewtonUnitVectorLanes,
+    NewtonUnitVectorEsc,
+    NewtonLanes,
+    NewtonConfig
+);
 
 #[cfg(test)]
 mod tests {
@@ -899,12 +1199,16 @@ mod tests {
     /// `starts` on the map `f` for `steps` steps, comparing every step's time, every rate and
     /// every input bit for bit; returns the lanes' inputs at the end.
     fn dither_against_single<const M: usize, C: Controller>(
-        mut step: impl FnMut(&[f64; K], &mut [[f64; K]], &mut [[f64; K]]) -> Result<f64, LaneError>,
+        mut step: impl FnMut(
+            &[f64; K],
+            &mut [[f64; K]],
+            &mut [[f64; K]],
+        ) -> Result<(f64, [bool; K]), LaneError>,
         singles: &mut [C; K],
         starts: [[f64; M]; K],
         f: impl Fn(&[f64; M]) -> f64,
         steps: usize,
-    ) -> [[f64; M]; K] {
+    ) -> ([[f64; M]; K], u64) {
         let mut theta = [[0.0; K]; M];
         let mut rates = [[0.0; K]; M];
         let mut xs = starts;
@@ -914,12 +1218,16 @@ mod tests {
             }
         }
         let mut u = [0.0; M];
+        let mut guards = 0;
         for k in 0..steps {
             let y: [f64; K] = core::array::from_fn(|j| f(&core::array::from_fn(|i| theta[i][j])));
-            let t = step(&y, &mut theta, &mut rates).unwrap();
+            let (t, guarded) = step(&y, &mut theta, &mut rates).unwrap();
             for j in 0..K {
                 let step = singles[j].step(f(&xs[j]), &mut xs[j], &mut u);
-                assert_eq!(step.fault, None, "k = {k}");
+                let guard = matches!(step.fault, Some(crate::Fault::RiccatiGuard { .. }));
+                assert!(step.fault.is_none() || guard, "k = {k}: {:?}", step.fault);
+                assert_eq!(guarded[j], guard, "k = {k}, lane {j}");
+                guards += u64::from(guard);
                 assert_eq!(t.to_bits(), step.t_s.to_bits(), "k = {k}");
                 for i in 0..M {
                     assert_eq!(rates[i][j].to_bits(), u[i].to_bits(), "k = {k}, lane {j}");
@@ -927,7 +1235,7 @@ mod tests {
                 }
             }
         }
-        xs
+        (xs, guards)
     }
 
     /// [`dither_against_single`] for the gradient law: lanes of capacity 8 against
@@ -942,12 +1250,95 @@ mod tests {
         let mut singles: [GradientEsc<M>; K] =
             core::array::from_fn(|_| GradientEsc::new(config).unwrap());
         dither_against_single(
-            |y, theta, u| lanes.step(y, theta, u),
+            |y, theta, u| Ok((lanes.step(y, theta, u)?, [false; K])),
             &mut singles,
             starts,
             f,
             steps,
         )
+        .0
+    }
+
+    /// `config` in arrays of capacity 8, its first `M` entries in use.
+    fn widen_newton<const M: usize>(config: NewtonConfig<M>) -> NewtonConfig<8> {
+        let g = widen(GradientConfig {
+            dt_s: config.dt_s,
+            amplitude: config.amplitude,
+            frequency: config.frequency,
+            highpass: config.highpass,
+            lowpass: None,
+            gain: config.gain,
+            goal: config.goal,
+            coincidence_tol: config.coincidence_tol,
+        });
+        NewtonConfig {
+            dt_s: config.dt_s,
+            amplitude: g.amplitude,
+            frequency: g.frequency,
+            highpass: config.highpass,
+            gradient_lowpass: config.gradient_lowpass,
+            hessian_lowpass: config.hessian_lowpass,
+            riccati: config.riccati,
+            initial_gamma: config.initial_gamma,
+            gamma_limit: config.gamma_limit,
+            gain: config.gain,
+            goal: config.goal,
+            coincidence_tol: config.coincidence_tol,
+        }
+    }
+
+    #[test]
+    fn every_newton_lane_is_the_single_controller_bit_for_bit_guard_and_all() {
+        // The defaults on the ch. 2.8 map for 3 s, from starts where the Hessian differs.
+        let config = NewtonConfig::<2>::default();
+        let run = |config: NewtonConfig<2>, steps| {
+            let mut lanes = NewtonLanes::<8, K>::new(widen_newton(config), 2).unwrap();
+            let mut singles: [NewtonEsc<2>; K] =
+                core::array::from_fn(|_| NewtonEsc::new(config).unwrap());
+            dither_against_single(
+                |y, theta, u| {
+                    let t = lanes.step(y, theta, u)?;
+                    Ok((t, lanes.guarded()))
+                },
+                &mut singles,
+                STARTS,
+                |x| h(x[0], x[1]),
+                steps,
+            )
+        };
+        let (ends, guards) = run(config, 30_000);
+        assert_eq!(guards, 0);
+        // The Newton law (k = 10) has brought every lane within 0.1 of the optimum.
+        for x in ends {
+            assert!(x[0].hypot(x[1]) < 0.1, "{x:?}");
+        }
+        // A guard barely above |Gamma(0)| = 0.0071: it acts, in each lane where and when it
+        // acts in the lane's single controller.
+        let tight = NewtonConfig {
+            gamma_limit: 0.0075,
+            ..config
+        };
+        let (_, guards) = run(tight, 5_000);
+        assert!(guards > 0, "the guard never acted");
+    }
+
+    #[test]
+    fn every_newton_unit_vector_lane_is_the_single_controller_bit_for_bit() {
+        let config = NewtonUnitVectorEsc::<2>::default_config();
+        let mut lanes = NewtonUnitVectorLanes::<8, K>::new(widen_newton(config), 2).unwrap();
+        let mut singles: [NewtonUnitVectorEsc<2>; K] =
+            core::array::from_fn(|_| NewtonUnitVectorEsc::new(config).unwrap());
+        let (ends, _) = dither_against_single(
+            |y, theta, u| Ok((lanes.step(y, theta, u)?, [false; K])),
+            &mut singles,
+            STARTS,
+            |x| h(x[0], x[1]),
+            30_000,
+        );
+        for (x, x0) in ends.iter().zip(STARTS) {
+            let r = |p: &[f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
+            assert!(r(x) < r(&x0) - 0.5 || r(x) < 0.2, "{x:?} from {x0:?}");
+        }
     }
 
     #[test]
@@ -963,8 +1354,8 @@ mod tests {
             let mut lanes = GradientUnitVectorLanes::<8, K>::new(widen(config), 2).unwrap();
             let mut singles: [GradientUnitVectorEsc<2>; K] =
                 core::array::from_fn(|_| GradientUnitVectorEsc::new(config).unwrap());
-            let ends = dither_against_single(
-                |y, theta, u| lanes.step(y, theta, u),
+            let (ends, _) = dither_against_single(
+                |y, theta, u| Ok((lanes.step(y, theta, u)?, [false; K])),
                 &mut singles,
                 STARTS,
                 |x| sign * h(x[0], x[1]),
@@ -1032,7 +1423,7 @@ mod tests {
             })
         );
         assert_eq!(theta, [[1.0, 2.0], [3.0, 4.0]]);
-        assert!(!lanes.started);
+        assert!(!lanes.front.started);
         assert!(GradientLanes::<2, 0>::new(GradientConfig::default(), 2).is_err());
         assert!(GradientLanes::<2, 2>::new(GradientConfig::default(), 3).is_err());
         let mut relay =
@@ -1043,7 +1434,7 @@ mod tests {
             Err(LaneError::NonFinite { lane: 0 })
         );
         assert_eq!(theta, [[1.0, 2.0], [3.0, 4.0]]);
-        assert!(!relay.started);
+        assert!(!relay.0.started);
     }
 
     #[test]

@@ -27,7 +27,7 @@ pub use gradient::{GradientConfig, GradientEsc};
 pub use hybrid::{HybridConfig, HybridEsc, HybridPhase};
 pub use lanes::{
     GradientLanes, GradientUnitVectorLanes, LaneError, LaneStep, MonitoringLanes,
-    MonitoringObserverLanes, SwitchingLanes,
+    MonitoringObserverLanes, NewtonLanes, NewtonUnitVectorLanes, SwitchingLanes,
 };
 pub use limits::Limits;
 pub use monitoring::{

@@ -7,6 +7,7 @@ use crate::dither::{
     COINCIDENCE_FREE_INPUTS,
 };
 use crate::error::{finite, positive, ConfigError};
+use crate::lane::Lane;
 use crate::limits::{Limiter, Limits};
 use crate::schedule::Goal;
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
@@ -265,6 +266,18 @@ impl<const N: usize> NewtonEsc<N> {
     /// words fits any `n`.
     pub const STATE_LEN: usize = FRAME_WORDS + DitherFront::<N>::STATE_WORDS + 2 * N * N;
 
+    /// The front end, for the lanes to read the parameters it checked.
+    #[inline(always)]
+    pub(crate) fn front(&self) -> &DitherFront<N> {
+        &self.front
+    }
+
+    /// The pole of the Hessian estimate's low-pass.
+    #[inline(always)]
+    pub(crate) fn hessian_pole(&self) -> f64 {
+        self.hessian_pole
+    }
+
     fn scaled(&self, m: &[[f64; N]; N]) -> [[f64; N]; N] {
         let mut out = *m;
         for row in &mut out {
@@ -297,32 +310,13 @@ impl<const N: usize> NewtonEsc<N> {
         // products as written (fastest when unrolled), larger ones run `m` outside `j` so the
         // inner loop walks rows (contiguous, independent entries) rather than columns.
         let c = self.front.dt() * self.config.riccati;
-        let mut p = [[0.0; N]; N];
         let mut next = [[0.0; N]; N];
-        let mut sq = 0.0;
+        let sq;
         if N <= COINCIDENCE_FREE_INPUTS {
-            for i in 0..n {
-                for j in 0..n {
-                    let mut acc = 0.0;
-                    for m in 0..n {
-                        acc += h[i][m] * g[m][j];
-                    }
-                    p[i][j] = acc;
-                }
-            }
-            for i in 0..n {
-                for j in i..n {
-                    let mut ghg = 0.0;
-                    for m in 0..n {
-                        ghg += g[i][m] * p[m][j];
-                    }
-                    let v = g[i][j] + c * (g[i][j] - ghg);
-                    next[i][j] = v;
-                    next[j][i] = v;
-                    sq += if i == j { v * v } else { 2.0 * v * v };
-                }
-            }
+            sq = riccati_next(g, h, c, &mut [[0.0; N]; N], &mut next, n);
         } else {
+            let mut p = [[0.0; N]; N];
+            let mut total = 0.0;
             for (p_row, h_row) in p.iter_mut().zip(h).take(n) {
                 for (&him, g_row) in h_row.iter().zip(g).take(n) {
                     for (pij, &gmj) in p_row.iter_mut().zip(g_row).take(n) {
@@ -342,9 +336,10 @@ impl<const N: usize> NewtonEsc<N> {
                     let v = g[i][j] + c * (g[i][j] - ghg[j]);
                     next[i][j] = v;
                     next[j][i] = v;
-                    sq += if i == j { v * v } else { 2.0 * v * v };
+                    total += if i == j { v * v } else { 2.0 * v * v };
                 }
             }
+            sq = total;
         }
         let norm = libm::sqrt(sq);
         if norm.is_nan() || norm > self.config.gamma_limit {
@@ -355,6 +350,106 @@ impl<const N: usize> NewtonEsc<N> {
             None
         }
     }
+}
+
+/// The demodulation signals at one step from the sines `s_i = sin(w_i t)`: `d_i = s_i / a_i`,
+/// which serves both estimates, and the gradient's `M_i = 2 d_i`.
+#[inline(always)]
+pub(crate) fn demodulation<const N: usize>(
+    s: &[f64; N],
+    a: &[f64; N],
+    n: usize,
+) -> ([f64; N], [f64; N]) {
+    let mut d = [0.0; N];
+    let mut m = [0.0; N];
+    for i in 0..n.min(N) {
+        d[i] = s[i] / a[i];
+        m[i] = 2.0 * d[i];
+    }
+    (d, m)
+}
+
+/// The demodulated Hessian estimate `H_ii = 16 (d_i^2 - 1 / (2 a_i^2)) y_hp`,
+/// `H_ij = 4 d_i d_j y_hp`, each through the low-pass of pole `pole`, kept symmetric, over the
+/// leading `n x n` block; for one run or for lanes.
+#[inline(always)]
+pub(crate) fn hessian_update<L: Lane, const N: usize>(
+    hessian: &mut [[L; N]; N],
+    d: &[f64; N],
+    a: &[f64; N],
+    pole: f64,
+    y_hp: L,
+    n: usize,
+) {
+    for i in 0..n.min(N) {
+        let hii = L::splat(16.0 * (d[i] * d[i] - 0.5 / (a[i] * a[i]))).mul(y_hp);
+        lowpass(&mut hessian[i][i], pole, hii);
+        for j in i + 1..n.min(N) {
+            let hij = L::splat(4.0 * d[i] * d[j]).mul(y_hp);
+            lowpass(&mut hessian[i][j], pole, hij);
+            hessian[j][i] = hessian[i][j];
+        }
+    }
+}
+
+/// One Euler step of eq. (1.8), `next = Gamma + c (Gamma - Gamma H Gamma)`, over the leading
+/// `n x n` block, as dot products (the form for small capacities): `P = H Gamma`, then the upper
+/// triangle of `Gamma P`, mirrored (`p` is scratch: every entry read is written first).
+/// Returns the squared Frobenius norm of `next`. For one run or for lanes.
+#[inline(always)]
+pub(crate) fn riccati_next<L: Lane, const N: usize>(
+    g: &[[L; N]; N],
+    h: &[[L; N]; N],
+    c: f64,
+    p: &mut [[L; N]; N],
+    next: &mut [[L; N]; N],
+    n: usize,
+) -> L {
+    let n = n.min(N);
+    for i in 0..n {
+        for j in 0..n {
+            let mut acc = L::splat(0.0);
+            for m in 0..n {
+                acc = acc.add(h[i][m].mul(g[m][j]));
+            }
+            p[i][j] = acc;
+        }
+    }
+    let mut sq = L::splat(0.0);
+    for i in 0..n {
+        for j in i..n {
+            let mut ghg = L::splat(0.0);
+            for m in 0..n {
+                ghg = ghg.add(g[i][m].mul(p[m][j]));
+            }
+            let v = g[i][j].add(L::splat(c).mul(g[i][j].sub(ghg)));
+            next[i][j] = v;
+            next[j][i] = v;
+            let vv = if i == j {
+                v.mul(v)
+            } else {
+                L::splat(2.0).mul(v).mul(v)
+            };
+            sq = sq.add(vv);
+        }
+    }
+    sq
+}
+
+/// The Newton law's rate of one input, `u_i = -k sum_j Gamma_ij G_hat_j` over the `n` inputs
+/// (the sum from `-0`, as `Iterator::sum` starts it); for one run or for lanes.
+#[inline(always)]
+pub(crate) fn newton_rate<L: Lane, const N: usize>(
+    row: &[L; N],
+    gradient: &[L; N],
+    gain: f64,
+    n: usize,
+) -> L {
+    let mut acc = L::splat(-0.0);
+    for (g, d) in row.iter().zip(gradient).take(n) {
+        acc = acc.add(g.mul(*d));
+    }
+    L::splat(-gain).mul(acc)
 }
 
 /// `v I` on the leading `n x n` block, zero elsewhere.
@@ -411,29 +506,14 @@ impl<const N: usize> DitherStep<N> for NewtonEsc<N> {
         };
         let (y_hp, s) = (measured.y_hp, &measured.sines);
         let a = *self.front.amplitude();
-        // `d_i = sin(w_i t) / a_i` serves both estimates; the gradient's `M_i = 2 d_i`.
-        let mut d = [0.0; N];
-        let mut m = [0.0; N];
-        for i in 0..n {
-            d[i] = s[i] / a[i];
-            m[i] = 2.0 * d[i];
-        }
+        let (d, m) = demodulation(s, &a, n);
         self.front.demodulate_gradient(&m, y_hp, n);
-        for i in 0..n {
-            let hii = 16.0 * (d[i] * d[i] - 0.5 / (a[i] * a[i])) * y_hp;
-            lowpass(&mut self.hessian[i][i], self.hessian_pole, hii);
-            for j in i + 1..n {
-                let hij = 4.0 * d[i] * d[j] * y_hp;
-                lowpass(&mut self.hessian[i][j], self.hessian_pole, hij);
-                self.hessian[j][i] = self.hessian[i][j];
-            }
-        }
+        hessian_update(&mut self.hessian, &d, &a, self.hessian_pole, y_hp, n);
         let fault = self.riccati(n);
 
         let gradient = self.front.internal_gradient();
         for (ui, row) in u.iter_mut().zip(&self.gamma) {
-            let acc: f64 = row[..n].iter().zip(gradient).map(|(g, d)| g * d).sum();
-            *ui = -gain * acc;
+            *ui = newton_rate(row, gradient, gain, n);
         }
         // At a bound, the projected Newton step: an estimate its bound holds drops out, and the
         // free ones move with their own block of `Gamma` on their own gradient, so they settle

@@ -172,13 +172,7 @@ impl<const N: usize> Estimator<N> for NewtonEsc<N> {
         let mut d = [0.0; N];
         for ((di, row), &fi) in d.iter_mut().zip(&gamma).zip(free).take(n) {
             if fi {
-                let mut acc = 0.0;
-                for ((a, b), &fj) in row.iter().zip(&g).zip(free).take(n) {
-                    if fj {
-                        acc += a * b;
-                    }
-                }
-                *di = -acc;
+                *di = newton_ascent(row, &g, free, n);
             }
         }
         d
@@ -190,6 +184,24 @@ impl<const N: usize> Estimator<N> for NewtonEsc<N> {
 #[inline(always)]
 pub(crate) fn ascent(g: f64, sense: f64) -> f64 {
     g * sense * sense
+}
+
+/// The Newton law's direction of one input, `-sum_j Gamma_ij G_j` over the free inputs `j`,
+/// from its row of `Gamma` and the gradient estimate `G`, both in the user's units.
+#[inline(always)]
+pub(crate) fn newton_ascent<const N: usize>(
+    row: &[f64; N],
+    g: &[f64; N],
+    free: &[bool; N],
+    n: usize,
+) -> f64 {
+    let mut acc = 0.0;
+    for ((a, b), &fj) in row.iter().zip(g).zip(free).take(n) {
+        if fj {
+            acc += a * b;
+        }
+    }
+    -acc
 }
 
 /// The relay gain `k` of the defaults: `theta_hat` moves at 0.5 units per second.

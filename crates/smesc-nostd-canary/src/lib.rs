@@ -285,3 +285,34 @@ pub fn firmware_step_gradient_unit_vector_lanes(
 pub fn build_gradient_unit_vector_lanes() -> Result<GradientUnitVectorLanes<2, 4>, ConfigError> {
     GradientUnitVectorLanes::new(GradientUnitVectorEsc::<2>::default_config(), 2)
 }
+
+/// The same four plants with the Newton baseline in lanes: per plant its own Hessian estimate
+/// and `Gamma`, in fixed-size arrays.
+pub fn firmware_step_newton_lanes(
+    lanes: &mut NewtonLanes<2, 4>,
+    y: &[f64; 4],
+    theta: &mut [[f64; 4]; 2],
+    u: &mut [[f64; 4]; 2],
+) -> Result<f64, LaneError> {
+    lanes.step(y, theta, u)
+}
+
+/// The Newton lanes of the baseline's defaults.
+pub fn build_newton_lanes() -> Result<NewtonLanes<2, 4>, ConfigError> {
+    NewtonLanes::new(NewtonConfig::default(), 2)
+}
+
+/// The same four plants with the Newton unit-vector law in lanes.
+pub fn firmware_step_newton_unit_vector_lanes(
+    lanes: &mut NewtonUnitVectorLanes<2, 4>,
+    y: &[f64; 4],
+    theta: &mut [[f64; 4]; 2],
+    u: &mut [[f64; 4]; 2],
+) -> Result<f64, LaneError> {
+    lanes.step(y, theta, u)
+}
+
+/// The unit-vector lanes of the Newton law's defaults.
+pub fn build_newton_unit_vector_lanes() -> Result<NewtonUnitVectorLanes<2, 4>, ConfigError> {
+    NewtonUnitVectorLanes::new(NewtonUnitVectorEsc::<2>::default_config(), 2)
+}

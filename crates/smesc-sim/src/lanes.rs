@@ -4,8 +4,10 @@
 //! ([`smesc_core::MonitoringLanes`]), with the norm observer
 //! ([`smesc_core::MonitoringObserverLanes`]), the periodic switching function, the thesis'
 //! law and Salamah and Özgüner's ([`smesc_core::SwitchingLanes`]), and, with up to
-//! [`DITHER_INPUTS`] inputs, the gradient baseline ([`smesc_core::GradientLanes`]) and its
-//! unit-vector law ([`smesc_core::GradientUnitVectorLanes`]). The report's observers
+//! [`DITHER_INPUTS`] inputs, the dither baselines and their unit-vector laws
+//! ([`smesc_core::GradientLanes`], [`smesc_core::NewtonLanes`],
+//! [`smesc_core::GradientUnitVectorLanes`], [`smesc_core::NewtonUnitVectorLanes`]). The
+//! report's observers
 //! (reach times, residual, effort, switchings, divergence) are kept as arrays beside them, and
 //! the map is evaluated for all lanes at once from the columns of their inputs.
 //!
@@ -23,13 +25,13 @@ use std::time::Instant;
 
 use smesc_core::{
     GradientLanes, GradientUnitVectorLanes, LaneError, MonitoringLanes, MonitoringObserverLanes,
-    SwitchingLanes,
+    NewtonLanes, NewtonUnitVectorLanes, SwitchingLanes,
 };
 
 use crate::engine::{measure, Noise};
 use crate::lockstep::{Batch, Ended};
 use crate::map::{rosenbrock, MapSpec};
-use crate::methods::{AnyController, ControllerSpec, GradientSpec, Method};
+use crate::methods::{AnyController, ControllerSpec, GradientSpec, Method, NewtonSpec};
 use crate::observe::{tail_start, Divergence, Metrics};
 use crate::report::RunOutput;
 use crate::run::faults;
@@ -115,11 +117,11 @@ stepper!(
 );
 stepper!(SwitchingLanes, smesc_core::SwitchingConfig, Switching);
 
-/// A core lanes type of a dither law on the gradient baseline's parameters as a [`Stepper`]
-/// named `$name`, with the rates of its last step: its configuration is that of the
-/// controller specifications named, and a step moves every input.
+/// A core lanes type of a dither law as a [`Stepper`] named `$name`, with the rates of its
+/// last step: its configuration is that of the controller specifications named (a
+/// [`GradientSpec`] or a [`NewtonSpec`]), and a step moves every input.
 macro_rules! dither_stepper {
-    ($name:ident, $lanes:ident, $variant:ident) => {
+    ($name:ident, $lanes:ident, $variant:ident, $spec:ty) => {
         #[derive(Clone)]
         struct $name<const K: usize> {
             lanes: $lanes<DITHER_INPUTS, K>,
@@ -127,7 +129,7 @@ macro_rules! dither_stepper {
         }
 
         impl<const K: usize> Stepper<K> for $name<K> {
-            type Config = GradientSpec;
+            type Config = $spec;
             fn config(spec: &ControllerSpec) -> Option<Self::Config> {
                 match spec {
                     ControllerSpec::$variant(g) => Some(g.clone()),
@@ -161,11 +163,19 @@ macro_rules! dither_stepper {
     };
 }
 
-dither_stepper!(Gradient, GradientLanes, Gradient);
+dither_stepper!(Gradient, GradientLanes, Gradient, GradientSpec);
 dither_stepper!(
     GradientUnitVector,
     GradientUnitVectorLanes,
-    GradientUnitVector
+    GradientUnitVector,
+    GradientSpec
+);
+dither_stepper!(Newton, NewtonLanes, Newton, NewtonSpec);
+dither_stepper!(
+    NewtonUnitVector,
+    NewtonUnitVectorLanes,
+    NewtonUnitVector,
+    NewtonSpec
 );
 
 /// Each lane's `sum_i |u_i|`, summed over the inputs in their order as
@@ -217,6 +227,8 @@ pub(crate) fn run(
         Method::PeriodicSwitching | Method::SalamahOzguner => width!(SwitchingLanes),
         Method::Gradient => width!(Gradient),
         Method::GradientUnitVector => width!(GradientUnitVector),
+        Method::Newton => width!(Newton),
+        Method::NewtonUnitVector => width!(NewtonUnitVector),
         _ => Err(controllers),
     }
 }
@@ -568,18 +580,22 @@ mod tests {
             groups(&narrow, Method::PeriodicSwitching, &x0s, false),
             Some(vec![false, false])
         );
-        // The methods that move one input at a time along a reference are not all there is:
-        // Newton's law is not in lanes yet.
-        assert_eq!(groups(&s, Method::Newton, &x0s, false), None);
+        // Bounded ES is not in lanes.
+        assert_eq!(groups(&s, Method::BoundedEs, &x0s, false), None);
     }
 
     #[test]
-    fn a_sweep_of_the_gradient_laws_runs_in_lanes_and_one_keeping_its_trace_does_not() {
+    fn a_sweep_of_the_dither_laws_runs_in_lanes_and_one_keeping_its_trace_does_not() {
         let x0s: Vec<[f64; 2]> = (0..11)
             .map(|i| [-1.5 + 0.3 * f64::from(i), 1.2 - 0.2 * f64::from(i)])
             .collect();
         let s = scenario(&["t_end=1.0"]);
-        for m in [Method::Gradient, Method::GradientUnitVector] {
+        for m in [
+            Method::Gradient,
+            Method::GradientUnitVector,
+            Method::Newton,
+            Method::NewtonUnitVector,
+        ] {
             assert_eq!(groups(&s, m, &x0s, false), Some(vec![true, true]), "{m:?}");
             assert_eq!(groups(&s, m, &x0s, true), None, "{m:?}");
         }
