@@ -11,6 +11,7 @@
 //! method is named for.
 
 use crate::error::{finite, positive, ConfigError};
+use crate::lane::Lane;
 use crate::limits::{Free, Limiter, Limits};
 use crate::schedule::Goal;
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
@@ -230,7 +231,7 @@ impl BoundedEsc {
         u.fill(0.0);
         let first = !self.started;
         let rho = self.amplitude * self.config.oscillation_size * self.config.frequency_high_rad_s;
-        let phase_offset = self.config.gain * (-self.sense * y);
+        let phase_offset = phase_offset(self.config.gain, self.sense, y);
         // A finite measurement so large that `k C` overflows has no phase either: it is held
         // like a non-finite one, so the rate bound holds for every input.
         if !phase_offset.is_finite() {
@@ -254,13 +255,7 @@ impl BoundedEsc {
         let scale = self.amplitude * self.config.oscillation_size;
         for (i, (th, ui)) in theta.iter_mut().zip(u.iter_mut()).enumerate() {
             let w = self.frequency(i);
-            let phase = w * t_s + phase_offset;
-            let wave = if i % 2 == 0 {
-                libm::cos(phase)
-            } else {
-                libm::sin(phase)
-            };
-            *ui = lim.advance(i, th, scale * w * wave, dt);
+            *ui = lim.advance(i, th, bounded_rate(scale, w, t_s, phase_offset, i), dt);
         }
         self.amplitude *= self.config.decay;
         self.started = true;
@@ -279,6 +274,30 @@ impl BoundedEsc {
             direction_changed: first,
             fault: None,
         }
+    }
+}
+
+/// The phase `k C` the cost `C = -sense y` adds to every dither; for one run or for lanes.
+#[inline(always)]
+pub(crate) fn phase_offset<L: Lane>(gain: f64, sense: f64, y: L) -> L {
+    L::splat(gain).mul(L::splat(-sense).mul(y))
+}
+
+/// The bounded law's rate of input `i` at `t_s`, of dither frequency `w`, with the amplitude
+/// `scale = A a` and the cost's phase `offset`: `scale w cos(w t + offset)` for even `i`, the
+/// sine for odd `i`; for one run or for lanes.
+#[inline(always)]
+pub(crate) fn bounded_rate<L: Lane>(scale: f64, w: f64, t_s: f64, offset: L, i: usize) -> L {
+    let phase = L::splat(w * t_s).add(offset);
+    let wave = if i % 2 == 0 { phase.cos() } else { phase.sin() };
+    L::splat(scale * w).mul(wave)
+}
+
+impl BoundedEsc {
+    /// `+1` maximizing, `-1` minimizing.
+    #[inline(always)]
+    pub(crate) fn sense(&self) -> f64 {
+        self.sense
     }
 }
 

@@ -32,6 +32,10 @@ pub(crate) trait Lane: Copy {
     fn sgn(self) -> Self;
     /// `sgn(sin(pi self))`, without a `sin` (see `math::sgn_sin_pi`).
     fn sgn_sin_pi(self) -> Self;
+    /// `cos(self)`, `libm`'s.
+    fn cos(self) -> Self;
+    /// `sin(self)`, `libm`'s.
+    fn sin(self) -> Self;
     /// `self >= o`.
     fn ge(self, o: Self) -> Self::Mask;
     /// `a` where `m` holds, else `b`.
@@ -81,6 +85,14 @@ impl Lane for f64 {
     #[inline(always)]
     fn sgn_sin_pi(self) -> Self {
         sgn_sin_pi(self)
+    }
+    #[inline(always)]
+    fn cos(self) -> Self {
+        libm::cos(self)
+    }
+    #[inline(always)]
+    fn sin(self) -> Self {
+        libm::sin(self)
     }
     #[inline(always)]
     fn ge(self, o: Self) -> bool {
@@ -149,6 +161,14 @@ impl<const K: usize> Lane for [f64; K] {
     #[inline(always)]
     fn sgn_sin_pi(self) -> Self {
         core::array::from_fn(|j| sgn_sin_pi(self[j]))
+    }
+    #[inline(always)]
+    fn cos(self) -> Self {
+        core::array::from_fn(|j| libm::cos(self[j]))
+    }
+    #[inline(always)]
+    fn sin(self) -> Self {
+        core::array::from_fn(|j| libm::sin(self[j]))
     }
     #[inline(always)]
     fn ge(self, o: Self) -> [bool; K] {

@@ -17,6 +17,7 @@
 //! periodic switching function that skips a band) is refused and changes nothing, so the
 //! caller can hand the runs to single controllers from their start.
 
+use crate::bounded_es::{bounded_rate, phase_offset};
 use crate::dither::{demodulate, dithered, highpass, DitherFront, Phase};
 use crate::error::ConfigError;
 use crate::gradient::rate;
@@ -31,9 +32,9 @@ use crate::schedule::{CyclicClock, Ramp, Tracker};
 use crate::switching::periodic_switch;
 use crate::unit_vector::{ascent, newton_ascent, unit};
 use crate::{
-    GradientConfig, GradientEsc, GradientUnitVectorEsc, MonitoringEsc, MonitoringObserverConfig,
-    MonitoringObserverEsc, NewtonConfig, NewtonEsc, NewtonUnitVectorEsc, SwitchingConfig,
-    SwitchingEsc,
+    BoundedEsConfig, BoundedEsc, GradientConfig, GradientEsc, GradientUnitVectorEsc, MonitoringEsc,
+    MonitoringObserverConfig, MonitoringObserverEsc, NewtonConfig, NewtonEsc, NewtonUnitVectorEsc,
+    SwitchingConfig, SwitchingEsc,
 };
 
 /// Whether any of `values` is NaN or infinite, without a branch per value: `v - v` is +0 for a
@@ -962,6 +963,84 @@ unit_vector_lanes!(
     NewtonConfig
 );
 
+/// `K` bounded-ES controllers ([`BoundedEsc`], Scheinker's law in Xopt's form) of one
+/// configuration, stepped together.
+///
+/// The lanes share the clock and the amplitude factor `A`, which decays by the same factor
+/// after every step of every lane; each lane's cost sets its own phase `k C`, so every lane
+/// takes its own `cos` and `sin` per input (`libm`'s, as the single controller does, from the
+/// same source: [`bounded_es`](crate::bounded_es)'s phase and rate written over [`Lane`]).
+#[derive(Clone, Debug)]
+pub struct BoundedEsLanes<const K: usize> {
+    /// The controller the configuration built, never stepped: its checked parameters.
+    params: BoundedEsc,
+    k: u64,
+    amplitude: f64,
+}
+
+impl<const K: usize> BoundedEsLanes<K> {
+    /// `K` controllers of `config`, before their first step. Refused: every configuration
+    /// [`BoundedEsc::new`] refuses, and `K = 0` (as [`ConfigError::OutOfRange`]).
+    pub fn new(config: BoundedEsConfig) -> Result<Self, ConfigError> {
+        if K == 0 {
+            return Err(ConfigError::OutOfRange {
+                name: "lanes",
+                value: 0.0,
+                allowed: "must be at least 1",
+            });
+        }
+        Ok(Self {
+            params: BoundedEsc::new(config)?,
+            k: 0,
+            amplitude: 1.0,
+        })
+    }
+
+    /// The number of inputs `n` of every lane.
+    #[must_use]
+    pub fn inputs(&self) -> usize {
+        self.params.config().inputs
+    }
+
+    /// One step of every lane: `theta[i][j] += dt u[i][j]` with the rates [`BoundedEsc`]'s step
+    /// computes for lane `j`'s measurement `y[j]`. Returns the step's time (s).
+    ///
+    /// # Errors
+    /// [`LaneError::NonFinite`] when a measurement is not finite or so large that its phase
+    /// `k C` is not (which a single controller holds as non-finite), [`LaneError::Columns`]
+    /// when `theta` or `u` does not have `n` columns; nothing changes then.
+    #[inline(always)]
+    pub fn step(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+        u: &mut [[f64; K]],
+    ) -> Result<f64, LaneError> {
+        let c = *self.params.config();
+        check(c.inputs, y, theta)?;
+        if u.len() != c.inputs {
+            return Err(LaneError::Columns {
+                expected: c.inputs,
+                got: u.len(),
+            });
+        }
+        let offset = phase_offset(c.gain, self.params.sense(), *y);
+        if any_not_finite(&offset) {
+            let lane = offset.iter().position(|v| !v.is_finite()).unwrap_or(0);
+            return Err(LaneError::NonFinite { lane });
+        }
+        let t_s = self.k as f64 * c.dt_s;
+        let scale = self.amplitude * c.oscillation_size;
+        for (i, (column, ui)) in theta.iter_mut().zip(u.iter_mut()).enumerate() {
+            *ui = bounded_rate(scale, self.params.frequency(i), t_s, offset, i);
+            *column = euler(*column, *ui, c.dt_s);
+        }
+        self.amplitude *= c.decay;
+        self.k = self.k.wrapping_add(1);
+        Ok(t_s)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1339,6 +1418,56 @@ mod tests {
             let r = |p: &[f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
             assert!(r(x) < r(&x0) - 0.5 || r(x) < 0.2, "{x:?} from {x0:?}");
         }
+    }
+
+    #[test]
+    fn every_bounded_es_lane_is_the_single_controller_bit_for_bit() {
+        // Maximizing the ch. 2.8 map with a slow decay, for 3 s; and three inputs (a pair and a
+        // lone cosine) minimizing a quadratic.
+        let config = BoundedEsConfig {
+            goal: crate::Goal::Max,
+            decay: 0.99999,
+            ..BoundedEsConfig::at_dt(2, 1e-4)
+        };
+        let mut lanes = BoundedEsLanes::<K>::new(config).unwrap();
+        let mut singles: [BoundedEsc; K] =
+            core::array::from_fn(|_| BoundedEsc::new(config).unwrap());
+        let (ends, _) = dither_against_single(
+            |y, theta, u| Ok((lanes.step(y, theta, u)?, [false; K])),
+            &mut singles,
+            STARTS,
+            |x| h(x[0], x[1]),
+            30_000,
+        );
+        // Averaged, the law climbs the map: every lane's output has risen.
+        for (x, x0) in ends.iter().zip(STARTS) {
+            assert!(h(x[0], x[1]) > h(x0[0], x0[1]), "{x:?} from {x0:?}");
+        }
+        let three = BoundedEsConfig::at_dt(3, 1e-3);
+        let mut lanes = BoundedEsLanes::<K>::new(three).unwrap();
+        let mut singles: [BoundedEsc; K] =
+            core::array::from_fn(|_| BoundedEsc::new(three).unwrap());
+        let q = |x: &[f64; 3]| (x[0] - 0.5).powi(2) + x[1] * x[1] + (x[2] + 0.5).powi(2);
+        let starts = [
+            [0.0; 3],
+            [1.0, 1.0, 1.0],
+            [-1.0, 0.5, 0.0],
+            [0.3, -0.3, -1.0],
+        ];
+        dither_against_single(
+            |y, theta, u| Ok((lanes.step(y, theta, u)?, [false; K])),
+            &mut singles,
+            starts,
+            q,
+            10_000,
+        );
+        // A measurement whose phase overflows is refused, as non-finite.
+        let mut theta = [[0.0; K]; 3];
+        let mut u = [[0.0; K]; 3];
+        assert_eq!(
+            lanes.step(&[0.0, f64::MAX, 0.0, 0.0], &mut theta, &mut u),
+            Err(LaneError::NonFinite { lane: 1 })
+        );
     }
 
     #[test]

@@ -26,7 +26,7 @@ pub use error::{ConfigError, Fault, Slice};
 pub use gradient::{GradientConfig, GradientEsc};
 pub use hybrid::{HybridConfig, HybridEsc, HybridPhase};
 pub use lanes::{
-    GradientLanes, GradientUnitVectorLanes, LaneError, LaneStep, MonitoringLanes,
+    BoundedEsLanes, GradientLanes, GradientUnitVectorLanes, LaneError, LaneStep, MonitoringLanes,
     MonitoringObserverLanes, NewtonLanes, NewtonUnitVectorLanes, SwitchingLanes,
 };
 pub use limits::Limits;

@@ -316,3 +316,18 @@ pub fn firmware_step_newton_unit_vector_lanes(
 pub fn build_newton_unit_vector_lanes() -> Result<NewtonUnitVectorLanes<2, 4>, ConfigError> {
     NewtonUnitVectorLanes::new(NewtonUnitVectorEsc::<2>::default_config(), 2)
 }
+
+/// The same four plants with bounded ES in lanes.
+pub fn firmware_step_bounded_es_lanes(
+    lanes: &mut BoundedEsLanes<4>,
+    y: &[f64; 4],
+    theta: &mut [[f64; 4]; 2],
+    u: &mut [[f64; 4]; 2],
+) -> Result<f64, LaneError> {
+    lanes.step(y, theta, u)
+}
+
+/// The bounded-ES lanes of Xopt's layout at the thesis' sample time.
+pub fn build_bounded_es_lanes() -> Result<BoundedEsLanes<4>, ConfigError> {
+    BoundedEsLanes::new(BoundedEsConfig::at_dt(2, 1e-4))
+}

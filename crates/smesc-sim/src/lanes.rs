@@ -6,8 +6,8 @@
 //! law and Salamah and Özgüner's ([`smesc_core::SwitchingLanes`]), and, with up to
 //! [`DITHER_INPUTS`] inputs, the dither baselines and their unit-vector laws
 //! ([`smesc_core::GradientLanes`], [`smesc_core::NewtonLanes`],
-//! [`smesc_core::GradientUnitVectorLanes`], [`smesc_core::NewtonUnitVectorLanes`]). The
-//! report's observers
+//! [`smesc_core::GradientUnitVectorLanes`], [`smesc_core::NewtonUnitVectorLanes`]), and bounded
+//! ES ([`smesc_core::BoundedEsLanes`]). The report's observers
 //! (reach times, residual, effort, switchings, divergence) are kept as arrays beside them, and
 //! the map is evaluated for all lanes at once from the columns of their inputs.
 //!
@@ -24,8 +24,8 @@
 use std::time::Instant;
 
 use smesc_core::{
-    GradientLanes, GradientUnitVectorLanes, LaneError, MonitoringLanes, MonitoringObserverLanes,
-    NewtonLanes, NewtonUnitVectorLanes, SwitchingLanes,
+    BoundedEsLanes, GradientLanes, GradientUnitVectorLanes, LaneError, MonitoringLanes,
+    MonitoringObserverLanes, NewtonLanes, NewtonUnitVectorLanes, SwitchingLanes,
 };
 
 use crate::engine::{measure, Noise};
@@ -117,14 +117,14 @@ stepper!(
 );
 stepper!(SwitchingLanes, smesc_core::SwitchingConfig, Switching);
 
-/// A core lanes type of a dither law as a [`Stepper`] named `$name`, with the rates of its
-/// last step: its configuration is that of the controller specifications named (a
-/// [`GradientSpec`] or a [`NewtonSpec`]), and a step moves every input.
-macro_rules! dither_stepper {
-    ($name:ident, $lanes:ident, $variant:ident, $spec:ty) => {
+/// A core lanes type of a law that moves every input at every step as a [`Stepper`] named
+/// `$name`, with the rates of its last step: its configuration is that of the controller
+/// specifications named, and `$build` makes the lanes of one (`None` when they do not take it).
+macro_rules! every_input_stepper {
+    ($name:ident, $lanes:ty, $variant:ident, $spec:ty, |$config:ident| $build:expr) => {
         #[derive(Clone)]
         struct $name<const K: usize> {
-            lanes: $lanes<DITHER_INPUTS, K>,
+            lanes: $lanes,
             u: Vec<[f64; K]>,
         }
 
@@ -132,16 +132,14 @@ macro_rules! dither_stepper {
             type Config = $spec;
             fn config(spec: &ControllerSpec) -> Option<Self::Config> {
                 match spec {
-                    ControllerSpec::$variant(g) => Some(g.clone()),
+                    ControllerSpec::$variant(c) => Some(c.clone()),
                     _ => None,
                 }
             }
-            fn new(config: Self::Config) -> Option<Self> {
-                let n = config.amplitude.len();
-                if n > DITHER_INPUTS {
-                    return None;
-                }
-                let lanes = $lanes::new(config.config::<DITHER_INPUTS>(), n).ok()?;
+            fn new($config: Self::Config) -> Option<Self> {
+                let lanes: Option<$lanes> = $build;
+                let lanes = lanes?;
+                let n = lanes.inputs();
                 Some(Self {
                     lanes,
                     u: vec![[0.0; K]; n],
@@ -163,6 +161,25 @@ macro_rules! dither_stepper {
     };
 }
 
+/// [`every_input_stepper!`] for a dither law's lanes of capacity [`DITHER_INPUTS`], whose
+/// specification (a [`GradientSpec`] or a [`NewtonSpec`]) gives the inputs in use.
+macro_rules! dither_stepper {
+    ($name:ident, $lanes:ident, $variant:ident, $spec:ty) => {
+        every_input_stepper!(
+            $name,
+            $lanes<DITHER_INPUTS, K>,
+            $variant,
+            $spec,
+            |config| {
+                let n = config.amplitude.len();
+                (n <= DITHER_INPUTS)
+                    .then(|| $lanes::new(config.config::<DITHER_INPUTS>(), n).ok())
+                    .flatten()
+            }
+        );
+    };
+}
+
 dither_stepper!(Gradient, GradientLanes, Gradient, GradientSpec);
 dither_stepper!(
     GradientUnitVector,
@@ -176,6 +193,13 @@ dither_stepper!(
     NewtonUnitVectorLanes,
     NewtonUnitVector,
     NewtonSpec
+);
+every_input_stepper!(
+    Bounded,
+    BoundedEsLanes<K>,
+    BoundedEs,
+    smesc_core::BoundedEsConfig,
+    |config| BoundedEsLanes::new(config).ok()
 );
 
 /// Each lane's `sum_i |u_i|`, summed over the inputs in their order as
@@ -229,6 +253,7 @@ pub(crate) fn run(
         Method::GradientUnitVector => width!(GradientUnitVector),
         Method::Newton => width!(Newton),
         Method::NewtonUnitVector => width!(NewtonUnitVector),
+        Method::BoundedEs => width!(Bounded),
         _ => Err(controllers),
     }
 }
@@ -580,12 +605,13 @@ mod tests {
             groups(&narrow, Method::PeriodicSwitching, &x0s, false),
             Some(vec![false, false])
         );
-        // Bounded ES is not in lanes.
-        assert_eq!(groups(&s, Method::BoundedEs, &x0s, false), None);
+        // The hybrid is not in lanes.
+        assert_eq!(groups(&s, Method::Hybrid, &x0s, false), None);
     }
 
     #[test]
-    fn a_sweep_of_the_dither_laws_runs_in_lanes_and_one_keeping_its_trace_does_not() {
+    fn a_sweep_of_the_laws_that_move_every_input_runs_in_lanes_and_one_keeping_its_trace_does_not()
+    {
         let x0s: Vec<[f64; 2]> = (0..11)
             .map(|i| [-1.5 + 0.3 * f64::from(i), 1.2 - 0.2 * f64::from(i)])
             .collect();
@@ -595,6 +621,7 @@ mod tests {
             Method::GradientUnitVector,
             Method::Newton,
             Method::NewtonUnitVector,
+            Method::BoundedEs,
         ] {
             assert_eq!(groups(&s, m, &x0s, false), Some(vec![true, true]), "{m:?}");
             assert_eq!(groups(&s, m, &x0s, true), None, "{m:?}");

@@ -229,18 +229,19 @@ fn the_lanes_of_a_noise_free_monitoring_sweep_match_the_single_runs_bit_for_bit(
     }
 }
 
-/// The dither baselines, gradient (Fig. 1.5) and Newton (Fig. 1.6), and their unit-vector laws
-/// (arXiv 2508.08485) in lanes, which move every input at every step: every run as alone, with
-/// the built-in map and with an expression, without noise and with each run's own, eleven runs
-/// (a whole group and a short one) from seeded starts in `[-2, 2]^2`.
+/// The dither baselines, gradient (Fig. 1.5) and Newton (Fig. 1.6), their unit-vector laws
+/// (arXiv 2508.08485) and bounded ES in lanes, which move every input at every step: every run
+/// as alone, with the built-in map and with an expression, without noise and with each run's
+/// own, eleven runs (a whole group and a short one) from seeded starts in `[-2, 2]^2`.
 #[test]
-fn the_lanes_of_a_sweep_of_the_dither_laws_match_the_single_runs_bit_for_bit() {
+fn the_lanes_of_a_sweep_of_the_laws_that_move_every_input_match_the_single_runs_bit_for_bit() {
     let noisy: &[&str] = &["t_end=3.0", "noise.std=0.01", "noise.seed=3"];
     let dither = [
         Method::Gradient,
         Method::Newton,
         Method::GradientUnitVector,
         Method::NewtonUnitVector,
+        Method::BoundedEs,
     ];
     for replace in MAPS {
         for sets in [&["t_end=3.0"][..], noisy] {
