@@ -337,16 +337,23 @@ fn shared_clock<const K: usize>(
     Ok(Tracker::new(inputs, dt_s, period_s, ramp, goal)?.into_parts())
 }
 
+/// Refuses `c` unless it has `n` columns.
+#[inline(always)]
+fn columns<const K: usize>(n: usize, c: &[[f64; K]]) -> Result<(), LaneError> {
+    if c.len() != n {
+        return Err(LaneError::Columns {
+            expected: n,
+            got: c.len(),
+        });
+    }
+    Ok(())
+}
+
 /// The checks every lanes' step makes first: `theta` has `n` columns and every measurement is
 /// finite.
 #[inline(always)]
 fn check<const K: usize>(n: usize, y: &[f64; K], theta: &[[f64; K]]) -> Result<(), LaneError> {
-    if theta.len() != n {
-        return Err(LaneError::Columns {
-            expected: n,
-            got: theta.len(),
-        });
-    }
+    columns(n, theta)?;
     if any_not_finite(y) {
         let lane = y.iter().position(|v| !v.is_finite()).unwrap_or(0);
         return Err(LaneError::NonFinite { lane });
@@ -463,6 +470,18 @@ impl<const K: usize> SwitchingLanes<K> {
     }
 }
 
+/// Refuses `K = 0` lanes (as [`ConfigError::OutOfRange`]).
+fn some_lanes<const K: usize>() -> Result<(), ConfigError> {
+    if K == 0 {
+        return Err(ConfigError::OutOfRange {
+            name: "lanes",
+            value: 0.0,
+            allowed: "must be at least 1",
+        });
+    }
+    Ok(())
+}
+
 /// The dither front of `K` lanes of one configuration, as [`DitherFront`] is a single dither
 /// controller's: the clock and the dither's oscillator, shared (one phase per input for every
 /// lane); per lane the high-pass state, the gradient estimate and the estimate `theta_hat`.
@@ -492,13 +511,7 @@ struct Measure<const K: usize> {
 impl<const N: usize, const K: usize> FrontLanes<N, K> {
     /// The lanes of `params` before their first step; refused for `K = 0`.
     fn new(params: DitherFront<N>) -> Result<Self, ConfigError> {
-        if K == 0 {
-            return Err(ConfigError::OutOfRange {
-                name: "lanes",
-                value: 0.0,
-                allowed: "must be at least 1",
-            });
-        }
+        some_lanes::<K>()?;
         Ok(Self {
             phase: params.dither().phase_at(0),
             params,
@@ -526,12 +539,7 @@ impl<const N: usize, const K: usize> FrontLanes<N, K> {
     ) -> Result<Measure<K>, LaneError> {
         let n = self.inputs();
         check(n, y, theta)?;
-        if u.len() != n {
-            return Err(LaneError::Columns {
-                expected: n,
-                got: u.len(),
-            });
-        }
+        columns(n, u)?;
         let y = <[f64; K]>::splat(self.params.sense()).mul(*y);
         // The first measurement starts the high-pass at itself.
         let mut low = if self.started { self.low } else { y };
@@ -775,64 +783,56 @@ trait EstimatorLanes<const N: usize, const K: usize>: Clone {
     fn direction(&self, lane: usize) -> [f64; N];
 }
 
-impl<const N: usize, const K: usize> EstimatorLanes<N, K> for GradientLanes<N, K> {
-    #[inline(always)]
-    fn step(
-        &mut self,
-        y: &[f64; K],
-        theta: &mut [[f64; K]],
-        u: &mut [[f64; K]],
-    ) -> Result<f64, LaneError> {
-        GradientLanes::step(self, y, theta, u)
-    }
-    #[inline(always)]
-    fn front(&self) -> &FrontLanes<N, K> {
-        &self.front
-    }
-    #[inline(always)]
-    fn direction(&self, lane: usize) -> [f64; N] {
-        let (g, sense) = (&self.front.gradient, self.front.params.sense());
-        let mut d = [0.0; N];
-        for (di, gi) in d.iter_mut().zip(g).take(self.front.inputs()) {
-            *di = ascent(gi[lane], sense);
+/// [`EstimatorLanes`] for the dither lanes type `$lanes`, whose direction for lane `$lane` is
+/// `$direction`.
+macro_rules! estimator_lanes {
+    ($lanes:ident, |$self:ident, $lane:ident| $direction:block) => {
+        impl<const N: usize, const K: usize> EstimatorLanes<N, K> for $lanes<N, K> {
+            #[inline(always)]
+            fn step(
+                &mut self,
+                y: &[f64; K],
+                theta: &mut [[f64; K]],
+                u: &mut [[f64; K]],
+            ) -> Result<f64, LaneError> {
+                $lanes::step(self, y, theta, u)
+            }
+            #[inline(always)]
+            fn front(&self) -> &FrontLanes<N, K> {
+                &self.front
+            }
+            #[inline(always)]
+            fn direction(&$self, $lane: usize) -> [f64; N] $direction
         }
-        d
-    }
+    };
 }
 
-impl<const N: usize, const K: usize> EstimatorLanes<N, K> for NewtonLanes<N, K> {
-    #[inline(always)]
-    fn step(
-        &mut self,
-        y: &[f64; K],
-        theta: &mut [[f64; K]],
-        u: &mut [[f64; K]],
-    ) -> Result<f64, LaneError> {
-        NewtonLanes::step(self, y, theta, u)
+estimator_lanes!(GradientLanes, |self, lane| {
+    let (g, sense) = (&self.front.gradient, self.front.params.sense());
+    let mut d = [0.0; N];
+    for (di, gi) in d.iter_mut().zip(g).take(self.front.inputs()) {
+        *di = ascent(gi[lane], sense);
     }
-    #[inline(always)]
-    fn front(&self) -> &FrontLanes<N, K> {
-        &self.front
+    d
+});
+
+estimator_lanes!(NewtonLanes, |self, lane| {
+    // The single controller's: `Gamma` and `G` in the user's units.
+    let (n, sense) = (self.front.inputs(), self.front.params.sense());
+    let mut g = [0.0; N];
+    for (gi, column) in g.iter_mut().zip(&self.front.gradient).take(n) {
+        *gi = column[lane] * sense;
     }
-    #[inline(always)]
-    fn direction(&self, lane: usize) -> [f64; N] {
-        // The single controller's: `Gamma` and `G` in the user's units.
-        let (n, sense) = (self.front.inputs(), self.front.params.sense());
-        let mut g = [0.0; N];
-        for (gi, column) in g.iter_mut().zip(&self.front.gradient).take(n) {
-            *gi = column[lane] * sense;
+    let mut d = [0.0; N];
+    for (di, rows) in d.iter_mut().zip(&self.gamma).take(n) {
+        let mut row = [0.0; N];
+        for (r, v) in row.iter_mut().zip(rows).take(n) {
+            *r = v[lane] * sense;
         }
-        let mut d = [0.0; N];
-        for (di, rows) in d.iter_mut().zip(&self.gamma).take(n) {
-            let mut row = [0.0; N];
-            for (r, v) in row.iter_mut().zip(rows).take(n) {
-                *r = v[lane] * sense;
-            }
-            *di = newton_ascent(&row, &g, &[true; N], n);
-        }
-        d
+        *di = newton_ascent(&row, &g, &[true; N], n);
     }
-}
+    d
+});
 
 /// The unit-vector law's lanes on the estimator lanes `E` (gain zero): each lane's own
 /// estimate, moved at the relay speed `k` along its estimator's direction.
@@ -853,12 +853,8 @@ impl<E: EstimatorLanes<N, K>, const N: usize, const K: usize> UnitVectorLanes<E,
         u: &mut [[f64; K]],
     ) -> Result<f64, LaneError> {
         let n = self.estimator.front().inputs();
-        if theta.len() != n || u.len() != n {
-            return Err(LaneError::Columns {
-                expected: n,
-                got: theta.len().min(u.len()),
-            });
-        }
+        columns(n, theta)?;
+        columns(n, u)?;
         // The estimator's own estimate stays at zero, so what it writes is the dither.
         let mut dither = [[0.0; K]; N];
         let mut unused = [[0.0; K]; N];
@@ -982,13 +978,7 @@ impl<const K: usize> BoundedEsLanes<K> {
     /// `K` controllers of `config`, before their first step. Refused: every configuration
     /// [`BoundedEsc::new`] refuses, and `K = 0` (as [`ConfigError::OutOfRange`]).
     pub fn new(config: BoundedEsConfig) -> Result<Self, ConfigError> {
-        if K == 0 {
-            return Err(ConfigError::OutOfRange {
-                name: "lanes",
-                value: 0.0,
-                allowed: "must be at least 1",
-            });
-        }
+        some_lanes::<K>()?;
         Ok(Self {
             params: BoundedEsc::new(config)?,
             k: 0,
@@ -1018,12 +1008,7 @@ impl<const K: usize> BoundedEsLanes<K> {
     ) -> Result<f64, LaneError> {
         let c = *self.params.config();
         check(c.inputs, y, theta)?;
-        if u.len() != c.inputs {
-            return Err(LaneError::Columns {
-                expected: c.inputs,
-                got: u.len(),
-            });
-        }
+        columns(c.inputs, u)?;
         let offset = phase_offset(c.gain, self.params.sense(), *y);
         if any_not_finite(&offset) {
             let lane = offset.iter().position(|v| !v.is_finite()).unwrap_or(0);
@@ -1407,17 +1392,7 @@ mod tests {
         let mut lanes = NewtonUnitVectorLanes::<8, K>::new(widen_newton(config), 2).unwrap();
         let mut singles: [NewtonUnitVectorEsc<2>; K] =
             core::array::from_fn(|_| NewtonUnitVectorEsc::new(config).unwrap());
-        let (ends, _) = dither_against_single(
-            |y, theta, u| Ok((lanes.step(y, theta, u)?, [false; K])),
-            &mut singles,
-            STARTS,
-            |x| h(x[0], x[1]),
-            30_000,
-        );
-        for (x, x0) in ends.iter().zip(STARTS) {
-            let r = |p: &[f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
-            assert!(r(x) < r(&x0) - 0.5 || r(x) < 0.2, "{x:?} from {x0:?}");
-        }
+        relay_against_single(|y, theta, u| lanes.step(y, theta, u), &mut singles, 1.0);
     }
 
     #[test]
@@ -1483,19 +1458,28 @@ mod tests {
             let mut lanes = GradientUnitVectorLanes::<8, K>::new(widen(config), 2).unwrap();
             let mut singles: [GradientUnitVectorEsc<2>; K] =
                 core::array::from_fn(|_| GradientUnitVectorEsc::new(config).unwrap());
-            let (ends, _) = dither_against_single(
-                |y, theta, u| Ok((lanes.step(y, theta, u)?, [false; K])),
-                &mut singles,
-                STARTS,
-                |x| sign * h(x[0], x[1]),
-                30_000,
-            );
-            // Moving at 0.5 per second for 3 s, every lane's estimate has come at least 0.5
-            // nearer the optimum at the origin than it started.
-            for (x, x0) in ends.iter().zip(STARTS) {
-                let r = |p: &[f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
-                assert!(r(x) < r(&x0) - 0.5 || r(x) < 0.2, "{x:?} from {x0:?}");
-            }
+            relay_against_single(|y, theta, u| lanes.step(y, theta, u), &mut singles, sign);
+        }
+    }
+
+    /// [`dither_against_single`] for a unit-vector law (relay speed 0.5) on `sign` times the
+    /// ch. 2.8 map for 3 s from [`STARTS`]: every lane's input ends at least 0.5 nearer the
+    /// optimum at the origin than it started, or within 0.2 of it.
+    fn relay_against_single<C: Controller>(
+        mut step: impl FnMut(&[f64; K], &mut [[f64; K]], &mut [[f64; K]]) -> Result<f64, LaneError>,
+        singles: &mut [C; K],
+        sign: f64,
+    ) {
+        let (ends, _) = dither_against_single(
+            |y, theta, u| Ok((step(y, theta, u)?, [false; K])),
+            singles,
+            STARTS,
+            |x| sign * h(x[0], x[1]),
+            30_000,
+        );
+        for (x, x0) in ends.iter().zip(STARTS) {
+            let r = |p: &[f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
+            assert!(r(x) < r(&x0) - 0.5 || r(x) < 0.2, "{x:?} from {x0:?}");
         }
     }
 
