@@ -1,21 +1,24 @@
-//! `K` runs of one monitoring-function controller ([`MonitoringLanes`], with the norm observer
-//! [`MonitoringObserverLanes`]) or one periodic-switching controller ([`SwitchingLanes`]) in
-//! lockstep, in structure-of-arrays form.
+//! `K` runs of one controller in lockstep, in structure-of-arrays form: the monitoring
+//! function ([`MonitoringLanes`], with the norm observer [`MonitoringObserverLanes`]), the
+//! periodic switching function ([`SwitchingLanes`]), the dither baselines ([`GradientLanes`],
+//! [`NewtonLanes`]) with their unit-vector laws ([`GradientUnitVectorLanes`],
+//! [`NewtonUnitVectorLanes`]), and bounded ES ([`BoundedEsLanes`]).
 //!
-//! The runs of a sweep share their configuration and start together, so they share the clock,
-//! the search direction and the ramp's slope; what differs per run (the sign estimate, the
-//! monitoring anchor `w`, the reference `r`, the input) is an array of `K`. One step of all `K`
-//! runs is then a loop over the lanes without a branch that differs between them, which the
-//! compiler turns into vector instructions, and `K` independent chains hide one chain's latency.
+//! The runs of a sweep share their configuration and start together, so they share the clock
+//! (with the search direction and the ramp's slope, or the dither's oscillator); what differs
+//! per run (the sign estimate, the monitoring anchor `w`, the reference `r`, the filters'
+//! states and estimates, the input) is an array of `K`. One step of all `K` runs is then a loop
+//! over the lanes without a branch that differs between them, which the compiler turns into
+//! vector instructions, and `K` independent chains hide one chain's latency.
 //!
-//! Every lane computes what [`MonitoringEsc`] ([`MonitoringObserverEsc`], [`SwitchingEsc`])
-//! computes for its run alone, from the same source: each law is one function generic over the
-//! number type, `f64` in the single controller and `[f64; K]` here, so the lanes give bit for
-//! bit the same input, rate and switching. The lanes handle the common case only: finite
-//! measurements, no limits, the bare ramp; for the monitoring function a constant gain and one
-//! shared sign estimate. A step the lanes do not cover (a non-finite measurement in any lane, a
-//! periodic switching function that skips a band) is refused and changes nothing, so the
-//! caller can hand the runs to single controllers from their start.
+//! Every lane computes what the single controller ([`MonitoringEsc`], [`SwitchingEsc`],
+//! [`GradientEsc`], ...) computes for its run alone, from the same source: each law is written
+//! over the number type, `f64` in the single controller and `[f64; K]` here, so the lanes give
+//! bit for bit the same input, rate and switching. The lanes handle the common case only:
+//! finite measurements, no limits, the bare ramp; for the monitoring function a constant gain
+//! and one shared sign estimate. A step the lanes do not cover (a non-finite measurement in any
+//! lane, a periodic switching function that skips a band) is refused and changes nothing, so
+//! the caller can hand the runs to single controllers from their start.
 
 use crate::bounded_es::{bounded_rate, phase_offset};
 use crate::dither::{demodulate, dithered, highpass, DitherFront, Phase};
@@ -593,7 +596,7 @@ impl<const N: usize, const K: usize> FrontLanes<N, K> {
 ///
 /// Every lane computes what the single controller computes for its run from the same source:
 /// the dither front's high-pass, demodulation, Euler step and dithered input and the gradient
-/// law's rate, each written over [`Lane`]. The lanes move every input at every step, as the
+/// law's rate, each written over `Lane`. The lanes move every input at every step, as the
 /// single controller does, with no limits.
 #[derive(Clone, Debug)]
 pub struct GradientLanes<const N: usize, const K: usize> {
@@ -657,7 +660,7 @@ impl<const N: usize, const K: usize> GradientLanes<N, K> {
 ///
 /// On [`GradientLanes`]' front each lane keeps its own Hessian estimate and Riccati estimate
 /// `Gamma` of its inverse (`N x N` per lane), computed by the single controller's own Hessian
-/// update, Riccati step and rate, written over [`Lane`]. The guard acts per lane as the single
+/// update, Riccati step and rate, written over `Lane`. The guard acts per lane as the single
 /// controller's does: a lane whose `Gamma` leaves it starts again from `initial_gamma I`
 /// ([`NewtonLanes::guarded`] says which did at the last step).
 #[derive(Clone, Debug)]
@@ -965,7 +968,7 @@ unit_vector_lanes!(
 /// The lanes share the clock and the amplitude factor `A`, which decays by the same factor
 /// after every step of every lane; each lane's cost sets its own phase `k C`, so every lane
 /// takes its own `cos` and `sin` per input (`libm`'s, as the single controller does, from the
-/// same source: [`bounded_es`](crate::bounded_es)'s phase and rate written over [`Lane`]).
+/// same source: the phase and rate of `bounded_es`, written over `Lane`).
 #[derive(Clone, Debug)]
 pub struct BoundedEsLanes<const K: usize> {
     /// The controller the configuration built, never stepped: its checked parameters.

@@ -95,8 +95,8 @@ impl<const N: usize> Estimator<N> for GradientEsc<N> {
 
     #[inline(always)]
     fn direction(&self, free: &[bool; N], n: usize) -> [f64; N] {
-        // `gradient()` is in the user's units; the ascent direction of the maximized quantity
-        // is `sense * dy/dtheta`.
+        // The internal gradient times the sense is the user's `dy/dtheta`; the ascent
+        // direction of the maximized quantity is `sense * dy/dtheta`.
         let sense = self.config().goal.sense();
         let g = self.front().internal_gradient();
         let mut d = [0.0; N];
