@@ -32,12 +32,16 @@ pub(crate) trait Lane: Copy {
     fn sgn(self) -> Self;
     /// `sgn(sin(pi self))`, without a `sin` (see `math::sgn_sin_pi`).
     fn sgn_sin_pi(self) -> Self;
+    /// `sqrt(self)`, `libm`'s.
+    fn sqrt(self) -> Self;
     /// `cos(self)`, `libm`'s.
     fn cos(self) -> Self;
     /// `sin(self)`, `libm`'s.
     fn sin(self) -> Self;
     /// `self >= o`.
     fn ge(self, o: Self) -> Self::Mask;
+    /// `self > o`.
+    fn gt(self, o: Self) -> Self::Mask;
     /// `a` where `m` holds, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     /// [`Lane::select`] of two values on one mask: for `f64` one branch, as an `if` that sets
@@ -87,6 +91,10 @@ impl Lane for f64 {
         sgn_sin_pi(self)
     }
     #[inline(always)]
+    fn sqrt(self) -> Self {
+        libm::sqrt(self)
+    }
+    #[inline(always)]
     fn cos(self) -> Self {
         libm::cos(self)
     }
@@ -97,6 +105,10 @@ impl Lane for f64 {
     #[inline(always)]
     fn ge(self, o: Self) -> bool {
         self >= o
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
     }
     #[inline(always)]
     fn select(m: bool, a: Self, b: Self) -> Self {
@@ -163,6 +175,10 @@ impl<const K: usize> Lane for [f64; K] {
         core::array::from_fn(|j| sgn_sin_pi(self[j]))
     }
     #[inline(always)]
+    fn sqrt(self) -> Self {
+        core::array::from_fn(|j| libm::sqrt(self[j]))
+    }
+    #[inline(always)]
     fn cos(self) -> Self {
         core::array::from_fn(|j| libm::cos(self[j]))
     }
@@ -173,6 +189,10 @@ impl<const K: usize> Lane for [f64; K] {
     #[inline(always)]
     fn ge(self, o: Self) -> [bool; K] {
         core::array::from_fn(|j| self[j] >= o[j])
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> [bool; K] {
+        core::array::from_fn(|j| self[j] > o[j])
     }
     #[inline(always)]
     fn select(m: [bool; K], a: Self, b: Self) -> Self {

@@ -783,13 +783,12 @@ trait EstimatorLanes<const N: usize, const K: usize>: Clone {
         u: &mut [[f64; K]],
     ) -> Result<f64, LaneError>;
     fn front(&self) -> &FrontLanes<N, K>;
-    fn direction(&self, lane: usize) -> [f64; N];
+    fn direction(&self) -> [[f64; K]; N];
 }
 
-/// [`EstimatorLanes`] for the dither lanes type `$lanes`, whose direction for lane `$lane` is
-/// `$direction`.
+/// [`EstimatorLanes`] for the dither lanes type `$lanes`, whose direction is `$direction`.
 macro_rules! estimator_lanes {
-    ($lanes:ident, |$self:ident, $lane:ident| $direction:block) => {
+    ($lanes:ident, |$self:ident| $direction:block) => {
         impl<const N: usize, const K: usize> EstimatorLanes<N, K> for $lanes<N, K> {
             #[inline(always)]
             fn step(
@@ -805,32 +804,33 @@ macro_rules! estimator_lanes {
                 &self.front
             }
             #[inline(always)]
-            fn direction(&$self, $lane: usize) -> [f64; N] $direction
+            fn direction(&$self) -> [[f64; K]; N] $direction
         }
     };
 }
 
-estimator_lanes!(GradientLanes, |self, lane| {
+estimator_lanes!(GradientLanes, |self| {
     let (g, sense) = (&self.front.gradient, self.front.params.sense());
-    let mut d = [0.0; N];
+    let mut d = [[0.0; K]; N];
     for (di, gi) in d.iter_mut().zip(g).take(self.front.inputs()) {
-        *di = ascent(gi[lane], sense);
+        *di = ascent(*gi, sense);
     }
     d
 });
 
-estimator_lanes!(NewtonLanes, |self, lane| {
+estimator_lanes!(NewtonLanes, |self| {
     // The single controller's: `Gamma` and `G` in the user's units.
     let (n, sense) = (self.front.inputs(), self.front.params.sense());
-    let mut g = [0.0; N];
+    let s = <[f64; K]>::splat(sense);
+    let mut g = [[0.0; K]; N];
     for (gi, column) in g.iter_mut().zip(&self.front.gradient).take(n) {
-        *gi = column[lane] * sense;
+        *gi = column.mul(s);
     }
-    let mut d = [0.0; N];
+    let mut d = [[0.0; K]; N];
     for (di, rows) in d.iter_mut().zip(&self.gamma).take(n) {
-        let mut row = [0.0; N];
+        let mut row = [[0.0; K]; N];
         for (r, v) in row.iter_mut().zip(rows).take(n) {
-            *r = v[lane] * sense;
+            *r = v.mul(s);
         }
         *di = newton_ascent(&row, &g, &[true; N], n);
     }
@@ -838,7 +838,8 @@ estimator_lanes!(NewtonLanes, |self, lane| {
 });
 
 /// The unit-vector law's lanes on the estimator lanes `E` (gain zero): each lane's own
-/// estimate, moved at the relay speed `k` along its estimator's direction.
+/// estimate, moved at the relay speed `k` along its estimator's direction by the single law's
+/// `unit`, over whole lanes.
 #[derive(Clone, Debug)]
 struct UnitVectorLanes<E, const N: usize, const K: usize> {
     estimator: E,
@@ -869,14 +870,12 @@ impl<E: EstimatorLanes<N, K>, const N: usize, const K: usize> UnitVectorLanes<E,
             self.started = true;
         }
         let dt = self.estimator.front().params.dt();
-        for j in 0..K {
-            let rates = unit(&self.estimator.direction(j), self.gain, n);
-            for i in 0..n {
-                let th = euler(self.theta_hat[i][j], rates[i], dt);
-                self.theta_hat[i][j] = th;
-                u[i][j] = rates[i];
-                theta[i][j] = th + dither[i][j];
-            }
+        let rates = unit(&self.estimator.direction(), self.gain, n);
+        for i in 0..n {
+            let th = euler(self.theta_hat[i], rates[i], dt);
+            self.theta_hat[i] = th;
+            u[i] = rates[i];
+            theta[i] = th.add(dither[i]);
         }
         Ok(t_s)
     }

@@ -25,6 +25,7 @@
 
 use crate::dither::{self, fingerprint_dither, DitherStep};
 use crate::error::ConfigError;
+use crate::lane::Lane;
 use crate::limits::{Limiter, Limits};
 use crate::state::{Fnv, Kind, Reader, StateError, Writer, FRAME_WORDS};
 use crate::{Controller, Fault, GradientConfig, GradientEsc, NewtonConfig, NewtonEsc, Slice, Step};
@@ -182,26 +183,27 @@ impl<const N: usize> Estimator<N> for NewtonEsc<N> {
 /// The gradient law's ascent direction of one input, from its internal (maximized) gradient
 /// estimate `g`: the estimate in the user's units, `sense g`, times the sense.
 #[inline(always)]
-pub(crate) fn ascent(g: f64, sense: f64) -> f64 {
-    g * sense * sense
+pub(crate) fn ascent<L: Lane>(g: L, sense: f64) -> L {
+    g.mul(L::splat(sense)).mul(L::splat(sense))
 }
 
 /// The Newton law's direction of one input, `-sum_j Gamma_ij G_j` over the free inputs `j`,
-/// from its row of `Gamma` and the gradient estimate `G`, both in the user's units.
+/// from its row of `Gamma` and the gradient estimate `G`, both in the user's units; for one
+/// run or for lanes.
 #[inline(always)]
-pub(crate) fn newton_ascent<const N: usize>(
-    row: &[f64; N],
-    g: &[f64; N],
+pub(crate) fn newton_ascent<L: Lane, const N: usize>(
+    row: &[L; N],
+    g: &[L; N],
     free: &[bool; N],
     n: usize,
-) -> f64 {
-    let mut acc = 0.0;
+) -> L {
+    let mut acc = L::splat(0.0);
     for ((a, b), &fj) in row.iter().zip(g).zip(free).take(n) {
         if fj {
-            acc += a * b;
+            acc = acc.add(a.mul(*b));
         }
     }
-    -acc
+    acc.neg()
 }
 
 /// The relay gain `k` of the defaults: `theta_hat` moves at 0.5 units per second.
@@ -396,15 +398,22 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> DitherStep<N> for Uni
     }
 }
 
-/// `gain * d / |d|` over the first `n` entries, or zero when `d` is zero or not finite.
+/// `gain * d / |d|` over the first `n` entries, or zero when `d` is zero or not finite (the
+/// sum of squares from `-0`, as `Iterator::sum` starts it); for one run or for lanes.
 #[inline(always)]
-pub(crate) fn unit<const N: usize>(d: &[f64; N], gain: f64, n: usize) -> [f64; N] {
-    let norm = libm::sqrt(d.iter().take(n).map(|x| x * x).sum());
-    let mut out = [0.0; N];
-    if norm > 0.0 && norm.is_finite() {
-        for (o, &di) in out.iter_mut().zip(d).take(n) {
-            *o = gain * di / norm;
-        }
+pub(crate) fn unit<L: Lane, const N: usize>(d: &[L; N], gain: f64, n: usize) -> [L; N] {
+    let zero = L::splat(0.0);
+    let mut sq = L::splat(-0.0);
+    for x in d.iter().take(n) {
+        sq = sq.add(x.mul(*x));
+    }
+    let norm = sq.sqrt();
+    // `0 < norm <= MAX`: positive and finite (NaN fails both).
+    let (positive, finite) = (norm.gt(zero), L::splat(f64::MAX).ge(norm));
+    let mut out = [zero; N];
+    for (o, di) in out.iter_mut().zip(d).take(n) {
+        let v = L::splat(gain).mul(*di).div(norm);
+        *o = L::select(positive, L::select(finite, v, zero), zero);
     }
     out
 }
