@@ -331,7 +331,41 @@ impl<const K: usize> Group<K> {
         starts: &[&[f64]; K],
         noises: [Option<Noise>; K],
     ) -> Option<Self> {
-        // The loop compiled twice: without noise it has no test for it.
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // The one unsafe call of the crate: a function compiled for a processor feature
+            // may be called only where the processor has it.
+            // SAFETY: the processor has AVX2, as just checked.
+            #[allow(unsafe_code)]
+            return unsafe { Self::run_avx2(batch, lanes, starts, noises) };
+        }
+        Self::run_noisy_or_not(batch, lanes, starts, noises)
+    }
+
+    /// [`Group::run`] compiled for AVX2: the lanes' arithmetic on four values an instruction
+    /// rather than two. The results are the same bit for bit: no operation is fused or
+    /// reordered (AVX2 alone has no fused multiply-add, and Rust contracts none), and `libm`'s
+    /// functions are the same calls.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn run_avx2(
+        batch: &Batch<'_>,
+        lanes: impl Stepper<K>,
+        starts: &[&[f64]; K],
+        noises: [Option<Noise>; K],
+    ) -> Option<Self> {
+        Self::run_noisy_or_not(batch, lanes, starts, noises)
+    }
+
+    /// The whole run of the group, with the loop compiled twice: without noise it has no test
+    /// for it.
+    #[inline(always)]
+    fn run_noisy_or_not(
+        batch: &Batch<'_>,
+        lanes: impl Stepper<K>,
+        starts: &[&[f64]; K],
+        noises: [Option<Noise>; K],
+    ) -> Option<Self> {
         if noises.iter().any(Option::is_some) {
             Self::run_as::<true>(batch, lanes, starts, noises)
         } else {
