@@ -3,8 +3,8 @@
 //! `expression`, or the one-run baselines `c` and `core`, then the runs, the steps and the
 //! method's scenario name, `monitoring` by default, and a shipped scenario's name,
 //! `thesis-fig-2.8` by default. The monitoring function (with or without the norm observer), the
-//! periodic switching laws and the dither baselines with their unit-vector laws run in lanes,
-//! bounded ES and the hybrid in the general lockstep batch.
+//! periodic switching laws, the dither baselines with their unit-vector laws and bounded ES run
+//! in lanes, the hybrid in the general lockstep batch.
 //! With the default scenario the runs start on `x2 = 1.5` from `x1 = -2` to `2`; with another,
 //! within 0.25 of its `x1` and on its `x2`. Last, a measurement noise std, each run seeded with
 //! its index).

@@ -30,7 +30,9 @@ use crate::monitoring::{
     monitor, sliding_law, MonitoringConfig, MonitoringModulation, Restart, SearchGains, SignMemory,
 };
 use crate::monitoring_observer::{observe, observed_gain};
-use crate::newton::{demodulation, hessian_update, newton_rate, riccati_next};
+use crate::newton::{
+    demodulation, guard_acts, hessian_update, newton_rate, riccati_next, scaled_identity,
+};
 use crate::schedule::{CyclicClock, Ramp, Tracker};
 use crate::switching::periodic_switch;
 use crate::unit_vector::{ascent, newton_ascent, unit};
@@ -488,8 +490,7 @@ fn some_lanes<const K: usize>() -> Result<(), ConfigError> {
 /// The dither front of `K` lanes of one configuration, as [`DitherFront`] is a single dither
 /// controller's: the clock and the dither's oscillator, shared (one phase per input for every
 /// lane); per lane the high-pass state, the gradient estimate and the estimate `theta_hat`.
-/// A step is [`FrontLanes::measure`], which changes nothing, then [`FrontLanes::take`], the
-/// law's own work and [`FrontLanes::finish`].
+/// A step is [`FrontLanes::begin`], the law's own work and [`FrontLanes::finish`].
 #[derive(Clone, Debug)]
 struct FrontLanes<const N: usize, const K: usize> {
     /// The front end a single controller of the configuration built, never stepped: its
@@ -501,14 +502,6 @@ struct FrontLanes<const N: usize, const K: usize> {
     low: [f64; K],
     theta_hat: [[f64; K]; N],
     gradient: [[f64; K]; N],
-}
-
-/// Every lane's measurement through the high-pass, not yet taken.
-struct Measure<const K: usize> {
-    t_s: f64,
-    y_hp: [f64; K],
-    /// The high-pass state after it.
-    low: [f64; K],
 }
 
 impl<const N: usize, const K: usize> FrontLanes<N, K> {
@@ -531,45 +524,40 @@ impl<const N: usize, const K: usize> FrontLanes<N, K> {
         self.params.inputs()
     }
 
-    /// The step's time and every lane's `y` (`theta` and `u` having `n` columns) through the
-    /// high-pass, as [`DitherFront::begin`] makes them; nothing changes.
+    /// Starts a step as [`DitherFront::begin`] and [`DitherFront::demodulate_gradient`] do:
+    /// at the first step `theta` becomes `theta_hat(0)` and the high-pass starts at the first
+    /// measurement; every lane's `y` goes through the high-pass, and the gradient estimates take
+    /// `M_i y_hp` (`demod` holds `M_i` at this step) through their low-pass. Returns the step's
+    /// time and `y_hp`.
+    ///
+    /// # Errors
+    /// When `theta` or `u` does not have `n` columns or a measurement is not finite; nothing
+    /// changes then.
     #[inline(always)]
-    fn measure(
-        &self,
+    fn begin(
+        &mut self,
         y: &[f64; K],
         theta: &[[f64; K]],
         u: &[[f64; K]],
-    ) -> Result<Measure<K>, LaneError> {
+        demod: &[f64; N],
+    ) -> Result<(f64, [f64; K]), LaneError> {
         let n = self.inputs();
         check(n, y, theta)?;
         columns(n, u)?;
         let y = <[f64; K]>::splat(self.params.sense()).mul(*y);
-        // The first measurement starts the high-pass at itself.
-        let mut low = if self.started { self.low } else { y };
-        let (y_hp, _) = highpass(&mut low, self.params.poles().0, y);
-        Ok(Measure {
-            t_s: crate::math::step_time(self.k, self.params.dt()),
-            y_hp,
-            low,
-        })
-    }
-
-    /// Takes `m`: at the first step `theta` becomes `theta_hat(0)`; the high-pass moves on, and
-    /// the gradient estimates take `M_i y_hp` (`demod` holds `M_i` at this step) through
-    /// their low-pass.
-    #[inline(always)]
-    fn take(&mut self, m: &Measure<K>, theta: &[[f64; K]], demod: &[f64; N]) {
         if !self.started {
             for (th, column) in self.theta_hat.iter_mut().zip(theta) {
                 *th = *column;
             }
+            self.low = y;
             self.started = true;
         }
-        self.low = m.low;
-        let pole = self.params.poles().1;
-        for i in 0..self.inputs() {
-            demodulate(&mut self.gradient[i], pole, demod[i], m.y_hp);
+        let (highpass_pole, gradient_pole) = self.params.poles();
+        let (y_hp, _) = highpass(&mut self.low, highpass_pole, y);
+        for i in 0..n {
+            demodulate(&mut self.gradient[i], gradient_pole, demod[i], y_hp);
         }
+        Ok((crate::math::step_time(self.k, self.params.dt()), y_hp))
     }
 
     /// Ends the step as [`DitherFront::finish`] does with no limits: `theta_hat += dt u`, the
@@ -640,18 +628,17 @@ impl<const N: usize, const K: usize> GradientLanes<N, K> {
         u: &mut [[f64; K]],
     ) -> Result<f64, LaneError> {
         let front = &mut self.front;
-        let m = front.measure(y, theta, u)?;
         let n = front.inputs();
         let mut demod = [0.0; N];
         for i in 0..n {
             demod[i] = self.demod[i] * front.phase.sin[i];
         }
-        front.take(&m, theta, &demod);
+        let (t_s, _) = front.begin(y, theta, u, &demod)?;
         for i in 0..n {
             u[i] = rate(self.gain, front.gradient[i]);
         }
         front.finish(u, theta);
-        Ok(m.t_s)
+        Ok(t_s)
     }
 }
 
@@ -671,7 +658,8 @@ pub struct NewtonLanes<const N: usize, const K: usize> {
     /// `dt` times the Riccati rate.
     riccati: f64,
     gamma_limit: f64,
-    initial_gamma: f64,
+    /// `Gamma(0) = initial_gamma I`, where the guard sends a lane back.
+    reset: [[f64; N]; N],
     hessian: [[[f64; K]; N]; N],
     gamma: [[[f64; K]; N]; N],
     /// The Riccati step's `H Gamma` and its result before the guard (scratch: every entry
@@ -687,17 +675,15 @@ impl<const N: usize, const K: usize> NewtonLanes<N, K> {
     /// [`ConfigError::OutOfRange`]).
     pub fn new(config: NewtonConfig<N>, n: usize) -> Result<Self, ConfigError> {
         let single = NewtonEsc::with_inputs(config, n)?;
-        let mut gamma = [[[0.0; K]; N]; N];
-        for (i, row) in gamma.iter_mut().enumerate().take(n) {
-            row[i] = [config.initial_gamma; K];
-        }
+        let reset = scaled_identity(config.initial_gamma, n);
+        let gamma = reset.map(|row| row.map(|v| [v; K]));
         Ok(Self {
             front: FrontLanes::new(*single.front())?,
             gain: config.gain,
             hessian_pole: single.hessian_pole(),
             riccati: config.dt_s * config.riccati,
             gamma_limit: config.gamma_limit,
-            initial_gamma: config.initial_gamma,
+            reset,
             hessian: [[[0.0; K]; N]; N],
             gamma,
             product: [[[0.0; K]; N]; N],
@@ -731,16 +717,15 @@ impl<const N: usize, const K: usize> NewtonLanes<N, K> {
         theta: &mut [[f64; K]],
         u: &mut [[f64; K]],
     ) -> Result<f64, LaneError> {
-        let m = self.front.measure(y, theta, u)?;
         let n = self.front.inputs();
         let (d, demod) = demodulation(&self.front.phase.sin, self.front.params.amplitude(), n);
-        self.front.take(&m, theta, &demod);
+        let (t_s, y_hp) = self.front.begin(y, theta, u, &demod)?;
         hessian_update(
             &mut self.hessian,
             &d,
             self.front.params.amplitude(),
             self.hessian_pole,
-            m.y_hp,
+            y_hp,
             n,
         );
         let next = &mut self.next;
@@ -754,12 +739,16 @@ impl<const N: usize, const K: usize> NewtonLanes<N, K> {
         );
         // The guard, per lane.
         for j in 0..K {
-            let norm = libm::sqrt(sq[j]);
-            self.guarded[j] = norm.is_nan() || norm > self.gamma_limit;
+            self.guarded[j] = guard_acts(libm::sqrt(sq[j]), self.gamma_limit);
         }
-        for (i, (row, next_row)) in self.gamma.iter_mut().zip(next.iter()).enumerate().take(n) {
-            for (m, (g, v)) in row.iter_mut().zip(next_row).enumerate().take(n) {
-                let reset = if i == m { self.initial_gamma } else { 0.0 };
+        for ((row, next_row), reset_row) in self
+            .gamma
+            .iter_mut()
+            .zip(next.iter())
+            .zip(&self.reset)
+            .take(n)
+        {
+            for ((g, v), &reset) in row.iter_mut().zip(next_row).zip(reset_row).take(n) {
                 for j in 0..K {
                     g[j] = if self.guarded[j] { reset } else { v[j] };
                 }
@@ -769,7 +758,7 @@ impl<const N: usize, const K: usize> NewtonLanes<N, K> {
             u[i] = newton_rate(&self.gamma[i], &self.front.gradient, self.gain, n);
         }
         self.front.finish(u, theta);
-        Ok(m.t_s)
+        Ok(t_s)
     }
 }
 
@@ -846,6 +835,10 @@ struct UnitVectorLanes<E, const N: usize, const K: usize> {
     gain: f64,
     started: bool,
     theta_hat: [[f64; K]; N],
+    /// What the estimator writes as its input, the dither (its own estimate stays at zero, the
+    /// zero it reads at its first step), and its rates, unused: scratch kept between steps.
+    dither: [[f64; K]; N],
+    unused: [[f64; K]; N],
 }
 
 impl<E: EstimatorLanes<N, K>, const N: usize, const K: usize> UnitVectorLanes<E, N, K> {
@@ -860,9 +853,9 @@ impl<E: EstimatorLanes<N, K>, const N: usize, const K: usize> UnitVectorLanes<E,
         columns(n, theta)?;
         columns(n, u)?;
         // The estimator's own estimate stays at zero, so what it writes is the dither.
-        let mut dither = [[0.0; K]; N];
-        let mut unused = [[0.0; K]; N];
-        let t_s = self.estimator.step(y, &mut dither[..n], &mut unused[..n])?;
+        let t_s = self
+            .estimator
+            .step(y, &mut self.dither[..n], &mut self.unused[..n])?;
         if !self.started {
             for (th, column) in self.theta_hat.iter_mut().zip(theta.iter()) {
                 *th = *column;
@@ -875,7 +868,7 @@ impl<E: EstimatorLanes<N, K>, const N: usize, const K: usize> UnitVectorLanes<E,
             let th = euler(self.theta_hat[i], rates[i], dt);
             self.theta_hat[i] = th;
             u[i] = rates[i];
-            theta[i] = th.add(dither[i]);
+            theta[i] = th.add(self.dither[i]);
         }
         Ok(t_s)
     }
@@ -904,6 +897,8 @@ macro_rules! unit_vector_lanes {
                     gain: config.gain,
                     started: false,
                     theta_hat: [[0.0; K]; N],
+                    dither: [[0.0; K]; N],
+                    unused: [[0.0; K]; N],
                 }))
             }
 
@@ -942,8 +937,8 @@ unit_vector_lanes!(
     ///
     /// As the single controller runs the gradient controller with gain zero as its estimator
     /// and moves its own estimate at the relay speed `k` along the estimated ascent, these
-    /// lanes run [`GradientLanes`] with gain zero and move each lane's estimate by the single
-    /// controller's own unit-vector law, lane by lane.
+    /// lanes run [`GradientLanes`] with gain zero and move every lane's estimate by the single
+    /// controller's own unit-vector law, written over `Lane`.
     GradientUnitVectorLanes,
     GradientUnitVectorEsc,
     GradientLanes,
@@ -953,7 +948,7 @@ unit_vector_lanes!(
 unit_vector_lanes!(
     /// `K` Newton-based unit-vector controllers ([`NewtonUnitVectorEsc`], arXiv 2508.08485) of
     /// one configuration, stepped together, with capacity `N` and the `n` inputs in use: the
-    /// Newton direction `-Gamma G_hat` of [`NewtonLanes`] with gain zero, lane by lane, as
+    /// Newton direction `-Gamma G_hat` of [`NewtonLanes`] with gain zero, as
     /// [`GradientUnitVectorLanes`] does with the gradient.
     NewtonUnitVectorLanes,
     NewtonUnitVectorEsc,

@@ -311,9 +311,8 @@ impl<const N: usize> NewtonEsc<N> {
         // inner loop walks rows (contiguous, independent entries) rather than columns.
         let c = self.front.dt() * self.config.riccati;
         let mut next = [[0.0; N]; N];
-        let sq;
-        if N <= COINCIDENCE_FREE_INPUTS {
-            sq = riccati_next(g, h, c, &mut [[0.0; N]; N], &mut next, n);
+        let sq = if N <= COINCIDENCE_FREE_INPUTS {
+            riccati_next(g, h, c, &mut [[0.0; N]; N], &mut next, n)
         } else {
             let mut p = [[0.0; N]; N];
             let mut total = 0.0;
@@ -339,10 +338,10 @@ impl<const N: usize> NewtonEsc<N> {
                     total += if i == j { v * v } else { 2.0 * v * v };
                 }
             }
-            sq = total;
-        }
+            total
+        };
         let norm = libm::sqrt(sq);
-        if norm.is_nan() || norm > self.config.gamma_limit {
+        if guard_acts(norm, self.config.gamma_limit) {
             self.gamma = scaled_identity(self.config.initial_gamma, n);
             Some(Fault::RiccatiGuard { norm })
         } else {
@@ -452,8 +451,14 @@ pub(crate) fn newton_rate<L: Lane, const N: usize>(
     L::splat(-gain).mul(acc)
 }
 
+/// Whether the guard acts on a `Gamma` of Frobenius norm `norm`: above `limit`, or NaN.
+#[inline(always)]
+pub(crate) fn guard_acts(norm: f64, limit: f64) -> bool {
+    norm.is_nan() || norm > limit
+}
+
 /// `v I` on the leading `n x n` block, zero elsewhere.
-fn scaled_identity<const N: usize>(v: f64, n: usize) -> [[f64; N]; N] {
+pub(crate) fn scaled_identity<const N: usize>(v: f64, n: usize) -> [[f64; N]; N] {
     let mut m = [[0.0; N]; N];
     for (i, row) in m.iter_mut().enumerate().take(n) {
         row[i] = v;
