@@ -74,10 +74,12 @@ def test_a_failing_shard_names_itself(local_ray, smesc_bin: Path, tmp_path: Path
 
 
 def test_shards_failing_together_raise_every_time(local_ray, smesc_bin: Path, tmp_path: Path) -> None:
-    """Both shards fail at once, ten times over: each sweep raises naming a shard, and this
-    process lives on. (Cancelling with force=True the shards that had ended could abort Ray's
-    driver, and with it this process.)"""
-    for k in range(10):
+    """Both shards fail at once, 100 times over: each sweep raises naming a shard, and this
+    process lives on. (Stopping the other shard with ``ray.cancel``, forced or not, could abort
+    Ray's driver, and with it this process: in six processes of such sweeps, four aborted,
+    at the 7th, 18th, 31st and 39th sweep, and two ran 300. The stop flags that replaced it ran
+    ten processes of 300 without.)"""
+    for k in range(100):
         with pytest.raises(Exception, match="shard [01]/2"):
             smesc.ray.sweep(CH28, out=tmp_path / str(k), shards=2, smesc_bin=str(smesc_bin),
                             timeout=120, sets=["controller.mu=-1"], samples=2)

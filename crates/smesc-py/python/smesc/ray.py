@@ -26,6 +26,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import uuid
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Union
 
@@ -87,11 +88,62 @@ def shard_args(
     return args
 
 
-def _wait_killable(cmd: List[str]) -> "tuple[int, str]":
-    """Runs ``cmd`` to its end and gives its exit code and standard error; the program is
-    killed if this task is cancelled or interrupted meanwhile. The wait returns to Python
-    every half second, where Ray's cancel raises its ``KeyboardInterrupt``: a wait blocked in
-    the system until the shard ended would let it run on for as long as it takes."""
+class _StopFlags:
+    """The flags by which sweeps stop their shards: one small actor (no CPU) per Ray job (the
+    driver), started by its first sweep and shared by the later ones, which the shards ask
+    every half second whether their sweep (a name) has been stopped. A shard stops itself
+    (and kills its ``smesc``) when its sweep's flag is up or the actor is gone.
+
+    This replaces ``ray.cancel``: under Ray 2.60 the driver aborts the whole Python process
+    ("Check failed: ... Tried to complete task that was not pending") when a cancelled task's
+    reply arrives as it is cancelled, forced or not, which two shards failing together make
+    likely. (An actor per sweep costs a worker process per sweep.)"""
+
+    def __init__(self) -> None:
+        self.stopped: set = set()
+
+    def stop(self, sweep: str) -> None:
+        self.stopped.add(sweep)
+
+    def is_stopped(self, sweep: str) -> bool:
+        return sweep in self.stopped
+
+
+#: The flags actor of each Ray cluster and job this process has run sweeps in, by the node
+#: and job ids. Held here: an actor no handle refers to is ended by Ray, and a sweep that asked
+#: for it by name as it ended would find it gone.
+_flags: Dict["tuple[str, str]", Any] = {}
+
+
+def _new_sweep(ray: Any) -> "tuple[Any, str]":
+    """The flags actor of this Ray job (made by its first sweep, named after the job so that no
+    other driver shares it) and a name for a new sweep."""
+    context = ray.get_runtime_context()
+    key = (context.get_node_id(), context.get_job_id())
+    actor = _flags.get(key)
+    if actor is None:
+        actor = ray.remote(num_cpus=0)(_StopFlags).options(
+            name=f"smesc-stop-flags-{key[1]}", get_if_exists=True
+        ).remote()
+        _flags[key] = actor
+    return actor, uuid.uuid4().hex
+
+
+def _should_stop(ray: Any, flags: Any, sweep: str) -> bool:
+    """Whether the sweep named ``sweep`` has asked its shards to stop; an actor that is gone
+    counts as yes, a slow answer (over 5 s) as no."""
+    try:
+        return bool(ray.get(flags.is_stopped.remote(sweep), timeout=5))
+    except ray.exceptions.GetTimeoutError:
+        return False
+    except ray.exceptions.RayError:
+        return True
+
+
+def _wait_killable(cmd: List[str], stop: Any) -> "Optional[tuple[int, str]]":
+    """Runs ``cmd`` to its end and gives its exit code and standard error, or ``None`` when
+    ``stop()`` said yes first: it is asked every half second, and the program is then killed
+    (as it is if this task is interrupted)."""
     with subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                           text=True) as proc:
         try:
@@ -100,7 +152,10 @@ def _wait_killable(cmd: List[str]) -> "tuple[int, str]":
                     _, stderr = proc.communicate(timeout=0.5)
                     return proc.returncode, stderr
                 except subprocess.TimeoutExpired:
-                    continue
+                    if stop():
+                        proc.kill()
+                        proc.communicate()
+                        return None
         except BaseException:
             proc.kill()
             raise
@@ -114,8 +169,12 @@ def _run_shard(
     count: int,
     threads: int,
     smesc_bin: Optional[str],
-) -> Dict[str, str]:
-    """One shard on this node: its runs.csv and shard.json, as text."""
+    flags: Any,
+    sweep: str,
+) -> Optional[Dict[str, str]]:
+    """One shard on this node: its runs.csv and shard.json, as text; ``None`` when its sweep
+    (``sweep``, in ``flags``) stopped it before it ended."""
+    ray = _import_ray()
     exe = _find_smesc(smesc_bin)
     with tempfile.TemporaryDirectory(prefix="smesc-shard-") as tmp:
         scenario = Path(tmp) / scenario_name
@@ -123,7 +182,10 @@ def _run_shard(
         out = Path(tmp) / "out"
         cmd = [exe, "sweep", str(scenario), *args, "--shard", f"{index}/{count}",
                "--threads", str(threads), "--json", "--out", str(out)]
-        returncode, stderr = _wait_killable(cmd)
+        done = _wait_killable(cmd, lambda: _should_stop(ray, flags, sweep))
+        if done is None:
+            return None
+        returncode, stderr = done
         if returncode != 0:
             raise RuntimeError(
                 f"shard {index}/{count}: {' '.join(cmd)} exited {returncode}: {stderr.strip()}"
@@ -134,18 +196,22 @@ def _run_shard(
         }
 
 
-def _stop(ray: Any, pending: List[Any]) -> None:
-    """Cancels the shards that have not ended, after one failed or the wait timed out.
+#: How long (s) a sweep that stops waits for its shards to stop before it raises.
+STOP_GRACE = 30.0
 
-    Only those: a shard that has ended is left alone. And not with ``force=True``, which kills
-    the worker at once: the driver of Ray 2.60 aborts the whole Python process ("Check failed:
-    ... Tried to complete task that was not pending") when the reply of a force-cancelled task
-    arrives as it is cancelled, which two shards failing together make likely. A plain cancel
-    interrupts the task, which then kills its ``smesc`` (:func:`_wait_killable`).
-    """
-    _, running = ray.wait(pending, num_returns=len(pending), timeout=0)
-    for ref in running:
-        ray.cancel(ref)
+
+def _stop(ray: Any, flags: Any, sweep: str, pending: List[Any]) -> None:
+    """Stops the shards that have not ended, after one failed, the wait timed out or the caller
+    was interrupted: raises the sweep's flag, then waits (at most ``STOP_GRACE`` s) until every
+    shard has ended, and reads each one's result so that Ray reports no error as unhandled. No
+    task is cancelled (see :class:`_StopFlags`)."""
+    flags.stop.remote(sweep)
+    done, _ = ray.wait(pending, num_returns=len(pending), timeout=STOP_GRACE)
+    for ref in done:
+        try:
+            ray.get(ref)
+        except Exception:  # noqa: BLE001 - the first failure is the one raised
+            pass
 
 
 def sweep(
@@ -190,18 +256,24 @@ def sweep(
     text = path.read_text()
     exe = _find_smesc(smesc_bin)
     task = ray.remote(num_cpus=cpus_per_shard, max_retries=1)(_run_shard)
+    flags, name = _new_sweep(ray)
     pending = [
-        task.remote(text, path.name, args, i, shards, cpus_per_shard, smesc_bin)
+        task.remote(text, path.name, args, i, shards, cpus_per_shard, smesc_bin, flags, name)
         for i in range(shards)
     ]
     try:
         results = ray.get(pending, timeout=timeout)
     except BaseException:
-        _stop(ray, pending)
+        _stop(ray, flags, name, pending)
         raise
     out = Path(out)
     dirs = []
     for i, files in enumerate(results):
+        if files is None:
+            raise RuntimeError(
+                f"shard {i}/{shards} stopped though the sweep did not ask it to: the sweep's "
+                "stop-flags actor is gone"
+            )
         d = out / "shards" / str(i)
         d.mkdir(parents=True, exist_ok=True)
         for name, content in files.items():
