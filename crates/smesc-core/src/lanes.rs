@@ -15,10 +15,11 @@
 //! [`GradientEsc`], ...) computes for its run alone, from the same source: each law is written
 //! over the number type, `f64` in the single controller and `[f64; K]` here, so the lanes give
 //! bit for bit the same input, rate and switching. The lanes handle the common case only:
-//! finite measurements, no limits, the bare ramp; for the monitoring function a constant gain
-//! and one shared sign estimate. A step the lanes do not cover (a non-finite measurement in any
-//! lane, a periodic switching function that skips a band) is refused and changes nothing, so
-//! the caller can hand the runs to single controllers from their start.
+//! finite measurements and no limits (the ramp with its lead, `ramp_lead`, or without); for
+//! the monitoring function a constant gain and one shared sign estimate. A step the lanes do
+//! not cover (a non-finite measurement in any lane, a periodic switching function that skips
+//! a band) is refused and changes nothing, so the caller can hand the runs to single
+//! controllers from their start.
 
 use crate::bounded_es::{bounded_rate, phase_offset};
 use crate::dither::{demodulate, dithered, highpass, DitherFront, Phase};
@@ -33,7 +34,7 @@ use crate::monitoring_observer::{observe, observed_gain};
 use crate::newton::{
     demodulation, guard_acts, hessian_update, newton_rate, riccati_next, scaled_identity,
 };
-use crate::schedule::{CyclicClock, Ramp, Tracker};
+use crate::schedule::{CyclicClock, Lead, Pull, Ramp, Tracker};
 use crate::switching::periodic_switch;
 use crate::unit_vector::{ascent, newton_ascent, unit};
 use crate::{
@@ -215,6 +216,7 @@ impl<const K: usize> MonitoringLanes<K> {
             column[j] += dt * u[j];
             self.reference[j] = self.ramp.next_value(r[j]);
         }
+        pull_references(&self.ramp, &mut self.reference, e);
         hook.applied(u);
         self.sign = sign;
         self.anchor = anchor.mul(Lane::splat(decay));
@@ -283,7 +285,7 @@ pub struct MonitoringObserverLanes<const K: usize> {
 impl<const K: usize> MonitoringObserverLanes<K> {
     /// `K` controllers of `config`, before their first step. Refused: every configuration
     /// [`MonitoringObserverEsc::new`] refuses, and what [`MonitoringLanes::new`] refuses (the
-    /// bounded modulation, a lead, `K = 0`).
+    /// bounded modulation, `K = 0`).
     pub fn new(config: MonitoringObserverConfig) -> Result<Self, ConfigError> {
         let single = MonitoringObserverEsc::new(config)?;
         // The observer variant restarts the monitoring function at every direction and shares
@@ -319,8 +321,8 @@ impl<const K: usize> MonitoringObserverLanes<K> {
     }
 }
 
-/// The clock, the ramp and the sense the `K` lanes share: refused for a lead (`ramp_lead`,
-/// which the lanes do not take, as [`ConfigError::OutOfRange`]) and for `K = 0`.
+/// The clock, the ramp (with its lead, if one is set) and the sense the `K` lanes share;
+/// refused for `K = 0`. Each lane keeps its own reference.
 fn shared_clock<const K: usize>(
     inputs: usize,
     dt_s: f64,
@@ -329,17 +331,25 @@ fn shared_clock<const K: usize>(
     goal: crate::Goal,
     lead: Option<f64>,
 ) -> Result<(CyclicClock, Ramp, f64), ConfigError> {
-    if let Some(lead) = lead {
-        return Err(ConfigError::OutOfRange {
-            name: "ramp_lead",
-            value: lead,
-            allowed: "lanes take the bare ramp only (ramp_lead unset)",
-        });
-    }
     if K == 0 {
         return Err(ConfigError::NoInputs);
     }
-    Ok(Tracker::new(inputs, dt_s, period_s, ramp, goal)?.into_parts())
+    Ok(Tracker::new(inputs, dt_s, period_s, ramp, goal)?
+        .with_lead(lead)?
+        .into_parts())
+}
+
+/// Pulls each lane's advanced reference towards its output as [`Lead`] pulls one run's, from
+/// the lane's internal error `e`, when a lead is set. One test a step, outside the lanes' loop:
+/// a select per lane in that loop cost the sweeps 2.5% of their instructions without a lead,
+/// and two bodies of the whole step chosen by the test cost 10%.
+#[inline(always)]
+fn pull_references<const K: usize>(ramp: &Ramp, reference: &mut [f64; K], e: [f64; K]) {
+    if ramp.leads() {
+        for j in 0..K {
+            reference[j] = Lead.pulled(ramp, reference[j], e[j]);
+        }
+    }
 }
 
 /// Refuses `c` unless it has `n` columns.
@@ -387,8 +397,7 @@ pub struct SwitchingLanes<const K: usize> {
 
 impl<const K: usize> SwitchingLanes<K> {
     /// `K` controllers of `config`, before their first step. Refused: every configuration
-    /// [`SwitchingEsc::new`] refuses, a lead (`ramp_lead`, as [`ConfigError::OutOfRange`]), and
-    /// `K = 0`.
+    /// [`SwitchingEsc::new`] refuses, and `K = 0`.
     pub fn new(config: SwitchingConfig) -> Result<Self, ConfigError> {
         let single = SwitchingEsc::new(config)?;
         let (clock, ramp, sense) = shared_clock::<K>(
@@ -459,6 +468,7 @@ impl<const K: usize> SwitchingLanes<K> {
             column[j] += dt * u[j];
             self.reference[j] = self.ramp.next_value(r[j]);
         }
+        pull_references(&self.ramp, &mut self.reference, e);
         let switched = core::array::from_fn(|j| !first && sign[j] != self.last_sign[j]);
         self.integral = integral;
         self.last_sigma = sigma;
@@ -1171,6 +1181,70 @@ mod tests {
         lanes_against_single(never, 5_000);
     }
 
+    /// The inputs of `K` lanes stepped from `starts` on the map `f` for `steps` steps by
+    /// `step`.
+    fn inputs_after<L>(
+        mut lanes: L,
+        starts: [[f64; 2]; K],
+        f: fn(f64, f64) -> f64,
+        steps: usize,
+        step: impl Fn(&mut L, &[f64; K], &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError>,
+    ) -> [[f64; K]; 2] {
+        let mut theta = [[0.0; K]; 2];
+        for j in 0..K {
+            theta[0][j] = starts[j][0];
+            theta[1][j] = starts[j][1];
+        }
+        for _ in 0..steps {
+            let y = core::array::from_fn(|j| f(theta[0][j], theta[1][j]));
+            step(&mut lanes, &y, &mut theta).unwrap();
+        }
+        theta
+    }
+
+    #[test]
+    fn every_lane_with_a_lead_is_the_single_controller_bit_for_bit() {
+        // The ch. 2.8 search with the reference held within 0.01 of the output: five seconds,
+        // past the optimum, where the bare ramp runs ahead of the output and the lead pulls it
+        // back.
+        let bare = MonitoringConfig::thesis_ch2_8(2);
+        let lead = MonitoringConfig {
+            ramp_lead: Some(0.01),
+            ..bare
+        };
+        // 18 switchings over the four lanes.
+        let switchings = lanes_against_single(lead, 50_000);
+        assert!(switchings > 10, "{switchings} switchings");
+        let after = |config| {
+            let lanes = MonitoringLanes::<K>::new(config).unwrap();
+            inputs_after(lanes, STARTS, h, 50_000, MonitoringLanes::step)
+        };
+        assert_ne!(after(lead), after(bare), "the lead never pulled");
+
+        // The observer variant with the same lead.
+        let bare = MonitoringObserverConfig::thesis_ch2_8(2);
+        let lead = MonitoringObserverConfig {
+            ramp_lead: Some(0.01),
+            ..bare
+        };
+        let mut singles = core::array::from_fn(|_| MonitoringObserverEsc::new(lead).unwrap());
+        let lanes = MonitoringObserverLanes::<K>::new(lead).unwrap();
+        let c = against_single(
+            lanes,
+            &mut singles,
+            STARTS,
+            50_000,
+            MonitoringObserverLanes::step,
+            |_, _| {},
+        );
+        assert!(c.refused.is_none());
+        let after = |config| {
+            let lanes = MonitoringObserverLanes::<K>::new(config).unwrap();
+            inputs_after(lanes, STARTS, h, 50_000, MonitoringObserverLanes::step)
+        };
+        assert_ne!(after(lead), after(bare), "the lead never pulled");
+    }
+
     /// Lanes of `config` against single controllers for `steps` steps of the ch. 3 map from
     /// four starts near the thesis' (see [`against_single`]). Returns the switchings counted,
     /// and the first refusal if a step was refused: nothing of the lanes changed then, and for
@@ -1220,6 +1294,26 @@ mod tests {
     }
 
     #[test]
+    fn every_switching_lane_with_a_lead_is_the_single_controller_bit_for_bit() {
+        // The ch. 3.4 configuration for five seconds, as the test above runs it, with the
+        // reference held within 0.01 of the output.
+        let bare = SwitchingConfig::thesis_ch3_4(2);
+        let lead = SwitchingConfig {
+            ramp_lead: Some(0.01),
+            ..bare
+        };
+        let (n, refused) = switching_against_single(lead, 50_000);
+        assert_eq!(refused, None);
+        assert!(n > 1_000, "{n} switchings");
+        let starts = [[-1.5, 1.5], [-1.2, 1.0], [-0.8, 1.2], [-1.0, 0.5]];
+        let after = |config| {
+            let lanes = SwitchingLanes::<K>::new(config).unwrap();
+            inputs_after(lanes, starts, h, 50_000, SwitchingLanes::step)
+        };
+        assert_ne!(after(lead), after(bare), "the lead never pulled");
+    }
+
+    #[test]
     fn a_skipped_band_is_refused_and_changes_nothing() {
         // A band ten times too narrow for dt: the sliding variable jumps over it.
         let narrow = SwitchingConfig {
@@ -1231,11 +1325,6 @@ mod tests {
             matches!(refused, Some(LaneError::BandSkipped { .. })),
             "{refused:?}"
         );
-        let lead = SwitchingConfig {
-            ramp_lead: Some(0.1),
-            ..SwitchingConfig::thesis_ch3_4(2)
-        };
-        assert!(SwitchingLanes::<4>::new(lead).is_err());
         assert!(SwitchingLanes::<0>::new(SwitchingConfig::thesis_ch3_4(2)).is_err());
     }
 

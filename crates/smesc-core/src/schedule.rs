@@ -316,14 +316,26 @@ impl Ramp {
     pub(crate) fn advance(&mut self) {
         self.value = self.next_value(self.value);
     }
+
+    /// Whether a lead is set ([`Tracker::with_lead`]).
+    #[inline(always)]
+    pub(crate) fn leads(&self) -> bool {
+        self.leads
+    }
 }
 
 /// How a step pulls the reference back towards the output (`ramp_lead`): a type, so that a
 /// controller may step through one of two bodies chosen by one test per step
 /// ([`Tracker::leads`]), the one without the lead having no trace of it.
 pub(crate) trait Pull: Copy {
-    /// After [`Ramp::advance`] from a step whose internal error was `e = y - value` (`value`
-    /// before the advance).
+    /// The reference one step on, `next` (the ramp's [`Ramp::next_value`]), after a step whose
+    /// internal error was `e = y - value` (`value` before the step): for one run and for each
+    /// lane of [`crate::MonitoringLanes`] and [`crate::SwitchingLanes`], whose lanes share the
+    /// ramp's constants but not its value.
+    fn pulled(self, ramp: &Ramp, next: f64, e: f64) -> f64;
+
+    /// After [`Ramp::advance`] from a step whose internal error was `e`: the ramp's value
+    /// becomes [`Pull::pulled`] of the advanced value.
     fn pull(self, ramp: &mut Ramp, e: f64);
 }
 
@@ -347,16 +359,32 @@ pub(crate) struct Lead;
 
 impl Pull for Bare {
     #[inline(always)]
+    fn pulled(self, _: &Ramp, next: f64, _: f64) -> f64 {
+        next
+    }
+
+    #[inline(always)]
     fn pull(self, _: &mut Ramp, _: f64) {}
 }
 
 impl Pull for Lead {
     #[inline(always)]
-    fn pull(self, ramp: &mut Ramp, e: f64) {
+    fn pulled(self, ramp: &Ramp, next: f64, e: f64) -> f64 {
         // `-delta - e` is `-e - delta` bit for bit, and a value the test leaves alone is the
         // value less a zero pull.
         if e < ramp.floor {
-            ramp.value -= ramp.leak * (ramp.floor - e);
+            next - ramp.leak * (ramp.floor - e)
+        } else {
+            next
+        }
+    }
+
+    /// A store only when the test passes: the single monitoring controller steps through
+    /// the lead always, and a store at every step cost it 2.5% of a run's instructions.
+    #[inline(always)]
+    fn pull(self, ramp: &mut Ramp, e: f64) {
+        if e < ramp.floor {
+            ramp.value = self.pulled(ramp, ramp.value, e);
         }
     }
 }
@@ -515,7 +543,7 @@ impl Tracker {
     /// Whether a lead is set: a step runs the body with [`Lead`], else the one with [`Bare`].
     #[inline(always)]
     pub(crate) fn leads(&self) -> bool {
-        self.ramp.leads
+        self.ramp.leads()
     }
 
     /// Moves the active input by the law's rate through the limiter, and every other input

@@ -245,8 +245,38 @@ fn a_snapshot_restores_only_into_the_same_lead() {
 }
 
 #[test]
-fn lanes_refuse_a_lead_they_would_not_apply() {
-    let err = smesc_core::MonitoringLanes::<4>::new(monitoring(Some(2.0))).unwrap_err();
+fn lanes_follow_the_moving_optimum_with_the_lead_as_single_runs_do() {
+    // Four runs from four starts in lanes, against one controller each, for the whole 20 s:
+    // the same input at every step, bit for bit, and each within 0.25 of u*(t) from 10 s on,
+    // as single runs from every start are (the test above).
+    let lead = monitoring(Some(2.0));
+    let mut lanes = smesc_core::MonitoringLanes::<4>::new(lead).unwrap();
+    let mut singles: [MonitoringEsc; 4] =
+        core::array::from_fn(|_| MonitoringEsc::new(lead).unwrap());
+    let starts = [STARTS[0], STARTS[1], STARTS[3], STARTS[5]];
+    let mut theta = [starts];
+    let mut xs = starts.map(|u0| [u0]);
+    let mut u = [0.0];
+    let mut worst = 0.0f64;
+    for k in 0..20_000 {
+        let t = k as f64 * DT;
+        let y = core::array::from_fn(|j| output(theta[0][j], t));
+        lanes.step(&y, &mut theta).unwrap();
+        for j in 0..4 {
+            singles[j].step(output(xs[j][0], t), &mut xs[j], &mut u);
+            assert_eq!(
+                theta[0][j].to_bits(),
+                xs[j][0].to_bits(),
+                "k = {k}, lane {j}"
+            );
+            if t + DT >= 10.0 {
+                worst = worst.max((theta[0][j] - optimum(t + DT)).abs());
+            }
+        }
+    }
+    assert!(worst < 0.25, "|u - u*| up to {worst}");
+    // A lead the single controller refuses, the lanes refuse by the same name.
+    let err = smesc_core::MonitoringLanes::<4>::new(monitoring(Some(1e-3))).unwrap_err();
     assert!(
         matches!(
             err,
@@ -257,5 +287,4 @@ fn lanes_refuse_a_lead_they_would_not_apply() {
         ),
         "{err:?}"
     );
-    assert!(smesc_core::MonitoringLanes::<4>::new(monitoring(None)).is_ok());
 }

@@ -644,6 +644,26 @@ mod tests {
     }
 
     #[test]
+    fn a_sweep_of_the_sliding_mode_laws_with_a_lead_runs_in_lanes() {
+        let x0s: Vec<[f64; 2]> = (0..11)
+            .map(|i| [-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)])
+            .collect();
+        let lead = scenario(&["t_end=1.0", "controller.ramp_lead=0.05"]);
+        for m in [
+            Method::Monitoring,
+            Method::MonitoringObserver,
+            Method::PeriodicSwitching,
+            Method::SalamahOzguner,
+        ] {
+            assert_eq!(
+                groups(&lead, m, &x0s, false),
+                Some(vec![true, true]),
+                "{m:?}"
+            );
+        }
+    }
+
+    #[test]
     fn a_sweep_of_the_laws_that_move_every_input_runs_in_lanes_and_one_keeping_its_trace_does_not()
     {
         let x0s: Vec<[f64; 2]> = (0..11)

@@ -229,6 +229,41 @@ fn the_lanes_of_a_noise_free_monitoring_sweep_match_the_single_runs_bit_for_bit(
     }
 }
 
+/// The sliding-mode laws with the reference held near the output (`ramp_lead`), in lanes:
+/// every run as alone, with the built-in map and with an expression, for 5 s (past the optimum,
+/// where the lead acts), eleven runs from starts near ch. 3.4's, which keep every band.
+#[test]
+fn the_lanes_of_a_sweep_with_a_lead_match_the_single_runs_bit_for_bit() {
+    let near: Vec<Start> = (0..11)
+        .map(|i| Start {
+            x0: vec![-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)],
+            noise_seed: None,
+        })
+        .collect();
+    for replace in MAPS {
+        let s = load(
+            "compare-ch2.8",
+            replace,
+            &["t_end=5.0", "controller.ramp_lead=0.05"],
+        );
+        for m in [
+            Method::Monitoring,
+            Method::MonitoringObserver,
+            Method::PeriodicSwitching,
+            Method::SalamahOzguner,
+        ] {
+            check(&s, m, &near, RunOptions { record: false });
+            // The lead acts: the run differs from the one under the bare ramp.
+            let bare = load("compare-ch2.8", replace, &["t_end=5.0"]);
+            let one = |s: &Scenario| {
+                let run = run_method(&near[0].scenario(s), m, RunOptions { record: false });
+                run.unwrap().summary.x_final
+            };
+            assert_ne!(one(&s), one(&bare), "{m:?}: the lead never pulled");
+        }
+    }
+}
+
 /// The dither baselines, gradient (Fig. 1.5) and Newton (Fig. 1.6), their unit-vector laws
 /// (arXiv 2508.08485) and bounded ES in lanes, which move every input at every step: every run
 /// as alone, with the built-in map and with an expression, without noise and with each run's
