@@ -256,15 +256,16 @@ def sweep(
     text = path.read_text()
     exe = _find_smesc(smesc_bin)
     task = ray.remote(num_cpus=cpus_per_shard, max_retries=1)(_run_shard)
-    flags, name = _new_sweep(ray)
+    flags, sweep_name = _new_sweep(ray)
     pending = [
-        task.remote(text, path.name, args, i, shards, cpus_per_shard, smesc_bin, flags, name)
+        task.remote(text, path.name, args, i, shards, cpus_per_shard, smesc_bin, flags,
+                    sweep_name)
         for i in range(shards)
     ]
     try:
         results = ray.get(pending, timeout=timeout)
     except BaseException:
-        _stop(ray, flags, name, pending)
+        _stop(ray, flags, sweep_name, pending)
         raise
     out = Path(out)
     dirs = []
