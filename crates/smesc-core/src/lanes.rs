@@ -16,10 +16,10 @@
 //! over the number type, `f64` in the single controller and `[f64; K]` here, so the lanes give
 //! bit for bit the same input, rate and switching. The lanes handle the common case only:
 //! finite measurements and no limits (the ramp with its lead, `ramp_lead`, or without); for
-//! the monitoring function a constant gain and one shared sign estimate. A step the lanes do
-//! not cover (a non-finite measurement in any lane, a periodic switching function that skips
-//! a band) is refused and changes nothing, so the caller can hand the runs to single
-//! controllers from their start.
+//! the monitoring function a constant gain (the sign memory shared or per direction). A step
+//! the lanes do not cover (a non-finite measurement in any lane, a periodic switching function
+//! that skips a band) is refused and changes nothing, so the caller can hand the runs to
+//! single controllers from their start.
 
 use crate::bounded_es::{bounded_rate, phase_offset};
 use crate::dither::{demodulate, dithered, highpass, DitherFront, Phase};
@@ -28,7 +28,8 @@ use crate::gradient::rate;
 use crate::lane::Lane;
 use crate::limits::euler;
 use crate::monitoring::{
-    monitor, sliding_law, MonitoringConfig, MonitoringModulation, Restart, SearchGains, SignMemory,
+    initial_negative, monitor, sliding_law, swap_sign_slot, MonitoringConfig, MonitoringModulation,
+    Restart, SearchGains, SignMemory,
 };
 use crate::monitoring_observer::{observe, observed_gain};
 use crate::newton::{
@@ -66,6 +67,11 @@ pub struct MonitoringLanes<const K: usize> {
     sign: [f64; K],
     anchor: [f64; K],
     reference: [f64; K],
+    /// With per-direction sign memory, each lane's memory of the other directions' signs (as
+    /// the single controller keeps it) and the direction whose sign is `sign`.
+    per_direction: bool,
+    negative: [u64; K],
+    sign_slot: usize,
 }
 
 /// What one step of the lanes did: the search direction and, per lane, the rate applied to it
@@ -109,8 +115,8 @@ pub enum LaneError {
 
 impl<const K: usize> MonitoringLanes<K> {
     /// `K` controllers of `config`, before their first step. Refused: every configuration
-    /// [`MonitoringEsc::new`] refuses, the bounded modulation and per-direction sign memory
-    /// (as [`ConfigError::OutOfRange`]), and `K = 0`.
+    /// [`MonitoringEsc::new`] refuses, the bounded modulation (as
+    /// [`ConfigError::OutOfRange`]), and `K = 0`.
     pub fn new(config: MonitoringConfig) -> Result<Self, ConfigError> {
         MonitoringEsc::new(config)?;
         Self::of_search(
@@ -135,13 +141,6 @@ impl<const K: usize> MonitoringLanes<K> {
                 allowed: "lanes take a constant rho only",
             });
         };
-        if sign_memory != SignMemory::Shared {
-            return Err(ConfigError::OutOfRange {
-                name: "sign_memory",
-                value: f64::NAN,
-                allowed: "lanes share one sign estimate per run only",
-            });
-        }
         let (clock, ramp, sense) = shared_clock::<K>(
             gains.inputs,
             gains.dt_s,
@@ -162,6 +161,9 @@ impl<const K: usize> MonitoringLanes<K> {
             sign: [gains.initial_sign; K],
             anchor: [0.0; K],
             reference: [0.0; K],
+            per_direction: sign_memory == SignMemory::PerDirection,
+            negative: [initial_negative(gains.initial_sign); K],
+            sign_slot: 0,
         })
     }
 
@@ -193,9 +195,8 @@ impl<const K: usize> MonitoringLanes<K> {
     ) -> Result<LaneStep<K>, LaneError> {
         check(self.clock.n(), y, theta)?;
         let t_s = self.clock.t();
-        let restart_anchor = self.restart_every_direction || self.clock.first_step();
         let (direction, direction_changed) = self.clock.direction();
-        let restart = direction_changed && restart_anchor;
+        let restart = direction_changed && self.new_direction(direction);
         let first = !self.started;
         let (sense, rho, mu, decay, dt) =
             (self.sense, self.rho, self.mu, self.decay, self.clock.dt());
@@ -229,6 +230,27 @@ impl<const K: usize> MonitoringLanes<K> {
             u,
             switched,
         })
+    }
+
+    /// At a change of direction, as the single controller's hook makes it: with per-direction
+    /// sign memory each lane files its sign under the direction it leaves and takes up the one
+    /// of `direction`; returns whether the monitoring function restarts. Out of line: a
+    /// direction changes once in thousands of steps.
+    #[cold]
+    #[inline(never)]
+    fn new_direction(&mut self, direction: usize) -> bool {
+        if self.per_direction {
+            for j in 0..K {
+                self.sign[j] = swap_sign_slot(
+                    &mut self.negative[j],
+                    self.sign[j],
+                    self.sign_slot,
+                    direction,
+                );
+            }
+            self.sign_slot = direction;
+        }
+        self.restart_every_direction || self.clock.first_step()
     }
 }
 
@@ -1203,6 +1225,33 @@ mod tests {
     }
 
     #[test]
+    fn every_lane_with_per_direction_sign_memory_is_the_single_controller_bit_for_bit() {
+        // Two seconds of ch. 2.8 (four direction changes), each direction keeping its own sign
+        // estimate; with the monitoring function restarted at every direction and never, and
+        // from the negative initial sign.
+        let shared = MonitoringConfig::thesis_ch2_8(2);
+        let per = MonitoringConfig {
+            sign_memory: SignMemory::PerDirection,
+            ..shared
+        };
+        let switchings = lanes_against_single(per, 20_000);
+        assert!(switchings > 100, "{switchings} switchings");
+        let after = |config| {
+            let lanes = MonitoringLanes::<K>::new(config).unwrap();
+            inputs_after(lanes, STARTS, h, 20_000, MonitoringLanes::step)
+        };
+        assert_ne!(after(per), after(shared), "the memory never acted");
+        for (restart, initial_sign) in [(Restart::Never, 1.0), (Restart::EveryDirection, -1.0)] {
+            let c = MonitoringConfig {
+                restart,
+                initial_sign,
+                ..per
+            };
+            lanes_against_single(c, 20_000);
+        }
+    }
+
+    #[test]
     fn every_lane_with_a_lead_is_the_single_controller_bit_for_bit() {
         // The ch. 2.8 search with the reference held within 0.01 of the output: five seconds,
         // past the optimum, where the bare ramp runs ahead of the output and the lead pulls it
@@ -1683,11 +1732,19 @@ mod tests {
             ..MonitoringConfig::thesis_ch2_8(2)
         };
         assert!(MonitoringLanes::<4>::new(bounded).is_err());
+        // Per-direction sign memory over more inputs than its bitmask holds, as the single
+        // controller refuses it.
         let per = MonitoringConfig {
             sign_memory: SignMemory::PerDirection,
-            ..MonitoringConfig::thesis_ch2_8(2)
+            ..MonitoringConfig::thesis_ch2_8(crate::MAX_PER_DIRECTION_INPUTS + 1)
         };
-        assert!(MonitoringLanes::<4>::new(per).is_err());
+        assert!(matches!(
+            MonitoringLanes::<4>::new(per),
+            Err(ConfigError::TooManyInputs {
+                name: "sign_memory",
+                ..
+            })
+        ));
         assert!(MonitoringLanes::<0>::new(MonitoringConfig::thesis_ch2_8(2)).is_err());
         let bad = MonitoringConfig {
             mu: -1.0,

@@ -440,7 +440,7 @@ impl SignSlots {
         Self {
             restart: config.restart,
             sign_memory: config.sign_memory,
-            negative: initial_negative(config),
+            negative: initial_negative(config.initial_sign),
             sign_slot: 0,
         }
     }
@@ -449,18 +449,26 @@ impl SignSlots {
     /// sign of `direction`.
     #[inline(always)]
     fn switch_sign_slot(&mut self, sign: &mut f64, direction: usize) {
-        let old = 1u64 << (self.sign_slot & 63);
-        if *sign < 0.0 {
-            self.negative |= old;
-        } else {
-            self.negative &= !old;
-        }
+        *sign = swap_sign_slot(&mut self.negative, *sign, self.sign_slot, direction);
         self.sign_slot = direction;
-        *sign = if self.negative >> (direction & 63) & 1 == 1 {
-            -1.0
-        } else {
-            1.0
-        };
+    }
+}
+
+/// Per-direction sign memory (`negative`, bit `i` set for `U_i = -1`): files `sign` under the
+/// direction `slot` it was active in and returns the sign filed under `direction`. For one
+/// run and for each lane of [`crate::MonitoringLanes`].
+#[inline(always)]
+pub(crate) fn swap_sign_slot(negative: &mut u64, sign: f64, slot: usize, direction: usize) -> f64 {
+    let old = 1u64 << (slot & 63);
+    if sign < 0.0 {
+        *negative |= old;
+    } else {
+        *negative &= !old;
+    }
+    if *negative >> (direction & 63) & 1 == 1 {
+        -1.0
+    } else {
+        1.0
     }
 }
 
@@ -577,8 +585,8 @@ impl Controller for MonitoringEsc {
 }
 
 /// The per-direction sign memory at the start: every direction at `initial_sign`.
-fn initial_negative(config: &MonitoringConfig) -> u64 {
-    if config.initial_sign < 0.0 {
+pub(crate) fn initial_negative(initial_sign: f64) -> u64 {
+    if initial_sign < 0.0 {
         u64::MAX
     } else {
         0

@@ -644,7 +644,7 @@ mod tests {
     }
 
     #[test]
-    fn a_sweep_of_the_sliding_mode_laws_with_a_lead_runs_in_lanes() {
+    fn a_sweep_with_a_lead_or_per_direction_sign_memory_runs_in_lanes() {
         let x0s: Vec<[f64; 2]> = (0..11)
             .map(|i| [-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)])
             .collect();
@@ -661,6 +661,11 @@ mod tests {
                 "{m:?}"
             );
         }
+        let per = scenario(&["t_end=1.0", "controller.sign_memory=\"per-direction\""]);
+        assert_eq!(
+            groups(&per, Method::Monitoring, &x0s, false),
+            Some(vec![true, true])
+        );
     }
 
     #[test]

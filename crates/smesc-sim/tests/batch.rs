@@ -229,11 +229,12 @@ fn the_lanes_of_a_noise_free_monitoring_sweep_match_the_single_runs_bit_for_bit(
     }
 }
 
-/// The sliding-mode laws with the reference held near the output (`ramp_lead`), in lanes:
-/// every run as alone, with the built-in map and with an expression, for 5 s (past the optimum,
-/// where the lead acts), eleven runs from starts near ch. 3.4's, which keep every band.
+/// The sliding-mode laws with the reference held near the output (`ramp_lead`), and the
+/// monitoring function with per-direction sign memory, in lanes: every run as alone, with the
+/// built-in map and with an expression, for 5 s (past the optimum, where the lead acts), eleven
+/// runs from starts near ch. 3.4's, which keep every band.
 #[test]
-fn the_lanes_of_a_sweep_with_a_lead_match_the_single_runs_bit_for_bit() {
+fn the_lanes_of_a_sweep_with_a_lead_or_per_direction_signs_match_the_single_runs_bit_for_bit() {
     let near: Vec<Start> = (0..11)
         .map(|i| Start {
             x0: vec![-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)],
@@ -261,6 +262,17 @@ fn the_lanes_of_a_sweep_with_a_lead_match_the_single_runs_bit_for_bit() {
             };
             assert_ne!(one(&s), one(&bare), "{m:?}: the lead never pulled");
         }
+        let per = load(
+            "compare-ch2.8",
+            replace,
+            &["t_end=5.0", "controller.sign_memory=\"per-direction\""],
+        );
+        check(
+            &per,
+            Method::Monitoring,
+            &near,
+            RunOptions { record: false },
+        );
     }
 }
 
