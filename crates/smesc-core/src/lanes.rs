@@ -1089,12 +1089,8 @@ mod tests {
         step: impl Fn(&mut L, &[f64; K], &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError>,
         also: impl Fn(&L, &[C; K]),
     ) -> Compared<L> {
-        let mut theta = [[0.0; K]; 2];
+        let mut theta = columns_of(starts);
         let mut xs = starts;
-        for j in 0..K {
-            theta[0][j] = starts[j][0];
-            theta[1][j] = starts[j][1];
-        }
         let mut u = [0.0; 2];
         let mut switchings = 0;
         for k in 0..steps {
@@ -1130,6 +1126,14 @@ mod tests {
             refused: None,
         }
     }
+
+    /// The lanes' inputs of two-input `starts`, one column per input.
+    fn columns_of(starts: [[f64; 2]; K]) -> [[f64; K]; 2] {
+        [0, 1].map(|i| starts.map(|x| x[i]))
+    }
+
+    /// Four starts near ch. 3.4's, (-1.5, 1.5), where the switching lanes keep every band.
+    const SWITCHING_STARTS: [[f64; 2]; K] = [[-1.5, 1.5], [-1.2, 1.0], [-0.8, 1.2], [-1.0, 0.5]];
 
     /// Starts of the ch. 2.8 map, in and out of the search's first quadrant.
     const STARTS: [[f64; 2]; K] = [[-1.5, -1.5], [-1.5, 1.5], [1.5, 1.5], [0.3, -0.7]];
@@ -1212,11 +1216,7 @@ mod tests {
         steps: usize,
         step: impl Fn(&mut L, &[f64; K], &mut [[f64; K]]) -> Result<LaneStep<K>, LaneError>,
     ) -> [[f64; K]; 2] {
-        let mut theta = [[0.0; K]; 2];
-        for j in 0..K {
-            theta[0][j] = starts[j][0];
-            theta[1][j] = starts[j][1];
-        }
+        let mut theta = columns_of(starts);
         for _ in 0..steps {
             let y = core::array::from_fn(|j| f(theta[0][j], theta[1][j]));
             step(&mut lanes, &y, &mut theta).unwrap();
@@ -1294,18 +1294,17 @@ mod tests {
         assert_ne!(after(lead), after(bare), "the lead never pulled");
     }
 
-    /// Lanes of `config` against single controllers for `steps` steps of the ch. 3 map from
-    /// four starts near the thesis' (see [`against_single`]). Returns the switchings counted,
+    /// Lanes of `config` against single controllers for `steps` steps of the map `h` from
+    /// [`SWITCHING_STARTS`] (see [`against_single`]). Returns the switchings counted,
     /// and the first refusal if a step was refused: nothing of the lanes changed then, and for
     /// a skipped band the lane's single controller reports the skip.
     fn switching_against_single(config: SwitchingConfig, steps: usize) -> (u64, Option<LaneError>) {
-        let starts = [[-1.5, 1.5], [-1.2, 1.0], [-0.8, 1.2], [-1.0, 0.5]];
         let lanes = SwitchingLanes::<K>::new(config).unwrap();
         let mut singles = core::array::from_fn(|_| SwitchingEsc::new(config).unwrap());
         let c = against_single(
             lanes,
             &mut singles,
-            starts,
+            SWITCHING_STARTS,
             steps,
             SwitchingLanes::step,
             |_, _| {},
@@ -1354,10 +1353,9 @@ mod tests {
         let (n, refused) = switching_against_single(lead, 50_000);
         assert_eq!(refused, None);
         assert!(n > 1_000, "{n} switchings");
-        let starts = [[-1.5, 1.5], [-1.2, 1.0], [-0.8, 1.2], [-1.0, 0.5]];
         let after = |config| {
             let lanes = SwitchingLanes::<K>::new(config).unwrap();
-            inputs_after(lanes, starts, h, 50_000, SwitchingLanes::step)
+            inputs_after(lanes, SWITCHING_STARTS, h, 50_000, SwitchingLanes::step)
         };
         assert_ne!(after(lead), after(bare), "the lead never pulled");
     }

@@ -622,12 +622,17 @@ mod tests {
         );
     }
 
+    /// Eleven starts near the ch. 3.4 one, (-1.5, 1.5), from which both switching laws keep
+    /// every band.
+    fn near_ch3_4() -> Vec<[f64; 2]> {
+        (0..11)
+            .map(|i| [-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)])
+            .collect()
+    }
+
     #[test]
     fn a_sweep_of_the_periodic_switching_laws_runs_in_lanes_and_a_skipped_band_goes_back() {
-        // Starts near the ch. 3.4 one, (-1.5, 1.5): both laws keep every band.
-        let x0s: Vec<[f64; 2]> = (0..11)
-            .map(|i| [-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)])
-            .collect();
+        let x0s = near_ch3_4();
         let s = scenario(&["t_end=1.0"]);
         for m in [Method::PeriodicSwitching, Method::SalamahOzguner] {
             assert_eq!(groups(&s, m, &x0s, false), Some(vec![true, true]), "{m:?}");
@@ -645,9 +650,7 @@ mod tests {
 
     #[test]
     fn a_sweep_with_a_lead_or_per_direction_sign_memory_runs_in_lanes() {
-        let x0s: Vec<[f64; 2]> = (0..11)
-            .map(|i| [-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)])
-            .collect();
+        let x0s = near_ch3_4();
         let lead = scenario(&["t_end=1.0", "controller.ramp_lead=0.05"]);
         for m in [
             Method::Monitoring,

@@ -177,6 +177,16 @@ const MAPS: [Option<(&str, &str)>; 2] = [
     )),
 ];
 
+/// Eleven starts near ch. 3.4's (-1.5, 1.5), from which both switching laws keep every band.
+fn near_ch3_4() -> Vec<Start> {
+    (0..11)
+        .map(|i| Start {
+            x0: vec![-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)],
+            noise_seed: None,
+        })
+        .collect()
+}
+
 /// The sweep's fast path for the periodic switching function, the thesis' law (ch. 3.4) and
 /// Salamah and Özgüner's (Fig. 3.3), in lanes: every run as alone, with the built-in map and
 /// with an expression, eleven runs from starts near ch. 3.4's (-1.5, 1.5), which keep every
@@ -186,12 +196,7 @@ const MAPS: [Option<(&str, &str)>; 2] = [
 fn the_lanes_of_a_noise_free_switching_sweep_match_the_single_runs_bit_for_bit() {
     for replace in MAPS {
         let s = load("compare-ch2.8", replace, &["t_end=3.0"]);
-        let near: Vec<Start> = (0..11)
-            .map(|i| Start {
-                x0: vec![-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)],
-                noise_seed: None,
-            })
-            .collect();
+        let near = near_ch3_4();
         for m in [Method::PeriodicSwitching, Method::SalamahOzguner] {
             for st in [&near, &starts(11, 23)] {
                 check(&s, m, st, RunOptions { record: false });
@@ -235,12 +240,7 @@ fn the_lanes_of_a_noise_free_monitoring_sweep_match_the_single_runs_bit_for_bit(
 /// runs from starts near ch. 3.4's, which keep every band.
 #[test]
 fn the_lanes_of_a_sweep_with_a_lead_or_per_direction_signs_match_the_single_runs_bit_for_bit() {
-    let near: Vec<Start> = (0..11)
-        .map(|i| Start {
-            x0: vec![-1.5 + 0.1 * f64::from(i), 1.5 - 0.05 * f64::from(i)],
-            noise_seed: None,
-        })
-        .collect();
+    let near = near_ch3_4();
     for replace in MAPS {
         let s = load(
             "compare-ch2.8",
