@@ -7,7 +7,8 @@
 //! in lanes, the hybrid in the general lockstep batch.
 //! With the default scenario the runs start on `x2 = 1.5` from `x1 = -2` to `2`; with another,
 //! within 0.25 of its `x1` and on its `x2`. Last, a measurement noise std, each run seeded with
-//! its index).
+//! its index). `bowl-N` for the map runs a bowl of N inputs, an expression, instead of a
+//! scenario.
 use smesc_sim::{run_batch, Method, RunOptions, Scenario, Start};
 
 fn main() {
@@ -32,6 +33,33 @@ fn main() {
         return;
     }
     let name = args.next();
+    // Many inputs: the bowl `-sum (x_i - c_i)^2`, `c_i = 0.2 sin(i)`, of `bowl-N`'s N inputs as
+    // an expression, the runs from `x_i = -0.5` to `0.5` (the method's defaults).
+    if let Some(n) = map.strip_prefix("bowl-") {
+        let n: usize = n.parse().expect("bowl-N, N the number of inputs");
+        let terms: Vec<String> = (1..=n)
+            .map(|i| format!("(x{i} - ({}))^2", 0.2 * (i as f64).sin()))
+            .collect();
+        let text = format!(
+            "name = \"bowl-{n}\"\nt_end = {}\n[plant]\nkind = \"static\"\n\
+             objective = \"-({})\"\nx0 = {:?}\n[controller]\nmethod = \"{}\"\n",
+            steps as f64 * 1e-4,
+            terms.join(" + "),
+            vec![0.0; n],
+            method.name()
+        );
+        let s = Scenario::from_toml(&text, "bowl").expect("valid scenario");
+        let starts: Vec<Start> = (0..runs)
+            .map(|i| Start {
+                x0: vec![-0.5 + i as f64 / runs as f64; n],
+                noise_seed: None,
+            })
+            .collect();
+        let out = run_batch(&s, method, &starts, RunOptions { record: false }).expect("valid runs");
+        let y: f64 = out.iter().map(|o| o.summary.y_final).sum();
+        println!("{y}");
+        return;
+    }
     let path = format!(
         "{}/../../scenarios/{}.toml",
         env!("CARGO_MANIFEST_DIR"),

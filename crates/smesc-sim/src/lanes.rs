@@ -3,11 +3,14 @@
 //! control law the core writes over lanes: the monitoring function
 //! ([`smesc_core::MonitoringLanes`]), with the norm observer
 //! ([`smesc_core::MonitoringObserverLanes`]), the periodic switching function, the thesis'
-//! law and Salamah and Özgüner's ([`smesc_core::SwitchingLanes`]), and, with up to
-//! [`DITHER_INPUTS`] inputs, the dither baselines and their unit-vector laws
-//! ([`smesc_core::GradientLanes`], [`smesc_core::NewtonLanes`],
+//! law and Salamah and Özgüner's ([`smesc_core::SwitchingLanes`]), the dither baselines and
+//! their unit-vector laws ([`smesc_core::GradientLanes`], [`smesc_core::NewtonLanes`],
 //! [`smesc_core::GradientUnitVectorLanes`], [`smesc_core::NewtonUnitVectorLanes`]), and bounded
-//! ES ([`smesc_core::BoundedEsLanes`]). The report's observers
+//! ES ([`smesc_core::BoundedEsLanes`]). The dither lanes come in capacities, the first that
+//! holds the inputs taken: 8, 32 and 128 inputs for the gradient laws, 8 and 16 for the Newton
+//! laws, whose `N x N` matrices per lane (four of them: 256 KiB for a group of 16 lanes at
+//! `N = 16`, 1 MiB at `N = 32`) would outgrow what a group should hold; a Newton sweep of more
+//! inputs takes the general batch. The report's observers
 //! (reach times, residual, effort, switchings, divergence) are kept as arrays beside them, and
 //! the map is evaluated for all lanes at once from the columns of their inputs.
 //!
@@ -55,9 +58,6 @@ pub(crate) enum Part {
         controllers: Vec<AnyController>,
     },
 }
-
-/// The most inputs a sweep of a dither method runs in lanes with: the lanes' capacity.
-const DITHER_INPUTS: usize = 8;
 
 /// What one step of a group's lanes did that the report counts, per lane: the step's effort
 /// `sum_i |u_i|` and whether the lane switched.
@@ -117,18 +117,86 @@ stepper!(
 );
 stepper!(SwitchingLanes, smesc_core::SwitchingConfig, Switching);
 
-/// A core lanes type of a law that moves every input at every step as a [`Stepper`] named
-/// `$name`, with the rates of its last step: its configuration is that of the controller
-/// specifications named, and `$build` makes the lanes of one (`None` when they do not take it).
-macro_rules! every_input_stepper {
-    ($name:ident, $lanes:ty, $variant:ident, $spec:ty, |$config:ident| $build:expr) => {
-        #[derive(Clone)]
-        struct $name<const K: usize> {
-            lanes: $lanes,
-            u: Vec<[f64; K]>,
-        }
+/// A core lanes type of a law that moves every input at every step: its configuration is that
+/// of the controller specifications it takes, and a step writes every input's rate.
+trait EveryInputLanes<const K: usize>: Clone {
+    /// What every run's controller must share.
+    type Config: Clone + PartialEq;
+    /// The configuration of a run's controller, if it is of this controller.
+    fn config(spec: &ControllerSpec) -> Option<Self::Config>;
+    /// Lanes of `config`, if the lanes take it.
+    fn new(config: Self::Config) -> Option<Self>;
+    /// The inputs in use.
+    fn inputs(&self) -> usize;
+    fn step(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+        u: &mut [[f64; K]],
+    ) -> Result<f64, LaneError>;
+}
 
-        impl<const K: usize> Stepper<K> for $name<K> {
+/// Boxed lanes, for those too large for a worker's stack to carry by value (a Newton group's
+/// `N x N` matrices per lane above capacity 8).
+impl<L: EveryInputLanes<K>, const K: usize> EveryInputLanes<K> for Box<L> {
+    type Config = L::Config;
+    fn config(spec: &ControllerSpec) -> Option<Self::Config> {
+        L::config(spec)
+    }
+    fn new(config: Self::Config) -> Option<Self> {
+        L::new(config).map(Box::new)
+    }
+    #[inline(always)]
+    fn inputs(&self) -> usize {
+        (**self).inputs()
+    }
+    #[inline(always)]
+    fn step(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+        u: &mut [[f64; K]],
+    ) -> Result<f64, LaneError> {
+        (**self).step(y, theta, u)
+    }
+}
+
+/// The [`Stepper`] of lanes `L` that move every input, with the rates of its last step.
+#[derive(Clone)]
+struct EveryInput<L, const K: usize> {
+    lanes: L,
+    u: Vec<[f64; K]>,
+}
+
+impl<L: EveryInputLanes<K>, const K: usize> Stepper<K> for EveryInput<L, K> {
+    type Config = L::Config;
+    fn config(spec: &ControllerSpec) -> Option<Self::Config> {
+        L::config(spec)
+    }
+    fn new(config: Self::Config) -> Option<Self> {
+        let lanes = L::new(config)?;
+        let n = lanes.inputs();
+        Some(Self {
+            lanes,
+            u: vec![[0.0; K]; n],
+        })
+    }
+    #[inline(always)]
+    fn step(&mut self, y: &[f64; K], theta: &mut [[f64; K]]) -> Result<Moved<K>, LaneError> {
+        self.lanes.step(y, theta, &mut self.u)?;
+        Ok(Moved {
+            effort: effort(&self.u),
+            switched: [false; K],
+        })
+    }
+}
+
+/// [`EveryInputLanes`] for a dither law's lanes of capacity `N`, whose specification (a
+/// [`GradientSpec`] or a [`NewtonSpec`]) gives the inputs in use: a specification of more
+/// than `N` inputs is not theirs.
+macro_rules! dither_lanes {
+    ($lanes:ident, $variant:ident, $spec:ty) => {
+        impl<const N: usize, const K: usize> EveryInputLanes<K> for $lanes<N, K> {
             type Config = $spec;
             fn config(spec: &ControllerSpec) -> Option<Self::Config> {
                 match spec {
@@ -136,71 +204,59 @@ macro_rules! every_input_stepper {
                     _ => None,
                 }
             }
-            fn new($config: Self::Config) -> Option<Self> {
-                let lanes: Option<$lanes> = $build;
-                let lanes = lanes?;
-                let n = lanes.inputs();
-                Some(Self {
-                    lanes,
-                    u: vec![[0.0; K]; n],
-                })
+            fn new(config: Self::Config) -> Option<Self> {
+                let n = config.amplitude.len();
+                (n <= N)
+                    .then(|| $lanes::new(config.config::<N>(), n).ok())
+                    .flatten()
+            }
+            #[inline(always)]
+            fn inputs(&self) -> usize {
+                $lanes::inputs(self)
             }
             #[inline(always)]
             fn step(
                 &mut self,
                 y: &[f64; K],
                 theta: &mut [[f64; K]],
-            ) -> Result<Moved<K>, LaneError> {
-                self.lanes.step(y, theta, &mut self.u)?;
-                Ok(Moved {
-                    effort: effort(&self.u),
-                    switched: [false; K],
-                })
+                u: &mut [[f64; K]],
+            ) -> Result<f64, LaneError> {
+                $lanes::step(self, y, theta, u)
             }
         }
     };
 }
 
-/// [`every_input_stepper!`] for a dither law's lanes of capacity [`DITHER_INPUTS`], whose
-/// specification (a [`GradientSpec`] or a [`NewtonSpec`]) gives the inputs in use.
-macro_rules! dither_stepper {
-    ($name:ident, $lanes:ident, $variant:ident, $spec:ty) => {
-        every_input_stepper!(
-            $name,
-            $lanes<DITHER_INPUTS, K>,
-            $variant,
-            $spec,
-            |config| {
-                let n = config.amplitude.len();
-                (n <= DITHER_INPUTS)
-                    .then(|| $lanes::new(config.config::<DITHER_INPUTS>(), n).ok())
-                    .flatten()
-            }
-        );
-    };
-}
+dither_lanes!(GradientLanes, Gradient, GradientSpec);
+dither_lanes!(GradientUnitVectorLanes, GradientUnitVector, GradientSpec);
+dither_lanes!(NewtonLanes, Newton, NewtonSpec);
+dither_lanes!(NewtonUnitVectorLanes, NewtonUnitVector, NewtonSpec);
 
-dither_stepper!(Gradient, GradientLanes, Gradient, GradientSpec);
-dither_stepper!(
-    GradientUnitVector,
-    GradientUnitVectorLanes,
-    GradientUnitVector,
-    GradientSpec
-);
-dither_stepper!(Newton, NewtonLanes, Newton, NewtonSpec);
-dither_stepper!(
-    NewtonUnitVector,
-    NewtonUnitVectorLanes,
-    NewtonUnitVector,
-    NewtonSpec
-);
-every_input_stepper!(
-    Bounded,
-    BoundedEsLanes<K>,
-    BoundedEs,
-    smesc_core::BoundedEsConfig,
-    |config| BoundedEsLanes::new(config).ok()
-);
+impl<const K: usize> EveryInputLanes<K> for BoundedEsLanes<K> {
+    type Config = smesc_core::BoundedEsConfig;
+    fn config(spec: &ControllerSpec) -> Option<Self::Config> {
+        match spec {
+            ControllerSpec::BoundedEs(c) => Some(*c),
+            _ => None,
+        }
+    }
+    fn new(config: Self::Config) -> Option<Self> {
+        Self::new(config).ok()
+    }
+    #[inline(always)]
+    fn inputs(&self) -> usize {
+        Self::inputs(self)
+    }
+    #[inline(always)]
+    fn step(
+        &mut self,
+        y: &[f64; K],
+        theta: &mut [[f64; K]],
+        u: &mut [[f64; K]],
+    ) -> Result<f64, LaneError> {
+        Self::step(self, y, theta, u)
+    }
+}
 
 /// Each lane's `sum_i |u_i|`, summed over the inputs in their order as
 /// [`crate::observe::Metrics`] sums them.
@@ -235,25 +291,38 @@ pub(crate) fn run(
     }
     // An expression's evaluator runs sixteen points per instruction: give it as many.
     let expression = matches!(base.plant.map, MapSpec::Expression(_));
-    // The groups of `$lanes`, as wide as the map wants.
+    // The groups of lanes `$ty` of `$k` runs, `$k` as wide as the map wants.
     macro_rules! width {
-        ($lanes:ident) => {
+        ($k:ident => $ty:ty) => {
             if expression {
-                groups::<EXPRESSION_LANES, $lanes<EXPRESSION_LANES>>(batch, controllers)
+                const $k: usize = EXPRESSION_LANES;
+                groups::<$k, $ty>(batch, controllers)
             } else {
-                groups::<LANES, $lanes<LANES>>(batch, controllers)
+                const $k: usize = LANES;
+                groups::<$k, $ty>(batch, controllers)
+            }
+        };
+    }
+    // The groups of a dither law's lanes `$lanes`, of the first capacity that holds the inputs
+    // (the lanes boxed from the first `$boxed` on).
+    macro_rules! dither {
+        ($lanes:ident, [$($cap:literal),*], [$($boxed:literal),*]) => {
+            match base.inputs() {
+                $(n if n <= $cap => width!(K => EveryInput<$lanes<$cap, K>, K>),)*
+                $(n if n <= $boxed => width!(K => EveryInput<Box<$lanes<$boxed, K>>, K>),)*
+                _ => Err(controllers),
             }
         };
     }
     match batch.method {
-        Method::Monitoring => width!(MonitoringLanes),
-        Method::MonitoringObserver => width!(MonitoringObserverLanes),
-        Method::PeriodicSwitching | Method::SalamahOzguner => width!(SwitchingLanes),
-        Method::Gradient => width!(Gradient),
-        Method::GradientUnitVector => width!(GradientUnitVector),
-        Method::Newton => width!(Newton),
-        Method::NewtonUnitVector => width!(NewtonUnitVector),
-        Method::BoundedEs => width!(Bounded),
+        Method::Monitoring => width!(K => MonitoringLanes<K>),
+        Method::MonitoringObserver => width!(K => MonitoringObserverLanes<K>),
+        Method::PeriodicSwitching | Method::SalamahOzguner => width!(K => SwitchingLanes<K>),
+        Method::Gradient => dither!(GradientLanes, [8, 32, 128], []),
+        Method::GradientUnitVector => dither!(GradientUnitVectorLanes, [8, 32, 128], []),
+        Method::Newton => dither!(NewtonLanes, [8], [16]),
+        Method::NewtonUnitVector => dither!(NewtonUnitVectorLanes, [8], [16]),
+        Method::BoundedEs => width!(K => EveryInput<BoundedEsLanes<K>, K>),
         _ => Err(controllers),
     }
 }
@@ -559,12 +628,17 @@ mod tests {
 
     /// The groups the lanes ran through to the end (`Some`) or gave back (`None`), for runs of
     /// `method` on `s` from `x0s`.
-    fn groups(s: &Scenario, method: Method, x0s: &[[f64; 2]], record: bool) -> Option<Vec<bool>> {
+    fn groups<X: AsRef<[f64]>>(
+        s: &Scenario,
+        method: Method,
+        x0s: &[X],
+        record: bool,
+    ) -> Option<Vec<bool>> {
         let variants: Vec<Scenario> = x0s
             .iter()
             .map(|x0| {
                 let mut v = s.clone();
-                v.plant.x0 = x0.to_vec();
+                v.plant.x0 = x0.as_ref().to_vec();
                 v
             })
             .collect();
@@ -687,6 +761,54 @@ mod tests {
         ] {
             assert_eq!(groups(&s, m, &x0s, false), Some(vec![true, true]), "{m:?}");
             assert_eq!(groups(&s, m, &x0s, true), None, "{m:?}");
+        }
+    }
+
+    /// The bowl `-sum x_i^2` of `n` inputs with the built-in map's defaults of `compare-ch2.8`
+    /// otherwise: an expression map, so the groups are of sixteen lanes.
+    fn bowl(n: usize) -> Scenario {
+        let terms: Vec<String> = (1..=n).map(|i| format!("x{i}^2")).collect();
+        let text = format!(
+            "name = \"bowl\"\nt_end = 0.05\n[plant]\nkind = \"static\"\n\
+             objective = \"-({})\"\nx0 = {:?}\n[controller]\nmethod = \"gradient\"\n",
+            terms.join(" + "),
+            vec![0.1; n]
+        );
+        Scenario::from_toml(&text, "bowl.toml").unwrap()
+    }
+
+    #[test]
+    fn a_dither_sweep_runs_in_the_lanes_of_the_first_capacity_that_holds_its_inputs() {
+        // 17 runs: two whole groups of sixteen lanes and a short one.
+        let starts = |n: usize| -> Vec<Vec<f64>> {
+            (0..17)
+                .map(|r| {
+                    (0..n)
+                        .map(|i| 0.01 * (r as f64) - 0.002 * (i as f64))
+                        .collect()
+                })
+                .collect()
+        };
+        let three = Some(vec![true, true]);
+        for n in [1, 8, 9, 32, 33, 128] {
+            for m in [Method::Gradient, Method::GradientUnitVector] {
+                assert_eq!(
+                    groups(&bowl(n), m, &starts(n), false),
+                    three,
+                    "{m:?}, n = {n}"
+                );
+            }
+        }
+        for m in [Method::Newton, Method::NewtonUnitVector] {
+            for n in [1, 8, 9, 16] {
+                assert_eq!(
+                    groups(&bowl(n), m, &starts(n), false),
+                    three,
+                    "{m:?}, n = {n}"
+                );
+            }
+            // Beyond the Newton lanes' largest capacity: the general batch.
+            assert_eq!(groups(&bowl(17), m, &starts(17), false), None, "{m:?}");
         }
     }
 }

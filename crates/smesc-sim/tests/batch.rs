@@ -387,3 +387,52 @@ fn a_map_of_the_time_that_is_nan_for_a_while_keeps_its_runs_in_the_batch() {
         }
     }
 }
+
+/// The bowl `y = -sum (x_i - c_i)^2`, `c_i = 0.2 sin(i)`, of `n` inputs for 0.3 s, with
+/// measurement noise, as an expression map (groups of sixteen lanes).
+fn bowl(method: &str, n: usize) -> Scenario {
+    let c: Vec<f64> = (1..=n).map(|i| 0.2 * (i as f64).sin()).collect();
+    let terms: Vec<String> = c
+        .iter()
+        .enumerate()
+        .map(|(i, ci)| format!("(x{} - ({ci}))^2", i + 1))
+        .collect();
+    let text = format!(
+        "name = \"bowl-{n}\"\nt_end = 0.3\n[plant]\nkind = \"static\"\n\
+         objective = \"-({})\"\nx0 = {:?}\noptimum = {c:?}\n[noise]\nstd = 0.01\nseed = 3\n\
+         [controller]\nmethod = \"{method}\"\n",
+        terms.join(" + "),
+        vec![0.0; n],
+    );
+    Scenario::from_toml(&text, "bowl.toml").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Seeded starts in `[-0.5, 0.5]^n`, each with its own noise seed.
+fn starts_of(n: usize, count: usize, seed: u64) -> Vec<Start> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
+        .map(|i| Start {
+            x0: (0..n).map(|_| rng.gen_range(-0.5..0.5)).collect(),
+            noise_seed: Some(200 + i as u64),
+        })
+        .collect()
+}
+
+/// The dither laws' sweeps of more than eight inputs, in the lanes' larger capacities (32 and
+/// 128 inputs for the gradient laws, 16 for the Newton laws; 17 Newton inputs take the general
+/// batch): every run as alone, seventeen noisy runs (a whole group and a short one) at each
+/// capacity's edges.
+#[test]
+fn the_lanes_of_a_dither_sweep_of_many_inputs_match_the_single_runs_bit_for_bit() {
+    let options = RunOptions { record: false };
+    for n in [9, 32, 33, 128] {
+        for m in [Method::Gradient, Method::GradientUnitVector] {
+            check(&bowl(m.name(), n), m, &starts_of(n, 17, 47), options);
+        }
+    }
+    for n in [9, 16, 17] {
+        for m in [Method::Newton, Method::NewtonUnitVector] {
+            check(&bowl(m.name(), n), m, &starts_of(n, 17, 53), options);
+        }
+    }
+}
