@@ -49,7 +49,11 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 /// to the Hessian estimate of the Newton controller, checked for up to
 /// [`COINCIDENCE_FREE_INPUTS`] inputs only (beyond them no set below the Nyquist frequency
 /// avoids them, see there). `w` must be positive.
-pub(crate) fn check_coincidences(w: &[f64], tol: f64, hessian: bool) -> Result<(), ConfigError> {
+pub(crate) fn check_coincidences<const N: usize>(
+    w: &[f64],
+    tol: f64,
+    hessian: bool,
+) -> Result<(), ConfigError> {
     let n = w.len();
     let hessian = hessian && n <= COINCIDENCE_FREE_INPUTS;
     let err = |left: [Option<usize>; 3], right: [Option<usize>; 2], l: f64, r: f64| {
@@ -67,13 +71,12 @@ pub(crate) fn check_coincidences(w: &[f64], tol: f64, hessian: bool) -> Result<(
             }
         }
     }
+    let sorted = Sorted::<N>::new(w);
     for i in 0..n {
         for j in i..n {
             let s = w[i] + w[j];
-            for (k, &wk) in w.iter().enumerate() {
-                if close(s, wk, tol) {
-                    return Err(err([Some(i), Some(j), None], [Some(k), None], s, wk));
-                }
+            if let Some(k) = sorted.first_close(s, tol) {
+                return Err(err([Some(i), Some(j), None], [Some(k), None], s, w[k]));
             }
         }
     }
@@ -102,15 +105,57 @@ pub(crate) fn check_coincidences(w: &[f64], tol: f64, hessian: bool) -> Result<(
         for j in i..n {
             for k in j..n {
                 let s = w[i] + w[j] + w[k];
-                for (l, &wl) in w.iter().enumerate() {
-                    if close(s, wl, tol) {
-                        return Err(err([Some(i), Some(j), Some(k)], [Some(l), None], s, wl));
-                    }
+                if let Some(l) = sorted.first_close(s, tol) {
+                    return Err(err([Some(i), Some(j), Some(k)], [Some(l), None], s, w[l]));
                 }
             }
         }
     }
     Ok(())
+}
+
+/// The frequencies in increasing order with their indices, so that the first index whose
+/// frequency is close to a sum is found by a binary search rather than a scan of every
+/// frequency: the pair sums' check is then `n^2 log n` rather than `n^3` (at 128 inputs the
+/// scan was most of building a dither controller), and the triple sums' `n^3 log n`.
+struct Sorted<const N: usize> {
+    by_value: [(f64, usize); N],
+    n: usize,
+}
+
+impl<const N: usize> Sorted<N> {
+    /// `w` (at most `N` values) sorted.
+    fn new(w: &[f64]) -> Self {
+        let mut by_value = [(0.0, 0); N];
+        for (slot, (i, &v)) in by_value.iter_mut().zip(w.iter().enumerate()) {
+            *slot = (v, i);
+        }
+        let n = w.len().min(N);
+        by_value[..n].sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        Self { by_value, n }
+    }
+
+    /// The smallest index `k` with `close(s, w[k], tol)`, as a scan of `k = 0, 1, ...` finds it.
+    ///
+    /// Only the frequencies in `[s (1 - tol), s / (1 - tol)]`, widened by `1e-9 s` on each
+    /// side, can be close to `s`: `close` itself decides among them, so the rounding of the
+    /// window's ends never changes the answer. For `tol >= 0.5` every frequency is a
+    /// candidate.
+    fn first_close(&self, s: f64, tol: f64) -> Option<usize> {
+        let values = &self.by_value[..self.n];
+        let (lo, hi) = if tol < 0.5 {
+            (s * ((1.0 - tol) - 1e-9), s * (1.0 / (1.0 - tol) + 1e-9))
+        } else {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        };
+        let start = values.partition_point(|&(v, _)| v < lo);
+        values[start..]
+            .iter()
+            .take_while(|&&(v, _)| v <= hi)
+            .filter(|&&(v, _)| close(s, v, tol))
+            .map(|&(_, k)| k)
+            .min()
+    }
 }
 
 /// Default dither frequencies for `n` inputs in the first `n` entries (the rest zero).
@@ -141,7 +186,13 @@ pub(crate) fn default_frequencies<const N: usize>(base: f64, n: usize) -> [f64; 
         loop {
             ratio[m] = f64::from(next) / 100.0;
             next += 1;
-            if check_coincidences(&ratio[..=m], DEFAULT_COINCIDENCE_TOL, true).is_ok() {
+            if check_coincidences::<COINCIDENCE_FREE_INPUTS>(
+                &ratio[..=m],
+                DEFAULT_COINCIDENCE_TOL,
+                true,
+            )
+            .is_ok()
+            {
                 break;
             }
         }
@@ -268,7 +319,7 @@ impl<const N: usize> Dither<N> {
                 allowed: "must lie in [0, 1)",
             });
         }
-        check_coincidences(used_w, tol, hessian)?;
+        check_coincidences::<N>(used_w, tol, hessian)?;
         let lowest = used_w.iter().fold(f64::INFINITY, |m, &w| m.min(w));
         if positive("highpass", highpass)? >= lowest {
             return Err(ConfigError::OutOfRange {
@@ -1030,17 +1081,109 @@ mod tests {
         for m in 1..8 {
             assert!(w[m] >= w[m - 1] + 0.3 - 1e-12, "{w:?}");
         }
-        assert!(check_coincidences(&w, DEFAULT_COINCIDENCE_TOL, true).is_ok());
+        assert!(check_coincidences::<8>(&w, DEFAULT_COINCIDENCE_TOL, true).is_ok());
+    }
+
+    /// The checks as first written, scanning every frequency for each sum: what the sorted
+    /// search of [`check_coincidences`] must give back, error for error.
+    fn coincidences_by_scan(w: &[f64], tol: f64, hessian: bool) -> Result<(), ConfigError> {
+        let n = w.len();
+        let hessian = hessian && n <= COINCIDENCE_FREE_INPUTS;
+        let err = |left: [Option<usize>; 3], right: [Option<usize>; 2], l: f64, r: f64| {
+            ConfigError::DitherCoincidence {
+                left,
+                right,
+                left_rad_s: l,
+                right_rad_s: r,
+            }
+        };
+        for i in 0..n {
+            for j in i + 1..n {
+                if close(w[i], w[j], tol) {
+                    return Err(err([Some(i), None, None], [Some(j), None], w[i], w[j]));
+                }
+            }
+        }
+        for i in 0..n {
+            for j in i..n {
+                let s = w[i] + w[j];
+                for (k, &wk) in w.iter().enumerate() {
+                    if close(s, wk, tol) {
+                        return Err(err([Some(i), Some(j), None], [Some(k), None], s, wk));
+                    }
+                }
+            }
+        }
+        if !hessian {
+            return Ok(());
+        }
+        for i in 0..n {
+            for j in i..n {
+                let s = w[i] + w[j];
+                for k in i..n {
+                    let l0 = if k == i { j + 1 } else { k };
+                    for l in l0..n {
+                        // Pairs sharing an index reduce to `w_j = w_l`, checked above.
+                        if k == i || k == j || l == i || l == j {
+                            continue;
+                        }
+                        let r = w[k] + w[l];
+                        if close(s, r, tol) {
+                            return Err(err([Some(i), Some(j), None], [Some(k), Some(l)], s, r));
+                        }
+                    }
+                }
+            }
+        }
+        for i in 0..n {
+            for j in i..n {
+                for k in j..n {
+                    let s = w[i] + w[j] + w[k];
+                    for (l, &wl) in w.iter().enumerate() {
+                        if close(s, wl, tol) {
+                            return Err(err([Some(i), Some(j), Some(k)], [Some(l), None], s, wl));
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(2000))]
+
+        /// Random sets of up to 24 frequencies, some with a frequency moved onto a pair's or a
+        /// triple's sum to within a few tolerances (either side of the edge), at tolerances
+        /// from 0 to 0.9: the sorted search reports what the scan reports.
+        #[test]
+        fn the_sorted_search_reports_the_coincidence_a_scan_reports(
+            w in proptest::collection::vec(1.0f64..100.0, 1..24),
+            tol in proptest::sample::select(&[0.0f64, 1e-3, 0.01, 0.05, 0.3, 0.6, 0.9][..]),
+            hessian in proptest::bool::ANY,
+            planted in proptest::option::of((0usize..24, 0usize..24, 0usize..24, 0usize..24, -3.0f64..3.0, proptest::bool::ANY)),
+        ) {
+            let mut w = w;
+            let n = w.len();
+            if let Some((i, j, k, at, d, triple)) = planted {
+                let (i, j, k, at) = (i % n, j % n, k % n, at % n);
+                let sum = w[i] + w[j] + if triple { w[k] } else { 0.0 };
+                // (kept positive, as the checks require)
+                w[at] = (sum * (1.0 + d * tol.max(1e-12))).max(1e-3);
+            }
+            let got = check_coincidences::<24>(&w, tol, hessian);
+            proptest::prop_assert_eq!(got, coincidences_by_scan(&w, tol, hessian), "{:?}", w);
+        }
     }
 
     #[test]
     fn coincidences_are_found() {
-        assert!(check_coincidences(&[1.0, 1.3, 2.3], 0.01, false).is_err());
-        assert!(check_coincidences(&[1.0, 1.3, 2.0], 0.01, false).is_err());
-        assert!(check_coincidences(&[1.0, 1.3, 1.6], 0.01, false).is_ok());
+        assert!(check_coincidences::<3>(&[1.0, 1.3, 2.3], 0.01, false).is_err());
+        assert!(check_coincidences::<3>(&[1.0, 1.3, 2.0], 0.01, false).is_err());
+        assert!(check_coincidences::<3>(&[1.0, 1.3, 1.6], 0.01, false).is_ok());
         // 1.0 + 1.6 = 2 * 1.3 only matters to the Hessian estimate.
-        assert!(check_coincidences(&[1.0, 1.3, 1.6], 0.01, true).is_err());
-        assert!(check_coincidences(&[1.0, 1.3, 3.3], 0.01, true).is_err());
+        assert!(check_coincidences::<3>(&[1.0, 1.3, 1.6], 0.01, true).is_err());
+        assert!(check_coincidences::<3>(&[1.0, 1.3, 3.3], 0.01, true).is_err());
     }
 
     #[test]
