@@ -37,7 +37,7 @@ use crate::newton::{
 };
 use crate::schedule::{CyclicClock, Lead, Pull, Ramp, Tracker};
 use crate::switching::periodic_switch;
-use crate::unit_vector::{ascent, newton_ascent, unit};
+use crate::unit_vector::{ascent, newton_ascent, unit_into};
 use crate::{
     BoundedEsConfig, BoundedEsc, GradientConfig, GradientEsc, GradientUnitVectorEsc, MonitoringEsc,
     MonitoringObserverConfig, MonitoringObserverEsc, NewtonConfig, NewtonEsc, NewtonUnitVectorEsc,
@@ -795,7 +795,8 @@ impl<const N: usize, const K: usize> NewtonLanes<N, K> {
 }
 
 /// Dither lanes with gain zero as the estimator of a unit-vector law: their step, their front
-/// and the direction the law moves each lane's estimate along (in the maximized sense).
+/// and the direction the law moves each lane's estimate along (in the maximized sense), written
+/// into the first `n` columns of `d`.
 trait EstimatorLanes<const N: usize, const K: usize>: Clone {
     fn step(
         &mut self,
@@ -804,12 +805,12 @@ trait EstimatorLanes<const N: usize, const K: usize>: Clone {
         u: &mut [[f64; K]],
     ) -> Result<f64, LaneError>;
     fn front(&self) -> &FrontLanes<N, K>;
-    fn direction(&self) -> [[f64; K]; N];
+    fn direction_into(&self, d: &mut [[f64; K]; N]);
 }
 
-/// [`EstimatorLanes`] for the dither lanes type `$lanes`, whose direction is `$direction`.
+/// [`EstimatorLanes`] for the dither lanes type `$lanes`, whose direction `$direction` writes.
 macro_rules! estimator_lanes {
-    ($lanes:ident, |$self:ident| $direction:block) => {
+    ($lanes:ident, |$self:ident, $d:ident| $direction:block) => {
         impl<const N: usize, const K: usize> EstimatorLanes<N, K> for $lanes<N, K> {
             #[inline(always)]
             fn step(
@@ -825,37 +826,27 @@ macro_rules! estimator_lanes {
                 &self.front
             }
             #[inline(always)]
-            fn direction(&$self) -> [[f64; K]; N] $direction
+            fn direction_into(&$self, $d: &mut [[f64; K]; N]) $direction
         }
     };
 }
 
-estimator_lanes!(GradientLanes, |self| {
+estimator_lanes!(GradientLanes, |self, d| {
     let (g, sense) = (&self.front.gradient, self.front.params.sense());
-    let mut d = [[0.0; K]; N];
     for (di, gi) in d.iter_mut().zip(g).take(self.front.inputs()) {
         *di = ascent(*gi, sense);
     }
-    d
 });
 
-estimator_lanes!(NewtonLanes, |self| {
-    // The single controller's: `Gamma` and `G` in the user's units.
-    let (n, sense) = (self.front.inputs(), self.front.params.sense());
-    let s = <[f64; K]>::splat(sense);
-    let mut g = [[0.0; K]; N];
-    for (gi, column) in g.iter_mut().zip(&self.front.gradient).take(n) {
-        *gi = column.mul(s);
+estimator_lanes!(NewtonLanes, |self, d| {
+    // The single controller's product of `Gamma` and `G` in the user's units, each the
+    // internal estimate times the sense: a sense of -1 flips the sign of both factors of every
+    // product, which leaves each product, and so the sum, the same bit for bit. The lanes take
+    // the internal estimates as they are.
+    let n = self.front.inputs();
+    for (di, row) in d.iter_mut().zip(&self.gamma).take(n) {
+        *di = newton_ascent(row, &self.front.gradient, &[true; N], n);
     }
-    let mut d = [[0.0; K]; N];
-    for (di, rows) in d.iter_mut().zip(&self.gamma).take(n) {
-        let mut row = [[0.0; K]; N];
-        for (r, v) in row.iter_mut().zip(rows).take(n) {
-            *r = v.mul(s);
-        }
-        *di = newton_ascent(&row, &g, &[true; N], n);
-    }
-    d
 });
 
 /// The unit-vector law's lanes on the estimator lanes `E` (gain zero): each lane's own
@@ -868,9 +859,13 @@ struct UnitVectorLanes<E, const N: usize, const K: usize> {
     started: bool,
     theta_hat: [[f64; K]; N],
     /// What the estimator writes as its input, the dither (its own estimate stays at zero, the
-    /// zero it reads at its first step), and its rates, unused: scratch kept between steps.
+    /// zero it reads at its first step), and its rates, unused; the estimator's direction and
+    /// the law's rates: scratch kept between steps, whose first `n` columns a step writes
+    /// before it reads them.
     dither: [[f64; K]; N],
     unused: [[f64; K]; N],
+    direction: [[f64; K]; N],
+    rates: [[f64; K]; N],
 }
 
 impl<E: EstimatorLanes<N, K>, const N: usize, const K: usize> UnitVectorLanes<E, N, K> {
@@ -895,7 +890,9 @@ impl<E: EstimatorLanes<N, K>, const N: usize, const K: usize> UnitVectorLanes<E,
             self.started = true;
         }
         let dt = self.estimator.front().params.dt();
-        let rates = unit(&self.estimator.direction(), self.gain, n);
+        self.estimator.direction_into(&mut self.direction);
+        unit_into(&self.direction, self.gain, n, &mut self.rates);
+        let rates = &self.rates;
         for i in 0..n {
             let th = euler(self.theta_hat[i], rates[i], dt);
             self.theta_hat[i] = th;
@@ -931,6 +928,8 @@ macro_rules! unit_vector_lanes {
                     theta_hat: [[0.0; K]; N],
                     dither: [[0.0; K]; N],
                     unused: [[0.0; K]; N],
+                    direction: [[0.0; K]; N],
+                    rates: [[0.0; K]; N],
                 }))
             }
 
@@ -1521,11 +1520,19 @@ mod tests {
 
     #[test]
     fn every_newton_unit_vector_lane_is_the_single_controller_bit_for_bit() {
-        let config = NewtonUnitVectorEsc::<2>::default_config();
-        let mut lanes = NewtonUnitVectorLanes::<8, K>::new(widen_newton(config), 2).unwrap();
-        let mut singles: [NewtonUnitVectorEsc<2>; K] =
-            core::array::from_fn(|_| NewtonUnitVectorEsc::new(config).unwrap());
-        relay_against_single(|y, theta, u| lanes.step(y, theta, u), &mut singles, 1.0);
+        // Maximizing the ch. 2.8 map and minimizing its negative: the lanes' direction takes
+        // `Gamma` and `G` without the sense the single controller multiplies both by.
+        let max = NewtonUnitVectorEsc::<2>::default_config();
+        let min = NewtonConfig {
+            goal: crate::Goal::Min,
+            ..max
+        };
+        for (config, sign) in [(max, 1.0), (min, -1.0)] {
+            let mut lanes = NewtonUnitVectorLanes::<8, K>::new(widen_newton(config), 2).unwrap();
+            let mut singles: [NewtonUnitVectorEsc<2>; K] =
+                core::array::from_fn(|_| NewtonUnitVectorEsc::new(config).unwrap());
+            relay_against_single(|y, theta, u| lanes.step(y, theta, u), &mut singles, sign);
+        }
     }
 
     #[test]

@@ -399,9 +399,23 @@ impl<E: Estimator<N, Config = C>, C: Copy, const N: usize> DitherStep<N> for Uni
 }
 
 /// `gain * d / |d|` over the first `n` entries, or zero when `d` is zero or not finite (the
-/// sum of squares from `-0`, as `Iterator::sum` starts it); for one run or for lanes.
+/// sum of squares from `-0`, as `Iterator::sum` starts it); for one run.
 #[inline(always)]
 pub(crate) fn unit<L: Lane, const N: usize>(d: &[L; N], gain: f64, n: usize) -> [L; N] {
+    let mut out = [L::splat(0.0); N];
+    unit_into(d, gain, n, &mut out);
+    out
+}
+
+/// [`unit`] into the first `n` entries of `out`, the rest untouched; for one run or for lanes
+/// (whose arrays of `N` columns it would cost a step to zero and copy).
+#[inline(always)]
+pub(crate) fn unit_into<L: Lane, const N: usize>(
+    d: &[L; N],
+    gain: f64,
+    n: usize,
+    out: &mut [L; N],
+) {
     let zero = L::splat(0.0);
     let mut sq = L::splat(-0.0);
     for x in d.iter().take(n) {
@@ -410,12 +424,10 @@ pub(crate) fn unit<L: Lane, const N: usize>(d: &[L; N], gain: f64, n: usize) -> 
     let norm = sq.sqrt();
     // `0 < norm <= MAX`: positive and finite (NaN fails both).
     let (positive, finite) = (norm.gt(zero), L::splat(f64::MAX).ge(norm));
-    let mut out = [zero; N];
     for (o, di) in out.iter_mut().zip(d).take(n) {
         let v = L::splat(gain).mul(*di).div(norm);
         *o = L::select(positive, L::select(finite, v, zero), zero);
     }
-    out
 }
 
 macro_rules! unit_vector_controller {
