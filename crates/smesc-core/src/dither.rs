@@ -56,57 +56,101 @@ pub(crate) fn check_coincidences<const N: usize>(
 ) -> Result<(), ConfigError> {
     let n = w.len();
     let hessian = hessian && n <= COINCIDENCE_FREE_INPUTS;
-    let err = |left: [Option<usize>; 3], right: [Option<usize>; 2], l: f64, r: f64| {
-        ConfigError::DitherCoincidence {
-            left,
-            right,
-            left_rad_s: l,
-            right_rad_s: r,
-        }
-    };
-    for i in 0..n {
-        for j in i + 1..n {
-            if close(w[i], w[j], tol) {
-                return Err(err([Some(i), None, None], [Some(j), None], w[i], w[j]));
-            }
-        }
-    }
+    frequencies_apart(w, tol)?;
     let sorted = Sorted::<N>::new(w);
     for i in 0..n {
         for j in i..n {
             let s = w[i] + w[j];
             if let Some(k) = sorted.first_close(s, tol) {
-                return Err(err([Some(i), Some(j), None], [Some(k), None], s, w[k]));
+                return Err(coincidence(
+                    [Some(i), Some(j), None],
+                    [Some(k), None],
+                    s,
+                    w[k],
+                ));
             }
         }
     }
     if !hessian {
         return Ok(());
     }
+    pair_sums_apart(w, tol)?;
+    for i in 0..n {
+        for j in i..n {
+            for k in j..n {
+                let s = w[i] + w[j] + w[k];
+                if let Some(l) = sorted.first_close(s, tol) {
+                    return Err(coincidence(
+                        [Some(i), Some(j), Some(k)],
+                        [Some(l), None],
+                        s,
+                        w[l],
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The error naming the frequencies of a coincidence: the sum of those on the `left` against
+/// the sum of those on the `right`.
+fn coincidence(
+    left: [Option<usize>; 3],
+    right: [Option<usize>; 2],
+    left_rad_s: f64,
+    right_rad_s: f64,
+) -> ConfigError {
+    ConfigError::DitherCoincidence {
+        left,
+        right,
+        left_rad_s,
+        right_rad_s,
+    }
+}
+
+/// No two frequencies within the tolerance of each other.
+fn frequencies_apart(w: &[f64], tol: f64) -> Result<(), ConfigError> {
+    let n = w.len();
+    for i in 0..n {
+        for j in i + 1..n {
+            if close(w[i], w[j], tol) {
+                return Err(coincidence(
+                    [Some(i), None, None],
+                    [Some(j), None],
+                    w[i],
+                    w[j],
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The Newton controller's relation between pairs: no two sums `w_i + w_j`, `w_k + w_l` of
+/// four different frequencies within the tolerance (pairs sharing an index reduce to one
+/// frequency against another, checked before). `n^4 / 8` comparisons, made for up to
+/// [`COINCIDENCE_FREE_INPUTS`] inputs only.
+fn pair_sums_apart(w: &[f64], tol: f64) -> Result<(), ConfigError> {
+    let n = w.len();
     for i in 0..n {
         for j in i..n {
             let s = w[i] + w[j];
             for k in i..n {
                 let l0 = if k == i { j + 1 } else { k };
                 for l in l0..n {
-                    // Pairs sharing an index reduce to `w_j = w_l`, checked above.
                     if k == i || k == j || l == i || l == j {
                         continue;
                     }
                     let r = w[k] + w[l];
                     if close(s, r, tol) {
-                        return Err(err([Some(i), Some(j), None], [Some(k), Some(l)], s, r));
+                        return Err(coincidence(
+                            [Some(i), Some(j), None],
+                            [Some(k), Some(l)],
+                            s,
+                            r,
+                        ));
                     }
-                }
-            }
-        }
-    }
-    for i in 0..n {
-        for j in i..n {
-            for k in j..n {
-                let s = w[i] + w[j] + w[k];
-                if let Some(l) = sorted.first_close(s, tol) {
-                    return Err(err([Some(i), Some(j), Some(k)], [Some(l), None], s, w[l]));
                 }
             }
         }
@@ -1084,32 +1128,25 @@ mod tests {
         assert!(check_coincidences::<8>(&w, DEFAULT_COINCIDENCE_TOL, true).is_ok());
     }
 
-    /// The checks as first written, scanning every frequency for each sum: what the sorted
-    /// search of [`check_coincidences`] must give back, error for error.
+    /// The checks as first written, scanning every frequency for each sum (the checks that did
+    /// not change, of single frequencies and of pairs of pairs, by the same
+    /// [`frequencies_apart`] and [`pair_sums_apart`]): what the sorted search of
+    /// [`check_coincidences`] must give back, error for error.
     fn coincidences_by_scan(w: &[f64], tol: f64, hessian: bool) -> Result<(), ConfigError> {
         let n = w.len();
         let hessian = hessian && n <= COINCIDENCE_FREE_INPUTS;
-        let err = |left: [Option<usize>; 3], right: [Option<usize>; 2], l: f64, r: f64| {
-            ConfigError::DitherCoincidence {
-                left,
-                right,
-                left_rad_s: l,
-                right_rad_s: r,
-            }
-        };
-        for i in 0..n {
-            for j in i + 1..n {
-                if close(w[i], w[j], tol) {
-                    return Err(err([Some(i), None, None], [Some(j), None], w[i], w[j]));
-                }
-            }
-        }
+        frequencies_apart(w, tol)?;
         for i in 0..n {
             for j in i..n {
                 let s = w[i] + w[j];
                 for (k, &wk) in w.iter().enumerate() {
                     if close(s, wk, tol) {
-                        return Err(err([Some(i), Some(j), None], [Some(k), None], s, wk));
+                        return Err(coincidence(
+                            [Some(i), Some(j), None],
+                            [Some(k), None],
+                            s,
+                            wk,
+                        ));
                     }
                 }
             }
@@ -1117,31 +1154,19 @@ mod tests {
         if !hessian {
             return Ok(());
         }
-        for i in 0..n {
-            for j in i..n {
-                let s = w[i] + w[j];
-                for k in i..n {
-                    let l0 = if k == i { j + 1 } else { k };
-                    for l in l0..n {
-                        // Pairs sharing an index reduce to `w_j = w_l`, checked above.
-                        if k == i || k == j || l == i || l == j {
-                            continue;
-                        }
-                        let r = w[k] + w[l];
-                        if close(s, r, tol) {
-                            return Err(err([Some(i), Some(j), None], [Some(k), Some(l)], s, r));
-                        }
-                    }
-                }
-            }
-        }
+        pair_sums_apart(w, tol)?;
         for i in 0..n {
             for j in i..n {
                 for k in j..n {
                     let s = w[i] + w[j] + w[k];
                     for (l, &wl) in w.iter().enumerate() {
                         if close(s, wl, tol) {
-                            return Err(err([Some(i), Some(j), Some(k)], [Some(l), None], s, wl));
+                            return Err(coincidence(
+                                [Some(i), Some(j), Some(k)],
+                                [Some(l), None],
+                                s,
+                                wl,
+                            ));
                         }
                     }
                 }

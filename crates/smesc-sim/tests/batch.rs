@@ -10,6 +10,8 @@ use rand_chacha::ChaCha8Rng;
 use smesc_sim::overrides::parse_assignment;
 use smesc_sim::{run_batch, run_method, Method, RunOptions, RunOutput, Scenario, Start};
 
+mod common;
+
 fn load(name: &str, replace: Option<(&str, &str)>, sets: &[&str]) -> Scenario {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../scenarios")
@@ -388,22 +390,10 @@ fn a_map_of_the_time_that_is_nan_for_a_while_keeps_its_runs_in_the_batch() {
     }
 }
 
-/// The bowl `y = -sum (x_i - c_i)^2`, `c_i = 0.2 sin(i)`, of `n` inputs for 0.3 s, with
-/// measurement noise, as an expression map (groups of sixteen lanes).
-fn bowl(method: &str, n: usize) -> Scenario {
-    let c: Vec<f64> = (1..=n).map(|i| 0.2 * (i as f64).sin()).collect();
-    let terms: Vec<String> = c
-        .iter()
-        .enumerate()
-        .map(|(i, ci)| format!("(x{} - ({ci}))^2", i + 1))
-        .collect();
-    let text = format!(
-        "name = \"bowl-{n}\"\nt_end = 0.3\n[plant]\nkind = \"static\"\n\
-         objective = \"-({})\"\nx0 = {:?}\noptimum = {c:?}\n[noise]\nstd = 0.01\nseed = 3\n\
-         [controller]\nmethod = \"{method}\"\n",
-        terms.join(" + "),
-        vec![0.0; n],
-    );
+/// [`common::bowl`] of `n` inputs for 0.3 s, with measurement noise, as an expression map
+/// (groups of sixteen lanes).
+fn noisy_bowl(method: &str, n: usize) -> Scenario {
+    let text = common::bowl(method, n, 0.3, "[noise]\nstd = 0.01\nseed = 3\n");
     Scenario::from_toml(&text, "bowl.toml").unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -427,12 +417,12 @@ fn the_lanes_of_a_dither_sweep_of_many_inputs_match_the_single_runs_bit_for_bit(
     let options = RunOptions { record: false };
     for n in [9, 32, 33, 128] {
         for m in [Method::Gradient, Method::GradientUnitVector] {
-            check(&bowl(m.name(), n), m, &starts_of(n, 17, 47), options);
+            check(&noisy_bowl(m.name(), n), m, &starts_of(n, 17, 47), options);
         }
     }
     for n in [9, 16, 17] {
         for m in [Method::Newton, Method::NewtonUnitVector] {
-            check(&bowl(m.name(), n), m, &starts_of(n, 17, 53), options);
+            check(&noisy_bowl(m.name(), n), m, &starts_of(n, 17, 53), options);
         }
     }
 }

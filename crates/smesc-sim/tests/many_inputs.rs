@@ -4,33 +4,11 @@
 use smesc_sim::methods::MAX_BASELINE_INPUTS;
 use smesc_sim::{run, RunOptions, Scenario, Summary};
 
+mod common;
+use common::bowl;
+
 /// The dither amplitude every input gets by default.
 const AMPLITUDE: f64 = 0.05;
-
-/// The bowl `y = -sum (x_i - c_i)^2` with `c_i = 0.2 sin(i)`, from the origin, for `method`
-/// over `t_end` seconds at dt = 1e-4, with `extra` lines in `[controller]`.
-fn bowl(method: &str, n: usize, t_end: f64, extra: &str) -> String {
-    let c: Vec<f64> = (1..=n).map(|i| 0.2 * (i as f64).sin()).collect();
-    let terms: Vec<String> = c
-        .iter()
-        .enumerate()
-        .map(|(i, ci)| format!("(x{} - ({ci}))^2", i + 1))
-        .collect();
-    let list = |v: &[f64]| {
-        v.iter()
-            .map(|x| format!("{x}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    format!(
-        "name = \"bowl-{n}\"\nt_end = {t_end}\ndt = 1e-4\n\n[plant]\nkind = \"static\"\n\
-         objective = \"-({})\"\nx0 = [{}]\noptimum = [{}]\n\n[controller]\n\
-         method = \"{method}\"\n{extra}",
-        terms.join(" + "),
-        list(&vec![0.0; n]),
-        list(&c),
-    )
-}
 
 fn summary(text: &str) -> Summary {
     let s = Scenario::from_toml(text, "bowl.toml").unwrap_or_else(|e| panic!("{e}"));
