@@ -7,7 +7,7 @@
 //! their unit-vector laws ([`smesc_core::GradientLanes`], [`smesc_core::NewtonLanes`],
 //! [`smesc_core::GradientUnitVectorLanes`], [`smesc_core::NewtonUnitVectorLanes`]), and bounded
 //! ES ([`smesc_core::BoundedEsLanes`]). The dither lanes come in capacities, the first that
-//! holds the inputs taken: 8, 32 and 128 inputs for the gradient laws, 8 and 16 for the Newton
+//! holds the inputs taken: 2, 8, 32 and 128 inputs for the gradient laws, 2, 8 and 16 for the Newton
 //! laws, whose `N x N` matrices per lane (four of them: 256 KiB for a group of 16 lanes at
 //! `N = 16`, 1 MiB at `N = 32`) would outgrow what a group should hold; a Newton sweep of more
 //! inputs takes the general batch. The report's observers
@@ -318,10 +318,10 @@ pub(crate) fn run(
         Method::Monitoring => width!(K => MonitoringLanes<K>),
         Method::MonitoringObserver => width!(K => MonitoringObserverLanes<K>),
         Method::PeriodicSwitching | Method::SalamahOzguner => width!(K => SwitchingLanes<K>),
-        Method::Gradient => dither!(GradientLanes, [8, 32, 128], []),
-        Method::GradientUnitVector => dither!(GradientUnitVectorLanes, [8, 32, 128], []),
-        Method::Newton => dither!(NewtonLanes, [8], [16]),
-        Method::NewtonUnitVector => dither!(NewtonUnitVectorLanes, [8], [16]),
+        Method::Gradient => dither!(GradientLanes, [2, 8, 32, 128], []),
+        Method::GradientUnitVector => dither!(GradientUnitVectorLanes, [2, 8, 32, 128], []),
+        Method::Newton => dither!(NewtonLanes, [2, 8], [16]),
+        Method::NewtonUnitVector => dither!(NewtonUnitVectorLanes, [2, 8], [16]),
         Method::BoundedEs => width!(K => EveryInput<BoundedEsLanes<K>, K>),
         _ => Err(controllers),
     }
@@ -779,7 +779,7 @@ mod tests {
 
     #[test]
     fn a_dither_sweep_runs_in_the_lanes_of_the_first_capacity_that_holds_its_inputs() {
-        // 17 runs: two whole groups of sixteen lanes and a short one.
+        // 17 runs: a whole group of sixteen lanes and a short one.
         let starts = |n: usize| -> Vec<Vec<f64>> {
             (0..17)
                 .map(|r| {
@@ -789,21 +789,21 @@ mod tests {
                 })
                 .collect()
         };
-        let three = Some(vec![true, true]);
-        for n in [1, 8, 9, 32, 33, 128] {
+        let both = Some(vec![true, true]);
+        for n in [1, 2, 3, 8, 9, 32, 33, 128] {
             for m in [Method::Gradient, Method::GradientUnitVector] {
                 assert_eq!(
                     groups(&bowl(n), m, &starts(n), false),
-                    three,
+                    both,
                     "{m:?}, n = {n}"
                 );
             }
         }
         for m in [Method::Newton, Method::NewtonUnitVector] {
-            for n in [1, 8, 9, 16] {
+            for n in [1, 2, 3, 8, 9, 16] {
                 assert_eq!(
                     groups(&bowl(n), m, &starts(n), false),
-                    three,
+                    both,
                     "{m:?}, n = {n}"
                 );
             }

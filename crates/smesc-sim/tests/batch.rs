@@ -408,19 +408,19 @@ fn starts_of(n: usize, count: usize, seed: u64) -> Vec<Start> {
         .collect()
 }
 
-/// The dither laws' sweeps of more than eight inputs, in the lanes' larger capacities (32 and
-/// 128 inputs for the gradient laws, 16 for the Newton laws; 17 Newton inputs take the general
-/// batch): every run as alone, seventeen noisy runs (a whole group and a short one) at each
-/// capacity's edges.
+/// The dither laws' sweeps in every capacity of the lanes (2, 8, 32 and 128 inputs for the
+/// gradient laws, 2, 8 and 16 for the Newton laws; 17 Newton inputs take the general batch):
+/// every run as alone, seventeen noisy runs (a whole group and a short one) at one input and at
+/// each capacity's edges beyond two (two inputs are the other lanes tests' case).
 #[test]
 fn the_lanes_of_a_dither_sweep_of_many_inputs_match_the_single_runs_bit_for_bit() {
     let options = RunOptions { record: false };
-    for n in [9, 32, 33, 128] {
+    for n in [1, 3, 9, 32, 33, 128] {
         for m in [Method::Gradient, Method::GradientUnitVector] {
             check(&noisy_bowl(m.name(), n), m, &starts_of(n, 17, 47), options);
         }
     }
-    for n in [9, 16, 17] {
+    for n in [1, 3, 9, 16, 17] {
         for m in [Method::Newton, Method::NewtonUnitVector] {
             check(&noisy_bowl(m.name(), n), m, &starts_of(n, 17, 53), options);
         }
