@@ -7,12 +7,12 @@
 //! their unit-vector laws ([`smesc_core::GradientLanes`], [`smesc_core::NewtonLanes`],
 //! [`smesc_core::GradientUnitVectorLanes`], [`smesc_core::NewtonUnitVectorLanes`]), and bounded
 //! ES ([`smesc_core::BoundedEsLanes`]). The dither lanes come in capacities, the first that
-//! holds the inputs taken: 2, 8, 32 and 128 inputs for the gradient laws, 2, 8 and 16 for the Newton
-//! laws, whose `N x N` matrices per lane (four of them: 256 KiB for a group of 16 lanes at
-//! `N = 16`, 1 MiB at `N = 32`) would outgrow what a group should hold; a Newton sweep of more
-//! inputs takes the general batch. The report's observers
-//! (reach times, residual, effort, switchings, divergence) are kept as arrays beside them, and
-//! the map is evaluated for all lanes at once from the columns of their inputs.
+//! holds the inputs taken: 2, 8, 32 and 128 inputs for the gradient laws, 2, 8 and 16 for the
+//! Newton laws, whose `N x N` matrices per lane (four of them: 256 KiB for a group of 16 lanes
+//! at `N = 16`, 1 MiB at `N = 32`) would outgrow what a group should hold; a Newton sweep of
+//! more inputs takes the general batch. The report's observers (reach times, residual, effort,
+//! switchings, divergence) are kept as arrays beside them, and the map is evaluated for all
+//! lanes at once from the columns of their inputs.
 //!
 //! It covers the common case of a sweep and nothing else: no trace kept, no input limits, one
 //! configuration for every run (for the monitoring function, a constant gain and one shared
