@@ -764,8 +764,8 @@ mod tests {
         }
     }
 
-    /// The bowl `-sum x_i^2` of `n` inputs with the built-in map's defaults of `compare-ch2.8`
-    /// otherwise: an expression map, so the groups are of sixteen lanes.
+    /// The bowl `-sum x_i^2` of `n` inputs from `x_i = 0.1` for 0.05 s, an expression map (so
+    /// the groups are of sixteen lanes), with each method's defaults.
     fn bowl(n: usize) -> Scenario {
         let terms: Vec<String> = (1..=n).map(|i| format!("x{i}^2")).collect();
         let text = format!(
