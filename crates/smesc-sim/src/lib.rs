@@ -6,6 +6,7 @@
 // and its observers, the run that ties them together, and the run's folder on disk and the
 // archive of such folders.
 pub mod error;
+mod reader;
 pub mod spec;
 
 pub mod map;

@@ -12,6 +12,7 @@ use serde::de::{self, DeserializeOwned, Visitor};
 use serde::Deserialize;
 
 use crate::error::{Checked, KeyError};
+use crate::reader::{unknown_message, OneOf, ReadError, Reader};
 
 /// The top level of a scenario file.
 #[derive(Debug, Deserialize)]
@@ -153,7 +154,7 @@ impl From<SignMemoryKey> for smesc_core::SignMemory {
 /// A [`KeyError`] naming the key: unknown (for a struct that denies unknown fields), missing,
 /// of the wrong type, or an unknown word.
 pub fn typed<T: DeserializeOwned>(table: toml::Table, prefix: &str) -> Checked<T> {
-    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+    serde_path_to_error::deserialize(Reader(toml::Value::Table(table))).map_err(|e| {
         let mut key = prefix.to_string();
         for segment in e.path().iter() {
             match segment {
@@ -169,60 +170,55 @@ pub fn typed<T: DeserializeOwned>(table: toml::Table, prefix: &str) -> Checked<T
                 _ => {}
             }
         }
-        let message = e.into_inner().to_string();
-        // The TOML reader appends "in `key`", which the key already says.
-        let message = message
-            .lines()
-            .next()
-            .unwrap_or_default()
-            .trim()
-            .to_string();
-        if let Some(field) = quoted_after(&message, "missing field ") {
+        let push = |key: &mut String, field: &str| {
             if !key.is_empty() {
                 key.push('.');
             }
             key.push_str(field);
-            return KeyError::new(key, "missing");
-        }
-        if let Some(field) = quoted_after(&message, "unknown field ") {
-            // Name the unknown key itself, not only the table it is in.
-            let dotted_tail = format!(".{field}");
-            if key != field && !key.ends_with(&dotted_tail) {
-                if !key.is_empty() {
-                    key.push('.');
-                }
-                key.push_str(field);
+        };
+        match e.into_inner() {
+            ReadError::MissingField(field) => {
+                push(&mut key, field);
+                KeyError::new(key, "missing")
             }
-            let table = &key[..key.len() - field.len()];
-            let message = with_hint(&message, field, |near| format!("`{table}{near}`"));
-            return KeyError::new(key, message);
+            ReadError::UnknownField { field, expected } => {
+                // Name the unknown key itself, not only the table it is in.
+                if key != field && !key.ends_with(&format!(".{field}")) {
+                    push(&mut key, &field);
+                }
+                let table = &key[..key.len() - field.len()];
+                let message = unknown("field", &field, expected, |near| format!("`{table}{near}`"));
+                KeyError::new(key, message)
+            }
+            ReadError::UnknownVariant { word, expected } => {
+                let message = unknown("variant", &word, expected, |near| format!("`{near}`"));
+                // serde quotes words with backticks; the scenario file writes them in quotes.
+                KeyError::new(key, message.replace('`', "\""))
+            }
+            ReadError::Other(message) => {
+                let line = message.lines().next().unwrap_or_default().trim();
+                KeyError::new(key, line)
+            }
         }
-        if let Some(word) = quoted_after(&message, "unknown variant ") {
-            // serde quotes words with backticks; the scenario file writes them in quotes.
-            let message = with_hint(&message, word, |near| format!("`{near}`"));
-            return KeyError::new(key, message.replace('`', "\""));
-        }
-        KeyError::new(key, message)
     })
 }
 
-/// The first backtick-quoted word after `prefix` at the start of `message`.
-fn quoted_after<'a>(message: &'a str, prefix: &str) -> Option<&'a str> {
-    let rest = message.strip_prefix(prefix)?.strip_prefix('`')?;
-    rest.split('`').next()
-}
-
-/// serde's `unknown field `x`, expected one of `a`, `b`` (or `unknown variant ...`) with the
-/// nearest expected word, as `quote` writes it, put before the list: `unknown field `x`; did
-/// you mean `a`? Expected one of ...`. Unchanged when no word is near.
-fn with_hint(message: &str, word: &str, quote: impl Fn(&str) -> String) -> String {
-    let Some((head, list)) = message.split_once(", expected ") else {
-        return message.to_string();
-    };
-    let expected = list.split('`').skip(1).step_by(2);
-    match nearest(word, expected) {
-        Some(near) => format!("{head}; did you mean {}? Expected {list}", quote(near)),
-        None => message.to_string(),
+/// serde's message for an unknown field or word (`what`), with the nearest expected one, as
+/// `quote` writes it, put before the list: `unknown field `x`; did you mean `a`? Expected one of
+/// ...`. Without a near word, serde's message as it is.
+fn unknown(
+    what: &str,
+    word: &str,
+    expected: &'static [&'static str],
+    quote: impl Fn(&str) -> String,
+) -> String {
+    match nearest(word, expected.iter().copied()) {
+        Some(near) => format!(
+            "unknown {what} `{word}`; did you mean {}? Expected {}",
+            quote(near),
+            OneOf(expected)
+        ),
+        None => unknown_message(what, word, expected),
     }
 }
 
