@@ -108,8 +108,7 @@ pub fn read_problem(path: &Path) -> Result<Problem, LabError> {
             "unknown table `{k}`: a problem file has [problem] and [scenario]"
         )));
     }
-    let scenario_text = toml::to_string(&scenario).map_err(|e| bad(e.to_string()))?;
-    let scenario = Scenario::from_toml(&scenario_text, &format!("{file} [scenario]"))?;
+    let scenario = Scenario::from_document(scenario, &format!("{file} [scenario]"))?;
     let n = scenario.inputs();
     let len_ok = |v: &Option<Vec<f64>>| v.as_ref().map_or(true, |v| v.len() == n);
     if keys.optimum.len() != n || !len_ok(&keys.drift_amplitude) || !len_ok(&keys.drift_omega) {

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use smesc_analysis::{fit_power_law, PowerLawFit};
 use smesc_plot::{plot_lines, Axes, Line, LineStyle, PlotOptions, PALETTE};
-use smesc_sim::{RunOptions, Scenario, ScenarioError};
+use smesc_sim::{RunOptions, Scenario};
 
 use crate::numfmt::fmt_num;
 use crate::plots::GRAY;
@@ -171,20 +171,7 @@ pub fn variants(
 
 /// The scenario with `controller.ramp_limit` removed.
 fn without_saturation(s: &Scenario) -> Result<Scenario, LabError> {
-    let parse = |message: String| ScenarioError::Parse {
-        file: s.file.clone(),
-        message,
-    };
-    let mut doc: toml::Table = s
-        .source_text()
-        .parse()
-        .map_err(|e: toml::de::Error| parse(e.to_string()))?;
-    if let Some(c) = doc.get_mut("controller").and_then(|c| c.as_table_mut()) {
-        c.remove("ramp_limit");
-    }
-    let text = toml::to_string(&doc).map_err(|e| parse(e.to_string()))?;
-    let file = format!("{} (without controller.ramp_limit)", s.file);
-    Ok(Scenario::from_toml(&text, &file)?)
+    Ok(s.without_keys(&["controller.ramp_limit"])?)
 }
 
 /// Runs `base` once per value of the parameter (and per saturation variant), and fits the

@@ -1344,12 +1344,10 @@ impl fmt::Display for ReportText<'_> {
 /// `[controller.<method>]` (and `dt` at the top when the rule chose it).
 ///
 /// # Errors
-/// [`LabError::Unmeasurable`] if the scenario's own text no longer parses.
+/// [`LabError::Unmeasurable`] if the scenario's `controller` or its method's table is a value
+/// rather than a table, or its keys do not write out as TOML.
 pub fn tuned_scenario(scenario: &Scenario, tuning: &Tuning) -> Result<String, LabError> {
-    let mut table: toml::Table = scenario
-        .source_text()
-        .parse()
-        .map_err(|e| LabError::Unmeasurable(format!("the scenario's text: {e}")))?;
+    let mut table = scenario.document().clone();
     table.insert(
         "name".into(),
         toml::Value::String(format!("{}-tuned", scenario.name)),

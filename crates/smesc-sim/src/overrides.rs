@@ -1,6 +1,7 @@
-//! Changing a scenario's keys from outside the file (`--set`, sweep grids): the change is made
-//! to the TOML document and the result read again, so an override meets exactly the checks and
-//! error messages a value written in the file would.
+//! Changing a scenario's keys from outside the file (`--set`, sweep grids, a study's variants):
+//! the change is made to the keys as read ([`Scenario::document`]) and the result checked again,
+//! so an override meets exactly the checks and error messages a value written in the file would.
+//! The text is not parsed again.
 
 use crate::error::ScenarioError;
 use crate::scenario::Scenario;
@@ -36,13 +37,7 @@ impl Scenario {
     /// This scenario with the dotted keys set to the given values, checked as if written in the
     /// file. Tables on the way are created as needed.
     pub fn with_overrides(&self, sets: &[(String, toml::Value)]) -> Result<Self, ScenarioError> {
-        let mut doc: toml::Table =
-            self.source_text()
-                .parse()
-                .map_err(|e: toml::de::Error| ScenarioError::Parse {
-                    file: self.file.clone(),
-                    message: crate::error::clip_lines(&e.to_string()),
-                })?;
+        let mut doc = self.document().clone();
         for (key, value) in sets {
             let mut parts: Vec<&str> = key.split('.').collect();
             let last = parts.pop().expect("split yields at least one part");
@@ -62,9 +57,25 @@ impl Scenario {
             }
             table.insert(last.to_string(), value.clone());
         }
-        let text = toml::to_string(&doc).expect("a TOML table serializes");
-        let file = format!("{} (with {})", self.file, describe(sets));
-        Self::from_toml(&text, &file)
+        Self::from_document(doc, &format!("{} (with {})", self.file, describe(sets)))
+    }
+
+    /// This scenario without the dotted keys, checked as if the file did not give them; a key
+    /// the scenario does not give is passed over.
+    pub fn without_keys(&self, keys: &[&str]) -> Result<Self, ScenarioError> {
+        let mut doc = self.document().clone();
+        for key in keys {
+            let mut parts: Vec<&str> = key.split('.').collect();
+            let last = parts.pop().unwrap_or_default();
+            let mut table = Some(&mut doc);
+            for part in parts {
+                table = table.and_then(|t| t.get_mut(part)?.as_table_mut());
+            }
+            if let Some(t) = table {
+                t.remove(last);
+            }
+        }
+        Self::from_document(doc, &format!("{} (without {})", self.file, keys.join(", ")))
     }
 }
 
@@ -129,5 +140,46 @@ method = "monitoring"
         // An integer where a float is expected is accepted as TOML would not: say so clearly.
         let s4 = s.with_overrides(&set("t_end=2.0")).unwrap();
         assert_eq!(s4.t_end_s, 2.0);
+        // The variant's text is its keys, and reads back as the same scenario.
+        let again = Scenario::from_toml(s4.source_text(), "again.toml").unwrap();
+        assert_eq!(again.document(), s4.document());
+        assert_eq!(again.t_end_s, 2.0);
+        let e = s
+            .with_overrides(&set("plant.x0.first=1"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("plant.x0.first") && e.contains("not a table"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn keys_removed_are_as_if_the_file_did_not_give_them() {
+        let text = format!("{BASE}mu = 0.3\n");
+        let s = Scenario::from_toml(&text, "base.toml").unwrap();
+        let mu = |s: &Scenario| {
+            s.controller_spec(crate::Method::Monitoring)
+                .unwrap()
+                .monitoring()
+                .unwrap()
+                .mu
+        };
+        let plain = Scenario::from_toml(BASE, "base.toml").unwrap();
+        let removed = s
+            .without_keys(&["controller.mu", "controller.absent", "none.such"])
+            .unwrap();
+        assert_eq!(mu(&s), 0.3);
+        assert_eq!(mu(&removed), mu(&plain));
+        assert_ne!(mu(&removed), 0.3);
+        assert_eq!(removed.document(), plain.document());
+        assert!(
+            removed.file.contains("without controller.mu"),
+            "{}",
+            removed.file
+        );
+        // A key the scenario needs, removed, is reported as missing.
+        let e = s.without_keys(&["t_end"]).unwrap_err().to_string();
+        assert!(e.contains("t_end") && e.contains("missing"), "{e}");
     }
 }

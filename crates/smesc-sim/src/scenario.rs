@@ -85,6 +85,9 @@ pub struct Scenario {
     loop_table: Option<toml::Table>,
     /// The TOML text this scenario was read from.
     source: String,
+    /// The keys as read from that text, before any was checked: what a variant of this
+    /// scenario changes ([`Scenario::with_overrides`]).
+    document: toml::Table,
 }
 
 /// Default fixed step (s): the thesis' sampling period.
@@ -216,11 +219,22 @@ impl Scenario {
                     file: file.to_string(),
                     message: crate::error::clip_lines(e.to_string().trim_end()),
                 })?;
-        Self::from_table(table, text, file).map_err(|e| e.in_file(file))
+        Self::from_table(table, text.to_string(), file).map_err(|e| e.in_file(file))
     }
 
-    fn from_table(table: toml::Table, text: &str, file: &str) -> Checked<Self> {
-        let raw: ScenarioKeys = typed(table, "")?;
+    /// Checks a scenario given as its keys, already parsed (a table of a larger file, or a
+    /// variant of another scenario); `file` names it in messages. Its text
+    /// ([`Scenario::source_text`]) is the keys written out as TOML.
+    pub fn from_document(document: toml::Table, file: &str) -> Result<Self, ScenarioError> {
+        let text = toml::to_string(&document).map_err(|e| ScenarioError::Parse {
+            file: file.to_string(),
+            message: crate::error::clip_lines(&e.to_string()),
+        })?;
+        Self::from_table(document, text, file).map_err(|e| e.in_file(file))
+    }
+
+    fn from_table(document: toml::Table, source: String, file: &str) -> Checked<Self> {
+        let raw: ScenarioKeys = typed(document.clone(), "")?;
         if raw.name.trim().is_empty() {
             return Err(KeyError::new("name", "must not be empty"));
         }
@@ -281,7 +295,8 @@ impl Scenario {
             divergence,
             warnings: Vec::new(),
             loop_table: raw.loop_table,
-            source: text.to_string(),
+            source,
+            document,
         };
         // Specify the selected method now, so that a bad controller key is reported before
         // anything runs; a method the file has a table for but does not select only warns.
@@ -298,10 +313,17 @@ impl Scenario {
         Ok(scenario)
     }
 
-    /// The TOML text the scenario was read from.
+    /// The TOML text the scenario was read from (for a variant, its keys written out).
     #[must_use]
     pub fn source_text(&self) -> &str {
         &self.source
+    }
+
+    /// The scenario's keys as read, a TOML table: the source of its variants, and of a scenario
+    /// written from it with some keys changed.
+    #[must_use]
+    pub fn document(&self) -> &toml::Table {
+        &self.document
     }
 
     /// The name as one folder name, for the default output folder `out/<name>`

@@ -65,7 +65,7 @@ impl Run {
 
     /// A word of the scenario's text, `[table] key = "word"`.
     pub fn word(&self, table: &str, key: &str) -> Option<String> {
-        let doc: toml::Table = self.scenario.source_text().parse().ok()?;
+        let doc = self.scenario.document();
         Some(doc.get(table)?.get(key)?.as_str()?.to_string())
     }
 
