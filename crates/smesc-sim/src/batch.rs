@@ -29,7 +29,7 @@
 //! [`crate::run_method`]: their state does not batch without changing the plant models.
 //!
 //! The common sweep (the monitoring function with or without the norm observer, or the periodic
-//! switching laws; no trace kept, no input limits) goes first to [`crate::lanes`], which steps
+//! switching laws; no trace kept, no input limits) goes first to `lanes`, which steps
 //! eight runs at a time in structure-of-arrays form and gives a group back to the loop here,
 //! from its start, at the first step it cannot handle.
 

@@ -1,20 +1,11 @@
 #![warn(missing_docs)]
 #![doc = include_str!("../README.md")]
 
-// The layers, each using only those above it: the file as written (spec), checked models of
-// its parts (map, methods, plants), the checked scenario, the report types, the loop (engine)
-// and its observers, the run that ties them together, and the run's folder on disk and the
-// archive of such folders.
-pub mod error;
-mod reader;
-pub mod spec;
-
-pub mod map;
-pub mod methods;
-pub mod plants;
-
-pub mod overrides;
-pub mod scenario;
+// The layers, each using only those above it: the scenario, read and checked (the modules of
+// `smesc-scenario`, under their names here), the report types, the loop (engine) and its
+// observers, the run that ties them together, and the run's folder on disk and the archive of
+// such folders.
+pub use smesc_scenario::{error, map, methods, overrides, plants, scenario, spec};
 
 pub mod budget;
 pub mod csvline;
@@ -50,5 +41,4 @@ pub use report::{
 };
 pub use run::{run, run_cancellable, run_method, run_observed, run_streamed, RunOptions, Streamed};
 pub use scenario::{DivergenceSpec, MetricsSpec, NoiseSpec, Scenario};
-#[doc(hidden)]
-pub use smesc_core as __core;
+pub use smesc_scenario::with_controller;

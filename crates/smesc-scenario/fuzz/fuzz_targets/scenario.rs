@@ -5,14 +5,14 @@
 
 use libfuzzer_sys::fuzz_target;
 use smesc_plants::Plant;
-use smesc_sim::plants::StaticMap;
-use smesc_sim::{Method, Scenario};
+use smesc_scenario::plants::StaticMap;
+use smesc_scenario::{Method, Scenario};
 
 /// Longest message an error may have: the file name, the key (quoted at most twice) and the
 /// clipped lines of the message, each with the note of how long it was.
 const MAX_MESSAGE: usize = 64
-    + 2 * (smesc_sim::error::MAX_KEY_QUOTE + 32)
-    + smesc_sim::error::MAX_MESSAGE_LINES * (smesc_sim::error::MAX_MESSAGE_LINE + 32);
+    + 2 * (smesc_scenario::error::MAX_KEY_QUOTE + 32)
+    + smesc_scenario::error::MAX_MESSAGE_LINES * (smesc_scenario::error::MAX_MESSAGE_LINE + 32);
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
