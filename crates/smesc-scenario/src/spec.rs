@@ -154,38 +154,31 @@ impl From<SignMemoryKey> for smesc_core::SignMemory {
 /// A [`KeyError`] naming the key: unknown (for a struct that denies unknown fields), missing,
 /// of the wrong type, or an unknown word.
 pub fn typed<T: DeserializeOwned>(table: toml::Table, prefix: &str) -> Checked<T> {
-    serde_path_to_error::deserialize(Reader(toml::Value::Table(table))).map_err(|e| {
-        let mut key = prefix.to_string();
-        for segment in e.path().iter() {
-            match segment {
-                serde_path_to_error::Segment::Map { key: k } => {
-                    if !key.is_empty() {
-                        key.push('.');
-                    }
-                    key.push_str(k);
-                }
-                serde_path_to_error::Segment::Seq { index } => {
-                    key.push_str(&format!("[{}]", index + 1));
-                }
-                _ => {}
-            }
+    read(table, prefix).map_err(Refusal::into_key_error)
+}
+
+/// What [`read`] refused, before it is put in words: the dotted key and why.
+pub(crate) struct Refusal {
+    /// The dotted key, the unknown or missing key itself included.
+    pub key: String,
+    error: ReadError,
+}
+
+impl Refusal {
+    /// The unknown key, when that is what was refused.
+    pub(crate) fn unknown_key(&self) -> Option<&str> {
+        match &self.error {
+            ReadError::UnknownField { field, .. } => Some(field),
+            _ => None,
         }
-        let push = |key: &mut String, field: &str| {
-            if !key.is_empty() {
-                key.push('.');
-            }
-            key.push_str(field);
-        };
-        match e.into_inner() {
-            ReadError::MissingField(field) => {
-                push(&mut key, field);
-                KeyError::new(key, "missing")
-            }
+    }
+
+    /// The error as [`typed`] reports it.
+    pub(crate) fn into_key_error(self) -> KeyError {
+        let key = self.key;
+        match self.error {
+            ReadError::MissingField(_) => KeyError::new(key, "missing"),
             ReadError::UnknownField { field, expected } => {
-                // Name the unknown key itself, not only the table it is in.
-                if key != field && !key.ends_with(&format!(".{field}")) {
-                    push(&mut key, &field);
-                }
                 let table = &key[..key.len() - field.len()];
                 let message = unknown("field", &field, expected, |near| format!("`{table}{near}`"));
                 KeyError::new(key, message)
@@ -200,6 +193,40 @@ pub fn typed<T: DeserializeOwned>(table: toml::Table, prefix: &str) -> Checked<T
                 KeyError::new(key, line)
             }
         }
+    }
+}
+
+/// [`typed`], with what it refused kept as data.
+pub(crate) fn read<T: DeserializeOwned>(table: toml::Table, prefix: &str) -> Result<T, Refusal> {
+    serde_path_to_error::deserialize(Reader(toml::Value::Table(table))).map_err(|e| {
+        let mut key = prefix.to_string();
+        let push = |key: &mut String, name: &str| {
+            if !key.is_empty() {
+                key.push('.');
+            }
+            key.push_str(name);
+        };
+        for segment in e.path().iter() {
+            match segment {
+                serde_path_to_error::Segment::Map { key: k } => push(&mut key, k),
+                serde_path_to_error::Segment::Seq { index } => {
+                    key.push_str(&format!("[{}]", index + 1));
+                }
+                _ => {}
+            }
+        }
+        let error = e.into_inner();
+        match &error {
+            ReadError::MissingField(field) => push(&mut key, field),
+            // Name the unknown key itself, not only the table it is in.
+            ReadError::UnknownField { field, .. }
+                if key != *field && !key.ends_with(&format!(".{field}")) =>
+            {
+                push(&mut key, field);
+            }
+            _ => {}
+        }
+        Refusal { key, error }
     })
 }
 
@@ -255,11 +282,6 @@ pub(crate) fn did_you_mean<'a>(
     nearest(word, candidates).map_or_else(String::new, |near| {
         format!("did you mean {}? ", quote(near))
     })
-}
-
-/// Whether a [`typed`] error is serde's refusal of an unknown key.
-pub(crate) fn is_unknown_key(e: &KeyError) -> bool {
-    e.message.starts_with("unknown field")
 }
 
 /// The keys a `#[derive(Deserialize)]` struct reads, in declaration order: asked of serde
@@ -416,7 +438,22 @@ mod tests {
         assert!(e.message.contains("expected i64"), "{e}");
         let e = read("[[schedule]]\nt = 1.0\n[[schedule]]\nt = 2.0\nirradiance = 3.0").unwrap_err();
         assert_eq!(e.key, "plant.schedule[2].irradiance");
-        assert!(is_unknown_key(&e), "{e}");
+        assert!(e.message.starts_with("unknown field `irradiance`"), "{e}");
+        let refused = super::read::<Keys>(
+            toml::from_str("[[schedule]]\nt = 1.0\nirradiance = 3.0").unwrap(),
+            "plant",
+        )
+        .err()
+        .unwrap();
+        assert_eq!(refused.key, "plant.schedule[1].irradiance");
+        assert_eq!(refused.unknown_key(), Some("irradiance"));
+        assert_eq!(
+            super::read::<Keys>(toml::from_str("modules = 'x'").unwrap(), "plant")
+                .err()
+                .unwrap()
+                .unknown_key(),
+            None
+        );
         let e = read("[[schedule]]\nwind_speed = 3.0").unwrap_err();
         assert_eq!(
             (e.key.as_str(), e.message.as_str()),
@@ -431,7 +468,6 @@ mod tests {
     fn a_misspelt_key_or_word_gets_the_nearest_one_first() {
         let e = read("moduls = 3").unwrap_err();
         assert_eq!(e.key, "plant.moduls");
-        assert!(is_unknown_key(&e), "{e}");
         assert!(
             e.message
                 .starts_with("unknown field `moduls`; did you mean `plant.modules`? Expected "),

@@ -15,7 +15,7 @@ use super::model::{finite_vec, inputs_or, plant_error, positive, KindKeys, Model
 use super::Quantities;
 use crate::error::{Checked, KeyError};
 use crate::map::{BuiltinMap, MapSpec, ObjectiveKeys};
-use crate::spec::{did_you_mean, field_names, is_unknown_key, typed, words, OneOrMany};
+use crate::spec::{did_you_mean, field_names, read, words, OneOrMany};
 
 macro_rules! kinds {
     ($($(#[$meta:meta])* $word:literal => $variant:ident($keys:ty)),+ $(,)?) => {
@@ -71,18 +71,23 @@ impl Kind {
     }
 
     fn keys_struct<T: DeserializeOwned>(self, table: toml::Table) -> Checked<T> {
-        typed(table, "plant").map_err(|mut e| {
-            if is_unknown_key(&e) {
-                let field = e.key.strip_prefix("plant.").unwrap_or_default();
-                let hint = did_you_mean(field, self.keys().iter().copied(), |k| {
-                    format!("`plant.{k}`")
-                });
-                e.message = format!(
-                    "does not apply to kind = \"{self}\"; {hint}its keys are kind, {}",
-                    self.keys().join(", ")
-                );
-            }
-            e
+        read(table, "plant").map_err(|refused| {
+            // A key of the plant table itself that this kind does not read: say which keys it
+            // does. One inside a table or list entry gets the entry's keys from serde.
+            let Some(field) = refused
+                .unknown_key()
+                .filter(|f| refused.key.strip_prefix("plant.") == Some(*f))
+            else {
+                return refused.into_key_error();
+            };
+            let hint = did_you_mean(field, self.keys().iter().copied(), |k| {
+                format!("`plant.{k}`")
+            });
+            let message = format!(
+                "does not apply to kind = \"{self}\"; {hint}its keys are kind, {}",
+                self.keys().join(", ")
+            );
+            KeyError::new(refused.key, message)
         })
     }
 }
@@ -678,5 +683,40 @@ impl KindKeys for SteeringKeys {
             model: Some(model),
             quantities: Some(Quantities::of(&inputs, ("-||R x - b||^2", ""))),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::Scenario;
+
+    fn error(plant: &str) -> String {
+        let text = format!(
+            "name = \"x\"\nt_end = 1.0\n[controller]\nmethod = \"monitoring\"\n[plant]\n{plant}"
+        );
+        Scenario::from_toml(&text, "k.toml")
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn a_key_of_another_kind_is_named_with_the_keys_of_this_one() {
+        let e = error("kind = \"static\"\nobjective = \"-x1^2\"\nx0 = [1.0]\nirradiance = 1.0");
+        assert!(e.contains("plant.irradiance"), "{e}");
+        assert!(e.contains("does not apply to kind = \"static\""), "{e}");
+        assert!(e.contains("its keys are kind, objective, map"), "{e}");
+        let e = error("kind = \"static\"\nobjectve = \"-x1^2\"\nx0 = [1.0]");
+        assert!(e.contains("did you mean `plant.objective`?"), "{e}");
+    }
+
+    #[test]
+    fn a_key_inside_a_schedule_entry_is_named_with_the_keys_of_the_entry() {
+        let e = error("kind = \"pv\"\nx0 = [15.0]\n[[plant.schedule]]\nt = 1.0\nirradianc = 600.0");
+        assert!(e.contains("plant.schedule[1].irradianc"), "{e}");
+        assert!(!e.contains("does not apply"), "{e}");
+        assert!(
+            e.contains("did you mean `plant.schedule[1].irradiance`?"),
+            "{e}"
+        );
     }
 }
