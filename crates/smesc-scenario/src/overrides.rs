@@ -57,7 +57,7 @@ impl Scenario {
             }
             table.insert(last.to_string(), value.clone());
         }
-        Self::from_document(doc, &format!("{} (with {})", self.file, describe(sets)))
+        self.variant(doc, &format!("{} (with {})", self.file, describe(sets)))
     }
 
     /// This scenario without the dotted keys, checked as if the file did not give them; a key
@@ -75,7 +75,7 @@ impl Scenario {
                 t.remove(last);
             }
         }
-        Self::from_document(doc, &format!("{} (without {})", self.file, keys.join(", ")))
+        self.variant(doc, &format!("{} (without {})", self.file, keys.join(", ")))
     }
 }
 
@@ -181,5 +181,22 @@ method = "monitoring"
         // A key the scenario needs, removed, is reported as missing.
         let e = s.without_keys(&["t_end"]).unwrap_err().to_string();
         assert!(e.contains("t_end") && e.contains("missing"), "{e}");
+    }
+
+    #[test]
+    fn a_variant_reads_its_plant_again_only_when_the_plant_table_changed() {
+        let mut s = Scenario::from_toml(BASE, "base.toml").unwrap();
+        let set = |t: &str| vec![parse_assignment(t).unwrap()];
+        let same = s.with_overrides(&set("controller.mu=0.25")).unwrap();
+        assert!(std::sync::Arc::ptr_eq(&same.plant_read, &s.plant_read));
+        let moved = s.with_overrides(&set("plant.x0=[0.5, 0.5]")).unwrap();
+        assert!(!std::sync::Arc::ptr_eq(&moved.plant_read, &s.plant_read));
+        assert_eq!(moved.plant.x0, [0.5, 0.5]);
+        // The plant as read, not as a caller changed it: a variant is made from the keys.
+        s.plant.x0 = vec![9.0, 9.0];
+        let again = s.with_overrides(&set("controller.mu=0.3")).unwrap();
+        assert_eq!(again.plant.x0, [1.0, 1.0]);
+        let y = |s: &Scenario| s.plant.map.eval(&[0.5, -0.5]);
+        assert_eq!(y(&again), y(&Scenario::from_toml(BASE, "b.toml").unwrap()));
     }
 }

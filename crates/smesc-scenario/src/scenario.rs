@@ -6,6 +6,7 @@
 //! accepted: `smesc compare` runs every method from one file.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use crate::error::{Checked, KeyError, ScenarioError};
 use crate::methods::{AnyController, ControllerSpec, ControllerTable, InputLimits, Method};
@@ -88,6 +89,9 @@ pub struct Scenario {
     /// The keys as read from that text, before any was checked: what a variant of this
     /// scenario changes ([`Scenario::with_overrides`]).
     document: toml::Table,
+    /// The plant as read from `document`, which a variant that leaves `[plant]` as it is takes
+    /// instead of reading it again (`plant` is a copy a caller may change).
+    pub(crate) plant_read: Arc<PlantSpec>,
 }
 
 /// Default fixed step (s): the thesis' sampling period.
@@ -219,21 +223,40 @@ impl Scenario {
                     file: file.to_string(),
                     message: crate::error::clip_lines(e.to_string().trim_end()),
                 })?;
-        Self::from_table(table, text.to_string(), file).map_err(|e| e.in_file(file))
+        Self::from_table(table, text.to_string(), file, None).map_err(|e| e.in_file(file))
     }
 
     /// Checks a scenario given as its keys, already parsed (a table of a larger file, or a
     /// variant of another scenario); `file` names it in messages. Its text
     /// ([`Scenario::source_text`]) is the keys written out as TOML.
     pub fn from_document(document: toml::Table, file: &str) -> Result<Self, ScenarioError> {
+        Self::checked(document, file, None)
+    }
+
+    /// The variant of this scenario with the keys `document`, named `file` in messages.
+    pub(crate) fn variant(&self, document: toml::Table, file: &str) -> Result<Self, ScenarioError> {
+        Self::checked(document, file, Some(self))
+    }
+
+    /// [`Scenario::from_document`], taking the plant of `base` when `[plant]` is the same.
+    fn checked(
+        document: toml::Table,
+        file: &str,
+        base: Option<&Self>,
+    ) -> Result<Self, ScenarioError> {
         let text = toml::to_string(&document).map_err(|e| ScenarioError::Parse {
             file: file.to_string(),
             message: crate::error::clip_lines(&e.to_string()),
         })?;
-        Self::from_table(document, text, file).map_err(|e| e.in_file(file))
+        Self::from_table(document, text, file, base).map_err(|e| e.in_file(file))
     }
 
-    fn from_table(document: toml::Table, source: String, file: &str) -> Checked<Self> {
+    fn from_table(
+        document: toml::Table,
+        source: String,
+        file: &str,
+        base: Option<&Self>,
+    ) -> Checked<Self> {
         let raw: ScenarioKeys = typed(document.clone(), "")?;
         if raw.name.trim().is_empty() {
             return Err(KeyError::new("name", "must not be empty"));
@@ -271,7 +294,13 @@ impl Scenario {
                 ))
             }
         };
-        let plant = plants::read(raw.plant)?;
+        let plant_read = match base {
+            Some(b) if b.document.get("plant") == document.get("plant") => {
+                Arc::clone(&b.plant_read)
+            }
+            _ => Arc::new(plants::read(raw.plant)?),
+        };
+        let plant = PlantSpec::clone(&plant_read);
         let controller = ControllerTable::read(raw.controller)?;
         controller.check_types()?;
         let noise = raw.noise.map(noise).transpose()?;
@@ -297,6 +326,7 @@ impl Scenario {
             loop_table: raw.loop_table,
             source,
             document,
+            plant_read,
         };
         // Specify the selected method now, so that a bad controller key is reported before
         // anything runs; a method the file has a table for but does not select only warns.
