@@ -108,14 +108,6 @@ impl de::Error for ReadError {
 /// A TOML value to be read into a serde type.
 pub(crate) struct Reader(pub toml::Value);
 
-impl<'de> IntoDeserializer<'de, ReadError> for Reader {
-    type Deserializer = Self;
-
-    fn into_deserializer(self) -> Self {
-        self
-    }
-}
-
 impl<'de> de::Deserializer<'de> for Reader {
     type Error = ReadError;
 
